@@ -1,0 +1,197 @@
+//! Batch normalisation over every axis but the channel axis 1 (NCHW, or NC).
+//!
+//! Training (Ioffe & Szegedy 2015, eq. in Alg. 1), per channel over its
+//! m = N·H·W values: μ = mean x, σ² = mean (x−μ)² (biased, two-pass),
+//! x̂ = (x−μ)/√(σ²+ε), y = γx̂ + β. Backward, with g = ∂L/∂y and
+//! inv = 1/√(σ²+ε):
+//! `∂β = Σg`, `∂γ = Σ g·x̂`, `∂x = (γ·inv/m)·(m·g − Σg − x̂·Σ g·x̂)`.
+//!
+//! Evaluation uses running statistics: y = γ(x−r_μ)/√(r_σ²+ε) + β, so
+//! `∂x = g·γ/√(r_σ²+ε)`. The running-statistics update (momentum, unbiased
+//! variance, as PyTorch) lives in [`crate::nn::BatchNorm2d`]; the op itself
+//! is pure.
+
+use crate::{Error, Float, Tape, Var};
+use ndarray::{Array1, ArrayD, Axis, IxDyn};
+use rayon::prelude::*;
+
+/// The batch statistics a training-mode batch norm computed.
+#[derive(Clone, Debug)]
+pub struct BatchStats<F> {
+    /// Per-channel batch mean.
+    pub mean: Array1<F>,
+    /// Per-channel biased batch variance.
+    pub var: Array1<F>,
+    /// Values per channel (m).
+    pub count: usize,
+}
+
+/// A per-channel vector shaped `[1, C, 1, …]` to broadcast against x.
+fn per_channel<F: Float>(v: &Array1<F>, ndim: usize) -> ArrayD<F> {
+    let mut shape = vec![1; ndim];
+    shape[1] = v.len();
+    v.clone().into_shape_with_order(IxDyn(&shape)).expect("sized")
+}
+
+/// Σ over every axis but 1.
+fn channel_sum<F: Float>(a: &ArrayD<F>) -> Array1<F> {
+    let sums: Vec<F> = a.axis_iter(Axis(1)).into_par_iter().map(|v| v.sum()).collect();
+    Array1::from(sums)
+}
+
+impl<F: Float> Tape<F> {
+    /// Training-mode batch norm. Errors when a channel has a single value
+    /// (m = 1: the variance is undefined), as PyTorch does.
+    pub fn batch_norm_train(&mut self, x: Var, gamma: Var, beta: Var, eps: F) -> Result<(Var, BatchStats<F>), Error> {
+        let xv = self.value(x);
+        let shape = xv.shape().to_vec();
+        let ch = *shape.get(1).ok_or_else(|| Error::Shape(format!("batch_norm: input {shape:?} has no channel axis")))?;
+        check_affine(&shape, self.shape(gamma), self.shape(beta))?;
+        let m = xv.len() / ch.max(1);
+        if m < 2 {
+            return Err(Error::Shape(format!(
+                "batch_norm: expected more than 1 value per channel in training, got input {shape:?}"
+            )));
+        }
+        let mf = F::c(m as f64);
+        let mean = channel_sum(xv).mapv(|s| s / mf);
+        let centered = xv - &per_channel(&mean, shape.len());
+        let var = channel_sum(&centered.mapv(|d| d * d)).mapv(|s| s / mf);
+        let inv = var.mapv(|v| F::one() / (v + eps).sqrt());
+        let xhat = centered * &per_channel(&inv, shape.len());
+        let y = &xhat * &per_channel(&to1(self.value(gamma)), shape.len()) + &per_channel(&to1(self.value(beta)), shape.len());
+        let stats = BatchStats { mean, var, count: m };
+        let v = self.push("batch_norm_train", y, &[x, gamma, beta], move |c| {
+            let g = c.grad;
+            let nd = g.ndim();
+            let sum_g = channel_sum(g);
+            let sum_gx = channel_sum(&(g * &xhat));
+            let dx = c.needs_grad[0].then(|| {
+                let gamma = to1(c.inputs[1]);
+                let scale = per_channel(&(&gamma * &inv / mf), nd);
+                let inner = g.mapv(|v| v * mf) - &per_channel(&sum_g, nd) - &xhat * &per_channel(&sum_gx, nd);
+                inner * &scale
+            });
+            vec![dx, c.needs_grad[1].then(|| sum_gx.into_dyn()), c.needs_grad[2].then(|| sum_g.into_dyn())]
+        });
+        Ok((v, stats))
+    }
+
+    /// Evaluation-mode batch norm with fixed running statistics.
+    pub fn batch_norm_eval(
+        &mut self,
+        x: Var,
+        gamma: Var,
+        beta: Var,
+        running_mean: &Array1<F>,
+        running_var: &Array1<F>,
+        eps: F,
+    ) -> Result<Var, Error> {
+        let shape = self.shape(x).to_vec();
+        check_affine(&shape, self.shape(gamma), self.shape(beta))?;
+        if running_mean.len() != shape[1] || running_var.len() != shape[1] {
+            return Err(Error::Shape(format!(
+                "batch_norm: running statistics of length {} for input {shape:?}",
+                running_mean.len()
+            )));
+        }
+        let nd = shape.len();
+        let inv = running_var.mapv(|v| F::one() / (v + eps).sqrt());
+        let xhat = (self.value(x) - &per_channel(running_mean, nd)) * &per_channel(&inv, nd);
+        let y = &xhat * &per_channel(&to1(self.value(gamma)), nd) + &per_channel(&to1(self.value(beta)), nd);
+        Ok(self.push("batch_norm_eval", y, &[x, gamma, beta], move |c| {
+            let g = c.grad;
+            let gamma = to1(c.inputs[1]);
+            vec![
+                c.needs_grad[0].then(|| g * &per_channel(&(&gamma * &inv), nd)),
+                c.needs_grad[1].then(|| channel_sum(&(g * &xhat)).into_dyn()),
+                c.needs_grad[2].then(|| channel_sum(g).into_dyn()),
+            ]
+        }))
+    }
+}
+
+fn to1<F: Float>(a: &ArrayD<F>) -> Array1<F> {
+    a.view().into_dimensionality().expect("1-D affine parameter").to_owned()
+}
+
+fn check_affine(x: &[usize], g: &[usize], b: &[usize]) -> Result<(), Error> {
+    if x.len() < 2 || g != [x[1]] || b != [x[1]] {
+        return Err(Error::Shape(format!(
+            "batch_norm: input {x:?} needs gamma and beta of shape [{}], got {g:?} and {b:?}",
+            x.get(1).copied().unwrap_or(0)
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check::{gradcheck, uniform, GradcheckOptions};
+
+    #[test]
+    fn gradcheck_batch_norm_train_and_eval() {
+        let x = uniform(&[3, 2, 4, 3], -1.0, 1.0, 1);
+        let g = uniform(&[2], 0.5, 1.5, 2);
+        let b = uniform(&[2], -0.5, 0.5, 3);
+        let o = GradcheckOptions::default();
+        let r = gradcheck(|t, v| t.batch_norm_train(v[0], v[1], v[2], 1e-5).unwrap().0, &[x.clone(), g.clone(), b.clone()], &o);
+        assert!(r.passed(), "train: {r}");
+        let rm = Array1::from(vec![0.1, -0.2]);
+        let rv = Array1::from(vec![0.9, 1.3]);
+        let r = gradcheck(|t, v| t.batch_norm_eval(v[0], v[1], v[2], &rm, &rv, 1e-5).unwrap(), &[x, g, b], &o);
+        assert!(r.passed(), "eval: {r}");
+        // 2-D (N, C) input too.
+        let x2 = uniform(&[5, 2], -1.0, 1.0, 4);
+        let g2 = uniform(&[2], 0.5, 1.5, 5);
+        let b2 = uniform(&[2], -0.5, 0.5, 6);
+        let r = gradcheck(|t, v| t.batch_norm_train(v[0], v[1], v[2], 1e-5).unwrap().0, &[x2, g2, b2], &o);
+        assert!(r.passed(), "2-D: {r}");
+    }
+
+    /// Hard case: a channel whose batch variance is 0 gives x̂ = 0, y = β and
+    /// a finite gradient (scaled by 1/√ε), in f32 and f64 alike.
+    #[test]
+    fn zero_variance_batch_is_finite() {
+        fn run<F: Float>() -> (Vec<f64>, Vec<f64>) {
+            let mut t = Tape::<F>::new();
+            let x = t.leaf(ArrayD::from_elem(vec![4, 1, 2, 2], F::c(3.0)));
+            let g = t.leaf(ArrayD::from_elem(vec![1], F::c(2.0)));
+            let b = t.leaf(ArrayD::from_elem(vec![1], F::c(0.5)));
+            let (y, stats) = t.batch_norm_train(x, g, b, F::c(1e-5)).unwrap();
+            assert_eq!(stats.var[0], F::zero());
+            let w = t.constant(uniform(&[4, 1, 2, 2], -1.0, 1.0, 9).mapv(F::c));
+            let yw = t.mul(y, w);
+            let s = t.sum(yw);
+            let yv = t.value(y).iter().map(|v| v.f64()).collect();
+            let gr = t.backward(s).get(x).unwrap().iter().map(|v| v.f64()).collect();
+            (yv, gr)
+        }
+        let (y64, g64) = run::<f64>();
+        let (y32, g32) = run::<f32>();
+        assert!(y64.iter().all(|&v| v == 0.5));
+        assert!(y32.iter().all(|&v| v == 0.5));
+        for (a, b) in g64.iter().zip(&g32) {
+            assert!(a.is_finite() && b.is_finite());
+            approx::assert_relative_eq!(a, b, max_relative = 1e-3, epsilon = 1e-4);
+        }
+    }
+
+    /// Hard case: batch of size 1. NCHW with H·W > 1 still has m > 1 values per
+    /// channel and works; (1, C) has m = 1 and is a clear error, not NaN.
+    #[test]
+    fn batch_of_one() {
+        let mut t = Tape::<f64>::new();
+        let x = t.leaf(uniform(&[1, 2, 3, 3], -1.0, 1.0, 3));
+        let g = t.leaf(ArrayD::ones(vec![2]));
+        let b = t.leaf(ArrayD::zeros(vec![2]));
+        let (y, _) = t.batch_norm_train(x, g, b, 1e-5).unwrap();
+        assert!(t.value(y).iter().all(|v| v.is_finite()));
+        let m = t.mean_axes(y, &[0, 2, 3], false);
+        assert!(t.value(m).iter().all(|v| v.abs() < 1e-12));
+        let x1 = t.leaf(ArrayD::ones(vec![1, 2]));
+        let err = t.batch_norm_train(x1, g, b, 1e-5).unwrap_err();
+        assert!(err.to_string().contains("more than 1 value per channel"), "{err}");
+    }
+}

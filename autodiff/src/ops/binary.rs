@@ -1,0 +1,213 @@
+//! Elementwise binary ops with numpy broadcasting, and their scalar forms.
+//!
+//! For `z = f(a, b)` broadcast to a common shape, backward computes the
+//! elementwise partials at that shape and then sums them back to each
+//! input's own shape ([`sum_to_shape`]), the adjoint of broadcasting.
+
+use super::{broadcast_zip, map, sum_to_shape, zip_map};
+use crate::{Float, Tape, Var};
+use ndarray::{ArrayD, IxDyn};
+
+/// Expands `x` to `shape` (owned), for partials that need both operands.
+fn expand<F: Float>(x: &ArrayD<F>, shape: &[usize]) -> ArrayD<F> {
+    if x.shape() == shape {
+        x.clone()
+    } else {
+        x.broadcast(IxDyn(shape)).expect("checked").to_owned()
+    }
+}
+
+impl<F: Float> Tape<F> {
+    /// `z = a + b`; ∂z/∂a = 1, ∂z/∂b = 1.
+    #[track_caller]
+    pub fn add(&mut self, a: Var, b: Var) -> Var {
+        let z = broadcast_zip("add", self.value(a), self.value(b), |x, y| x + y);
+        self.push("add", z, &[a, b], |c| {
+            let sa = c.inputs[0].shape();
+            let sb = c.inputs[1].shape();
+            vec![
+                c.needs_grad[0].then(|| sum_to_shape(c.grad, sa)),
+                c.needs_grad[1].then(|| sum_to_shape(c.grad, sb)),
+            ]
+        })
+    }
+
+    /// `z = a − b`; ∂z/∂a = 1, ∂z/∂b = −1.
+    #[track_caller]
+    pub fn sub(&mut self, a: Var, b: Var) -> Var {
+        let z = broadcast_zip("sub", self.value(a), self.value(b), |x, y| x - y);
+        self.push("sub", z, &[a, b], |c| {
+            let sa = c.inputs[0].shape();
+            let sb = c.inputs[1].shape();
+            vec![
+                c.needs_grad[0].then(|| sum_to_shape(c.grad, sa)),
+                c.needs_grad[1].then(|| -sum_to_shape(c.grad, sb)),
+            ]
+        })
+    }
+
+    /// `z = a·b`; ∂z/∂a = b, ∂z/∂b = a.
+    #[track_caller]
+    pub fn mul(&mut self, a: Var, b: Var) -> Var {
+        let z = broadcast_zip("mul", self.value(a), self.value(b), |x, y| x * y);
+        self.push("mul", z, &[a, b], |c| {
+            let (a, b) = (c.inputs[0], c.inputs[1]);
+            let s = c.grad.shape();
+            vec![
+                c.needs_grad[0]
+                    .then(|| sum_to_shape(&zip_map(c.grad, &expand(b, s), |g, y| g * y), a.shape())),
+                c.needs_grad[1]
+                    .then(|| sum_to_shape(&zip_map(c.grad, &expand(a, s), |g, x| g * x), b.shape())),
+            ]
+        })
+    }
+
+    /// `z = a / b`; ∂z/∂a = 1/b, ∂z/∂b = −a/b² = −z/b.
+    #[track_caller]
+    pub fn div(&mut self, a: Var, b: Var) -> Var {
+        let z = broadcast_zip("div", self.value(a), self.value(b), |x, y| x / y);
+        self.push("div", z, &[a, b], |c| {
+            let (a, b) = (c.inputs[0], c.inputs[1]);
+            let s = c.grad.shape();
+            let bx = expand(b, s);
+            let ga = zip_map(c.grad, &bx, |g, y| g / y);
+            let gb = c.needs_grad[1].then(|| {
+                let gz = zip_map(&ga, c.output, |q, z| -q * z);
+                sum_to_shape(&gz, b.shape())
+            });
+            vec![c.needs_grad[0].then(|| sum_to_shape(&ga, a.shape())), gb]
+        })
+    }
+
+    /// `z = max(a, b)` elementwise. ∂z/∂a = 1 where a > b, 0 where a < b;
+    /// at ties each side gets ½ (the subgradient PyTorch's `maximum` uses).
+    #[track_caller]
+    pub fn maximum(&mut self, a: Var, b: Var) -> Var {
+        let z = broadcast_zip("maximum", self.value(a), self.value(b), |x, y| x.max(y));
+        self.push("maximum", z, &[a, b], |c| {
+            let (a, b) = (c.inputs[0], c.inputs[1]);
+            let s = c.grad.shape();
+            let (ax, bx) = (expand(a, s), expand(b, s));
+            let half = F::c(0.5);
+            let share = |x: F, y: F| {
+                if x > y {
+                    F::one()
+                } else if x < y {
+                    F::zero()
+                } else {
+                    half
+                }
+            };
+            let wa = zip_map(&ax, &bx, share);
+            vec![
+                c.needs_grad[0].then(|| sum_to_shape(&zip_map(c.grad, &wa, |g, w| g * w), a.shape())),
+                c.needs_grad[1].then(|| {
+                    sum_to_shape(&zip_map(c.grad, &wa, |g, w| g * (F::one() - w)), b.shape())
+                }),
+            ]
+        })
+    }
+
+    /// `z = a + k` for a scalar k; ∂z/∂a = 1.
+    pub fn add_scalar(&mut self, a: Var, k: F) -> Var {
+        let z = map(self.value(a), |x| x + k);
+        self.push("add_scalar", z, &[a], |c| vec![Some(c.grad.clone())])
+    }
+
+    /// `z = k·a` for a scalar k; ∂z/∂a = k.
+    pub fn mul_scalar(&mut self, a: Var, k: F) -> Var {
+        let z = map(self.value(a), |x| x * k);
+        self.push("mul_scalar", z, &[a], move |c| vec![Some(map(c.grad, |g| g * k))])
+    }
+
+    /// `z = k − a` for a scalar k; ∂z/∂a = −1.
+    pub fn rsub_scalar(&mut self, k: F, a: Var) -> Var {
+        let z = map(self.value(a), |x| k - x);
+        self.push("rsub_scalar", z, &[a], |c| vec![Some(map(c.grad, |g| -g))])
+    }
+
+    /// `z = a / k` for a scalar k; ∂z/∂a = 1/k.
+    pub fn div_scalar(&mut self, a: Var, k: F) -> Var {
+        self.mul_scalar(a, F::one() / k)
+    }
+
+    /// `z = max(a, k)` for a scalar k; ∂z/∂a = 1 where a > k, ½ at a = k, else 0.
+    pub fn maximum_scalar(&mut self, a: Var, k: F) -> Var {
+        let z = map(self.value(a), |x| x.max(k));
+        self.push("maximum_scalar", z, &[a], move |c| {
+            let half = F::c(0.5);
+            let w = map(c.inputs[0], |x| {
+                if x > k {
+                    F::one()
+                } else if x < k {
+                    F::zero()
+                } else {
+                    half
+                }
+            });
+            vec![Some(zip_map(c.grad, &w, |g, w| g * w))]
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::check::{gradcheck, uniform, GradcheckOptions};
+    use crate::Tape;
+    use ndarray::ArrayD;
+
+    fn check2(shape_a: &[usize], shape_b: &[usize], f: fn(&mut Tape<f64>, crate::Var, crate::Var) -> crate::Var) {
+        let a = uniform(shape_a, -2.0, 2.0, 1);
+        let b = uniform(shape_b, 0.5, 2.0, 2);
+        let r = gradcheck(|t, x| f(t, x[0], x[1]), &[a, b], &GradcheckOptions::default());
+        assert!(r.passed(), "{r}");
+    }
+
+    #[test]
+    fn gradcheck_binary_ops_with_broadcasting() {
+        for (sa, sb) in [(&[3, 4][..], &[3, 4][..]), (&[2, 3, 4], &[4]), (&[3, 1], &[1, 4]), (&[5], &[])] {
+            check2(sa, sb, |t, a, b| t.add(a, b));
+            check2(sa, sb, |t, a, b| t.sub(a, b));
+            check2(sa, sb, |t, a, b| t.mul(a, b));
+            check2(sa, sb, |t, a, b| t.div(a, b));
+            check2(sa, sb, |t, a, b| t.maximum(a, b));
+        }
+    }
+
+    #[test]
+    fn gradcheck_scalar_ops() {
+        let a = uniform(&[3, 5], -2.0, 2.0, 3);
+        let o = GradcheckOptions::default();
+        for f in [
+            (|t: &mut Tape<f64>, x: crate::Var| t.add_scalar(x, 1.5)) as fn(&mut Tape<f64>, crate::Var) -> crate::Var,
+            |t, x| t.mul_scalar(x, -3.0),
+            |t, x| t.rsub_scalar(2.0, x),
+            |t, x| t.div_scalar(x, 4.0),
+            |t, x| t.maximum_scalar(x, 0.3),
+        ] {
+            let r = gradcheck(|t, x| f(t, x[0]), &[a.clone()], &o);
+            assert!(r.passed(), "{r}");
+        }
+    }
+
+    #[test]
+    fn maximum_splits_ties() {
+        let mut t = Tape::<f64>::new();
+        let a = t.leaf(ArrayD::from_elem(vec![1], 2.0));
+        let b = t.leaf(ArrayD::from_elem(vec![1], 2.0));
+        let m = t.maximum(a, b);
+        let s = t.sum(m);
+        let g = t.backward(s);
+        assert_eq!(g.get(a).unwrap()[[0]], 0.5);
+        assert_eq!(g.get(b).unwrap()[[0]], 0.5);
+    }
+
+    #[test]
+    #[should_panic(expected = "add: cannot broadcast shapes [2, 3] and [4]")]
+    fn mismatched_shapes_name_the_op_and_both_shapes() {
+        let mut t = Tape::<f32>::new();
+        let a = t.leaf(ArrayD::zeros(vec![2, 3]));
+        let b = t.leaf(ArrayD::zeros(vec![4]));
+        t.add(a, b);
+    }
+}

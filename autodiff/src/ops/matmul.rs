@@ -1,0 +1,258 @@
+//! Matrix products through matrixmultiply, and the fused Linear node.
+//!
+//! Transposes are never copied: gemm takes row and column strides, so `Bᵀ`
+//! is `B` with its two strides swapped.
+
+use super::PAR_MIN;
+use crate::{Float, Tape, Var};
+use ndarray::{Array2, ArrayD, ArrayView2, ArrayViewMut2, Axis, Ix2, Zip};
+
+/// `C ← α·A·B + β·C` for 2-D views of any strides (no copies).
+#[track_caller]
+pub fn gemm<F: Float>(alpha: F, a: ArrayView2<F>, b: ArrayView2<F>, beta: F, c: &mut ArrayViewMut2<F>) {
+    let (m, k) = a.dim();
+    let (k2, n) = b.dim();
+    assert!(
+        k == k2 && c.dim() == (m, n),
+        "gemm: shapes {:?} · {:?} → {:?} do not agree",
+        a.shape(),
+        b.shape(),
+        c.shape()
+    );
+    let (rsa, csa) = (a.strides()[0], a.strides()[1]);
+    let (rsb, csb) = (b.strides()[0], b.strides()[1]);
+    let (rsc, csc) = (c.strides()[0], c.strides()[1]);
+    // SAFETY: the views guarantee valid memory for their shapes and strides;
+    // `c` is a unique mutable view so it cannot alias `a` or `b`.
+    unsafe {
+        F::gemm(
+            m,
+            k,
+            n,
+            alpha,
+            a.as_ptr(),
+            rsa,
+            csa,
+            b.as_ptr(),
+            rsb,
+            csb,
+            beta,
+            c.as_mut_ptr(),
+            rsc,
+            csc,
+        )
+    }
+}
+
+/// `A·B` into a new array.
+pub fn matmul2<F: Float>(a: ArrayView2<F>, b: ArrayView2<F>) -> Array2<F> {
+    let mut c = Array2::zeros((a.nrows(), b.ncols()));
+    gemm(F::one(), a, b, F::zero(), &mut c.view_mut());
+    c
+}
+
+#[track_caller]
+pub(crate) fn as2<'a, F>(op: &str, x: &'a ArrayD<F>) -> ArrayView2<'a, F> {
+    x.view()
+        .into_dimensionality::<Ix2>()
+        .unwrap_or_else(|_| panic!("{op}: expected a 2-D array, got shape {:?}", x.shape()))
+}
+
+/// The activation fused into [`Tape::linear`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Activation {
+    /// y = z.
+    Identity,
+    /// y = max(z, 0).
+    Relu,
+    /// y = z for z > 0, else αz.
+    LeakyRelu(f64),
+    /// y = σ(z).
+    Sigmoid,
+}
+
+impl Activation {
+    fn apply<F: Float>(self, z: F) -> F {
+        match self {
+            Activation::Identity => z,
+            Activation::Relu => z.max(F::zero()),
+            Activation::LeakyRelu(a) => {
+                if z > F::zero() {
+                    z
+                } else {
+                    F::c(a) * z
+                }
+            }
+            Activation::Sigmoid => super::activation::stable_sigmoid(z),
+        }
+    }
+
+    /// dy/dz from the output y alone (all four are monotone, so y decides).
+    fn derivative_from_output<F: Float>(self, y: F) -> F {
+        match self {
+            Activation::Identity => F::one(),
+            Activation::Relu => {
+                if y > F::zero() {
+                    F::one()
+                } else {
+                    F::zero()
+                }
+            }
+            Activation::LeakyRelu(a) => {
+                if y > F::zero() {
+                    F::one()
+                } else {
+                    F::c(a)
+                }
+            }
+            Activation::Sigmoid => y * (F::one() - y),
+        }
+    }
+}
+
+impl<F: Float> Tape<F> {
+    /// `C = A·B` for 2-D arrays. ∂A = ∂C·Bᵀ, ∂B = Aᵀ·∂C (transposes by
+    /// strides).
+    #[track_caller]
+    pub fn matmul(&mut self, a: Var, b: Var) -> Var {
+        let (av, bv) = (as2("matmul", self.value(a)), as2("matmul", self.value(b)));
+        assert!(
+            av.ncols() == bv.nrows(),
+            "matmul: inner dimensions differ: {:?} · {:?}",
+            av.shape(),
+            bv.shape()
+        );
+        let c = matmul2(av, bv).into_dyn();
+        self.push("matmul", c, &[a, b], |c| {
+            let (a, b, g) = (as2("matmul", c.inputs[0]), as2("matmul", c.inputs[1]), as2("matmul", c.grad));
+            vec![
+                c.needs_grad[0].then(|| matmul2(g, b.t()).into_dyn()),
+                c.needs_grad[1].then(|| matmul2(a.t(), g).into_dyn()),
+            ]
+        })
+    }
+
+    /// Fused dense layer `y = act(x·W + b)`, x `(n, in)`, W `(in, out)`,
+    /// b `(out)`. One node instead of three: the bias is written into the
+    /// output before gemm accumulates onto it (β = 1), the activation runs in
+    /// place, and backward needs only y:
+    /// `∂z = ∂y ⊙ act′(y)`, `∂W = xᵀ∂z`, `∂b = Σₙ ∂z`, `∂x = ∂z·Wᵀ`.
+    /// Its oracle is the composed `act(add(matmul(x, W), b))` (see tests).
+    #[track_caller]
+    pub fn linear(&mut self, x: Var, w: Var, b: Var, act: Activation) -> Var {
+        let (xv, wv) = (as2("linear", self.value(x)), as2("linear", self.value(w)));
+        let bv = self.value(b);
+        assert!(
+            xv.ncols() == wv.nrows() && bv.shape() == [wv.ncols()],
+            "linear: shapes x {:?}, W {:?}, b {:?} do not agree",
+            xv.shape(),
+            wv.shape(),
+            bv.shape()
+        );
+        let bias = bv.view().into_dimensionality::<ndarray::Ix1>().expect("1-D");
+        let mut y = Array2::zeros((xv.nrows(), wv.ncols()));
+        y.rows_mut().into_iter().for_each(|mut r| r.assign(&bias));
+        gemm(F::one(), xv, wv, F::one(), &mut y.view_mut());
+        if act != Activation::Identity {
+            if y.len() >= PAR_MIN {
+                y.par_mapv_inplace(|z| act.apply(z));
+            } else {
+                y.mapv_inplace(|z| act.apply(z));
+            }
+        }
+        self.push("linear", y.into_dyn(), &[x, w, b], move |c| {
+            let xv = as2("linear", c.inputs[0]);
+            let wv = as2("linear", c.inputs[1]);
+            let dz = if act == Activation::Identity {
+                as2("linear", c.grad).to_owned()
+            } else {
+                let (g, y) = (as2("linear", c.grad), as2("linear", c.output));
+                let f = |&g: &F, &y: &F| g * act.derivative_from_output(y);
+                if g.len() >= PAR_MIN {
+                    Zip::from(g).and(y).par_map_collect(f)
+                } else {
+                    Zip::from(g).and(y).map_collect(f)
+                }
+            };
+            let dx = c.needs_grad[0].then(|| matmul2(dz.view(), wv.t()).into_dyn());
+            let dw = c.needs_grad[1].then(|| matmul2(xv.t(), dz.view()).into_dyn());
+            let db = c.needs_grad[2].then(|| dz.sum_axis(Axis(0)).into_dyn());
+            vec![dx, dw, db]
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check::{gradcheck, max_abs_diff, uniform, uniform_away_from, GradcheckOptions};
+
+    #[test]
+    fn gradcheck_matmul() {
+        let a = uniform(&[4, 3], -1.0, 1.0, 1);
+        let b = uniform(&[3, 5], -1.0, 1.0, 2);
+        let r = gradcheck(|t, v| t.matmul(v[0], v[1]), &[a, b], &GradcheckOptions::default());
+        assert!(r.passed(), "{r}");
+    }
+
+    #[test]
+    fn gemm_handles_transposed_views_without_copies() {
+        let a = uniform(&[5, 3], -1.0, 1.0, 3).into_dimensionality::<Ix2>().unwrap();
+        let b = uniform(&[5, 4], -1.0, 1.0, 4).into_dimensionality::<Ix2>().unwrap();
+        let fast = matmul2(a.t(), b.view());
+        let slow = a.t().to_owned().dot(&b);
+        for (x, y) in fast.iter().zip(slow.iter()) {
+            approx::assert_abs_diff_eq!(x, y, epsilon = 1e-14);
+        }
+    }
+
+    #[test]
+    fn gradcheck_fused_linear_every_activation() {
+        for act in [Activation::Identity, Activation::Relu, Activation::LeakyRelu(0.2), Activation::Sigmoid] {
+            let x = uniform(&[6, 4], -1.0, 1.0, 5);
+            let w = uniform(&[4, 3], -1.0, 1.0, 6);
+            let b = uniform_away_from(&[3], -0.5, 0.5, &[0.0], 1e-2, 7);
+            let r = gradcheck(|t, v| t.linear(v[0], v[1], v[2], act), &[x, w, b], &GradcheckOptions::default());
+            assert!(r.passed(), "{act:?}: {r}");
+        }
+    }
+
+    /// The fused node against its slow composed oracle: same values, same
+    /// gradients.
+    #[test]
+    fn fused_linear_matches_composed_oracle() {
+        let x = uniform(&[7, 5], -1.0, 1.0, 8);
+        let w = uniform(&[5, 4], -1.0, 1.0, 9);
+        let b = uniform(&[4], -1.0, 1.0, 10);
+        let cot = uniform(&[7, 4], -1.0, 1.0, 11);
+        let run = |fused: bool| {
+            let mut t = Tape::<f64>::new();
+            let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
+            let y = if fused {
+                t.linear(xv, wv, bv, Activation::LeakyRelu(0.2))
+            } else {
+                let z = t.matmul(xv, wv);
+                let z = t.add(z, bv);
+                t.leaky_relu(z, 0.2)
+            };
+            let yv = t.value(y).clone();
+            let g = t.backward_with(y, cot.clone());
+            (yv, [xv, wv, bv].map(|v| g.get(v).unwrap().clone()))
+        };
+        let (y1, g1) = run(true);
+        let (y2, g2) = run(false);
+        assert!(max_abs_diff(&y1, &y2) < 1e-14);
+        for (a, b) in g1.iter().zip(g2.iter()) {
+            assert!(max_abs_diff(a, b) < 1e-13);
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "matmul: inner dimensions differ: [2, 3] · [4, 5]")]
+    fn matmul_shape_error_names_both_shapes() {
+        let mut t = Tape::<f32>::new();
+        let a = t.leaf(ndarray::ArrayD::zeros(vec![2, 3]));
+        let b = t.leaf(ndarray::ArrayD::zeros(vec![4, 5]));
+        t.matmul(a, b);
+    }
+}

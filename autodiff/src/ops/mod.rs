@@ -1,0 +1,116 @@
+//! Ops: one family a file, each with its forward, its backward, the formula
+//! and its derivative in the doc comment, and its tests beside it.
+//!
+//! Every op is a method on [`Tape`](crate::Tape) that computes its value and
+//! records a backward closure. Shape errors panic at once with the op's name
+//! and both shapes (`#[track_caller]` points at the caller's line): they are
+//! programming errors; user input is validated before it reaches an op.
+
+pub mod activation;
+pub mod batchnorm;
+pub mod binary;
+pub mod conv;
+pub mod cumsum;
+pub mod loss;
+pub mod matmul;
+pub mod reduce;
+pub mod shape;
+pub mod unary;
+
+use crate::float::Float;
+use ndarray::{ArrayD, Axis, IxDyn, Zip};
+
+/// Arrays at least this large are processed in parallel (rayon); below it
+/// the task overhead costs more than it saves.
+pub(crate) const PAR_MIN: usize = 1 << 15;
+
+/// numpy broadcasting: align shapes on the right, a 1 stretches.
+#[track_caller]
+pub(crate) fn broadcast_shape(op: &str, a: &[usize], b: &[usize]) -> Vec<usize> {
+    let n = a.len().max(b.len());
+    let mut out = vec![0; n];
+    for i in 0..n {
+        let da = if i + a.len() >= n { a[i + a.len() - n] } else { 1 };
+        let db = if i + b.len() >= n { b[i + b.len() - n] } else { 1 };
+        out[i] = match (da, db) {
+            (x, y) if x == y => x,
+            (1, y) => y,
+            (x, 1) => x,
+            _ => panic!("{op}: cannot broadcast shapes {a:?} and {b:?}"),
+        };
+    }
+    out
+}
+
+/// The adjoint of broadcasting `shape` up to `g.shape()`: sums `g` over the
+/// axes broadcasting added or stretched, so the gradient has the input's shape.
+pub(crate) fn sum_to_shape<F: Float>(g: &ArrayD<F>, shape: &[usize]) -> ArrayD<F> {
+    if g.shape() == shape {
+        return g.clone();
+    }
+    let lead = g.ndim() - shape.len();
+    let mut out = g.clone();
+    for _ in 0..lead {
+        out = out.sum_axis(Axis(0));
+    }
+    for (ax, &d) in shape.iter().enumerate() {
+        if d == 1 && out.shape()[ax] != 1 {
+            out = out.sum_axis(Axis(ax)).insert_axis(Axis(ax));
+        }
+    }
+    out
+}
+
+/// `f` applied elementwise, in parallel for large arrays.
+pub(crate) fn map<F: Float>(x: &ArrayD<F>, f: impl Fn(F) -> F + Sync + Send) -> ArrayD<F> {
+    if x.len() >= PAR_MIN {
+        Zip::from(x).par_map_collect(|&v| f(v))
+    } else {
+        x.mapv(f)
+    }
+}
+
+/// `f(a, b)` elementwise over two arrays of one shape, in parallel when large.
+pub(crate) fn zip_map<F: Float>(
+    a: &ArrayD<F>,
+    b: &ArrayD<F>,
+    f: impl Fn(F, F) -> F + Sync + Send,
+) -> ArrayD<F> {
+    if a.len() >= PAR_MIN {
+        Zip::from(a).and(b).par_map_collect(|&x, &y| f(x, y))
+    } else {
+        Zip::from(a).and(b).map_collect(|&x, &y| f(x, y))
+    }
+}
+
+/// `f(a, b)` elementwise with numpy broadcasting to `shape`.
+pub(crate) fn broadcast_zip<F: Float>(
+    op: &str,
+    a: &ArrayD<F>,
+    b: &ArrayD<F>,
+    f: impl Fn(F, F) -> F + Sync + Send,
+) -> ArrayD<F> {
+    let shape = broadcast_shape(op, a.shape(), b.shape());
+    if a.shape() == b.shape() {
+        return zip_map(a, b, f);
+    }
+    let av = a.broadcast(IxDyn(&shape)).expect("checked broadcast");
+    let bv = b.broadcast(IxDyn(&shape)).expect("checked broadcast");
+    let n: usize = shape.iter().product();
+    if n >= PAR_MIN {
+        Zip::from(&av).and(&bv).par_map_collect(|&x, &y| f(x, y))
+    } else {
+        Zip::from(&av).and(&bv).map_collect(|&x, &y| f(x, y))
+    }
+}
+
+/// Normalises a possibly negative axis.
+#[track_caller]
+pub(crate) fn axis_index(op: &str, axis: isize, ndim: usize) -> usize {
+    let a = if axis < 0 { axis + ndim as isize } else { axis };
+    assert!(
+        a >= 0 && (a as usize) < ndim,
+        "{op}: axis {axis} out of range for {ndim}-D input"
+    );
+    a as usize
+}

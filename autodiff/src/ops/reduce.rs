@@ -1,0 +1,107 @@
+//! Reductions: sum and mean, over everything or over given axes.
+//!
+//! `y = Σᵢ xᵢ` has ∂y/∂xᵢ = 1, so backward broadcasts ∂L/∂y back to the
+//! input's shape (the adjoint of summing is broadcasting); the mean scales
+//! by 1/n.
+
+use super::axis_index;
+use crate::{Float, Tape, Var};
+use ndarray::{ArrayD, Axis, IxDyn};
+
+/// Broadcasts a reduced gradient back over the summed axes.
+fn unreduce<F: Float>(g: &ArrayD<F>, in_shape: &[usize], axes: &[usize], keepdim: bool, scale: F) -> ArrayD<F> {
+    let mut g = g.clone();
+    if !keepdim {
+        for &ax in axes {
+            // Axes are sorted ascending, so earlier insertions shift nothing.
+            g = g.insert_axis(Axis(ax));
+        }
+    }
+    g.broadcast(IxDyn(in_shape)).expect("reduced shape broadcasts back").mapv(|v| v * scale)
+}
+
+impl<F: Float> Tape<F> {
+    /// `y = Σ x` over every element (a 0-D result).
+    pub fn sum(&mut self, x: Var) -> Var {
+        let s = ArrayD::from_elem(vec![], self.value(x).sum());
+        self.push("sum", s, &[x], |c| {
+            vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]]))]
+        })
+    }
+
+    /// `y = (1/n) Σ x` over every element.
+    pub fn mean(&mut self, x: Var) -> Var {
+        let n = F::c(self.value(x).len() as f64);
+        let s = ArrayD::from_elem(vec![], self.value(x).sum() / n);
+        self.push("mean", s, &[x], move |c| {
+            vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]] / n))]
+        })
+    }
+
+    /// `y = Σ x` over `axes` (negative axes count from the end); `keepdim`
+    /// keeps the summed axes with length 1.
+    #[track_caller]
+    pub fn sum_axes(&mut self, x: Var, axes: &[isize], keepdim: bool) -> Var {
+        self.reduce_axes("sum_axes", x, axes, keepdim, false)
+    }
+
+    /// `y = mean of x` over `axes`.
+    #[track_caller]
+    pub fn mean_axes(&mut self, x: Var, axes: &[isize], keepdim: bool) -> Var {
+        self.reduce_axes("mean_axes", x, axes, keepdim, true)
+    }
+
+    #[track_caller]
+    fn reduce_axes(&mut self, op: &'static str, x: Var, axes: &[isize], keepdim: bool, mean: bool) -> Var {
+        let xv = self.value(x);
+        let mut ax: Vec<usize> = axes.iter().map(|&a| axis_index(op, a, xv.ndim())).collect();
+        ax.sort_unstable();
+        ax.dedup();
+        let count: usize = ax.iter().map(|&a| xv.shape()[a]).product();
+        let scale = if mean { F::one() / F::c(count as f64) } else { F::one() };
+        let mut y = xv.clone();
+        for &a in ax.iter().rev() {
+            y = y.sum_axis(Axis(a));
+            if keepdim {
+                y = y.insert_axis(Axis(a));
+            }
+        }
+        if mean {
+            y.mapv_inplace(|v| v * scale);
+        }
+        self.push(op, y, &[x], move |c| {
+            vec![Some(unreduce(c.grad, c.inputs[0].shape(), &ax, keepdim, scale))]
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::check::{gradcheck, uniform, GradcheckOptions};
+
+    #[test]
+    fn gradcheck_reductions() {
+        let x = uniform(&[2, 3, 4], -1.0, 1.0, 1);
+        let o = GradcheckOptions::default();
+        assert!(gradcheck(|t, v| t.sum(v[0]), &[x.clone()], &o).passed());
+        assert!(gradcheck(|t, v| t.mean(v[0]), &[x.clone()], &o).passed());
+        for keep in [false, true] {
+            for axes in [&[0isize][..], &[1], &[-1], &[0, 2], &[2, 0, 1]] {
+                let r = gradcheck(|t, v| t.sum_axes(v[0], axes, keep), &[x.clone()], &o);
+                assert!(r.passed(), "sum_axes {axes:?} keep={keep}: {r}");
+                let r = gradcheck(|t, v| t.mean_axes(v[0], axes, keep), &[x.clone()], &o);
+                assert!(r.passed(), "mean_axes {axes:?} keep={keep}: {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn mean_axes_values() {
+        let mut t = crate::Tape::<f64>::new();
+        let x = t.leaf(ndarray::arr2(&[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]).into_dyn());
+        let m = t.mean_axes(x, &[1], false);
+        assert_eq!(t.value(m).as_slice().unwrap(), &[2.0, 5.0]);
+        let k = t.sum_axes(x, &[0], true);
+        assert_eq!(t.value(k).shape(), &[1, 3]);
+    }
+}

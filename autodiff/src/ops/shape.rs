@@ -1,0 +1,191 @@
+//! Shape ops: reshape, permute/transpose, broadcast_to, concat, slice,
+//! index_select. All are linear maps that move elements around; each
+//! backward is the adjoint map (inverse reshape, inverse permutation, sum
+//! over broadcast axes, split, zero-padded embed, scatter-add).
+
+use super::{axis_index, broadcast_shape, sum_to_shape};
+use crate::{Float, Tape, Var};
+use ndarray::{ArrayD, Axis, IxDyn, Slice};
+
+impl<F: Float> Tape<F> {
+    /// Same elements in row-major order, new shape; ∂x = reshape(∂y, x.shape).
+    #[track_caller]
+    pub fn reshape(&mut self, x: Var, shape: &[usize]) -> Var {
+        let xv = self.value(x);
+        assert!(
+            xv.len() == shape.iter().product::<usize>(),
+            "reshape: cannot reshape {:?} ({} elements) into {shape:?}",
+            xv.shape(),
+            xv.len()
+        );
+        let y = xv
+            .as_standard_layout()
+            .into_owned()
+            .into_shape_with_order(IxDyn(shape))
+            .expect("element counts agree");
+        self.push("reshape", y, &[x], |c| {
+            let g = c.grad.as_standard_layout().into_owned();
+            vec![Some(g.into_shape_with_order(IxDyn(c.inputs[0].shape())).expect("same count"))]
+        })
+    }
+
+    /// Reorders axes: `y.shape[i] = x.shape[perm[i]]`; ∂x = permute(∂y, perm⁻¹).
+    #[track_caller]
+    pub fn permute(&mut self, x: Var, perm: &[usize]) -> Var {
+        let xv = self.value(x);
+        let mut seen = perm.to_vec();
+        seen.sort_unstable();
+        assert!(
+            seen == (0..xv.ndim()).collect::<Vec<_>>(),
+            "permute: {perm:?} is not a permutation of the axes of {:?}",
+            xv.shape()
+        );
+        let y = xv.view().permuted_axes(IxDyn(perm)).as_standard_layout().into_owned();
+        let mut inverse = vec![0; perm.len()];
+        for (i, &p) in perm.iter().enumerate() {
+            inverse[p] = i;
+        }
+        self.push("permute", y, &[x], move |c| {
+            vec![Some(c.grad.view().permuted_axes(IxDyn(&inverse)).as_standard_layout().into_owned())]
+        })
+    }
+
+    /// Swaps two axes.
+    #[track_caller]
+    pub fn transpose(&mut self, x: Var, a: usize, b: usize) -> Var {
+        let mut perm: Vec<usize> = (0..self.value(x).ndim()).collect();
+        perm.swap(a, b);
+        self.permute(x, &perm)
+    }
+
+    /// numpy `broadcast_to`; ∂x = ∂y summed over the broadcast axes.
+    #[track_caller]
+    pub fn broadcast_to(&mut self, x: Var, shape: &[usize]) -> Var {
+        let xs = self.value(x).shape().to_vec();
+        let out = broadcast_shape("broadcast_to", &xs, shape);
+        assert!(out == shape, "broadcast_to: cannot broadcast {xs:?} to {shape:?}");
+        let y = self.value(x).broadcast(IxDyn(shape)).expect("checked").to_owned();
+        self.push("broadcast_to", y, &[x], |c| {
+            vec![Some(sum_to_shape(c.grad, c.inputs[0].shape()))]
+        })
+    }
+
+    /// Joins arrays along `axis`; ∂xₖ is the matching block of ∂y.
+    #[track_caller]
+    pub fn concat(&mut self, xs: &[Var], axis: usize) -> Var {
+        assert!(!xs.is_empty(), "concat: no inputs");
+        let views: Vec<_> = xs.iter().map(|&v| self.value(v).view()).collect();
+        let first = views[0].shape().to_vec();
+        assert!(axis < first.len(), "concat: axis {axis} out of range for shape {first:?}");
+        for v in &views {
+            let ok = v.ndim() == first.len()
+                && v.shape().iter().zip(&first).enumerate().all(|(i, (a, b))| i == axis || a == b);
+            assert!(ok, "concat: shapes {first:?} and {:?} differ off axis {axis}", v.shape());
+        }
+        let y = ndarray::concatenate(Axis(axis), &views).expect("checked shapes");
+        let sizes: Vec<usize> = views.iter().map(|v| v.shape()[axis]).collect();
+        self.push("concat", y, xs, move |c| {
+            let mut start = 0;
+            sizes
+                .iter()
+                .enumerate()
+                .map(|(k, &n)| {
+                    let s = start;
+                    start += n;
+                    c.needs_grad[k].then(|| {
+                        c.grad.slice_axis(Axis(axis), Slice::from(s..s + n)).to_owned()
+                    })
+                })
+                .collect()
+        })
+    }
+
+    /// `y = x[start..end]` along `axis`; ∂x is ∂y embedded in zeros.
+    #[track_caller]
+    pub fn slice(&mut self, x: Var, axis: isize, start: usize, end: usize) -> Var {
+        let xv = self.value(x);
+        let ax = axis_index("slice", axis, xv.ndim());
+        assert!(
+            start <= end && end <= xv.shape()[ax],
+            "slice: range {start}..{end} out of bounds for axis {ax} of {:?}",
+            xv.shape()
+        );
+        let y = xv.slice_axis(Axis(ax), Slice::from(start..end)).to_owned();
+        self.push("slice", y, &[x], move |c| {
+            let mut g = ArrayD::zeros(c.inputs[0].shape());
+            g.slice_axis_mut(Axis(ax), Slice::from(start..end)).assign(c.grad);
+            vec![Some(g)]
+        })
+    }
+
+    /// Gathers `indices` along `axis` (rows, for axis 0); repeats allowed.
+    /// ∂x is a scatter-add of ∂y into those positions.
+    #[track_caller]
+    pub fn index_select(&mut self, x: Var, axis: usize, indices: &[usize]) -> Var {
+        let xv = self.value(x);
+        assert!(axis < xv.ndim(), "index_select: axis {axis} out of range for {:?}", xv.shape());
+        let n = xv.shape()[axis];
+        if let Some(&bad) = indices.iter().find(|&&i| i >= n) {
+            panic!("index_select: index {bad} out of range for axis {axis} of {:?}", xv.shape());
+        }
+        let y = xv.select(Axis(axis), indices);
+        let idx = indices.to_vec();
+        self.push("index_select", y, &[x], move |c| {
+            let mut g = ArrayD::zeros(c.inputs[0].shape());
+            for (k, &i) in idx.iter().enumerate() {
+                let mut dst = g.index_axis_mut(Axis(axis), i);
+                dst += &c.grad.index_axis(Axis(axis), k);
+            }
+            vec![Some(g)]
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::check::{gradcheck, uniform, GradcheckOptions};
+
+    #[test]
+    fn gradcheck_shape_ops() {
+        let x = uniform(&[2, 3, 4], -1.0, 1.0, 1);
+        let o = GradcheckOptions::default();
+        let cases: Vec<(&str, Box<dyn Fn(&mut crate::Tape<f64>, &[crate::Var]) -> crate::Var>)> = vec![
+            ("reshape", Box::new(|t, v| t.reshape(v[0], &[4, 6]))),
+            ("permute", Box::new(|t, v| t.permute(v[0], &[2, 0, 1]))),
+            ("transpose", Box::new(|t, v| t.transpose(v[0], 0, 2))),
+            ("broadcast_to", Box::new(|t, v| {
+                let s = t.slice(v[0], 1, 0, 1);
+                t.broadcast_to(s, &[3, 2, 5, 4])
+            })),
+            ("concat", Box::new(|t, v| {
+                let e = t.exp(v[0]);
+                t.concat(&[v[0], e, v[0]], 1)
+            })),
+            ("slice", Box::new(|t, v| t.slice(v[0], -1, 1, 3))),
+            ("index_select", Box::new(|t, v| t.index_select(v[0], 2, &[3, 0, 3, 1]))),
+        ];
+        for (name, f) in cases {
+            let r = gradcheck(|t, v| f(t, v), &[x.clone()], &o);
+            assert!(r.passed(), "{name}: {r}");
+        }
+    }
+
+    #[test]
+    fn index_select_repeats_accumulate() {
+        let mut t = crate::Tape::<f64>::new();
+        let x = t.leaf(ndarray::arr2(&[[1.0, 2.0], [3.0, 4.0]]).into_dyn());
+        let y = t.index_select(x, 0, &[1, 1, 0]);
+        let s = t.sum(y);
+        let g = t.backward(s);
+        assert_eq!(g.get(x).unwrap().as_slice().unwrap(), &[1.0, 1.0, 2.0, 2.0]);
+    }
+
+    #[test]
+    #[should_panic(expected = "concat: shapes [2, 3] and [3, 3] differ off axis 1")]
+    fn concat_shape_error() {
+        let mut t = crate::Tape::<f32>::new();
+        let a = t.leaf(ndarray::ArrayD::zeros(vec![2, 3]));
+        let b = t.leaf(ndarray::ArrayD::zeros(vec![3, 3]));
+        t.concat(&[a, b], 1);
+    }
+}

@@ -1,0 +1,408 @@
+//! The tape: a `Vec<Node>` arena in creation order.
+//!
+//! Every op appends one node holding its value, the ids of its inputs and a
+//! backward closure. A node can only take inputs that already exist, so the
+//! creation order *is* a topological order: backward walks the arena from the
+//! root down to 0 — no graph search, no recursion, no hash maps.
+//!
+//! Memory stays bounded: when backward has processed node `i`, nothing later
+//! needs node `i`'s value or gradient (all its consumers have larger ids and
+//! were processed first), so both are freed at once. Only leaf gradients
+//! survive, in the returned [`Gradients`].
+
+use crate::float::Float;
+use crate::nn::params::{ParamId, ParamStore};
+use ndarray::ArrayD;
+
+/// A handle to a node on the tape (its index in creation order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Var(pub(crate) usize);
+
+impl Var {
+    /// The node's index on the tape.
+    pub fn id(self) -> usize {
+        self.0
+    }
+}
+
+/// What an op's backward closure sees.
+pub struct BackwardCtx<'a, F> {
+    /// ∂L/∂output, the cotangent arriving from later nodes.
+    pub grad: &'a ArrayD<F>,
+    /// The op's output value.
+    pub output: &'a ArrayD<F>,
+    /// The op's input values, in the order they were given.
+    pub inputs: &'a [&'a ArrayD<F>],
+    /// Which inputs want a gradient (skip the work for the others).
+    pub needs_grad: &'a [bool],
+}
+
+/// The gradient an op returns for each input (`None`: no gradient).
+pub type InputGrads<F> = Vec<Option<ArrayD<F>>>;
+
+/// An op's backward: maps ∂L/∂output to ∂L/∂input for each input.
+pub type BackwardFn<F> = Box<dyn Fn(&BackwardCtx<'_, F>) -> InputGrads<F>>;
+
+struct Node<F> {
+    op: &'static str,
+    value: Option<ArrayD<F>>,
+    inputs: Vec<usize>,
+    backward: Option<BackwardFn<F>>,
+    requires_grad: bool,
+    param: Option<ParamId>,
+}
+
+/// A reverse-mode tape over `ndarray` arrays of `F` (f32 or f64).
+pub struct Tape<F: Float> {
+    nodes: Vec<Node<F>>,
+    grad_enabled: bool,
+    /// Parameter → the leaf it entered the tape as (each enters once a step).
+    param_vars: Vec<Option<Var>>,
+}
+
+impl<F: Float> Default for Tape<F> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<F: Float> Tape<F> {
+    /// An empty tape that records gradients.
+    pub fn new() -> Self {
+        Tape {
+            nodes: Vec::new(),
+            grad_enabled: true,
+            param_vars: Vec::new(),
+        }
+    }
+
+    /// Forgets every node but keeps the arena's capacity, so a training loop
+    /// reuses it from step to step. Parameters and optimizer state live
+    /// outside the tape and are untouched.
+    pub fn clear(&mut self) {
+        self.nodes.clear();
+        self.param_vars.clear();
+    }
+
+    /// Number of nodes recorded.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// True when nothing is recorded.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Whether ops currently record backward closures.
+    pub fn grad_enabled(&self) -> bool {
+        self.grad_enabled
+    }
+
+    /// Runs `f` with recording off (evaluation): ops compute values only,
+    /// keep no closures and no saved tensors, and nothing requires a grad.
+    pub fn no_grad<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
+        let before = self.grad_enabled;
+        self.grad_enabled = false;
+        let r = f(self);
+        self.grad_enabled = before;
+        r
+    }
+
+    /// A leaf that wants a gradient (an input to differentiate against).
+    pub fn leaf(&mut self, value: ArrayD<F>) -> Var {
+        let requires_grad = self.grad_enabled;
+        self.push_node("leaf", value, Vec::new(), None, requires_grad, None)
+    }
+
+    /// A leaf that never gets a gradient (data, targets, masks).
+    pub fn constant(&mut self, value: ArrayD<F>) -> Var {
+        self.push_node("constant", value, Vec::new(), None, false, None)
+    }
+
+    /// Enters parameter `id` of `store` as a leaf. A parameter used twice in
+    /// a step enters once, so its gradient contributions add up in one place.
+    pub fn param(&mut self, store: &ParamStore<F>, id: ParamId) -> Var {
+        if let Some(Some(v)) = self.param_vars.get(id.0) {
+            return *v;
+        }
+        let requires_grad = self.grad_enabled && store.is_trainable(id);
+        let v = self.push_node(
+            "param",
+            store.value(id).clone(),
+            Vec::new(),
+            None,
+            requires_grad,
+            Some(id),
+        );
+        if self.param_vars.len() <= id.0 {
+            self.param_vars.resize(id.0 + 1, None);
+        }
+        self.param_vars[id.0] = Some(v);
+        v
+    }
+
+    /// The value of a node.
+    ///
+    /// # Panics
+    /// If backward has already freed it (interior values are freed as
+    /// backward passes them; read what you need before calling backward).
+    #[track_caller]
+    pub fn value(&self, v: Var) -> &ArrayD<F> {
+        let node = &self.nodes[v.0];
+        node.value.as_ref().unwrap_or_else(|| {
+            panic!(
+                "value of node {} ({}) was freed by backward; read it before backward",
+                v.0, node.op
+            )
+        })
+    }
+
+    /// The shape of a node's value.
+    #[track_caller]
+    pub fn shape(&self, v: Var) -> &[usize] {
+        self.value(v).shape()
+    }
+
+    /// The op name of a node (for reports and debugging).
+    pub fn op_name(&self, v: Var) -> &'static str {
+        self.nodes[v.0].op
+    }
+
+    /// True when gradients flow into this node.
+    pub fn requires_grad(&self, v: Var) -> bool {
+        self.nodes[v.0].requires_grad
+    }
+
+    /// Records an op. `backward` is kept only if recording is on and some
+    /// input requires a gradient; otherwise it is dropped at once, so
+    /// evaluation holds no closures and no saved tensors.
+    pub fn push(
+        &mut self,
+        op: &'static str,
+        value: ArrayD<F>,
+        inputs: &[Var],
+        backward: impl Fn(&BackwardCtx<'_, F>) -> InputGrads<F> + 'static,
+    ) -> Var {
+        let requires_grad = self.grad_enabled && inputs.iter().any(|v| self.requires_grad(*v));
+        let backward: Option<BackwardFn<F>> = if requires_grad {
+            Some(Box::new(backward))
+        } else {
+            None
+        };
+        let ids = inputs.iter().map(|v| v.0).collect();
+        self.push_node(op, value, ids, backward, requires_grad, None)
+    }
+
+    fn push_node(
+        &mut self,
+        op: &'static str,
+        value: ArrayD<F>,
+        inputs: Vec<usize>,
+        backward: Option<BackwardFn<F>>,
+        requires_grad: bool,
+        param: Option<ParamId>,
+    ) -> Var {
+        self.nodes.push(Node {
+            op,
+            value: Some(value),
+            inputs,
+            backward,
+            requires_grad,
+            param,
+        });
+        Var(self.nodes.len() - 1)
+    }
+
+    /// Backward from a scalar (one-element) node, with ∂L/∂L = 1.
+    #[track_caller]
+    pub fn backward(&mut self, loss: Var) -> Gradients<F> {
+        let shape = self.shape(loss).to_vec();
+        assert!(
+            shape.iter().product::<usize>() == 1,
+            "backward: the root must be a scalar, got shape {shape:?}; use backward_with for a cotangent"
+        );
+        self.backward_with(loss, ArrayD::from_elem(shape, F::one()))
+    }
+
+    /// Backward from any node with a given cotangent ∂L/∂out (a
+    /// vector–Jacobian product). Frees interior values as it goes.
+    #[track_caller]
+    pub fn backward_with(&mut self, root: Var, cotangent: ArrayD<F>) -> Gradients<F> {
+        assert_eq!(
+            cotangent.shape(),
+            self.shape(root),
+            "backward_with: cotangent shape {:?} differs from the root's shape {:?}",
+            cotangent.shape(),
+            self.shape(root)
+        );
+        let mut grads: Vec<Option<ArrayD<F>>> = (0..=root.0).map(|_| None).collect();
+        grads[root.0] = Some(cotangent);
+        let mut leaves = Vec::new();
+        for i in (0..=root.0).rev() {
+            let Some(grad) = grads[i].take() else { continue };
+            if !self.nodes[i].requires_grad {
+                continue;
+            }
+            let Some(backward) = self.nodes[i].backward.take() else {
+                // A leaf: its gradient is a result.
+                leaves.push((i, self.nodes[i].param, grad));
+                continue;
+            };
+            let input_ids = self.nodes[i].inputs.clone();
+            let input_grads = {
+                let node = &self.nodes[i];
+                let inputs: Vec<&ArrayD<F>> = input_ids
+                    .iter()
+                    .map(|&j| self.nodes[j].value.as_ref().expect("input value alive"))
+                    .collect();
+                let needs: Vec<bool> = input_ids
+                    .iter()
+                    .map(|&j| self.nodes[j].requires_grad)
+                    .collect();
+                let ctx = BackwardCtx {
+                    grad: &grad,
+                    output: node.value.as_ref().expect("output value alive"),
+                    inputs: &inputs,
+                    needs_grad: &needs,
+                };
+                backward(&ctx)
+            };
+            assert_eq!(
+                input_grads.len(),
+                input_ids.len(),
+                "{}: backward returned {} gradients for {} inputs",
+                self.nodes[i].op,
+                input_grads.len(),
+                input_ids.len()
+            );
+            for (&j, g) in input_ids.iter().zip(input_grads) {
+                let Some(g) = g else { continue };
+                if !self.nodes[j].requires_grad {
+                    continue;
+                }
+                debug_assert_eq!(
+                    g.shape(),
+                    self.nodes[j].value.as_ref().map(|v| v.shape()).unwrap_or(&[]),
+                    "{}: gradient shape for input {j} is wrong",
+                    self.nodes[i].op
+                );
+                match &mut grads[j] {
+                    Some(acc) => *acc += &g,
+                    slot @ None => *slot = Some(g),
+                }
+            }
+            // Nothing later needs this node: free its value (not the root's).
+            if i != root.0 {
+                self.nodes[i].value = None;
+            }
+        }
+        Gradients::new(leaves)
+    }
+}
+
+/// Leaf gradients produced by one backward pass.
+pub struct Gradients<F> {
+    by_node: Vec<(usize, Option<ParamId>, ArrayD<F>)>,
+}
+
+impl<F: Float> Gradients<F> {
+    fn new(mut leaves: Vec<(usize, Option<ParamId>, ArrayD<F>)>) -> Self {
+        leaves.sort_by_key(|(i, _, _)| *i);
+        Gradients { by_node: leaves }
+    }
+
+    /// ∂L/∂leaf, or `None` if no gradient reached it.
+    pub fn get(&self, v: Var) -> Option<&ArrayD<F>> {
+        self.by_node
+            .binary_search_by_key(&v.0, |(i, _, _)| *i)
+            .ok()
+            .map(|k| &self.by_node[k].2)
+    }
+
+    /// ∂L/∂parameter, or `None` if the parameter was not used.
+    pub fn param(&self, id: ParamId) -> Option<&ArrayD<F>> {
+        self.by_node
+            .iter()
+            .find(|(_, p, _)| *p == Some(id))
+            .map(|(_, _, g)| g)
+    }
+
+    /// Every parameter gradient, in tape order.
+    pub fn params(&self) -> impl Iterator<Item = (ParamId, &ArrayD<F>)> {
+        self.by_node
+            .iter()
+            .filter_map(|(_, p, g)| p.map(|p| (p, g)))
+    }
+
+    /// True when every gradient value is finite.
+    pub fn all_finite(&self) -> bool {
+        self.by_node
+            .iter()
+            .all(|(_, _, g)| g.iter().all(|x| x.is_finite()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::arr1;
+
+    #[test]
+    fn reused_node_accumulates_gradients() {
+        // b = a + a; c = b * b  ⇒ dc/da = 2b·2 = 8a (micrograd#64's case).
+        let mut t = Tape::<f64>::new();
+        let a = t.leaf(arr1(&[3.0]).into_dyn());
+        let b = t.add(a, a);
+        let c = t.mul(b, b);
+        let g = t.backward(c);
+        assert_eq!(g.get(a).unwrap()[[0]], 24.0);
+    }
+
+    #[test]
+    fn backward_frees_interior_values_but_keeps_root() {
+        let mut t = Tape::<f64>::new();
+        let a = t.leaf(arr1(&[1.0, 2.0]).into_dyn());
+        let b = t.exp(a);
+        let c = t.sum(b);
+        let _ = t.backward(c);
+        assert!(t.nodes[b.0].value.is_none());
+        assert!((t.value(c)[[]] - (1f64.exp() + 2f64.exp())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn no_grad_records_no_closures() {
+        let mut t = Tape::<f32>::new();
+        let y = t.no_grad(|t| {
+            let a = t.leaf(arr1(&[1.0, 2.0]).into_dyn());
+            let b = t.exp(a);
+            t.sum(b)
+        });
+        assert!(!t.requires_grad(y));
+        assert!(t.nodes.iter().all(|n| n.backward.is_none()));
+    }
+
+    #[test]
+    fn clear_keeps_capacity() {
+        let mut t = Tape::<f32>::new();
+        for _ in 0..100 {
+            t.constant(arr1(&[1.0]).into_dyn());
+        }
+        let cap = t.nodes.capacity();
+        t.clear();
+        assert!(t.is_empty());
+        assert_eq!(t.nodes.capacity(), cap);
+    }
+
+    #[test]
+    fn constants_get_no_gradient() {
+        let mut t = Tape::<f64>::new();
+        let a = t.leaf(arr1(&[2.0]).into_dyn());
+        let k = t.constant(arr1(&[5.0]).into_dyn());
+        let y = t.mul(a, k);
+        let s = t.sum(y);
+        let g = t.backward(s);
+        assert_eq!(g.get(a).unwrap()[[0]], 5.0);
+        assert!(g.get(k).is_none());
+    }
+}
