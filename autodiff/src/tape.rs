@@ -27,8 +27,9 @@ impl Var {
 
 /// What an op's backward closure sees.
 pub struct BackwardCtx<'a, F> {
-    /// ∂L/∂output, the cotangent arriving from later nodes.
-    pub grad: &'a ArrayD<F>,
+    /// ∂L/∂output, the cotangent arriving from later nodes. Owned, so an
+    /// op may reuse its buffer for an input's gradient.
+    pub grad: ArrayD<F>,
     /// The op's output value.
     pub output: &'a ArrayD<F>,
     /// The op's input values, in the order they were given.
@@ -41,7 +42,7 @@ pub struct BackwardCtx<'a, F> {
 pub type InputGrads<F> = Vec<Option<ArrayD<F>>>;
 
 /// An op's backward: maps ∂L/∂output to ∂L/∂input for each input.
-pub type BackwardFn<F> = Box<dyn Fn(&BackwardCtx<'_, F>) -> InputGrads<F>>;
+pub type BackwardFn<F> = Box<dyn Fn(BackwardCtx<'_, F>) -> InputGrads<F>>;
 
 struct Node<F> {
     op: &'static str,
@@ -182,7 +183,7 @@ impl<F: Float> Tape<F> {
         op: &'static str,
         value: ArrayD<F>,
         inputs: &[Var],
-        backward: impl Fn(&BackwardCtx<'_, F>) -> InputGrads<F> + 'static,
+        backward: impl Fn(BackwardCtx<'_, F>) -> InputGrads<F> + 'static,
     ) -> Var {
         let requires_grad = self.grad_enabled && inputs.iter().any(|v| self.requires_grad(*v));
         let backward: Option<BackwardFn<F>> = if requires_grad {
@@ -261,12 +262,12 @@ impl<F: Float> Tape<F> {
                     .map(|&j| self.nodes[j].requires_grad)
                     .collect();
                 let ctx = BackwardCtx {
-                    grad: &grad,
+                    grad,
                     output: node.value.as_ref().expect("output value alive"),
                     inputs: &inputs,
                     needs_grad: &needs,
                 };
-                backward(&ctx)
+                backward(ctx)
             };
             assert_eq!(
                 input_grads.len(),
@@ -288,7 +289,7 @@ impl<F: Float> Tape<F> {
                     self.nodes[i].op
                 );
                 match &mut grads[j] {
-                    Some(acc) => *acc += &g,
+                    Some(acc) => accumulate(acc, &g),
                     slot @ None => *slot = Some(g),
                 }
             }
@@ -298,6 +299,15 @@ impl<F: Float> Tape<F> {
             }
         }
         Gradients::new(leaves)
+    }
+}
+
+/// `acc += g`, in parallel for large arrays.
+fn accumulate<F: Float>(acc: &mut ArrayD<F>, g: &ArrayD<F>) {
+    if acc.len() >= crate::ops::PAR_MIN {
+        ndarray::Zip::from(acc).and(g).par_for_each(|a, &b| *a += b);
+    } else {
+        *acc += g;
     }
 }
 

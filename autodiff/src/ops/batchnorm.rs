@@ -62,7 +62,7 @@ impl<F: Float> Tape<F> {
         let y = &xhat * &per_channel(&to1(self.value(gamma)), shape.len()) + &per_channel(&to1(self.value(beta)), shape.len());
         let stats = BatchStats { mean, var, count: m };
         let v = self.push("batch_norm_train", y, &[x, gamma, beta], move |c| {
-            let g = c.grad;
+            let g = &c.grad;
             let nd = g.ndim();
             let sum_g = channel_sum(g);
             let sum_gx = channel_sum(&(g * &xhat));
@@ -100,7 +100,7 @@ impl<F: Float> Tape<F> {
         let xhat = (self.value(x) - &per_channel(running_mean, nd)) * &per_channel(&inv, nd);
         let y = &xhat * &per_channel(&to1(self.value(gamma)), nd) + &per_channel(&to1(self.value(beta)), nd);
         Ok(self.push("batch_norm_eval", y, &[x, gamma, beta], move |c| {
-            let g = c.grad;
+            let g = &c.grad;
             let gamma = to1(c.inputs[1]);
             vec![
                 c.needs_grad[0].then(|| g * &per_channel(&(&gamma * &inv), nd)),

@@ -26,8 +26,8 @@ impl<F: Float> Tape<F> {
             let sa = c.inputs[0].shape();
             let sb = c.inputs[1].shape();
             vec![
-                c.needs_grad[0].then(|| sum_to_shape(c.grad, sa)),
-                c.needs_grad[1].then(|| sum_to_shape(c.grad, sb)),
+                c.needs_grad[0].then(|| sum_to_shape(&c.grad, sa)),
+                c.needs_grad[1].then(|| sum_to_shape(&c.grad, sb)),
             ]
         })
     }
@@ -40,8 +40,8 @@ impl<F: Float> Tape<F> {
             let sa = c.inputs[0].shape();
             let sb = c.inputs[1].shape();
             vec![
-                c.needs_grad[0].then(|| sum_to_shape(c.grad, sa)),
-                c.needs_grad[1].then(|| -sum_to_shape(c.grad, sb)),
+                c.needs_grad[0].then(|| sum_to_shape(&c.grad, sa)),
+                c.needs_grad[1].then(|| -sum_to_shape(&c.grad, sb)),
             ]
         })
     }
@@ -55,9 +55,9 @@ impl<F: Float> Tape<F> {
             let s = c.grad.shape();
             vec![
                 c.needs_grad[0]
-                    .then(|| sum_to_shape(&zip_map(c.grad, &expand(b, s), |g, y| g * y), a.shape())),
+                    .then(|| sum_to_shape(&zip_map(&c.grad, &expand(b, s), |g, y| g * y), a.shape())),
                 c.needs_grad[1]
-                    .then(|| sum_to_shape(&zip_map(c.grad, &expand(a, s), |g, x| g * x), b.shape())),
+                    .then(|| sum_to_shape(&zip_map(&c.grad, &expand(a, s), |g, x| g * x), b.shape())),
             ]
         })
     }
@@ -70,7 +70,7 @@ impl<F: Float> Tape<F> {
             let (a, b) = (c.inputs[0], c.inputs[1]);
             let s = c.grad.shape();
             let bx = expand(b, s);
-            let ga = zip_map(c.grad, &bx, |g, y| g / y);
+            let ga = zip_map(&c.grad, &bx, |g, y| g / y);
             let gb = c.needs_grad[1].then(|| {
                 let gz = zip_map(&ga, c.output, |q, z| -q * z);
                 sum_to_shape(&gz, b.shape())
@@ -100,9 +100,9 @@ impl<F: Float> Tape<F> {
             };
             let wa = zip_map(&ax, &bx, share);
             vec![
-                c.needs_grad[0].then(|| sum_to_shape(&zip_map(c.grad, &wa, |g, w| g * w), a.shape())),
+                c.needs_grad[0].then(|| sum_to_shape(&zip_map(&c.grad, &wa, |g, w| g * w), a.shape())),
                 c.needs_grad[1].then(|| {
-                    sum_to_shape(&zip_map(c.grad, &wa, |g, w| g * (F::one() - w)), b.shape())
+                    sum_to_shape(&zip_map(&c.grad, &wa, |g, w| g * (F::one() - w)), b.shape())
                 }),
             ]
         })
@@ -111,19 +111,19 @@ impl<F: Float> Tape<F> {
     /// `z = a + k` for a scalar k; ∂z/∂a = 1.
     pub fn add_scalar(&mut self, a: Var, k: F) -> Var {
         let z = map(self.value(a), |x| x + k);
-        self.push("add_scalar", z, &[a], |c| vec![Some(c.grad.clone())])
+        self.push("add_scalar", z, &[a], |c| vec![Some(c.grad)])
     }
 
     /// `z = k·a` for a scalar k; ∂z/∂a = k.
     pub fn mul_scalar(&mut self, a: Var, k: F) -> Var {
         let z = map(self.value(a), |x| x * k);
-        self.push("mul_scalar", z, &[a], move |c| vec![Some(map(c.grad, |g| g * k))])
+        self.push("mul_scalar", z, &[a], move |c| vec![Some(map(&c.grad, |g| g * k))])
     }
 
     /// `z = k − a` for a scalar k; ∂z/∂a = −1.
     pub fn rsub_scalar(&mut self, k: F, a: Var) -> Var {
         let z = map(self.value(a), |x| k - x);
-        self.push("rsub_scalar", z, &[a], |c| vec![Some(map(c.grad, |g| -g))])
+        self.push("rsub_scalar", z, &[a], |c| vec![Some(map(&c.grad, |g| -g))])
     }
 
     /// `z = a / k` for a scalar k; ∂z/∂a = 1/k.
@@ -145,7 +145,7 @@ impl<F: Float> Tape<F> {
                     half
                 }
             });
-            vec![Some(zip_map(c.grad, &w, |g, w| g * w))]
+            vec![Some(zip_map(&c.grad, &w, |g, w| g * w))]
         })
     }
 }

@@ -37,7 +37,7 @@ impl<F: Float> Tape<F> {
         let ax = axis_index("exclusive_cumsum", axis, self.value(x).ndim());
         let y = exclusive_cumsum(self.value(x), ax, false);
         self.push("exclusive_cumsum", y, &[x], move |c| {
-            vec![Some(exclusive_cumsum(c.grad, ax, true))]
+            vec![Some(exclusive_cumsum(&c.grad, ax, true))]
         })
     }
 }

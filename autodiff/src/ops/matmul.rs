@@ -5,9 +5,19 @@
 
 use super::PAR_MIN;
 use crate::{Float, Tape, Var};
-use ndarray::{Array2, ArrayD, ArrayView2, ArrayViewMut2, Axis, Ix2, Zip};
+use ndarray::{s, Array2, ArrayD, ArrayView2, ArrayViewMut2, Axis, Ix2, Zip};
+use rayon::prelude::*;
 
-/// `C ← α·A·B + β·C` for 2-D views of any strides (no copies).
+/// Products below this many multiply-adds run on one thread.
+const PAR_WORK: usize = 1 << 22;
+/// Long inner dimensions are cut into chunks of this length whose partial
+/// products are summed in a fixed order, so results do not depend on the
+/// number of threads.
+const K_CHUNK: usize = 16384;
+
+/// `C ← α·A·B + β·C` for 2-D views of any strides (no copies), parallel
+/// over rayon for large products: by rows (or columns) of C, or, when the
+/// inner dimension dominates (∂W = xᵀ∂z), by fixed chunks of k.
 #[track_caller]
 pub fn gemm<F: Float>(alpha: F, a: ArrayView2<F>, b: ArrayView2<F>, beta: F, c: &mut ArrayViewMut2<F>) {
     let (m, k) = a.dim();
@@ -19,36 +29,78 @@ pub fn gemm<F: Float>(alpha: F, a: ArrayView2<F>, b: ArrayView2<F>, beta: F, c: 
         b.shape(),
         c.shape()
     );
+    if m * n * k < PAR_WORK {
+        return gemm_serial(alpha, a, b, beta, c);
+    }
+    if k > 2 * K_CHUNK && k > 4 * m.max(n) {
+        let partials: Vec<Array2<F>> = (0..k.div_ceil(K_CHUNK))
+            .into_par_iter()
+            .map(|i| {
+                let ks = i * K_CHUNK..((i + 1) * K_CHUNK).min(k);
+                let mut p = Array2::zeros((m, n));
+                gemm_serial(F::one(), a.slice(s![.., ks.clone()]), b.slice(s![ks, ..]), F::zero(), &mut p.view_mut());
+                p
+            })
+            .collect();
+        let mut sum = partials[0].clone();
+        for p in &partials[1..] {
+            sum += p;
+        }
+        Zip::from(c).and(&sum).for_each(|c, &s| *c = if beta == F::zero() { alpha * s } else { beta * *c + alpha * s });
+        return;
+    }
+    let parts = rayon::current_num_threads().max(1) * 2;
+    if m >= n {
+        let rows = m.div_ceil(parts).max(8);
+        c.axis_chunks_iter_mut(Axis(0), rows)
+            .into_par_iter()
+            .zip(a.axis_chunks_iter(Axis(0), rows).into_par_iter())
+            .for_each(|(mut c, a)| gemm_serial(alpha, a, b, beta, &mut c));
+    } else {
+        let cols = n.div_ceil(parts).max(8);
+        c.axis_chunks_iter_mut(Axis(1), cols)
+            .into_par_iter()
+            .zip(b.axis_chunks_iter(Axis(1), cols).into_par_iter())
+            .for_each(|(mut c, b)| gemm_serial(alpha, a, b, beta, &mut c));
+    }
+}
+
+/// One matrixmultiply call on the current thread.
+fn gemm_serial<F: Float>(alpha: F, a: ArrayView2<F>, b: ArrayView2<F>, beta: F, c: &mut ArrayViewMut2<F>) {
+    let (m, k) = a.dim();
+    let n = b.ncols();
     let (rsa, csa) = (a.strides()[0], a.strides()[1]);
     let (rsb, csb) = (b.strides()[0], b.strides()[1]);
     let (rsc, csc) = (c.strides()[0], c.strides()[1]);
     // SAFETY: the views guarantee valid memory for their shapes and strides;
     // `c` is a unique mutable view so it cannot alias `a` or `b`.
+    unsafe { F::gemm(m, k, n, alpha, a.as_ptr(), rsa, csa, b.as_ptr(), rsb, csb, beta, c.as_mut_ptr(), rsc, csc) }
+}
+
+/// `A·B` into a new array (never zero-filled: gemm with β = 0 writes every
+/// element without reading C).
+pub fn matmul2<F: Float>(a: ArrayView2<F>, b: ArrayView2<F>) -> Array2<F> {
+    let mut c = Array2::<F>::uninit((a.nrows(), b.ncols()));
+    // SAFETY: MaybeUninit<F> has F's layout; with β = 0 matrixmultiply
+    // overwrites C without reading it, so every element is initialised.
     unsafe {
-        F::gemm(
-            m,
-            k,
-            n,
-            alpha,
-            a.as_ptr(),
-            rsa,
-            csa,
-            b.as_ptr(),
-            rsb,
-            csb,
-            beta,
-            c.as_mut_ptr(),
-            rsc,
-            csc,
-        )
+        let mut view = ArrayViewMut2::from_shape_ptr(c.raw_dim(), c.as_mut_ptr() as *mut F);
+        gemm(F::one(), a, b, F::zero(), &mut view);
+        c.assume_init()
     }
 }
 
-/// `A·B` into a new array.
-pub fn matmul2<F: Float>(a: ArrayView2<F>, b: ArrayView2<F>) -> Array2<F> {
-    let mut c = Array2::zeros((a.nrows(), b.ncols()));
-    gemm(F::one(), a, b, F::zero(), &mut c.view_mut());
-    c
+/// Σ over rows, in parallel over fixed blocks of rows summed in order
+/// (deterministic for any thread count).
+fn column_sums<F: Float>(x: ArrayView2<F>) -> ndarray::Array1<F> {
+    const ROWS: usize = 2048;
+    let partials: Vec<ndarray::Array1<F>> =
+        x.axis_chunks_iter(Axis(0), ROWS).into_par_iter().map(|blk| blk.sum_axis(Axis(0))).collect();
+    let mut total = ndarray::Array1::zeros(x.ncols());
+    for p in &partials {
+        total += p;
+    }
+    total
 }
 
 #[track_caller]
@@ -124,7 +176,7 @@ impl<F: Float> Tape<F> {
         );
         let c = matmul2(av, bv).into_dyn();
         self.push("matmul", c, &[a, b], |c| {
-            let (a, b, g) = (as2("matmul", c.inputs[0]), as2("matmul", c.inputs[1]), as2("matmul", c.grad));
+            let (a, b, g) = (as2("matmul", c.inputs[0]), as2("matmul", c.inputs[1]), as2("matmul", &c.grad));
             vec![
                 c.needs_grad[0].then(|| matmul2(g, b.t()).into_dyn()),
                 c.needs_grad[1].then(|| matmul2(a.t(), g).into_dyn()),
@@ -150,33 +202,38 @@ impl<F: Float> Tape<F> {
             bv.shape()
         );
         let bias = bv.view().into_dimensionality::<ndarray::Ix1>().expect("1-D");
-        let mut y = Array2::zeros((xv.nrows(), wv.ncols()));
-        y.rows_mut().into_iter().for_each(|mut r| r.assign(&bias));
-        gemm(F::one(), xv, wv, F::one(), &mut y.view_mut());
-        if act != Activation::Identity {
-            if y.len() >= PAR_MIN {
-                y.par_mapv_inplace(|z| act.apply(z));
-            } else {
-                y.mapv_inplace(|z| act.apply(z));
-            }
+        let bias = bias.as_slice().expect("contiguous bias");
+        let mut y = matmul2(xv, wv);
+        // Bias and activation in one pass over y.
+        let out = y.ncols();
+        let row = |r: &mut [F]| r.iter_mut().zip(bias).for_each(|(z, &b)| *z = act.apply(*z + b));
+        let ys = y.as_slice_mut().expect("fresh array is contiguous");
+        if ys.len() >= PAR_MIN {
+            ys.par_chunks_mut(out * 64).for_each(|blk| blk.chunks_mut(out).for_each(row));
+        } else {
+            ys.chunks_mut(out).for_each(row);
         }
         self.push("linear", y.into_dyn(), &[x, w, b], move |c| {
             let xv = as2("linear", c.inputs[0]);
             let wv = as2("linear", c.inputs[1]);
-            let dz = if act == Activation::Identity {
-                as2("linear", c.grad).to_owned()
-            } else {
-                let (g, y) = (as2("linear", c.grad), as2("linear", c.output));
-                let f = |&g: &F, &y: &F| g * act.derivative_from_output(y);
-                if g.len() >= PAR_MIN {
-                    Zip::from(g).and(y).par_map_collect(f)
+            // ∂z = ∂y ⊙ act′(y), in place in the owned cotangent.
+            let mut dz = c.grad.into_dimensionality::<Ix2>().expect("2-D");
+            if !dz.is_standard_layout() {
+                dz = dz.as_standard_layout().into_owned();
+            }
+            if act != Activation::Identity {
+                let ys = c.output.as_slice().expect("linear output is contiguous");
+                let dzs = dz.as_slice_mut().expect("contiguous");
+                let f = |(g, &y): (&mut F, &F)| *g *= act.derivative_from_output(y);
+                if dzs.len() >= PAR_MIN {
+                    dzs.par_chunks_mut(1 << 14).zip(ys.par_chunks(1 << 14)).for_each(|(g, y)| g.iter_mut().zip(y).for_each(f));
                 } else {
-                    Zip::from(g).and(y).map_collect(f)
+                    dzs.iter_mut().zip(ys).for_each(f);
                 }
-            };
+            }
             let dx = c.needs_grad[0].then(|| matmul2(dz.view(), wv.t()).into_dyn());
             let dw = c.needs_grad[1].then(|| matmul2(xv.t(), dz.view()).into_dyn());
-            let db = c.needs_grad[2].then(|| dz.sum_axis(Axis(0)).into_dyn());
+            let db = c.needs_grad[2].then(|| column_sums(dz.view()).into_dyn());
             vec![dx, dw, db]
         })
     }

@@ -70,7 +70,7 @@ impl<F: Float> Tape<F> {
             y.mapv_inplace(|v| v * scale);
         }
         self.push(op, y, &[x], move |c| {
-            vec![Some(unreduce(c.grad, c.inputs[0].shape(), &ax, keepdim, scale))]
+            vec![Some(unreduce(&c.grad, c.inputs[0].shape(), &ax, keepdim, scale))]
         })
     }
 }

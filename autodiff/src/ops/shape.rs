@@ -66,7 +66,7 @@ impl<F: Float> Tape<F> {
         assert!(out == shape, "broadcast_to: cannot broadcast {xs:?} to {shape:?}");
         let y = self.value(x).broadcast(IxDyn(shape)).expect("checked").to_owned();
         self.push("broadcast_to", y, &[x], |c| {
-            vec![Some(sum_to_shape(c.grad, c.inputs[0].shape()))]
+            vec![Some(sum_to_shape(&c.grad, c.inputs[0].shape()))]
         })
     }
 
@@ -113,7 +113,7 @@ impl<F: Float> Tape<F> {
         let y = xv.slice_axis(Axis(ax), Slice::from(start..end)).to_owned();
         self.push("slice", y, &[x], move |c| {
             let mut g = ArrayD::zeros(c.inputs[0].shape());
-            g.slice_axis_mut(Axis(ax), Slice::from(start..end)).assign(c.grad);
+            g.slice_axis_mut(Axis(ax), Slice::from(start..end)).assign(&c.grad);
             vec![Some(g)]
         })
     }

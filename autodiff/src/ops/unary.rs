@@ -19,7 +19,7 @@ impl<F: Float> Tape<F> {
     ) -> Var {
         let y = map(self.value(x), f);
         self.push(op, y, &[x], move |c| {
-            let mut g = c.grad.clone();
+            let mut g = c.grad;
             let body = |g: &mut F, &x: &F, &y: &F| *g *= df(x, y);
             if g.len() >= super::PAR_MIN {
                 Zip::from(&mut g).and(c.inputs[0]).and(c.output).par_for_each(body);

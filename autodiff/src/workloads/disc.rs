@@ -8,7 +8,7 @@ use super::{fixture_file, LR};
 use crate::io::read_npy_f32;
 use crate::nn::{BatchNorm2d, Init, ParamStore};
 use crate::optim::Adam;
-use crate::{Activation, Error, Tape};
+use crate::{Activation, Error, Float, Tape};
 use ndarray::ArrayD;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -16,18 +16,18 @@ use rand_chacha::ChaCha8Rng;
 const CHANNELS: [usize; 4] = [6, 64, 128, 256];
 
 /// The discriminator workload.
-pub struct DiscWorkload {
-    pub params: ParamStore<f32>,
+pub struct DiscWorkload<F: Float = f32> {
+    pub params: ParamStore<F>,
     bns: Vec<BatchNorm2d>,
-    adam: Adam<f32>,
-    tape: Tape<f32>,
-    x: ArrayD<f32>,
+    adam: Adam<F>,
+    tape: Tape<F>,
+    x: ArrayD<F>,
     /// ∂L/∂x from the last step (the gradient a generator would receive).
-    pub input_grad: Option<ArrayD<f32>>,
+    pub input_grad: Option<ArrayD<F>>,
 }
 
-impl DiscWorkload {
-    fn build(mut params: ParamStore<f32>, x: ArrayD<f32>) -> Self {
+impl<F: Float> DiscWorkload<F> {
+    fn build(mut params: ParamStore<F>, x: ArrayD<F>) -> Self {
         let mut bns = Vec::new();
         for (i, &c) in CHANNELS.iter().enumerate().skip(2) {
             let k = i - 1;
@@ -45,7 +45,7 @@ impl DiscWorkload {
 
     /// The peers' exact weights and input (`fixtures/disc/*.npy`).
     pub fn from_fixtures() -> Result<Self, Error> {
-        let load = |n: &str| -> Result<ArrayD<f32>, Error> { read_npy_f32(&fixture_file("disc", &format!("{n}.npy"))?) };
+        let load = |n: &str| -> Result<ArrayD<F>, Error> { Ok(read_npy_f32(&fixture_file("disc", &format!("{n}.npy"))?)?.mapv(|v| F::c(v as f64))) };
         let mut p = ParamStore::new();
         for i in 0..3 {
             p.add(format!("conv{i}_w"), load(&format!("conv{i}_w"))?);
@@ -80,12 +80,12 @@ impl DiscWorkload {
         }
         p.add("fc_w", Init::GlorotUniform.tensor(&[4096, 1], 4096, 1, &mut rng));
         p.add("fc_b", ArrayD::zeros(vec![1]));
-        let x = ArrayD::from_shape_simple_fn(vec![16, 6, 32, 32], || rng.gen_range(-1.0..1.0));
+        let x = ArrayD::from_shape_simple_fn(vec![16, 6, 32, 32], || F::c(rng.gen_range(-1.0..1.0)));
         Self::build(p, x)
     }
 
     /// One step; returns the loss before the update.
-    pub fn step(&mut self) -> Result<f32, Error> {
+    pub fn step(&mut self) -> Result<F, Error> {
         let t = &mut self.tape;
         t.clear();
         let x = t.leaf(self.x.clone());
@@ -98,7 +98,7 @@ impl DiscWorkload {
             if i > 0 {
                 h = self.bns[i - 1].forward(t, &mut self.params, h, true)?;
             }
-            h = t.leaky_relu(h, 0.2);
+            h = t.leaky_relu(h, F::c(0.2));
         }
         let n = t.shape(h)[0];
         let flat = t.reshape(h, &[n, 4096]);
@@ -132,13 +132,13 @@ mod tests {
 
     #[test]
     fn seeded_step_gives_finite_input_gradient() {
-        let mut w = DiscWorkload::from_seed(1);
+        let mut w = DiscWorkload::<f32>::from_seed(1);
         let l0 = w.step().unwrap();
         let g = w.input_grad.clone().unwrap();
         assert_eq!(g.shape(), &[16, 6, 32, 32]);
         assert!(g.iter().all(|v| v.is_finite()) && g.iter().any(|v| *v != 0.0));
         let l1 = w.step().unwrap();
         assert!(l1 < l0, "{l0} → {l1}");
-        approx::assert_relative_eq!(DiscWorkload::step_flops(), 1.762e9, max_relative = 1e-3);
+        approx::assert_relative_eq!(DiscWorkload::<f32>::step_flops(), 1.762e9, max_relative = 1e-3);
     }
 }
