@@ -12,7 +12,7 @@
 //! is pure.
 
 use crate::{Error, Float, Tape, Var};
-use ndarray::{Array1, ArrayD, Axis, IxDyn};
+use ndarray::{Array1, ArrayD, IxDyn};
 use rayon::prelude::*;
 
 /// The batch statistics a training-mode batch norm computed.
@@ -26,51 +26,78 @@ pub struct BatchStats<F> {
     pub count: usize,
 }
 
-/// A per-channel vector shaped `[1, C, 1, …]` to broadcast against x.
-fn per_channel<F: Float>(v: &Array1<F>, ndim: usize) -> ArrayD<F> {
-    let mut shape = vec![1; ndim];
-    shape[1] = v.len();
-    v.clone().into_shape_with_order(IxDyn(&shape)).expect("sized")
+/// Standard-layout NCHW data seen as planes: plane k = (n, c) has channel
+/// k mod C and holds the H·W (or 1) values of that sample and channel.
+struct Planes {
+    channels: usize,
+    size: usize,
 }
 
-/// Σ over every axis but 1.
-fn channel_sum<F: Float>(a: &ArrayD<F>) -> Array1<F> {
-    let sums: Vec<F> = a.axis_iter(Axis(1)).into_par_iter().map(|v| v.sum()).collect();
-    Array1::from(sums)
+impl Planes {
+    fn of(shape: &[usize]) -> Self {
+        Planes { channels: shape[1], size: shape[2..].iter().product() }
+    }
+    /// Per-channel Σ f(planeₓ, planeᵧ) over two arrays of one shape.
+    fn sum2<F: Float>(&self, a: &[F], b: &[F], f: impl Fn(F, F) -> F + Sync) -> Array1<F> {
+        let per_plane: Vec<F> = a.par_chunks(self.size).zip(b.par_chunks(self.size)).map(|(x, y)| x.iter().zip(y).map(|(&x, &y)| f(x, y)).sum()).collect();
+        let mut out = Array1::zeros(self.channels);
+        for (k, v) in per_plane.into_iter().enumerate() {
+            out[k % self.channels] += v;
+        }
+        out
+    }
+    /// out = f(channel, a, b) elementwise, plane by plane in parallel.
+    fn map2<F: Float>(&self, a: &[F], b: &[F], f: impl Fn(usize, F, F) -> F + Sync) -> Vec<F> {
+        let mut out = vec![F::zero(); a.len()];
+        out.par_chunks_mut(self.size).zip(a.par_chunks(self.size).zip(b.par_chunks(self.size))).enumerate().for_each(|(k, (o, (x, y)))| {
+            let c = k % self.channels;
+            o.iter_mut().zip(x.iter().zip(y)).for_each(|(o, (&x, &y))| *o = f(c, x, y));
+        });
+        out
+    }
+}
+
+fn slice_of<F>(a: &ArrayD<F>) -> &[F] {
+    a.as_slice().expect("batch_norm works on standard-layout arrays")
 }
 
 impl<F: Float> Tape<F> {
     /// Training-mode batch norm. Errors when a channel has a single value
     /// (m = 1: the variance is undefined), as PyTorch does.
     pub fn batch_norm_train(&mut self, x: Var, gamma: Var, beta: Var, eps: F) -> Result<(Var, BatchStats<F>), Error> {
-        let xv = self.value(x);
-        let shape = xv.shape().to_vec();
+        let shape = self.shape(x).to_vec();
         let ch = *shape.get(1).ok_or_else(|| Error::Shape(format!("batch_norm: input {shape:?} has no channel axis")))?;
         check_affine(&shape, self.shape(gamma), self.shape(beta))?;
-        let m = xv.len() / ch.max(1);
+        let m = self.value(x).len() / ch.max(1);
         if m < 2 {
             return Err(Error::Shape(format!(
                 "batch_norm: expected more than 1 value per channel in training, got input {shape:?}"
             )));
         }
+        let planes = Planes::of(&shape);
+        let xs = self.value(x).as_standard_layout().into_owned();
+        let xs = slice_of(&xs);
         let mf = F::c(m as f64);
-        let mean = channel_sum(xv).mapv(|s| s / mf);
-        let centered = xv - &per_channel(&mean, shape.len());
-        let var = channel_sum(&centered.mapv(|d| d * d)).mapv(|s| s / mf);
+        // Two passes: the mean, then the variance about it (never E[x²] − E[x]²).
+        let mean = planes.sum2(xs, xs, |x, _| x).mapv(|s| s / mf);
+        let centered = planes.map2(xs, xs, |c, x, _| x - mean[c]);
+        let var = planes.sum2(&centered, &centered, |d, _| d * d).mapv(|s| s / mf);
         let inv = var.mapv(|v| F::one() / (v + eps).sqrt());
-        let xhat = centered * &per_channel(&inv, shape.len());
-        let y = &xhat * &per_channel(&to1(self.value(gamma)), shape.len()) + &per_channel(&to1(self.value(beta)), shape.len());
+        let xhat = planes.map2(xs, xs, |c, x, _| (x - mean[c]) * inv[c]);
+        let (g, b) = (to1(self.value(gamma)), to1(self.value(beta)));
+        let y = planes.map2(&xhat, &xhat, |c, xh, _| g[c] * xh + b[c]);
+        let y = ArrayD::from_shape_vec(IxDyn(&shape), y).expect("sized");
         let stats = BatchStats { mean, var, count: m };
         let v = self.push("batch_norm_train", y, &[x, gamma, beta], move |c| {
-            let g = &c.grad;
-            let nd = g.ndim();
-            let sum_g = channel_sum(g);
-            let sum_gx = channel_sum(&(g * &xhat));
+            let gy = c.grad.as_standard_layout();
+            let gs = slice_of_cow(&gy);
+            let sum_g = planes.sum2(gs, gs, |g, _| g);
+            let sum_gx = planes.sum2(gs, &xhat, |g, xh| g * xh);
             let dx = c.needs_grad[0].then(|| {
                 let gamma = to1(c.inputs[1]);
-                let scale = per_channel(&(&gamma * &inv / mf), nd);
-                let inner = g.mapv(|v| v * mf) - &per_channel(&sum_g, nd) - &xhat * &per_channel(&sum_gx, nd);
-                inner * &scale
+                let k: Vec<F> = (0..planes.channels).map(|ch| gamma[ch] * inv[ch] / mf).collect();
+                let d = planes.map2(gs, &xhat, |ch, g, xh| k[ch] * (mf * g - sum_g[ch] - xh * sum_gx[ch]));
+                ArrayD::from_shape_vec(IxDyn(c.inputs[0].shape()), d).expect("sized")
             });
             vec![dx, c.needs_grad[1].then(|| sum_gx.into_dyn()), c.needs_grad[2].then(|| sum_g.into_dyn())]
         });
@@ -95,20 +122,32 @@ impl<F: Float> Tape<F> {
                 running_mean.len()
             )));
         }
-        let nd = shape.len();
+        let planes = Planes::of(&shape);
         let inv = running_var.mapv(|v| F::one() / (v + eps).sqrt());
-        let xhat = (self.value(x) - &per_channel(running_mean, nd)) * &per_channel(&inv, nd);
-        let y = &xhat * &per_channel(&to1(self.value(gamma)), nd) + &per_channel(&to1(self.value(beta)), nd);
+        let mean = running_mean.clone();
+        let xs = self.value(x).as_standard_layout().into_owned();
+        let xhat = planes.map2(slice_of(&xs), slice_of(&xs), |c, x, _| (x - mean[c]) * inv[c]);
+        let (g, b) = (to1(self.value(gamma)), to1(self.value(beta)));
+        let y = ArrayD::from_shape_vec(IxDyn(&shape), planes.map2(&xhat, &xhat, |c, xh, _| g[c] * xh + b[c])).expect("sized");
         Ok(self.push("batch_norm_eval", y, &[x, gamma, beta], move |c| {
-            let g = &c.grad;
+            let gy = c.grad.as_standard_layout();
+            let gs = slice_of_cow(&gy);
             let gamma = to1(c.inputs[1]);
+            let dx = c.needs_grad[0].then(|| {
+                let d = planes.map2(gs, gs, |ch, g, _| g * gamma[ch] * inv[ch]);
+                ArrayD::from_shape_vec(IxDyn(c.inputs[0].shape()), d).expect("sized")
+            });
             vec![
-                c.needs_grad[0].then(|| g * &per_channel(&(&gamma * &inv), nd)),
-                c.needs_grad[1].then(|| channel_sum(&(g * &xhat)).into_dyn()),
-                c.needs_grad[2].then(|| channel_sum(g).into_dyn()),
+                dx,
+                c.needs_grad[1].then(|| planes.sum2(gs, &xhat, |g, xh| g * xh).into_dyn()),
+                c.needs_grad[2].then(|| planes.sum2(gs, gs, |g, _| g).into_dyn()),
             ]
         }))
     }
+}
+
+fn slice_of_cow<'a, F>(a: &'a ndarray::CowArray<'_, F, IxDyn>) -> &'a [F] {
+    a.as_slice().expect("standard layout")
 }
 
 fn to1<F: Float>(a: &ArrayD<F>) -> Array1<F> {

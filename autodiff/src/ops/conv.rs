@@ -3,16 +3,20 @@
 //! Forward (cross-correlation, as PyTorch):
 //! `y[n,o,h,w] = b[o] + Σ_{c,i,j} W[o,c,i,j] · x[n,c, h·s−p+i, w·s−p+j]`,
 //! with output size `OH = ⌊(H + 2p − kh)/s⌋ + 1`.
-//! Written as `Y = Wm · cols`, `cols = im2col(x)` of shape
-//! `[C·kh·kw, N·OH·OW]`, `Wm = W` reshaped to `[O, C·kh·kw]`.
+//! Written as `Y = Wm · cols` with `cols = im2col(x)` of shape
+//! `[C·kh·kw, N·OH·OW]` and `Wm = W` reshaped to `[O, C·kh·kw]`. One gemm
+//! for the batch packs the weights once (per-sample gemms would pack them N
+//! times, which costs more than the small `[O, N, OH·OW] → [N, O, OH·OW]`
+//! transpose of the output).
 //!
 //! Backward: `∂Wm = ∂Y · colsᵀ`, `∂b = Σ_{n,h,w} ∂Y`,
-//! `∂x = col2im(Wmᵀ · ∂Y)`. col2im is the overlap scatter-add and the exact
-//! adjoint of im2col: ⟨im2col(x), c⟩ = ⟨x, col2im(c)⟩ (a proptest checks it).
+//! `∂x = col2im(Wmᵀ · ∂Y)`. col2im is the overlap scatter-add and the
+//! exact adjoint of im2col: ⟨im2col(x), c⟩ = ⟨x, col2im(c)⟩ (a proptest
+//! checks it).
 
 use super::matmul::matmul2;
 use crate::{Float, Tape, Var};
-use ndarray::{Array2, ArrayD, Axis, Ix2, IxDyn};
+use ndarray::{Array2, ArrayD, Axis, IxDyn};
 use rayon::prelude::*;
 
 /// The geometry of one conv2d: input `[N,C,H,W]`, kernel `kh×kw`, stride, padding.
@@ -37,75 +41,101 @@ impl ConvGeom {
     pub fn ow(&self) -> usize {
         (self.w + 2 * self.pad - self.kw) / self.stride + 1
     }
-    fn rows(&self) -> usize {
+    /// Rows of one sample's column matrix (C·kh·kw).
+    pub fn rows(&self) -> usize {
         self.c * self.kh * self.kw
     }
-    fn cols(&self) -> usize {
-        self.n * self.oh() * self.ow()
+    /// Output pixels of one sample (OH·OW).
+    pub fn pixels(&self) -> usize {
+        self.oh() * self.ow()
     }
-    /// Input index for output (oh, ow) and kernel tap (i, j), if inside the image.
+    /// Input row for output row `y` and kernel row `i`, if inside the image.
     #[inline]
-    fn source(&self, oh: usize, ow: usize, i: usize, j: usize) -> Option<(usize, usize)> {
-        let ih = (oh * self.stride + i) as isize - self.pad as isize;
-        let iw = (ow * self.stride + j) as isize - self.pad as isize;
-        (ih >= 0 && iw >= 0 && (ih as usize) < self.h && (iw as usize) < self.w).then(|| (ih as usize, iw as usize))
+    fn src_row(&self, y: usize, i: usize) -> Option<usize> {
+        let ih = (y * self.stride + i) as isize - self.pad as isize;
+        (ih >= 0 && (ih as usize) < self.h).then_some(ih as usize)
+    }
+    /// Output columns x whose input column x·s − p + j lies inside the image.
+    #[inline]
+    fn valid_cols(&self, j: usize) -> std::ops::Range<usize> {
+        let (s, p) = (self.stride as isize, self.pad as isize);
+        let lo = ((p - j as isize).max(0) + s - 1) / s;
+        let hi = ((self.w as isize + p - j as isize + s - 1) / s).clamp(0, self.ow() as isize);
+        lo as usize..(hi as usize).max(lo as usize)
+    }
+    #[inline]
+    fn src_col(&self, x: usize, j: usize) -> usize {
+        x * self.stride + j - self.pad
     }
 }
 
-/// Unfolds `x` (`[N,C,H,W]`, standard layout) into `[C·kh·kw, N·OH·OW]`.
+/// Row `r` = (c, i, j) of the column matrix for one sample: `img` `[C,H,W]`
+/// → `out` `[OH·OW]` (zeros where the kernel overhangs the padding).
+fn im2col_row<F: Float>(img: &[F], g: &ConvGeom, r: usize, out: &mut [F]) {
+    let (oh, ow, hw) = (g.oh(), g.ow(), g.h * g.w);
+    let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
+    let plane = &img[c * hw..][..hw];
+    let cols = g.valid_cols(j);
+    for y in 0..oh {
+        let dst = &mut out[y * ow..][..ow];
+        match g.src_row(y, i) {
+            Some(ih) => {
+                dst[..cols.start].fill(F::zero());
+                dst[cols.end..].fill(F::zero());
+                let src = &plane[ih * g.w..][..g.w];
+                for x in cols.clone() {
+                    dst[x] = src[g.src_col(x, j)];
+                }
+            }
+            None => dst.fill(F::zero()),
+        }
+    }
+}
+
+/// The adjoint of [`im2col_row`]: adds `row` `[OH·OW]` into `img` `[C,H,W]`.
+fn col2im_row<F: Float>(row: &[F], g: &ConvGeom, r: usize, img: &mut [F]) {
+    let (oh, ow, hw) = (g.oh(), g.ow(), g.h * g.w);
+    let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
+    let plane = &mut img[c * hw..][..hw];
+    let xs = g.valid_cols(j);
+    for y in 0..oh {
+        if let Some(ih) = g.src_row(y, i) {
+            let src = &row[y * ow..][..ow];
+            let dst = &mut plane[ih * g.w..][..g.w];
+            for x in xs.clone() {
+                dst[g.src_col(x, j)] += src[x];
+            }
+        }
+    }
+}
+
+/// Unfolds `x` (`[N,C,H,W]`) into `[C·kh·kw, N·OH·OW]` (rows in parallel).
 pub fn im2col<F: Float>(x: &ArrayD<F>, g: ConvGeom) -> Array2<F> {
     let xs = x.as_standard_layout();
     let xs = xs.as_slice().expect("standard layout");
-    let (oh, ow) = (g.oh(), g.ow());
-    let mut cols = vec![F::zero(); g.rows() * g.cols()];
-    cols.par_chunks_mut(g.cols()).enumerate().for_each(|(r, row)| {
-        let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
-        for n in 0..g.n {
-            let img = &xs[(n * g.c + c) * g.h * g.w..][..g.h * g.w];
-            let out = &mut row[n * oh * ow..][..oh * ow];
-            for y in 0..oh {
-                for x in 0..ow {
-                    if let Some((ih, iw)) = g.source(y, x, i, j) {
-                        out[y * ow + x] = img[ih * g.w + iw];
-                    }
-                }
-            }
+    let (px, chw) = (g.pixels(), g.c * g.h * g.w);
+    let mut cols = Array2::zeros((g.rows(), g.n * px));
+    cols.as_slice_mut().expect("fresh").par_chunks_mut(g.n * px).enumerate().for_each(|(r, row)| {
+        for (n, seg) in row.chunks_mut(px).enumerate() {
+            im2col_row(&xs[n * chw..][..chw], &g, r, seg);
         }
     });
-    Array2::from_shape_vec((g.rows(), g.cols()), cols).expect("sized")
+    cols
 }
 
-/// Folds `[C·kh·kw, N·OH·OW]` back into `[N,C,H,W]`, adding overlaps: the
-/// adjoint of [`im2col`].
+/// Folds `[C·kh·kw, N·OH·OW]` back into `[N,C,H,W]`, adding overlaps
+/// (samples in parallel): the adjoint of [`im2col`].
 pub fn col2im<F: Float>(cols: &Array2<F>, g: ConvGeom) -> ArrayD<F> {
     let cs = cols.as_standard_layout();
     let cs = cs.as_slice().expect("standard layout");
-    let (oh, ow) = (g.oh(), g.ow());
-    // Built as [C, N, H, W] so each channel is one contiguous parallel task.
-    let mut out = vec![F::zero(); g.c * g.n * g.h * g.w];
-    out.par_chunks_mut(g.n * g.h * g.w).enumerate().for_each(|(c, chan)| {
-        for i in 0..g.kh {
-            for j in 0..g.kw {
-                let row = &cs[((c * g.kh + i) * g.kw + j) * g.cols()..][..g.cols()];
-                for n in 0..g.n {
-                    let img = &mut chan[n * g.h * g.w..][..g.h * g.w];
-                    let src = &row[n * oh * ow..][..oh * ow];
-                    for y in 0..oh {
-                        for x in 0..ow {
-                            if let Some((ih, iw)) = g.source(y, x, i, j) {
-                                img[ih * g.w + iw] += src[y * ow + x];
-                            }
-                        }
-                    }
-                }
-            }
+    let px = g.pixels();
+    let mut x = ArrayD::zeros(IxDyn(&[g.n, g.c, g.h, g.w]));
+    x.as_slice_mut().expect("fresh").par_chunks_mut(g.c * g.h * g.w).enumerate().for_each(|(n, img)| {
+        for r in 0..g.rows() {
+            col2im_row(&cs[(r * g.n + n) * px..][..px], &g, r, img);
         }
     });
-    ArrayD::from_shape_vec(IxDyn(&[g.c, g.n, g.h, g.w]), out)
-        .expect("sized")
-        .permuted_axes(IxDyn(&[1, 0, 2, 3]))
-        .as_standard_layout()
-        .into_owned()
+    x
 }
 
 impl<F: Float> Tape<F> {
@@ -117,45 +147,43 @@ impl<F: Float> Tape<F> {
             xs.len() == 4 && ws.len() == 4 && xs[1] == ws[1] && bs == [ws[0]] && stride > 0,
             "conv2d: shapes x {xs:?} (NCHW), W {ws:?} (OIHW), b {bs:?} do not agree"
         );
-        let g = ConvGeom { n: xs[0], c: xs[1], h: xs[2], w: xs[3], kh: ws[2], kw: ws[3], stride, pad };
         assert!(
             xs[2] + 2 * pad >= ws[2] && xs[3] + 2 * pad >= ws[3],
             "conv2d: kernel {ws:?} larger than padded input {xs:?}"
         );
-        let o = ws[0];
-        let (oh, ow) = (g.oh(), g.ow());
+        let g = ConvGeom { n: xs[0], c: xs[1], h: xs[2], w: xs[3], kh: ws[2], kw: ws[3], stride, pad };
+        let (o, px) = (ws[0], g.pixels());
         let cols = im2col(self.value(x), g);
-        let wm = self.value(w).view().into_shape_with_order((o, g.rows())).expect("OIHW").to_owned();
-        let ym = matmul2(wm.view(), cols.view()); // [O, N·OH·OW]
-        let mut y = ym
-            .into_shape_with_order((o, g.n, oh, ow))
-            .expect("sized")
-            .permuted_axes([1, 0, 2, 3])
-            .as_standard_layout()
-            .into_owned()
-            .into_dyn();
-        let bias = self.value(b).clone();
-        for (oc, mut plane) in y.axis_iter_mut(Axis(1)).enumerate() {
-            let bo = bias[[oc]];
-            plane.mapv_inplace(|v| v + bo);
-        }
+        let wv = self.value(w).as_standard_layout();
+        let wm = wv.view().into_shape_with_order((o, g.rows())).expect("OIHW");
+        let ym = matmul2(wm, cols.view()); // [O, N·OH·OW]
+        let ys = ym.as_slice().expect("fresh");
+        let bias = self.value(b).as_standard_layout().into_owned();
+        let bias = bias.as_slice().expect("contiguous");
+        // [O, N, OH·OW] → [N, O, OH·OW], adding the bias on the way.
+        let mut y = ArrayD::zeros(IxDyn(&[g.n, o, g.oh(), g.ow()]));
+        y.as_slice_mut().expect("fresh").par_chunks_mut(o * px).enumerate().for_each(|(n, yn)| {
+            for (oc, dst) in yn.chunks_mut(px).enumerate() {
+                let src = &ys[(oc * g.n + n) * px..][..px];
+                dst.iter_mut().zip(src).for_each(|(d, &s)| *d = s + bias[oc]);
+            }
+        });
         self.push("conv2d", y, &[x, w, b], move |c| {
             // ∂Y as [O, N·OH·OW].
-            let gm = c
-                .grad
-                .view()
-                .permuted_axes(IxDyn(&[1, 0, 2, 3]))
-                .as_standard_layout()
-                .into_owned()
-                .into_shape_with_order((o, g.cols()))
-                .expect("sized");
-            let dw = c.needs_grad[1].then(|| {
-                matmul2(gm.view(), cols.t()).into_shape_with_order(IxDyn(&[o, g.c, g.kh, g.kw])).expect("sized")
+            let gy = c.grad.as_standard_layout();
+            let gs = gy.as_slice().expect("standard layout");
+            let mut gm = Array2::zeros((o, g.n * px));
+            gm.as_slice_mut().expect("fresh").par_chunks_mut(g.n * px).enumerate().for_each(|(oc, row)| {
+                for (n, seg) in row.chunks_mut(px).enumerate() {
+                    seg.copy_from_slice(&gs[(n * o + oc) * px..][..px]);
+                }
             });
+            let dw = c.needs_grad[1]
+                .then(|| matmul2(gm.view(), cols.t()).into_shape_with_order(IxDyn(&[o, g.c, g.kh, g.kw])).expect("sized"));
             let db = c.needs_grad[2].then(|| gm.sum_axis(Axis(1)).into_dyn());
             let dx = c.needs_grad[0].then(|| {
-                let wm = c.inputs[1].view().into_shape_with_order((o, g.rows())).expect("OIHW");
-                let wm = wm.into_dimensionality::<Ix2>().expect("2-D");
+                let wv = c.inputs[1].as_standard_layout();
+                let wm = wv.view().into_shape_with_order((o, g.rows())).expect("OIHW");
                 col2im(&matmul2(wm.t(), gm.view()), g)
             });
             vec![dx, dw, db]
@@ -182,8 +210,10 @@ mod tests {
                         for ci in 0..c {
                             for i in 0..kh {
                                 for j in 0..kw {
-                                    if let Some((ih, iw)) = g.source(yy, xx, i, j) {
-                                        acc += w[[oi, ci, i, j]] * x[[ni, ci, ih, iw]];
+                                    let ih = (yy * s + i) as isize - p as isize;
+                                    let iw = (xx * s + j) as isize - p as isize;
+                                    if ih >= 0 && iw >= 0 && (ih as usize) < h && (iw as usize) < wd {
+                                        acc += w[[oi, ci, i, j]] * x[[ni, ci, ih as usize, iw as usize]];
                                     }
                                 }
                             }
@@ -198,7 +228,7 @@ mod tests {
 
     #[test]
     fn conv2d_matches_naive_loops() {
-        for (s, p, k) in [(1, 0, 3), (2, 1, 4), (1, 1, 3), (2, 0, 2)] {
+        for (s, p, k) in [(1, 0, 3), (2, 1, 4), (1, 1, 3), (2, 0, 2), (3, 2, 3), (2, 3, 5)] {
             let x = uniform(&[2, 3, 7, 6], -1.0, 1.0, 1);
             let w = uniform(&[4, 3, k, k], -1.0, 1.0, 2);
             let b = uniform(&[4], -1.0, 1.0, 3);
