@@ -52,7 +52,11 @@ fn main() {
         })
         .collect();
     times.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-    let median = if times.len() % 2 == 1 { times[times.len() / 2] } else { 0.5 * (times[times.len() / 2 - 1] + times[times.len() / 2]) };
+    let median = if times.len() % 2 == 1 {
+        times[times.len() / 2]
+    } else {
+        0.5 * (times[times.len() / 2 - 1] + times[times.len() / 2])
+    };
     println!(
         "{{\"workload\":\"{name}\",\"threads\":{threads},\"first_step_s\":{first_s:.3},\"median_ms\":{median:.1},\"min_ms\":{:.1},\"max_ms\":{:.1},\"steps\":{steps},\"first3_losses\":{losses:?}}}",
         times[0],

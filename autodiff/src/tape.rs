@@ -70,11 +70,7 @@ impl<F: Float> Default for Tape<F> {
 impl<F: Float> Tape<F> {
     /// An empty tape that records gradients.
     pub fn new() -> Self {
-        Tape {
-            nodes: Vec::new(),
-            grad_enabled: true,
-            param_vars: Vec::new(),
-        }
+        Tape { nodes: Vec::new(), grad_enabled: true, param_vars: Vec::new() }
     }
 
     /// Forgets every node but keeps the arena's capacity, so a training loop
@@ -128,14 +124,7 @@ impl<F: Float> Tape<F> {
             return *v;
         }
         let requires_grad = self.grad_enabled && store.is_trainable(id);
-        let v = self.push_node(
-            "param",
-            store.value(id).clone(),
-            Vec::new(),
-            None,
-            requires_grad,
-            Some(id),
-        );
+        let v = self.push_node("param", store.value(id).clone(), Vec::new(), None, requires_grad, Some(id));
         if self.param_vars.len() <= id.0 {
             self.param_vars.resize(id.0 + 1, None);
         }
@@ -152,10 +141,7 @@ impl<F: Float> Tape<F> {
     pub fn value(&self, v: Var) -> &ArrayD<F> {
         let node = &self.nodes[v.0];
         node.value.as_ref().unwrap_or_else(|| {
-            panic!(
-                "value of node {} ({}) was freed by backward; read it before backward",
-                v.0, node.op
-            )
+            panic!("value of node {} ({}) was freed by backward; read it before backward", v.0, node.op)
         })
     }
 
@@ -186,11 +172,7 @@ impl<F: Float> Tape<F> {
         backward: impl Fn(BackwardCtx<'_, F>) -> InputGrads<F> + 'static,
     ) -> Var {
         let requires_grad = self.grad_enabled && inputs.iter().any(|v| self.requires_grad(*v));
-        let backward: Option<BackwardFn<F>> = if requires_grad {
-            Some(Box::new(backward))
-        } else {
-            None
-        };
+        let backward: Option<BackwardFn<F>> = if requires_grad { Some(Box::new(backward)) } else { None };
         let ids = inputs.iter().map(|v| v.0).collect();
         self.push_node(op, value, ids, backward, requires_grad, None)
     }
@@ -204,14 +186,7 @@ impl<F: Float> Tape<F> {
         requires_grad: bool,
         param: Option<ParamId>,
     ) -> Var {
-        self.nodes.push(Node {
-            op,
-            value: Some(value),
-            inputs,
-            backward,
-            requires_grad,
-            param,
-        });
+        self.nodes.push(Node { op, value: Some(value), inputs, backward, requires_grad, param });
         Var(self.nodes.len() - 1)
     }
 
@@ -253,14 +228,9 @@ impl<F: Float> Tape<F> {
             let input_ids = self.nodes[i].inputs.clone();
             let input_grads = {
                 let node = &self.nodes[i];
-                let inputs: Vec<&ArrayD<F>> = input_ids
-                    .iter()
-                    .map(|&j| self.nodes[j].value.as_ref().expect("input value alive"))
-                    .collect();
-                let needs: Vec<bool> = input_ids
-                    .iter()
-                    .map(|&j| self.nodes[j].requires_grad)
-                    .collect();
+                let inputs: Vec<&ArrayD<F>> =
+                    input_ids.iter().map(|&j| self.nodes[j].value.as_ref().expect("input value alive")).collect();
+                let needs: Vec<bool> = input_ids.iter().map(|&j| self.nodes[j].requires_grad).collect();
                 let ctx = BackwardCtx {
                     grad,
                     output: node.value.as_ref().expect("output value alive"),
@@ -324,32 +294,22 @@ impl<F: Float> Gradients<F> {
 
     /// ∂L/∂leaf, or `None` if no gradient reached it.
     pub fn get(&self, v: Var) -> Option<&ArrayD<F>> {
-        self.by_node
-            .binary_search_by_key(&v.0, |(i, _, _)| *i)
-            .ok()
-            .map(|k| &self.by_node[k].2)
+        self.by_node.binary_search_by_key(&v.0, |(i, _, _)| *i).ok().map(|k| &self.by_node[k].2)
     }
 
     /// ∂L/∂parameter, or `None` if the parameter was not used.
     pub fn param(&self, id: ParamId) -> Option<&ArrayD<F>> {
-        self.by_node
-            .iter()
-            .find(|(_, p, _)| *p == Some(id))
-            .map(|(_, _, g)| g)
+        self.by_node.iter().find(|(_, p, _)| *p == Some(id)).map(|(_, _, g)| g)
     }
 
     /// Every parameter gradient, in tape order.
     pub fn params(&self) -> impl Iterator<Item = (ParamId, &ArrayD<F>)> {
-        self.by_node
-            .iter()
-            .filter_map(|(_, p, g)| p.map(|p| (p, g)))
+        self.by_node.iter().filter_map(|(_, p, g)| p.map(|p| (p, g)))
     }
 
     /// True when every gradient value is finite.
     pub fn all_finite(&self) -> bool {
-        self.by_node
-            .iter()
-            .all(|(_, _, g)| g.iter().all(|x| x.is_finite()))
+        self.by_node.iter().all(|(_, _, g)| g.iter().all(|x| x.is_finite()))
     }
 }
 

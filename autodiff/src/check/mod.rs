@@ -121,13 +121,8 @@ pub fn gradcheck(
     let mut probe = inputs.to_vec();
     for (k, x) in inputs.iter().enumerate() {
         let analytic = grads.get(vars[k]).cloned().unwrap_or_else(|| ArrayD::zeros(x.shape()));
-        let mut rep = InputReport {
-            shape: x.shape().to_vec(),
-            max_abs_err: 0.0,
-            max_rel_err: 0.0,
-            worst_index: 0,
-            passed: true,
-        };
+        let mut rep =
+            InputReport { shape: x.shape().to_vec(), max_abs_err: 0.0, max_rel_err: 0.0, worst_index: 0, passed: true };
         let mut worst_excess = f64::NEG_INFINITY;
         for j in 0..x.len() {
             let x0 = x.as_slice_memory_order().expect("contiguous input")[j];
@@ -142,7 +137,7 @@ pub fn gradcheck(
             let excess = abs - (opts.atol + opts.rtol * numeric.abs());
             rep.max_abs_err = rep.max_abs_err.max(abs);
             rep.max_rel_err = rep.max_rel_err.max(abs / numeric.abs().max(opts.atol));
-            if !(excess <= 0.0) {
+            if excess.is_nan() || excess > 0.0 {
                 rep.passed = false;
             }
             if excess > worst_excess || excess.is_nan() {
@@ -190,7 +185,8 @@ mod tests {
     #[test]
     fn a_wrong_gradient_fails_the_check() {
         let x = uniform(&[3, 3], -2.0, 2.0, 1);
-        let r = gradcheck(|t, v| t.unary("bad_sin", v[0], |x| x.sin(), |x, _| x.sin()), &[x], &GradcheckOptions::default());
+        let r =
+            gradcheck(|t, v| t.unary("bad_sin", v[0], |x| x.sin(), |x, _| x.sin()), &[x], &GradcheckOptions::default());
         assert!(!r.passed());
         assert!(r.max_abs_err() > 0.1);
     }
@@ -207,7 +203,7 @@ mod tests {
                 vec![Some(c.grad.as_standard_layout().into_owned().into_shape_with_order(c.inputs[0].shape()).unwrap())]
             })
         };
-        assert!(!gradcheck(buggy, &[x.clone()], &GradcheckOptions::default()).passed());
+        assert!(!gradcheck(buggy, std::slice::from_ref(&x), &GradcheckOptions::default()).passed());
         let summed = |t: &mut Tape<f64>, v: &[Var]| {
             let y = buggy(t, v);
             t.sum(y)

@@ -20,7 +20,11 @@ pub struct Case {
 }
 
 impl Case {
-    fn new(op: &'static str, inputs: Vec<ArrayD<f64>>, f: impl Fn(&mut Tape<f64>, &[Var]) -> Var + Send + Sync + 'static) -> Self {
+    fn new(
+        op: &'static str,
+        inputs: Vec<ArrayD<f64>>,
+        f: impl Fn(&mut Tape<f64>, &[Var]) -> Var + Send + Sync + 'static,
+    ) -> Self {
         Case { op, inputs, f: Box::new(f) }
     }
 
@@ -112,9 +116,11 @@ pub fn suite() -> Vec<Case> {
         ("linear (leaky 0.2)", Activation::LeakyRelu(0.2)),
         ("linear (sigmoid)", Activation::Sigmoid),
     ] {
-        c.push(Case::new(name, vec![u(&[6, 4], 64), u(&[4, 3], 65), uniform_away_from(&[3], -0.5, 0.5, &[0.0], 0.05, 66)], move |t, v| {
-            t.linear(v[0], v[1], v[2], act)
-        }));
+        c.push(Case::new(
+            name,
+            vec![u(&[6, 4], 64), u(&[4, 3], 65), uniform_away_from(&[3], -0.5, 0.5, &[0.0], 0.05, 66)],
+            move |t, v| t.linear(v[0], v[1], v[2], act),
+        ));
     }
     c.push(Case::new("composite: volume-render weights", vec![pos(&[2, 5], 67)], |t, v| {
         // w = exp(−excl_cumsum(x)) · (−expm1(−x)), the transmittance form.

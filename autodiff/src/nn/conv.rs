@@ -30,7 +30,8 @@ impl Conv2d {
         rng: &mut impl Rng,
     ) -> Self {
         let fan_in = in_ch * kernel * kernel;
-        let w = store.add(format!("{name}.w"), Init::HeUniform.tensor(&[out_ch, in_ch, kernel, kernel], fan_in, out_ch, rng));
+        let w = store
+            .add(format!("{name}.w"), Init::HeUniform.tensor(&[out_ch, in_ch, kernel, kernel], fan_in, out_ch, rng));
         let b = store.add(format!("{name}.b"), Init::Zeros.tensor(&[out_ch], fan_in, out_ch, rng));
         Conv2d { w, b, in_ch, out_ch, kernel, stride, pad }
     }

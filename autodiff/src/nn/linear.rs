@@ -16,7 +16,14 @@ pub struct Linear {
 
 impl Linear {
     /// Registers `{name}.w` (initialised by `init`) and `{name}.b` (zeros).
-    pub fn new<F: Float>(store: &mut ParamStore<F>, name: &str, in_dim: usize, out_dim: usize, init: Init, rng: &mut impl Rng) -> Self {
+    pub fn new<F: Float>(
+        store: &mut ParamStore<F>,
+        name: &str,
+        in_dim: usize,
+        out_dim: usize,
+        init: Init,
+        rng: &mut impl Rng,
+    ) -> Self {
         let w = store.add(format!("{name}.w"), init.tensor(&[in_dim, out_dim], in_dim, out_dim, rng));
         let b = store.add(format!("{name}.b"), Init::Zeros.tensor(&[out_dim], in_dim, out_dim, rng));
         Linear { w, b, in_dim, out_dim }
@@ -55,7 +62,15 @@ pub struct MlpBuilder {
 impl Mlp {
     /// Starts a builder for inputs of width `input`.
     pub fn builder(input: usize) -> MlpBuilder {
-        MlpBuilder { input, depth: 1, width: 64, skip_before: None, activation: Activation::Relu, output: None, init: Init::GlorotUniform }
+        MlpBuilder {
+            input,
+            depth: 1,
+            width: 64,
+            skip_before: None,
+            activation: Activation::Relu,
+            output: None,
+            init: Init::GlorotUniform,
+        }
     }
 
     /// Width of the last hidden layer.
@@ -116,7 +131,8 @@ impl MlpBuilder {
             hidden.push(Linear::new(store, &format!("{name}.{i}"), fan_in, self.width, self.init, rng));
             fan_in = self.width;
         }
-        let output = self.output.map(|(d, act)| (Linear::new(store, &format!("{name}.out"), fan_in, d, self.init, rng), act));
+        let output =
+            self.output.map(|(d, act)| (Linear::new(store, &format!("{name}.out"), fan_in, d, self.init, rng), act));
         Mlp { hidden, output, skip_before: self.skip_before, activation: self.activation }
     }
 }

@@ -34,7 +34,13 @@ impl BatchNorm2d {
 
     /// Training mode (batch statistics, running statistics updated) or
     /// evaluation mode (running statistics, nothing updated).
-    pub fn forward<F: Float>(&self, tape: &mut Tape<F>, store: &mut ParamStore<F>, x: Var, train: bool) -> Result<Var, Error> {
+    pub fn forward<F: Float>(
+        &self,
+        tape: &mut Tape<F>,
+        store: &mut ParamStore<F>,
+        x: Var,
+        train: bool,
+    ) -> Result<Var, Error> {
         let (g, b) = (tape.param(store, self.gamma), tape.param(store, self.beta));
         let eps = F::c(self.eps);
         if !train {
@@ -72,7 +78,10 @@ impl InstanceNorm2d {
     /// With `affine`, registers `{name}.gamma` and `{name}.beta` `[C]`.
     pub fn new<F: Float>(store: &mut ParamStore<F>, name: &str, channels: usize, affine: bool) -> Self {
         let affine = affine.then(|| {
-            (store.add(format!("{name}.gamma"), ArrayD::ones(vec![channels])), store.add(format!("{name}.beta"), ArrayD::zeros(vec![channels])))
+            (
+                store.add(format!("{name}.gamma"), ArrayD::ones(vec![channels])),
+                store.add(format!("{name}.beta"), ArrayD::zeros(vec![channels])),
+            )
         });
         InstanceNorm2d { affine, eps: 1e-5 }
     }
@@ -141,7 +150,7 @@ mod tests {
         let mut s = ParamStore::<f64>::new();
         let inorm = InstanceNorm2d::new(&mut s, "in", 2, true);
         let x = uniform(&[2, 2, 3, 3], -1.0, 1.0, 5);
-        let r = gradcheck(|t, v| inorm.forward(t, &s, v[0]), &[x.clone()], &GradcheckOptions::default());
+        let r = gradcheck(|t, v| inorm.forward(t, &s, v[0]), std::slice::from_ref(&x), &GradcheckOptions::default());
         assert!(r.passed(), "{r}");
         let mut t = Tape::new();
         let xv = t.constant(x);

@@ -100,7 +100,9 @@ impl<F: Float> ParamStore<F> {
         let mut found = Vec::with_capacity(self.entries.len());
         for e in &self.entries {
             let key = format!("{prefix}{}", e.name);
-            let t = file.get(&key).ok_or_else(|| fail(format!("missing tensor {key} (a checkpoint of a different model?)")))?;
+            let t = file
+                .get(&key)
+                .ok_or_else(|| fail(format!("missing tensor {key} (a checkpoint of a different model?)")))?;
             if t.shape() != e.value.shape() {
                 return Err(fail(format!(
                     "tensor {key} has shape {:?}, the model expects {:?} (a checkpoint of a different preset?)",

@@ -29,12 +29,7 @@ impl<F: Float> Tape<F> {
 
     /// `y = max(x, 0)`; y′ = 1 for x > 0, else 0 (0 at the kink, as PyTorch).
     pub fn relu(&mut self, x: Var) -> Var {
-        self.unary(
-            "relu",
-            x,
-            |x| x.max(F::zero()),
-            |x, _| if x > F::zero() { F::one() } else { F::zero() },
-        )
+        self.unary("relu", x, |x| x.max(F::zero()), |x, _| if x > F::zero() { F::one() } else { F::zero() })
     }
 
     /// `y = x` for x > 0, else `αx`; y′ = 1 for x > 0, else α.

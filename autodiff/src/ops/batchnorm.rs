@@ -39,7 +39,11 @@ impl Planes {
     }
     /// Per-channel Σ f(planeₓ, planeᵧ) over two arrays of one shape.
     fn sum2<F: Float>(&self, a: &[F], b: &[F], f: impl Fn(F, F) -> F + Sync) -> Array1<F> {
-        let per_plane: Vec<F> = a.par_chunks(self.size).zip(b.par_chunks(self.size)).map(|(x, y)| x.iter().zip(y).map(|(&x, &y)| f(x, y)).sum()).collect();
+        let per_plane: Vec<F> = a
+            .par_chunks(self.size)
+            .zip(b.par_chunks(self.size))
+            .map(|(x, y)| x.iter().zip(y).map(|(&x, &y)| f(x, y)).sum())
+            .collect();
         let mut out = Array1::zeros(self.channels);
         for (k, v) in per_plane.into_iter().enumerate() {
             out[k % self.channels] += v;
@@ -49,10 +53,12 @@ impl Planes {
     /// out = f(channel, a, b) elementwise, plane by plane in parallel.
     fn map2<F: Float>(&self, a: &[F], b: &[F], f: impl Fn(usize, F, F) -> F + Sync) -> Vec<F> {
         let mut out = vec![F::zero(); a.len()];
-        out.par_chunks_mut(self.size).zip(a.par_chunks(self.size).zip(b.par_chunks(self.size))).enumerate().for_each(|(k, (o, (x, y)))| {
-            let c = k % self.channels;
-            o.iter_mut().zip(x.iter().zip(y)).for_each(|(o, (&x, &y))| *o = f(c, x, y));
-        });
+        out.par_chunks_mut(self.size).zip(a.par_chunks(self.size).zip(b.par_chunks(self.size))).enumerate().for_each(
+            |(k, (o, (x, y)))| {
+                let c = k % self.channels;
+                o.iter_mut().zip(x.iter().zip(y)).for_each(|(o, (&x, &y))| *o = f(c, x, y));
+            },
+        );
         out
     }
 }
@@ -66,7 +72,8 @@ impl<F: Float> Tape<F> {
     /// (m = 1: the variance is undefined), as PyTorch does.
     pub fn batch_norm_train(&mut self, x: Var, gamma: Var, beta: Var, eps: F) -> Result<(Var, BatchStats<F>), Error> {
         let shape = self.shape(x).to_vec();
-        let ch = *shape.get(1).ok_or_else(|| Error::Shape(format!("batch_norm: input {shape:?} has no channel axis")))?;
+        let ch =
+            *shape.get(1).ok_or_else(|| Error::Shape(format!("batch_norm: input {shape:?} has no channel axis")))?;
         check_affine(&shape, self.shape(gamma), self.shape(beta))?;
         let m = self.value(x).len() / ch.max(1);
         if m < 2 {
@@ -128,7 +135,8 @@ impl<F: Float> Tape<F> {
         let xs = self.value(x).as_standard_layout().into_owned();
         let xhat = planes.map2(slice_of(&xs), slice_of(&xs), |c, x, _| (x - mean[c]) * inv[c]);
         let (g, b) = (to1(self.value(gamma)), to1(self.value(beta)));
-        let y = ArrayD::from_shape_vec(IxDyn(&shape), planes.map2(&xhat, &xhat, |c, xh, _| g[c] * xh + b[c])).expect("sized");
+        let y = ArrayD::from_shape_vec(IxDyn(&shape), planes.map2(&xhat, &xhat, |c, xh, _| g[c] * xh + b[c]))
+            .expect("sized");
         Ok(self.push("batch_norm_eval", y, &[x, gamma, beta], move |c| {
             let gy = c.grad.as_standard_layout();
             let gs = slice_of_cow(&gy);
@@ -175,7 +183,11 @@ mod tests {
         let g = uniform(&[2], 0.5, 1.5, 2);
         let b = uniform(&[2], -0.5, 0.5, 3);
         let o = GradcheckOptions::default();
-        let r = gradcheck(|t, v| t.batch_norm_train(v[0], v[1], v[2], 1e-5).unwrap().0, &[x.clone(), g.clone(), b.clone()], &o);
+        let r = gradcheck(
+            |t, v| t.batch_norm_train(v[0], v[1], v[2], 1e-5).unwrap().0,
+            &[x.clone(), g.clone(), b.clone()],
+            &o,
+        );
         assert!(r.passed(), "train: {r}");
         let rm = Array1::from(vec![0.1, -0.2]);
         let rv = Array1::from(vec![0.9, 1.3]);

@@ -25,10 +25,7 @@ impl<F: Float> Tape<F> {
         self.push("add", z, &[a, b], |c| {
             let sa = c.inputs[0].shape();
             let sb = c.inputs[1].shape();
-            vec![
-                c.needs_grad[0].then(|| sum_to_shape(&c.grad, sa)),
-                c.needs_grad[1].then(|| sum_to_shape(&c.grad, sb)),
-            ]
+            vec![c.needs_grad[0].then(|| sum_to_shape(&c.grad, sa)), c.needs_grad[1].then(|| sum_to_shape(&c.grad, sb))]
         })
     }
 
@@ -54,10 +51,8 @@ impl<F: Float> Tape<F> {
             let (a, b) = (c.inputs[0], c.inputs[1]);
             let s = c.grad.shape();
             vec![
-                c.needs_grad[0]
-                    .then(|| sum_to_shape(&zip_map(&c.grad, &expand(b, s), |g, y| g * y), a.shape())),
-                c.needs_grad[1]
-                    .then(|| sum_to_shape(&zip_map(&c.grad, &expand(a, s), |g, x| g * x), b.shape())),
+                c.needs_grad[0].then(|| sum_to_shape(&zip_map(&c.grad, &expand(b, s), |g, y| g * y), a.shape())),
+                c.needs_grad[1].then(|| sum_to_shape(&zip_map(&c.grad, &expand(a, s), |g, x| g * x), b.shape())),
             ]
         })
     }
@@ -101,9 +96,7 @@ impl<F: Float> Tape<F> {
             let wa = zip_map(&ax, &bx, share);
             vec![
                 c.needs_grad[0].then(|| sum_to_shape(&zip_map(&c.grad, &wa, |g, w| g * w), a.shape())),
-                c.needs_grad[1].then(|| {
-                    sum_to_shape(&zip_map(&c.grad, &wa, |g, w| g * (F::one() - w)), b.shape())
-                }),
+                c.needs_grad[1].then(|| sum_to_shape(&zip_map(&c.grad, &wa, |g, w| g * (F::one() - w)), b.shape())),
             ]
         })
     }
@@ -185,7 +178,7 @@ mod tests {
             |t, x| t.div_scalar(x, 4.0),
             |t, x| t.maximum_scalar(x, 0.3),
         ] {
-            let r = gradcheck(|t, x| f(t, x[0]), &[a.clone()], &o);
+            let r = gradcheck(|t, x| f(t, x[0]), std::slice::from_ref(&a), &o);
             assert!(r.passed(), "{r}");
         }
     }

@@ -178,8 +178,9 @@ impl<F: Float> Tape<F> {
                     seg.copy_from_slice(&gs[(n * o + oc) * px..][..px]);
                 }
             });
-            let dw = c.needs_grad[1]
-                .then(|| matmul2(gm.view(), cols.t()).into_shape_with_order(IxDyn(&[o, g.c, g.kh, g.kw])).expect("sized"));
+            let dw = c.needs_grad[1].then(|| {
+                matmul2(gm.view(), cols.t()).into_shape_with_order(IxDyn(&[o, g.c, g.kh, g.kw])).expect("sized")
+            });
             let db = c.needs_grad[2].then(|| gm.sum_axis(Axis(1)).into_dyn());
             let dx = c.needs_grad[0].then(|| {
                 let wv = c.inputs[1].as_standard_layout();

@@ -16,17 +16,15 @@ use ndarray::{ArrayD, Axis, Zip};
 /// end (`reverse = true`, the adjoint).
 pub fn exclusive_cumsum<F: Float>(x: &ArrayD<F>, axis: usize, reverse: bool) -> ArrayD<F> {
     let mut y = ArrayD::zeros(x.shape());
-    Zip::from(y.lanes_mut(Axis(axis)))
-        .and(x.lanes(Axis(axis)))
-        .for_each(|mut out, inp| {
-            let n = inp.len();
-            let mut acc = F::zero();
-            for k in 0..n {
-                let i = if reverse { n - 1 - k } else { k };
-                out[i] = acc;
-                acc += inp[i];
-            }
-        });
+    Zip::from(y.lanes_mut(Axis(axis))).and(x.lanes(Axis(axis))).for_each(|mut out, inp| {
+        let n = inp.len();
+        let mut acc = F::zero();
+        for k in 0..n {
+            let i = if reverse { n - 1 - k } else { k };
+            out[i] = acc;
+            acc += inp[i];
+        }
+    });
     y
 }
 
@@ -36,9 +34,7 @@ impl<F: Float> Tape<F> {
     pub fn exclusive_cumsum(&mut self, x: Var, axis: isize) -> Var {
         let ax = axis_index("exclusive_cumsum", axis, self.value(x).ndim());
         let y = exclusive_cumsum(self.value(x), ax, false);
-        self.push("exclusive_cumsum", y, &[x], move |c| {
-            vec![Some(exclusive_cumsum(&c.grad, ax, true))]
-        })
+        self.push("exclusive_cumsum", y, &[x], move |c| vec![Some(exclusive_cumsum(&c.grad, ax, true))])
     }
 }
 
@@ -60,7 +56,11 @@ mod tests {
     fn gradcheck_exclusive_cumsum() {
         let x = uniform(&[3, 5, 2], -1.0, 1.0, 4);
         for axis in [0, 1, -1] {
-            let r = gradcheck(|t, v| t.exclusive_cumsum(v[0], axis), &[x.clone()], &GradcheckOptions::default());
+            let r = gradcheck(
+                |t, v| t.exclusive_cumsum(v[0], axis),
+                std::slice::from_ref(&x),
+                &GradcheckOptions::default(),
+            );
             assert!(r.passed(), "axis {axis}: {r}");
         }
     }

@@ -58,10 +58,9 @@ impl<F: Float> Tape<F> {
     pub fn bce_with_logits(&mut self, logits: Var, labels: &ArrayD<F>) -> Var {
         same_shape("bce_with_logits", self.shape(logits), labels.shape());
         let n = F::c(labels.len() as f64);
-        let l = Zip::from(self.value(logits))
-            .and(labels)
-            .fold(F::zero(), |acc, &x, &y| acc + stable_softplus(x) - x * y)
-            / n;
+        let l =
+            Zip::from(self.value(logits)).and(labels).fold(F::zero(), |acc, &x, &y| acc + stable_softplus(x) - x * y)
+                / n;
         let y = labels.clone();
         self.push("bce_with_logits", ArrayD::from_elem(vec![], l), &[logits], move |c| {
             let k = c.grad[[]] / n;

@@ -168,12 +168,7 @@ impl<F: Float> Tape<F> {
     #[track_caller]
     pub fn matmul(&mut self, a: Var, b: Var) -> Var {
         let (av, bv) = (as2("matmul", self.value(a)), as2("matmul", self.value(b)));
-        assert!(
-            av.ncols() == bv.nrows(),
-            "matmul: inner dimensions differ: {:?} · {:?}",
-            av.shape(),
-            bv.shape()
-        );
+        assert!(av.ncols() == bv.nrows(), "matmul: inner dimensions differ: {:?} · {:?}", av.shape(), bv.shape());
         let c = matmul2(av, bv).into_dyn();
         self.push("matmul", c, &[a, b], |c| {
             let (a, b, g) = (as2("matmul", c.inputs[0]), as2("matmul", c.inputs[1]), as2("matmul", &c.grad));
@@ -226,7 +221,9 @@ impl<F: Float> Tape<F> {
                 let dzs = dz.as_slice_mut().expect("contiguous");
                 let f = |(g, &y): (&mut F, &F)| *g *= act.derivative_from_output(y);
                 if dzs.len() >= PAR_MIN {
-                    dzs.par_chunks_mut(1 << 14).zip(ys.par_chunks(1 << 14)).for_each(|(g, y)| g.iter_mut().zip(y).for_each(f));
+                    dzs.par_chunks_mut(1 << 14)
+                        .zip(ys.par_chunks(1 << 14))
+                        .for_each(|(g, y)| g.iter_mut().zip(y).for_each(f));
                 } else {
                     dzs.iter_mut().zip(ys).for_each(f);
                 }

@@ -71,11 +71,7 @@ pub(crate) fn map<F: Float>(x: &ArrayD<F>, f: impl Fn(F) -> F + Sync + Send) -> 
 }
 
 /// `f(a, b)` elementwise over two arrays of one shape, in parallel when large.
-pub(crate) fn zip_map<F: Float>(
-    a: &ArrayD<F>,
-    b: &ArrayD<F>,
-    f: impl Fn(F, F) -> F + Sync + Send,
-) -> ArrayD<F> {
+pub(crate) fn zip_map<F: Float>(a: &ArrayD<F>, b: &ArrayD<F>, f: impl Fn(F, F) -> F + Sync + Send) -> ArrayD<F> {
     if a.len() >= PAR_MIN {
         Zip::from(a).and(b).par_map_collect(|&x, &y| f(x, y))
     } else {
@@ -108,9 +104,6 @@ pub(crate) fn broadcast_zip<F: Float>(
 #[track_caller]
 pub(crate) fn axis_index(op: &str, axis: isize, ndim: usize) -> usize {
     let a = if axis < 0 { axis + ndim as isize } else { axis };
-    assert!(
-        a >= 0 && (a as usize) < ndim,
-        "{op}: axis {axis} out of range for {ndim}-D input"
-    );
+    assert!(a >= 0 && (a as usize) < ndim, "{op}: axis {axis} out of range for {ndim}-D input");
     a as usize
 }

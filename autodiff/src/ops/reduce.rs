@@ -24,18 +24,14 @@ impl<F: Float> Tape<F> {
     /// `y = Σ x` over every element (a 0-D result).
     pub fn sum(&mut self, x: Var) -> Var {
         let s = ArrayD::from_elem(vec![], self.value(x).sum());
-        self.push("sum", s, &[x], |c| {
-            vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]]))]
-        })
+        self.push("sum", s, &[x], |c| vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]]))])
     }
 
     /// `y = (1/n) Σ x` over every element.
     pub fn mean(&mut self, x: Var) -> Var {
         let n = F::c(self.value(x).len() as f64);
         let s = ArrayD::from_elem(vec![], self.value(x).sum() / n);
-        self.push("mean", s, &[x], move |c| {
-            vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]] / n))]
-        })
+        self.push("mean", s, &[x], move |c| vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]] / n))])
     }
 
     /// `y = Σ x` over `axes` (negative axes count from the end); `keepdim`
@@ -69,9 +65,7 @@ impl<F: Float> Tape<F> {
         if mean {
             y.mapv_inplace(|v| v * scale);
         }
-        self.push(op, y, &[x], move |c| {
-            vec![Some(unreduce(&c.grad, c.inputs[0].shape(), &ax, keepdim, scale))]
-        })
+        self.push(op, y, &[x], move |c| vec![Some(unreduce(&c.grad, c.inputs[0].shape(), &ax, keepdim, scale))])
     }
 }
 
@@ -83,13 +77,13 @@ mod tests {
     fn gradcheck_reductions() {
         let x = uniform(&[2, 3, 4], -1.0, 1.0, 1);
         let o = GradcheckOptions::default();
-        assert!(gradcheck(|t, v| t.sum(v[0]), &[x.clone()], &o).passed());
-        assert!(gradcheck(|t, v| t.mean(v[0]), &[x.clone()], &o).passed());
+        assert!(gradcheck(|t, v| t.sum(v[0]), std::slice::from_ref(&x), &o).passed());
+        assert!(gradcheck(|t, v| t.mean(v[0]), std::slice::from_ref(&x), &o).passed());
         for keep in [false, true] {
             for axes in [&[0isize][..], &[1], &[-1], &[0, 2], &[2, 0, 1]] {
-                let r = gradcheck(|t, v| t.sum_axes(v[0], axes, keep), &[x.clone()], &o);
+                let r = gradcheck(|t, v| t.sum_axes(v[0], axes, keep), std::slice::from_ref(&x), &o);
                 assert!(r.passed(), "sum_axes {axes:?} keep={keep}: {r}");
-                let r = gradcheck(|t, v| t.mean_axes(v[0], axes, keep), &[x.clone()], &o);
+                let r = gradcheck(|t, v| t.mean_axes(v[0], axes, keep), std::slice::from_ref(&x), &o);
                 assert!(r.passed(), "mean_axes {axes:?} keep={keep}: {r}");
             }
         }

@@ -18,11 +18,7 @@ impl<F: Float> Tape<F> {
             xv.shape(),
             xv.len()
         );
-        let y = xv
-            .as_standard_layout()
-            .into_owned()
-            .into_shape_with_order(IxDyn(shape))
-            .expect("element counts agree");
+        let y = xv.as_standard_layout().into_owned().into_shape_with_order(IxDyn(shape)).expect("element counts agree");
         self.push("reshape", y, &[x], |c| {
             let g = c.grad.as_standard_layout().into_owned();
             vec![Some(g.into_shape_with_order(IxDyn(c.inputs[0].shape())).expect("same count"))]
@@ -65,9 +61,7 @@ impl<F: Float> Tape<F> {
         let out = broadcast_shape("broadcast_to", &xs, shape);
         assert!(out == shape, "broadcast_to: cannot broadcast {xs:?} to {shape:?}");
         let y = self.value(x).broadcast(IxDyn(shape)).expect("checked").to_owned();
-        self.push("broadcast_to", y, &[x], |c| {
-            vec![Some(sum_to_shape(&c.grad, c.inputs[0].shape()))]
-        })
+        self.push("broadcast_to", y, &[x], |c| vec![Some(sum_to_shape(&c.grad, c.inputs[0].shape()))])
     }
 
     /// Joins arrays along `axis`; ∂xₖ is the matching block of ∂y.
@@ -92,9 +86,7 @@ impl<F: Float> Tape<F> {
                 .map(|(k, &n)| {
                     let s = start;
                     start += n;
-                    c.needs_grad[k].then(|| {
-                        c.grad.slice_axis(Axis(axis), Slice::from(s..s + n)).to_owned()
-                    })
+                    c.needs_grad[k].then(|| c.grad.slice_axis(Axis(axis), Slice::from(s..s + n)).to_owned())
                 })
                 .collect()
         })
@@ -149,23 +141,30 @@ mod tests {
     fn gradcheck_shape_ops() {
         let x = uniform(&[2, 3, 4], -1.0, 1.0, 1);
         let o = GradcheckOptions::default();
-        let cases: Vec<(&str, Box<dyn Fn(&mut crate::Tape<f64>, &[crate::Var]) -> crate::Var>)> = vec![
+        type Case = (&'static str, Box<dyn Fn(&mut crate::Tape<f64>, &[crate::Var]) -> crate::Var>);
+        let cases: Vec<Case> = vec![
             ("reshape", Box::new(|t, v| t.reshape(v[0], &[4, 6]))),
             ("permute", Box::new(|t, v| t.permute(v[0], &[2, 0, 1]))),
             ("transpose", Box::new(|t, v| t.transpose(v[0], 0, 2))),
-            ("broadcast_to", Box::new(|t, v| {
-                let s = t.slice(v[0], 1, 0, 1);
-                t.broadcast_to(s, &[3, 2, 5, 4])
-            })),
-            ("concat", Box::new(|t, v| {
-                let e = t.exp(v[0]);
-                t.concat(&[v[0], e, v[0]], 1)
-            })),
+            (
+                "broadcast_to",
+                Box::new(|t, v| {
+                    let s = t.slice(v[0], 1, 0, 1);
+                    t.broadcast_to(s, &[3, 2, 5, 4])
+                }),
+            ),
+            (
+                "concat",
+                Box::new(|t, v| {
+                    let e = t.exp(v[0]);
+                    t.concat(&[v[0], e, v[0]], 1)
+                }),
+            ),
             ("slice", Box::new(|t, v| t.slice(v[0], -1, 1, 3))),
             ("index_select", Box::new(|t, v| t.index_select(v[0], 2, &[3, 0, 3, 1]))),
         ];
         for (name, f) in cases {
-            let r = gradcheck(|t, v| f(t, v), &[x.clone()], &o);
+            let r = gradcheck(|t, v| f(t, v), std::slice::from_ref(&x), &o);
             assert!(r.passed(), "{name}: {r}");
         }
     }

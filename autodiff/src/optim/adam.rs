@@ -90,7 +90,14 @@ impl<F: Float> Adam<F> {
 
     /// Restores state written by [`Self::to_tensors`]; `t` comes from the
     /// checkpoint's metadata.
-    pub fn load_tensors(&mut self, store: &ParamStore<F>, file: &TensorFile<F>, prefix: &str, t: u64, path: &Path) -> Result<(), Error> {
+    pub fn load_tensors(
+        &mut self,
+        store: &ParamStore<F>,
+        file: &TensorFile<F>,
+        prefix: &str,
+        t: u64,
+        path: &Path,
+    ) -> Result<(), Error> {
         self.t = t;
         self.m = vec![None; store.len()];
         self.v = vec![None; store.len()];
@@ -101,7 +108,11 @@ impl<F: Float> Adam<F> {
                     if a.shape() != store.value(id).shape() {
                         return Err(Error::Format {
                             path: path.to_path_buf(),
-                            msg: format!("Adam state {kind}/{name} has shape {:?}, parameter has {:?}", a.shape(), store.value(id).shape()),
+                            msg: format!(
+                                "Adam state {kind}/{name} has shape {:?}, parameter has {:?}",
+                                a.shape(),
+                                store.value(id).shape()
+                            ),
                         });
                     }
                     slot[id.0] = Some(a.clone());

@@ -24,7 +24,9 @@ impl LrSchedule {
     pub fn at(&self, step: u64) -> f64 {
         match *self {
             LrSchedule::Constant { lr } => lr,
-            LrSchedule::Exponential { lr, gamma, decay_steps } => lr * gamma.powf(step as f64 / decay_steps.max(1) as f64),
+            LrSchedule::Exponential { lr, gamma, decay_steps } => {
+                lr * gamma.powf(step as f64 / decay_steps.max(1) as f64)
+            }
             LrSchedule::LogLinear { lr_init, lr_final, max_steps, delay_steps, delay_mult } => {
                 let delay = if delay_steps > 0 {
                     let s = (step as f64 / delay_steps as f64).clamp(0.0, 1.0);
@@ -50,7 +52,8 @@ mod tests {
         approx::assert_relative_eq!(s.at(1000), 5e-6, max_relative = 1e-12);
         approx::assert_relative_eq!(s.at(5000), 5e-6, max_relative = 1e-12);
         approx::assert_relative_eq!(s.at(500), (5e-4f64 * 5e-6).sqrt(), max_relative = 1e-12); // geometric mean
-        let w = LrSchedule::LogLinear { lr_init: 1e-3, lr_final: 1e-3, max_steps: 100, delay_steps: 10, delay_mult: 0.01 };
+        let w =
+            LrSchedule::LogLinear { lr_init: 1e-3, lr_final: 1e-3, max_steps: 100, delay_steps: 10, delay_mult: 0.01 };
         approx::assert_relative_eq!(w.at(0), 1e-5, max_relative = 1e-12);
         approx::assert_relative_eq!(w.at(10), 1e-3, max_relative = 1e-12);
         assert!(w.at(5) > w.at(2));

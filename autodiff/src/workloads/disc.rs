@@ -45,7 +45,9 @@ impl<F: Float> DiscWorkload<F> {
 
     /// The peers' exact weights and input (`fixtures/disc/*.npy`).
     pub fn from_fixtures() -> Result<Self, Error> {
-        let load = |n: &str| -> Result<ArrayD<F>, Error> { Ok(read_npy_f32(&fixture_file("disc", &format!("{n}.npy"))?)?.mapv(|v| F::c(v as f64))) };
+        let load = |n: &str| -> Result<ArrayD<F>, Error> {
+            Ok(read_npy_f32(&fixture_file("disc", &format!("{n}.npy"))?)?.mapv(|v| F::c(v as f64)))
+        };
         let mut p = ParamStore::new();
         for i in 0..3 {
             p.add(format!("conv{i}_w"), load(&format!("conv{i}_w"))?);

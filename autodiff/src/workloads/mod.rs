@@ -58,7 +58,9 @@ pub fn reference_losses(workload: &str) -> Result<Vec<f64>, Error> {
     let text = std::fs::read_to_string(&p).map_err(|source| Error::Io { path: p.clone(), source })?;
     text.lines()
         .filter(|l| !l.trim().is_empty())
-        .map(|l| l.trim().parse::<f64>().map_err(|e| Error::Format { path: p.clone(), msg: format!("bad loss {l:?}: {e}") }))
+        .map(|l| {
+            l.trim().parse::<f64>().map_err(|e| Error::Format { path: p.clone(), msg: format!("bad loss {l:?}: {e}") })
+        })
         .collect()
 }
 
@@ -76,8 +78,8 @@ impl SgemmWorkload {
         use rand_distr::{Distribution, StandardNormal};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut normal = |_| -> f32 { StandardNormal.sample(&mut rng) };
-        let a = ndarray::Array2::from_shape_fn((m, k), |i| normal(i));
-        let b = ndarray::Array2::from_shape_fn((k, n), |i| normal(i));
+        let a = ndarray::Array2::from_shape_fn((m, k), &mut normal);
+        let b = ndarray::Array2::from_shape_fn((k, n), normal);
         SgemmWorkload { a, b, c: ndarray::Array2::zeros((m, n)) }
     }
 

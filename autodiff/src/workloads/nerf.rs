@@ -27,11 +27,29 @@ pub struct NerfConfig {
 
 impl NerfConfig {
     /// W1: JaxNeRF's coarse network.
-    pub const COARSE: NerfConfig =
-        NerfConfig { rays: 1024, samples: 64, depth: 8, width: 256, skip: Some(4), bottleneck: 256, view_width: 128, l_xyz: 10, l_dir: 4 };
+    pub const COARSE: NerfConfig = NerfConfig {
+        rays: 1024,
+        samples: 64,
+        depth: 8,
+        width: 256,
+        skip: Some(4),
+        bottleneck: 256,
+        view_width: 128,
+        l_xyz: 10,
+        l_dir: 4,
+    };
     /// W2: 4×64, no skip.
-    pub const TINY: NerfConfig =
-        NerfConfig { rays: 1024, samples: 32, depth: 4, width: 64, skip: None, bottleneck: 64, view_width: 32, l_xyz: 10, l_dir: 4 };
+    pub const TINY: NerfConfig = NerfConfig {
+        rays: 1024,
+        samples: 32,
+        depth: 4,
+        width: 64,
+        skip: None,
+        bottleneck: 64,
+        view_width: 32,
+        l_xyz: 10,
+        l_dir: 4,
+    };
 
     /// Points per step.
     pub fn points(&self) -> usize {
@@ -100,7 +118,14 @@ pub struct NerfWorkload {
 }
 
 impl NerfWorkload {
-    fn with_params(cfg: NerfConfig, params: ParamStore<f32>, xyz: Array2<f32>, dirs: Array2<f32>, deltas: ArrayD<f32>, target: ArrayD<f32>) -> Self {
+    fn with_params(
+        cfg: NerfConfig,
+        params: ParamStore<f32>,
+        xyz: Array2<f32>,
+        dirs: Array2<f32>,
+        deltas: ArrayD<f32>,
+        target: ArrayD<f32>,
+    ) -> Self {
         let layers = cfg
             .layer_shapes()
             .iter()
@@ -116,7 +141,8 @@ impl NerfWorkload {
 
     /// The peers' exact weights and inputs (`fixtures/<workload>/*.npy`).
     pub fn from_fixtures(cfg: NerfConfig, workload: &str) -> Result<Self, Error> {
-        let load = |n: &str| -> Result<ArrayD<f32>, Error> { read_npy_f32(&fixture_file(workload, &format!("{n}.npy"))?) };
+        let load =
+            |n: &str| -> Result<ArrayD<f32>, Error> { read_npy_f32(&fixture_file(workload, &format!("{n}.npy"))?) };
         let two = |n: &str| -> Result<Array2<f32>, Error> {
             load(n)?.into_dimensionality::<Ix2>().map_err(|e| Error::Shape(format!("{workload}/{n}.npy: {e}")))
         };
@@ -125,7 +151,11 @@ impl NerfWorkload {
             let w = load(&format!("{name}_w"))?;
             let b = load(&format!("{name}_b"))?;
             if w.shape() != [i, o] || b.shape() != [o] {
-                return Err(Error::Shape(format!("{workload}/{name}: shapes {:?} {:?}, expected [{i}, {o}] [{o}]", w.shape(), b.shape())));
+                return Err(Error::Shape(format!(
+                    "{workload}/{name}: shapes {:?} {:?}, expected [{i}, {o}] [{o}]",
+                    w.shape(),
+                    b.shape()
+                )));
             }
             params.add(format!("{name}.w"), w);
             params.add(format!("{name}.b"), b);
@@ -133,7 +163,11 @@ impl NerfWorkload {
         let (xyz, dirs) = (two("xyz")?, two("dirs")?);
         let (deltas, target) = (load("deltas")?, load("target")?);
         let n = cfg.points();
-        if xyz.dim() != (n, 3) || dirs.dim() != (n, 3) || deltas.shape() != [cfg.rays, cfg.samples] || target.shape() != [cfg.rays, 3] {
+        if xyz.dim() != (n, 3)
+            || dirs.dim() != (n, 3)
+            || deltas.shape() != [cfg.rays, cfg.samples]
+            || target.shape() != [cfg.rays, 3]
+        {
             return Err(Error::Shape(format!("{workload}: input shapes do not match the workload")));
         }
         Ok(Self::with_params(cfg, params, xyz, dirs, deltas, target))
@@ -247,7 +281,7 @@ mod tests {
         let p = ndarray::arr2(&[[0.5f32, -1.0, 2.0]]);
         let e = positional_encoding(&p, 2);
         assert_eq!(e.ncols(), 15);
-        approx::assert_relative_eq!(e[[0, 3 + 3 + 1]], (2.0f32 * -1.0).sin()); // k=1, c=1
+        approx::assert_relative_eq!(e[[0, 3 + 3 + 1]], (-2.0f32).sin()); // k=1, c=1: sin(2·(−1))
         approx::assert_relative_eq!(e[[0, 3 + 6 + 2]], (2.0f32).cos()); // cos, k=0, c=2
     }
 
