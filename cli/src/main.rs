@@ -2,7 +2,10 @@
 //!
 //! Subcommands are one file each; this file only parses and dispatches.
 
+mod dataset;
 mod gradcheck;
+mod progress;
+mod render_mesh;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -21,6 +24,10 @@ struct Cli {
 enum Command {
     /// Check every autodiff op's gradient against central finite differences (f64).
     Gradcheck(gradcheck::Args),
+    /// Render the car dataset (NeRF-synthetic layout) that stands in for ShapeNet + pbrt.
+    Dataset(dataset::Args),
+    /// Preview a mesh or a procedural car as a PNG grid of views.
+    RenderMesh(render_mesh::Args),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +37,8 @@ fn main() -> ExitCode {
     );
     let result = match cli.command {
         Command::Gradcheck(args) => gradcheck::run(&args),
+        Command::Dataset(args) => dataset::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::RenderMesh(args) => render_mesh::run(&args).map(|()| ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,87 @@
+//! `svrf dataset`: renders the car dataset (procedural cars plus any
+//! meshes given) in the NeRF-synthetic layout, with a progress bar.
+
+use anyhow::{Context, Result};
+use nerf::dataset::cars::{generate, DatasetConfig, ImagePipeline};
+use nerf::scene::config::SceneConfig;
+use nerf::scene::import::Front;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Number of procedural cars.
+    #[arg(long, default_value_t = 317)]
+    cars: usize,
+    /// Random views per car (the canonical view comes on top).
+    #[arg(long, default_value_t = 6)]
+    views: usize,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Scene file (TOML or JSON) declaring lights and effects; default: the paper's two spotlights.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Extra meshes (OBJ, glTF, GLB) to add after the procedural cars.
+    #[arg(long = "mesh")]
+    meshes: Vec<PathBuf>,
+    /// Where the extra meshes' front points: +z, -z, +x or -x.
+    #[arg(long, default_value = "+z")]
+    front: Front,
+    /// Cars held out of the training split (the last ones).
+    #[arg(long, default_value_t = 1)]
+    held_out: usize,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Render size before the crop.
+    #[arg(long, default_value_t = 256)]
+    render_size: u32,
+    /// Pixels cropped from each side.
+    #[arg(long, default_value_t = 30)]
+    crop: u32,
+    /// Final image size.
+    #[arg(long, default_value_t = 32)]
+    size: u32,
+}
+
+pub fn run(a: &Args) -> Result<()> {
+    anyhow::ensure!(a.render_size > 2 * a.crop, "--crop {} leaves nothing of a {}-pixel render", a.crop, a.render_size);
+    anyhow::ensure!(a.size >= 1 && a.views >= 1, "--size and --views must be at least 1");
+    let scene = match &a.scene {
+        Some(p) => SceneConfig::load(p)?,
+        None => SceneConfig::default(),
+    };
+    let cfg = DatasetConfig {
+        cars: a.cars,
+        views: a.views,
+        seed: a.seed,
+        held_out: a.held_out,
+        pipeline: ImagePipeline { render_size: a.render_size, crop: a.crop, out_size: a.size },
+        scene,
+        meshes: a.meshes.clone(),
+        front: a.front,
+    };
+    let bar = crate::progress::bar((a.cars + a.meshes.len()) as u64, "cars");
+    let t0 = Instant::now();
+    let summary = generate(&a.out, &cfg, |done, _| bar.set_position(done as u64))
+        .with_context(|| format!("writing the dataset to {}", a.out.display()))?;
+    bar.finish_and_clear();
+    let secs = t0.elapsed().as_secs_f64();
+    for w in &summary.warnings {
+        eprintln!("warning: {w}");
+    }
+    let rays = summary.stats.primary_rays + summary.stats.shadow_rays;
+    println!(
+        "wrote {} images of {} cars to {} in {secs:.1} s ({:.0} images/s, {:.2} M rays/s; {} primary + {} shadow rays)",
+        summary.images,
+        a.cars + a.meshes.len(),
+        a.out.display(),
+        summary.images as f64 / secs,
+        rays as f64 / secs / 1e6,
+        summary.stats.primary_rays,
+        summary.stats.shadow_rays
+    );
+    println!("split: {}", a.out.join("split.json").display());
+    Ok(())
+}

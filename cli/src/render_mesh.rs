@@ -1,0 +1,67 @@
+//! `svrf render-mesh`: previews a mesh file or a procedural car
+//! (`procedural:N`) as a PNG grid at the given angles.
+
+use anyhow::{Context, Result};
+use nerf::camera::Camera;
+use nerf::image::Image;
+use nerf::scene::config::SceneConfig;
+use nerf::scene::import::{load_mesh, Front};
+use nerf::scene::procedural;
+use nerf::scene::render::{render, PreparedMesh};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A mesh (.obj, .gltf, .glb) or `procedural:N` for the N-th procedural car.
+    mesh: String,
+    /// Angles about the y axis, degrees (0 looks at the car's front).
+    #[arg(long, value_delimiter = ',', default_value = "0,45,90,180,225,270")]
+    angles: Vec<f32>,
+    /// Output PNG.
+    #[arg(long)]
+    out: PathBuf,
+    /// Size of each view.
+    #[arg(long, default_value_t = 256)]
+    size: u32,
+    /// Camera elevation above the xz-plane, degrees.
+    #[arg(long, default_value_t = 0.0)]
+    elevation: f32,
+    /// Scene file (TOML or JSON).
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Where the mesh's front points: +z, -z, +x or -x.
+    #[arg(long, default_value = "+z")]
+    front: Front,
+    /// Seed of the procedural fleet.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+pub fn run(a: &Args) -> Result<()> {
+    anyhow::ensure!(!a.angles.is_empty() && a.angles.iter().all(|x| x.is_finite()), "--angles needs finite numbers");
+    anyhow::ensure!((1..=4096).contains(&a.size), "--size must be 1..=4096");
+    let scene_cfg = match &a.scene {
+        Some(p) => SceneConfig::load(p)?,
+        None => SceneConfig::default(),
+    };
+    let mesh = if let Some(n) = a.mesh.strip_prefix("procedural:") {
+        let n: usize = n.parse().with_context(|| format!("procedural:N needs a number, got {n:?}"))?;
+        procedural::car(a.seed, n).1
+    } else {
+        let imported = load_mesh(std::path::Path::new(&a.mesh), a.front)?;
+        for w in &imported.warnings {
+            eprintln!("warning: {w}");
+        }
+        imported.mesh
+    };
+    let name = mesh.name.clone();
+    let scene = PreparedMesh::new(mesh)?;
+    let views: Vec<Image> = a
+        .angles
+        .iter()
+        .map(|&deg| render(&scene, &Camera::on_ring(deg, a.elevation, 3.0, 22.0, a.size, a.size), &scene_cfg).image)
+        .collect();
+    Image::grid(&views, views.len()).save_png(&a.out)?;
+    println!("{name}: {} views at {:?}° → {}", views.len(), a.angles, a.out.display());
+    Ok(())
+}

@@ -1,0 +1,195 @@
+//! RGBA float images: crop, area resize, mirror, grids, and PNG files
+//! (written atomically).
+
+use std::path::{Path, PathBuf};
+
+/// An image problem, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: not a readable image ({msg})")]
+    Decode { path: PathBuf, msg: String },
+    #[error("{path}: image is {got_w}×{got_h}, expected {want_w}×{want_h}")]
+    WrongSize { path: PathBuf, got_w: u32, got_h: u32, want_w: u32, want_h: u32 },
+    #[error("{path}: could not encode image ({msg})")]
+    Encode { path: PathBuf, msg: String },
+}
+
+/// Row-major RGBA, values in [0, 1] (colour display-encoded, alpha linear).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub data: Vec<[f32; 4]>,
+}
+
+impl Image {
+    /// A blank (transparent black) image.
+    pub fn new(width: u32, height: u32) -> Self {
+        Image { width, height, data: vec![[0.0; 4]; (width * height) as usize] }
+    }
+
+    /// The pixel at (x, y).
+    pub fn at(&self, x: u32, y: u32) -> [f32; 4] {
+        self.data[(y * self.width + x) as usize]
+    }
+
+    /// Removes `c` pixels from every side (Sec. 2.9.4).
+    pub fn crop(&self, c: u32) -> Image {
+        let (w, h) = (self.width.saturating_sub(2 * c), self.height.saturating_sub(2 * c));
+        let mut out = Image::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                out.data[(y * w + x) as usize] = self.at(x + c, y + c);
+            }
+        }
+        out
+    }
+
+    /// Area-average resize: each output pixel is the mean of the input area
+    /// it covers (exact box filter, fractional pixel weights), so a 196→32
+    /// shrink keeps every pixel's footprint, matching the resized camera.
+    pub fn resize_area(&self, w: u32, h: u32) -> Image {
+        let sx = self.width as f64 / w as f64;
+        let sy = self.height as f64 / h as f64;
+        let mut out = Image::new(w, h);
+        for oy in 0..h {
+            let (y0, y1) = (oy as f64 * sy, (oy + 1) as f64 * sy);
+            for ox in 0..w {
+                let (x0, x1) = (ox as f64 * sx, (ox + 1) as f64 * sx);
+                let mut acc = [0.0f64; 4];
+                let mut total = 0.0;
+                for iy in y0.floor() as u32..(y1.ceil() as u32).min(self.height) {
+                    let wy = (y1.min(iy as f64 + 1.0) - y0.max(iy as f64)).max(0.0);
+                    for ix in x0.floor() as u32..(x1.ceil() as u32).min(self.width) {
+                        let wx = (x1.min(ix as f64 + 1.0) - x0.max(ix as f64)).max(0.0);
+                        let p = self.at(ix, iy);
+                        for k in 0..4 {
+                            acc[k] += wx * wy * p[k] as f64;
+                        }
+                        total += wx * wy;
+                    }
+                }
+                out.data[(oy * w + ox) as usize] = acc.map(|v| (v / total) as f32);
+            }
+        }
+        out
+    }
+
+    /// The image mirrored left–right (the symmetry assumption, Sec. 2.8).
+    pub fn mirrored(&self) -> Image {
+        let mut out = self.clone();
+        for y in 0..self.height {
+            for x in 0..self.width {
+                out.data[(y * self.width + x) as usize] = self.at(self.width - 1 - x, y);
+            }
+        }
+        out
+    }
+
+    /// Images side by side in rows of `cols`, on black.
+    pub fn grid(images: &[Image], cols: usize) -> Image {
+        let (w, h) =
+            (images.iter().map(|i| i.width).max().unwrap_or(0), images.iter().map(|i| i.height).max().unwrap_or(0));
+        let cols = cols.max(1);
+        let rows = images.len().div_ceil(cols);
+        let mut out = Image::new(w * cols as u32, h * rows as u32);
+        for (k, img) in images.iter().enumerate() {
+            let (ox, oy) = ((k % cols) as u32 * w, (k / cols) as u32 * h);
+            for y in 0..img.height {
+                for x in 0..img.width {
+                    let mut p = img.at(x, y);
+                    p[3] = 1.0;
+                    out.data[((oy + y) * out.width + ox + x) as usize] = p;
+                }
+            }
+        }
+        out
+    }
+
+    /// Encodes as 8-bit RGBA.
+    pub fn to_rgba8(&self) -> image::RgbaImage {
+        let bytes = self.data.iter().flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)).collect();
+        image::RgbaImage::from_raw(self.width, self.height, bytes).expect("sized")
+    }
+
+    /// Writes a PNG atomically (temporary file, then rename).
+    pub fn save_png(&self, path: &Path) -> Result<(), ImageError> {
+        let mut bytes = Vec::new();
+        self.to_rgba8()
+            .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .map_err(|e| ImageError::Encode { path: path.into(), msg: e.to_string() })?;
+        autodiff::io::atomic_write(path, &bytes).map_err(|e| match e {
+            autodiff::Error::Io { path, source } => ImageError::Io { path, source },
+            other => ImageError::Encode { path: path.into(), msg: other.to_string() },
+        })
+    }
+
+    /// Reads any PNG/JPEG the `image` crate decodes; missing alpha is 1.
+    pub fn load(path: &Path) -> Result<Image, ImageError> {
+        let bytes = std::fs::read(path).map_err(|source| ImageError::Io { path: path.into(), source })?;
+        let img = image::load_from_memory(&bytes)
+            .map_err(|e| ImageError::Decode { path: path.into(), msg: e.to_string() })?;
+        let rgba = img.to_rgba8();
+        let data = rgba.pixels().map(|p| p.0.map(|v| v as f32 / 255.0)).collect();
+        Ok(Image { width: rgba.width(), height: rgba.height(), data })
+    }
+
+    /// Reads an image that must be `w`×`h`.
+    pub fn load_sized(path: &Path, w: u32, h: u32) -> Result<Image, ImageError> {
+        let img = Image::load(path)?;
+        if (img.width, img.height) != (w, h) {
+            return Err(ImageError::WrongSize {
+                path: path.into(),
+                got_w: img.width,
+                got_h: img.height,
+                want_w: w,
+                want_h: h,
+            });
+        }
+        Ok(img)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn area_resize_preserves_means_and_crop_removes_borders() {
+        let mut img = Image::new(196, 196);
+        for (k, p) in img.data.iter_mut().enumerate() {
+            let v = ((k * 7919) % 97) as f32 / 96.0;
+            *p = [v, 1.0 - v, 0.5, 1.0];
+        }
+        let small = img.resize_area(32, 32);
+        let mean = |i: &Image, c: usize| i.data.iter().map(|p| p[c] as f64).sum::<f64>() / i.data.len() as f64;
+        assert!((mean(&img, 0) - mean(&small, 0)).abs() < 1e-5);
+        let c = img.crop(30);
+        assert_eq!((c.width, c.height), (136, 136));
+        assert_eq!(c.at(0, 0), img.at(30, 30));
+    }
+
+    #[test]
+    fn png_round_trip_and_bad_files() {
+        let dir = std::env::temp_dir().join(format!("svrf-img-{}", std::process::id()));
+        let p = dir.join("a.png");
+        let mut img = Image::new(3, 2);
+        img.data[4] = [1.0, 0.0, 0.5, 1.0];
+        img.save_png(&p).unwrap();
+        let back = Image::load_sized(&p, 3, 2).unwrap();
+        assert_eq!(back.at(1, 1)[0], 1.0);
+        assert!((back.at(1, 1)[2] - 0.5).abs() < 0.003);
+        let e = Image::load_sized(&p, 4, 4).unwrap_err().to_string();
+        assert!(e.contains("a.png") && e.contains("3×2") && e.contains("4×4"), "{e}");
+        std::fs::write(&p, b"not a png").unwrap();
+        assert!(Image::load(&p).unwrap_err().to_string().contains("not a readable image"));
+        assert!(Image::load(&dir.join("missing.png")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

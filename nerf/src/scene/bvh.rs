@@ -1,0 +1,223 @@
+//! A bounding-volume hierarchy over triangles: median split on the widest
+//! centroid axis, leaves of at most 4 triangles, slab tests for boxes and
+//! Möller–Trumbore (1997) for triangles. Traversal visits the nearer child
+//! first and keeps an explicit stack (no recursion).
+
+use super::{Bounds, Mesh};
+use crate::camera::Ray;
+use glam::Vec3;
+
+const LEAF_SIZE: usize = 4;
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    bounds: Bounds,
+    /// Leaf: first triangle in `order`; interior: index of the right child
+    /// (the left child is the next node).
+    start_or_right: u32,
+    /// Leaf: triangle count; interior: 0.
+    count: u32,
+}
+
+/// A ray–surface intersection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub triangle: u32,
+    /// Barycentric weights of vertices 1 and 2 (vertex 0 gets 1 − u − v).
+    pub u: f32,
+    pub v: f32,
+}
+
+/// The BVH of one mesh (triangle vertices copied for locality).
+pub struct Bvh {
+    nodes: Vec<Node>,
+    order: Vec<u32>,
+    tris: Vec<[Vec3; 3]>,
+}
+
+impl Bvh {
+    /// Builds the hierarchy.
+    pub fn build(mesh: &Mesh) -> Bvh {
+        let tris: Vec<[Vec3; 3]> =
+            mesh.triangles.iter().map(|t| [0, 1, 2].map(|k| mesh.positions[t[k] as usize])).collect();
+        let centroids: Vec<Vec3> = tris.iter().map(|t| (t[0] + t[1] + t[2]) / 3.0).collect();
+        let mut order: Vec<u32> = (0..tris.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF_SIZE + 1);
+        build_node(&tris, &centroids, &mut order, 0, &mut nodes);
+        Bvh { nodes, order, tris }
+    }
+
+    /// Number of nodes (for tests and stats).
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The nearest hit with `t` in `(t_min, t_max)`.
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<Hit> {
+        self.traverse(ray, t_min, t_max, false)
+    }
+
+    /// True when anything blocks the ray in `(t_min, t_max)` (shadow rays:
+    /// any hit ends the search).
+    pub fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
+        self.traverse(ray, t_min, t_max, true).is_some()
+    }
+
+    fn traverse(&self, ray: &Ray, t_min: f32, mut t_max: f32, any: bool) -> Option<Hit> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let inv = ray.dir.recip();
+        let mut best = None;
+        let mut stack = [0u32; 64];
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            if slab(&node.bounds, ray.origin, inv, t_min, t_max).is_none() {
+                continue;
+            }
+            if node.count > 0 {
+                let s = node.start_or_right as usize;
+                for &ti in &self.order[s..s + node.count as usize] {
+                    if let Some((t, u, v)) = triangle_hit(&self.tris[ti as usize], ray, t_min, t_max) {
+                        t_max = t;
+                        best = Some(Hit { t, triangle: ti, u, v });
+                        if any {
+                            return best;
+                        }
+                    }
+                }
+            } else {
+                let (left, right) = (stack[sp] + 1, node.start_or_right);
+                let dl = slab(&self.nodes[left as usize].bounds, ray.origin, inv, t_min, t_max);
+                let dr = slab(&self.nodes[right as usize].bounds, ray.origin, inv, t_min, t_max);
+                // Push the farther child first so the nearer one is visited first.
+                let (first, second) = match (dl, dr) {
+                    (Some(a), Some(b)) if b < a => (right, Some(left)),
+                    (Some(_), Some(_)) => (left, Some(right)),
+                    (Some(_), None) => (left, None),
+                    (None, Some(_)) => (right, None),
+                    (None, None) => continue,
+                };
+                if let Some(s) = second {
+                    stack[sp] = s;
+                    sp += 1;
+                }
+                stack[sp] = first;
+                sp += 1;
+            }
+        }
+        best
+    }
+}
+
+fn build_node(tris: &[[Vec3; 3]], centroids: &[Vec3], order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
+    let mut bounds = Bounds::EMPTY;
+    let mut cb = Bounds::EMPTY;
+    for &i in order.iter() {
+        tris[i as usize].iter().for_each(|&p| bounds.grow(p));
+        cb.grow(centroids[i as usize]);
+    }
+    let index = nodes.len() as u32;
+    nodes.push(Node { bounds, start_or_right: start as u32, count: order.len() as u32 });
+    let ext = cb.extent();
+    if order.len() <= LEAF_SIZE || ext.max_element() <= 0.0 {
+        return index;
+    }
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis]));
+    let (lo, hi) = order.split_at_mut(mid);
+    build_node(tris, centroids, lo, start, nodes);
+    let right = build_node(tris, centroids, hi, start + mid, nodes);
+    nodes[index as usize].start_or_right = right;
+    nodes[index as usize].count = 0;
+    index
+}
+
+/// Entry distance of the ray into the box, if it enters within (t_min, t_max).
+#[inline]
+fn slab(b: &Bounds, o: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> Option<f32> {
+    let t0 = (b.min - o) * inv;
+    let t1 = (b.max - o) * inv;
+    let near = t0.min(t1).max_element().max(t_min);
+    let far = t0.max(t1).min_element().min(t_max);
+    (near <= far).then_some(near)
+}
+
+/// Möller–Trumbore: (t, u, v) of the hit, if within (t_min, t_max).
+#[inline]
+fn triangle_hit(tri: &[Vec3; 3], ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+    let e1 = tri[1] - tri[0];
+    let e2 = tri[2] - tri[0];
+    let p = ray.dir.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = ray.origin - tri[0];
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let v = ray.dir.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t > t_min && t < t_max).then_some((t, u, v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::procedural::box_mesh;
+
+    /// The BVH finds exactly what brute force over all triangles finds.
+    #[test]
+    fn bvh_agrees_with_brute_force() {
+        let mut mesh = box_mesh(Vec3::new(-0.5, -0.2, -0.3), Vec3::new(0.4, 0.3, 0.6), 0);
+        for k in 1..20 {
+            let off = Vec3::new(k as f32 * 0.07 - 0.7, (k % 3) as f32 * 0.2 - 0.2, (k % 5) as f32 * 0.1);
+            mesh.append(box_mesh(off, off + Vec3::splat(0.1), 0));
+        }
+        let bvh = Bvh::build(&mesh);
+        assert!(bvh.node_count() > 10);
+        let tris: Vec<[Vec3; 3]> =
+            mesh.triangles.iter().map(|t| [0, 1, 2].map(|k| mesh.positions[t[k] as usize])).collect();
+        let mut hits = 0;
+        for i in 0..400 {
+            let a = i as f32 * 0.137;
+            let origin = Vec3::new(3.0 * a.sin(), 0.7 * (a * 0.3).cos(), 3.0 * a.cos());
+            let target = Vec3::new(0.3 * (a * 1.7).sin(), 0.2 * (a * 2.3).cos(), 0.2 * (a * 0.9).sin());
+            let ray = Ray { origin, dir: (target - origin).normalize() };
+            let brute = tris
+                .iter()
+                .enumerate()
+                .filter_map(|(k, t)| triangle_hit(t, &ray, 1e-4, f32::INFINITY).map(|h| (h.0, k)))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let fast = bvh.intersect(&ray, 1e-4, f32::INFINITY);
+            match (brute, fast) {
+                (None, None) => {}
+                (Some((t, _)), Some(h)) => {
+                    hits += 1;
+                    assert!((t - h.t).abs() < 1e-5);
+                    assert!(bvh.occluded(&ray, 1e-4, f32::INFINITY));
+                    assert!(!bvh.occluded(&ray, 1e-4, t * 0.999));
+                }
+                other => panic!("ray {i}: brute force and BVH disagree: {other:?}"),
+            }
+        }
+        assert!(hits > 100, "only {hits} rays hit: the test would prove little");
+    }
+}

@@ -1,0 +1,160 @@
+//! The scene file: lights, effects and image settings, as TOML or JSON.
+//! Only what a scene declares is simulated: no `shadows` means no shadow
+//! rays, no `specular` means no specular term, no `ambient` means no
+//! ambient term.
+//!
+//! ```toml
+//! background = [0.0, 0.0, 0.0]
+//! supersample = 2          # n×n samples per pixel
+//! shadows = true
+//! specular = true          # Blinn-Phong on materials that have it
+//! ambient = 0.04           # optional
+//! [[lights]]               # Fig. 3: spotlights above the car, aimed at the origin
+//! position = [-2.2, 2.6, 2.2]
+//! target = [0.0, 0.0, 0.0]
+//! intensity = 9.0
+//! cone_deg = 30.0
+//! falloff_deg = 10.0
+//! ```
+
+use super::SceneError;
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A spotlight (pbrt-v3's model): intensity `I·falloff(θ)/d²`, full inside
+/// `cone − falloff`, fading as `δ⁴` to zero at `cone` from its axis.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpotLight {
+    pub position: [f32; 3],
+    #[serde(default)]
+    pub target: [f32; 3],
+    pub intensity: f32,
+    #[serde(default = "default_color")]
+    pub color: [f32; 3],
+    pub cone_deg: f32,
+    #[serde(default = "default_falloff")]
+    pub falloff_deg: f32,
+}
+
+fn default_color() -> [f32; 3] {
+    [1.0; 3]
+}
+fn default_falloff() -> f32 {
+    10.0
+}
+fn default_supersample() -> u32 {
+    1
+}
+
+/// What a scene declares.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneConfig {
+    #[serde(default)]
+    pub background: [f32; 3],
+    #[serde(default = "default_supersample")]
+    pub supersample: u32,
+    #[serde(default)]
+    pub shadows: bool,
+    #[serde(default)]
+    pub specular: bool,
+    #[serde(default)]
+    pub ambient: Option<f32>,
+    pub lights: Vec<SpotLight>,
+}
+
+impl Default for SceneConfig {
+    /// The paper's setup (Fig. 3): two spotlights above the car in front-left
+    /// and rear-right, aimed at the origin; black background; with shadows,
+    /// specular, a faint ambient term and 2×2 supersampling.
+    fn default() -> Self {
+        let light = |x: f32, z: f32| SpotLight {
+            position: [x, 2.6, z],
+            target: [0.0; 3],
+            intensity: 9.0,
+            color: [1.0; 3],
+            cone_deg: 30.0,
+            falloff_deg: 10.0,
+        };
+        SceneConfig {
+            background: [0.0; 3],
+            supersample: 2,
+            shadows: true,
+            specular: true,
+            ambient: Some(0.04),
+            lights: vec![light(-2.2, 2.2), light(2.2, -2.2)],
+        }
+    }
+}
+
+impl SceneConfig {
+    /// Reads a scene file (`.toml` or `.json`), naming the file in errors.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+        let fail = |msg: String| SceneError::Format { path: path.into(), msg };
+        let cfg: SceneConfig = match path.extension().and_then(|e| e.to_str()) {
+            Some("json") => serde_json::from_str(&text).map_err(|e| fail(format!("malformed scene JSON: {e}")))?,
+            Some("toml") => toml::from_str(&text).map_err(|e| fail(format!("malformed scene TOML: {e}")))?,
+            other => return Err(fail(format!("scene files are .toml or .json, not {other:?}"))),
+        };
+        cfg.validate().map_err(fail)?;
+        Ok(cfg)
+    }
+
+    /// Checks values a renderer cannot use.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(1..=16).contains(&self.supersample) {
+            return Err(format!("supersample must be 1..=16, got {}", self.supersample));
+        }
+        if self.ambient.is_some_and(|a| !(a.is_finite() && a >= 0.0)) {
+            return Err("ambient must be a finite non-negative number".into());
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            let finite = l.position.iter().chain(&l.target).chain(&l.color).all(|v| v.is_finite());
+            if !finite || !(l.intensity.is_finite() && l.intensity >= 0.0) {
+                return Err(format!("light {i}: non-finite or negative values"));
+            }
+            if !(l.cone_deg > 0.0 && l.cone_deg < 90.0 && l.falloff_deg >= 0.0 && l.falloff_deg <= l.cone_deg) {
+                return Err(format!("light {i}: need 0 < cone_deg < 90 and 0 ≤ falloff_deg ≤ cone_deg"));
+            }
+            if Vec3::from(l.position).distance(Vec3::from(l.target)) < 1e-6 {
+                return Err(format!("light {i}: position and target coincide"));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loads_toml_and_json_and_names_the_file_on_errors() {
+        let dir = std::env::temp_dir().join(format!("svrf-scene-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let t = dir.join("s.toml");
+        std::fs::write(
+            &t,
+            "supersample = 3\nshadows = true\n[[lights]]\nposition = [0, 3, 1]\nintensity = 2\ncone_deg = 20\n",
+        )
+        .unwrap();
+        let cfg = SceneConfig::load(&t).unwrap();
+        assert_eq!(cfg.supersample, 3);
+        assert!(cfg.shadows && !cfg.specular && cfg.ambient.is_none());
+        let j = dir.join("s.json");
+        std::fs::write(&j, serde_json::to_string(&SceneConfig::default()).unwrap()).unwrap();
+        assert_eq!(SceneConfig::load(&j).unwrap(), SceneConfig::default());
+        std::fs::write(&j, "{\"lights\": [ {\"position\": [1,2]} ]").unwrap();
+        let e = SceneConfig::load(&j).unwrap_err().to_string();
+        assert!(e.contains("s.json") && e.contains("malformed"), "{e}");
+        std::fs::write(&t, "supersample = 0\nlights = []\n").unwrap();
+        assert!(SceneConfig::load(&t).unwrap_err().to_string().contains("supersample"));
+        std::fs::write(&t, "shadowz = true\nlights = []\n").unwrap();
+        assert!(SceneConfig::load(&t).unwrap_err().to_string().contains("unknown field"));
+        assert!(SceneConfig::load(&dir.join("missing.toml")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
