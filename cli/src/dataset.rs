@@ -2,7 +2,7 @@
 //! meshes given) in the NeRF-synthetic layout, with a progress bar.
 
 use anyhow::{Context, Result};
-use nerf::dataset::cars::{generate, DatasetConfig, ImagePipeline};
+use nerf::dataset::cars::{dataset_scene, generate, DatasetConfig, ImagePipeline};
 use nerf::scene::config::SceneConfig;
 use nerf::scene::import::Front;
 use std::path::PathBuf;
@@ -19,7 +19,7 @@ pub struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// Scene file (TOML or JSON) declaring lights and effects; default: the paper's two spotlights.
+    /// Scene file (TOML or JSON) declaring lights and effects; default: the paper's two spotlights, every effect, 1×1 samples.
     #[arg(long)]
     scene: Option<PathBuf>,
     /// Extra meshes (OBJ, glTF, GLB) to add after the procedural cars.
@@ -50,7 +50,7 @@ pub fn run(a: &Args) -> Result<()> {
     anyhow::ensure!(a.size >= 1 && a.views >= 1, "--size and --views must be at least 1");
     let scene = match &a.scene {
         Some(p) => SceneConfig::load(p)?,
-        None => SceneConfig::default(),
+        None => dataset_scene(),
     };
     let cfg = DatasetConfig {
         cars: a.cars,

@@ -79,6 +79,15 @@ pub struct DatasetConfig {
     pub front: Front,
 }
 
+/// The dataset's default scene: the paper's lights and every effect, but
+/// 1×1 samples: the 256 → 196 → 32 area resize already averages ~37
+/// rays per final pixel, and measured against 4×4 supersampling the 1×1
+/// image differs by 0.39/255 on average where 2×2 costs 3.6× the time for
+/// 0.14/255 (README, "What each effect costs").
+pub fn dataset_scene() -> SceneConfig {
+    SceneConfig { supersample: 1, ..SceneConfig::default() }
+}
+
 impl Default for DatasetConfig {
     /// The paper's size: 317 cars × 6 views = 1902 images.
     fn default() -> Self {
@@ -88,7 +97,7 @@ impl Default for DatasetConfig {
             seed: 0,
             held_out: 1,
             pipeline: ImagePipeline::default(),
-            scene: SceneConfig::default(),
+            scene: dataset_scene(),
             meshes: Vec::new(),
             front: Front::PlusZ,
         }

@@ -113,7 +113,7 @@ impl SceneConfig {
         }
         for (i, l) in self.lights.iter().enumerate() {
             let finite = l.position.iter().chain(&l.target).chain(&l.color).all(|v| v.is_finite());
-            if !finite || !(l.intensity.is_finite() && l.intensity >= 0.0) {
+            if !(finite && l.intensity.is_finite() && l.intensity >= 0.0) {
                 return Err(format!("light {i}: non-finite or negative values"));
             }
             if !(l.cone_deg > 0.0 && l.cone_deg < 90.0 && l.falloff_deg >= 0.0 && l.falloff_deg <= l.cone_deg) {
