@@ -3,8 +3,11 @@
 //! Subcommands are one file each; this file only parses and dispatches.
 
 mod dataset;
+mod eval;
+mod fit;
 mod gradcheck;
 mod progress;
+mod render;
 mod render_mesh;
 
 use clap::{Parser, Subcommand};
@@ -28,6 +31,12 @@ enum Command {
     Dataset(dataset::Args),
     /// Preview a mesh or a procedural car as a PNG grid of views.
     RenderMesh(render_mesh::Args),
+    /// Fit a radiance field to one image (or to posed views) with the pixel loss.
+    Fit(fit::Args),
+    /// Render a fitted field at given angles (PNG grid, optional depth/opacity rows, GIF turntable).
+    Render(render::Args),
+    /// Metrics of a fitted field against ground-truth views (JSON + markdown).
+    Eval(eval::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +48,9 @@ fn main() -> ExitCode {
         Command::Gradcheck(args) => gradcheck::run(&args),
         Command::Dataset(args) => dataset::run(&args).map(|()| ExitCode::SUCCESS),
         Command::RenderMesh(args) => render_mesh::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Fit(args) => fit::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Render(args) => render::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Eval(args) => eval::run(&args).map(|()| ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,

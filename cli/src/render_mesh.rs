@@ -14,7 +14,7 @@ use std::path::PathBuf;
 pub struct Args {
     /// A mesh (.obj, .gltf, .glb) or `procedural:N` for the N-th procedural car.
     mesh: String,
-    /// Angles about the y axis, degrees (0 looks at the car's front).
+    /// Angles about the y axis, degrees (0 sees the car's side, 90 its front).
     #[arg(long, value_delimiter = ',', default_value = "0,45,90,180,225,270")]
     angles: Vec<f32>,
     /// Output PNG.

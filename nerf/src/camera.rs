@@ -1,14 +1,15 @@
 //! The pinhole camera of the paper (Sec. 2.9.3, Fig. 4; eqs. 1–2 and 4).
 //!
 //! # Conventions (tested in this file)
-//! * World: right-handed, **y up**. Cars face **+z** (their front), their
-//!   left side is +x (as the Kenney GLBs; see `scene::import`).
+//! * World: right-handed, **y up**. Normalised cars face **+x** (their
+//!   front) and are mirror-symmetric under z → −z (see `scene::import`).
 //! * Camera: OpenGL/Blender, +x right, +y up, looking down **−z**. `c2w` maps
 //!   camera coordinates to world coordinates; its columns are the camera's
 //!   right, up and backward axes and its position.
 //! * The ring: a camera at angle θ (degrees, about +y, right-handed) sits at
 //!   `r·(sin θ, 0, cos θ)` and looks at the origin. **θ = 0 looks along −z at
-//!   the car's front**; θ = 90° sits on +x and sees the car's left side.
+//!   the car's side** (the paper's canonical view: its mirror image is the
+//!   view from θ = 180°, Sec. 2.8); θ = 90° sits on +x and sees the front.
 //! * Pixels: (0, 0) is the top-left pixel; pixel (i, j) has its centre at
 //!   (i + ½, j + ½); the image y axis points down.
 //!
@@ -182,7 +183,7 @@ mod tests {
     use approx::assert_abs_diff_eq;
 
     #[test]
-    fn theta_zero_looks_along_minus_z_at_the_front() {
+    fn theta_zero_looks_along_minus_z() {
         let c = Camera::paper(0.0, 64);
         assert_abs_diff_eq!(c.position().z, 3.0, epsilon = 1e-6);
         let r = c.ray(32.0, 32.0); // the image centre

@@ -130,6 +130,24 @@ impl Image {
         })
     }
 
+    /// Writes a looping GIF (80 ms a frame, on black) atomically.
+    pub fn save_gif(frames: &[Image], path: &Path) -> Result<(), ImageError> {
+        let enc_err = |e: image::ImageError| ImageError::Encode { path: path.into(), msg: e.to_string() };
+        let mut bytes = Vec::new();
+        {
+            let mut enc = image::codecs::gif::GifEncoder::new_with_speed(&mut bytes, 10);
+            enc.set_repeat(image::codecs::gif::Repeat::Infinite).map_err(enc_err)?;
+            for f in frames {
+                let mut rgba = f.to_rgba8();
+                rgba.pixels_mut().for_each(|p| p.0[3] = 255);
+                enc.encode_frame(image::Frame::from_parts(rgba, 0, 0, image::Delay::from_numer_denom_ms(80, 1)))
+                    .map_err(enc_err)?;
+            }
+        }
+        autodiff::io::atomic_write(path, &bytes)
+            .map_err(|e| ImageError::Encode { path: path.into(), msg: e.to_string() })
+    }
+
     /// Reads any PNG/JPEG the `image` crate decodes; missing alpha is 1.
     pub fn load(path: &Path) -> Result<Image, ImageError> {
         let bytes = std::fs::read(path).map_err(|source| ImageError::Io { path: path.into(), source })?;

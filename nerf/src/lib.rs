@@ -7,8 +7,14 @@
 //! * [`dataset`] — NeRF-synthetic and SRN layouts, pose conventions, and the
 //!   car dataset generator.
 //! * [`image`] — RGBA images, crop, area resize, PNG.
+//! * [`field`], [`volume`], [`fit`], [`metrics`] — the radiance field, sampling and
+//!   volume rendering, per-scene fitting with checkpoints, and PSNR/SSIM/IoU.
 
 pub mod camera;
 pub mod dataset;
+pub mod field;
+pub mod fit;
 pub mod image;
+pub mod metrics;
 pub mod scene;
+pub mod volume;

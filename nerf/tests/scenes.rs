@@ -53,11 +53,11 @@ fn at_least_317_distinct_symmetric_cars_of_every_kind() {
             spec.kind, spec.length, spec.body_height, spec.wheel_radius, spec.paint
         );
         assert!(seen.insert(key), "car {i} repeats an earlier car");
-        // Mirror symmetry about the yz-plane: every vertex's mirror is a vertex.
+        // Mirror symmetry under z → −z: every vertex's mirror is a vertex.
         let q = |p: Vec3| ((p.x * 1e4).round() as i64, (p.y * 1e4).round() as i64, (p.z * 1e4).round() as i64);
         let set: HashSet<_> = mesh.positions.iter().map(|&p| q(p)).collect();
         assert!(
-            mesh.positions.iter().all(|&p| set.contains(&q(Vec3::new(-p.x, p.y, p.z)))),
+            mesh.positions.iter().all(|&p| set.contains(&q(Vec3::new(p.x, p.y, -p.z)))),
             "car {i} is not symmetric"
         );
         let b = mesh.bounds();
@@ -72,23 +72,27 @@ fn at_least_317_distinct_symmetric_cars_of_every_kind() {
     assert_ne!(car(7, 5).0, car(8, 5).0);
 }
 
-/// A procedural car renders as a car: wider from the side than from the
-/// front, and its mirrored canonical view equals its 180° view only up to
-/// lighting (the geometry is symmetric: silhouettes match exactly).
+/// A procedural car renders as a car: wider from the side (θ = 0) than from
+/// the front (θ = 90°), and views from θ and 180° − θ... are mirror images:
+/// the silhouette seen from θ equals the mirrored silhouette from 180° − θ
+/// (reflection z → −z maps the camera at θ to the one at 180° − θ).
 #[test]
 fn procedural_car_silhouettes_and_symmetry() {
     let (_, mesh) = car(1, 0);
     let scene = PreparedMesh::new(mesh).unwrap();
     let at = |deg: f32| render(&scene, &Camera::paper(deg, 96), &plain()).image;
-    let (front, side) = (at(0.0), at(90.0));
+    let (front, side) = (at(90.0), at(0.0));
     let ((fx0, fy0, fx1, fy1), cf) = silhouette(&front);
     let ((sx0, sy0, sx1, sy1), cs) = silhouette(&side);
     assert!(cf > 0.05 && cs > 0.05, "coverage {cf} {cs}");
     let aspect_front = (fx1 - fx0 + 1) as f32 / (fy1 - fy0 + 1) as f32;
     let aspect_side = (sx1 - sx0 + 1) as f32 / (sy1 - sy0 + 1) as f32;
     assert!(aspect_side > 1.6 * aspect_front, "side {aspect_side} vs front {aspect_front}");
-    // θ and −θ see mirror-image silhouettes.
-    let (a, b) = (at(35.0), at(-35.0).mirrored());
+    // θ and 180° − θ see mirror-image silhouettes (the symmetry assumption).
+    let (a, b) = (at(35.0), at(145.0).mirrored());
+    let (c, d) = (at(0.0), at(180.0).mirrored());
+    let mismatch0 = c.data.iter().zip(&d.data).filter(|(p, q)| (p[3] > 0.5) != (q[3] > 0.5)).count();
+    assert!(mismatch0 <= 2, "{mismatch0} silhouette pixels differ between 0° and mirrored 180°");
     let mismatch = a.data.iter().zip(&b.data).filter(|(p, q)| (p[3] > 0.5) != (q[3] > 0.5)).count();
     assert!(mismatch <= 2, "{mismatch} silhouette pixels differ");
 }
@@ -105,11 +109,11 @@ fn kenney_glb_cars_load_and_render_recognisably() {
         assert!(!mesh.textures.is_empty(), "{color}: the palette texture must load");
         let b = mesh.bounds();
         assert!((b.extent().length() - 1.0).abs() < 1e-4);
-        assert!(b.extent().z > 1.5 * b.extent().x, "{color}: front must be along z, extent {}", b.extent());
+        assert!(b.extent().x > 1.5 * b.extent().z, "{color}: front must be along x, extent {}", b.extent());
         let scene = PreparedMesh::new(mesh).unwrap();
         let cfg = SceneConfig { supersample: 1, ..SceneConfig::default() };
-        let front = render(&scene, &Camera::paper(0.0, 96), &cfg).image;
-        let side = render(&scene, &Camera::paper(90.0, 96), &cfg).image;
+        let front = render(&scene, &Camera::paper(90.0, 96), &cfg).image;
+        let side = render(&scene, &Camera::paper(0.0, 96), &cfg).image;
         let ((fx0, fy0, fx1, fy1), cf) = silhouette(&front);
         let ((sx0, sy0, sx1, sy1), cs) = silhouette(&side);
         assert!(cf > 0.05 && cf < 0.6 && cs > 0.05 && cs < 0.6, "{color}: coverage {cf} {cs}");

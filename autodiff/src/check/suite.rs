@@ -88,6 +88,7 @@ pub fn suite() -> Vec<Case> {
         Case::new("concat", vec![u(&[2, 3], 40), u(&[2, 2], 41)], |t, v| t.concat(&[v[0], v[1]], 1)),
         Case::new("slice", vec![u(&[4, 5], 42)], |t, v| t.slice(v[0], 1, 1, 4)),
         Case::new("index_select", vec![u(&[5, 3], 43)], |t, v| t.index_select(v[0], 0, &[4, 0, 4, 2])),
+        Case::new("positional_encoding L=4", vec![u(&[4, 3], 68)], |t, v| t.positional_encoding(v[0], 4)),
         Case::new("exclusive_cumsum", vec![u(&[3, 6], 44)], |t, v| t.exclusive_cumsum(v[0], -1)),
         Case::new("conv2d s2 p1", vec![u(&[2, 3, 6, 6], 45), u(&[4, 3, 4, 4], 46), u(&[4], 47)], |t, v| {
             t.conv2d(v[0], v[1], v[2], 2, 1)
@@ -143,7 +144,7 @@ mod tests {
     fn every_case_in_the_suite_passes() {
         let opts = GradcheckOptions::default();
         let cases = suite();
-        assert!(cases.len() >= 45);
+        assert!(cases.len() >= 50);
         for case in &cases {
             let r = case.run(&opts);
             assert!(r.passed(), "{} {}: {r}", case.op, case.shapes());

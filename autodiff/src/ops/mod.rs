@@ -11,6 +11,7 @@ pub mod batchnorm;
 pub mod binary;
 pub mod conv;
 pub mod cumsum;
+pub mod encoding;
 pub mod loss;
 pub mod matmul;
 pub mod reduce;

@@ -4,6 +4,7 @@
 use super::{fixture_file, LR};
 use crate::io::read_npy_f32;
 use crate::nn::{Init, Linear, ParamStore};
+use crate::ops::encoding::encode;
 use crate::optim::Adam;
 use crate::{Activation, Error, Tape, Var};
 use ndarray::{Array2, ArrayD, Ix2};
@@ -80,28 +81,6 @@ impl NerfConfig {
         let per_point: usize = self.layer_shapes().iter().map(|(_, i, o)| i * o).sum();
         3.0 * 2.0 * (self.points() * per_point) as f64
     }
-}
-
-/// The positional encoding γ(p) = [p, sin(2ᵏp), cos(2ᵏp)] in JaxNeRF's
-/// layout `[p (3), sin(xb) (3L), cos(xb) (3L)]`, `xb[k·3 + c] = 2ᵏ·p_c`.
-pub fn positional_encoding(p: &Array2<f32>, l: usize) -> Array2<f32> {
-    let n = p.nrows();
-    let d = p.ncols();
-    let mut out = Array2::zeros((n, d + 2 * d * l));
-    ndarray::Zip::from(out.rows_mut()).and(p.rows()).par_for_each(|mut o, x| {
-        for c in 0..d {
-            o[c] = x[c];
-        }
-        for k in 0..l {
-            let f = (1u64 << k) as f32;
-            for c in 0..d {
-                let v = f * x[c];
-                o[d + k * d + c] = v.sin();
-                o[d + d * l + k * d + c] = v.cos();
-            }
-        }
-    });
-    out
 }
 
 /// One NeRF workload: its parameters, Adam state and fixed inputs.
@@ -208,8 +187,8 @@ impl NerfWorkload {
         let cfg = self.cfg;
         let t = &mut self.tape;
         let p = &self.params;
-        let pe_x = t.constant(positional_encoding(&self.xyz, cfg.l_xyz).into_dyn());
-        let pe_d = t.constant(positional_encoding(&self.dirs, cfg.l_dir).into_dyn());
+        let pe_x = t.constant(encode(self.xyz.view(), cfg.l_xyz).into_dyn());
+        let pe_d = t.constant(encode(self.dirs.view(), cfg.l_dir).into_dyn());
         let mut h = pe_x;
         for i in 0..cfg.depth {
             if cfg.skip == Some(i) {
@@ -274,15 +253,6 @@ mod tests {
         assert_eq!(count(NerfConfig::TINY), 23_844);
         approx::assert_relative_eq!(NerfConfig::COARSE.step_flops(), 233.34e9, max_relative = 1e-4);
         approx::assert_relative_eq!(NerfConfig::TINY.step_flops(), 4.618e9, max_relative = 1e-3);
-    }
-
-    #[test]
-    fn encoding_layout_is_jaxnerf() {
-        let p = ndarray::arr2(&[[0.5f32, -1.0, 2.0]]);
-        let e = positional_encoding(&p, 2);
-        assert_eq!(e.ncols(), 15);
-        approx::assert_relative_eq!(e[[0, 3 + 3 + 1]], (-2.0f32).sin()); // k=1, c=1: sin(2·(−1))
-        approx::assert_relative_eq!(e[[0, 3 + 6 + 2]], (2.0f32).cos()); // cos, k=0, c=2
     }
 
     #[test]

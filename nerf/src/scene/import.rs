@@ -3,10 +3,11 @@
 //! with node transforms, the base-colour factor and the base-colour
 //! texture).
 //!
-//! Every mesh is normalised the same way: rotated so its front faces +z
-//! (given where the file's front points; glTF cars such as the Kenney set
-//! face +z already), then centred with a unit bounding-box diagonal
-//! (ShapeNet's normalisation). Y is up.
+//! Every mesh is normalised the same way: rotated so its front faces +x
+//! (given where the file's front points, `--front`; the Kenney glTF cars
+//! face +z, the default), then centred with a unit bounding-box diagonal
+//! (ShapeNet's normalisation). Y is up. The camera at θ = 0 (on +z) then
+//! sees the car's side, as the paper's canonical view.
 //!
 //! A texture that is missing or unreadable is not fatal: the material
 //! falls back to its base colour and a warning says so.
@@ -74,6 +75,7 @@ pub fn load_mesh(path: &Path, front: Front) -> Result<Imported, SceneError> {
     };
     let rot = front.to_plus_z();
     imported.mesh.positions.iter_mut().for_each(|p| *p = rot.transform_point3(*p));
+    imported.mesh.front_z_to_x();
     imported.mesh.name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     imported.mesh.validate().map_err(|e| fail(e.to_string()))?;
     imported.mesh.normalize();

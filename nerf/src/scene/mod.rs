@@ -173,8 +173,16 @@ impl Mesh {
         Ok(())
     }
 
+    /// Turns a mesh whose front is +z so that its front is +x (the
+    /// convention of every normalised mesh: front +x, y up, so the camera at
+    /// θ = 0 sees the car's side and θ = 180° the mirror image of that side).
+    pub fn front_z_to_x(&mut self) {
+        let r = glam::Mat3::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        self.positions.iter_mut().for_each(|p| *p = r * *p);
+    }
+
     /// ShapeNet's normalisation: centre the bounding box at the origin and
-    /// scale it to a unit diagonal. Meshes are expected y up, front +z.
+    /// scale it to a unit diagonal. Meshes are expected y up, front +x.
     pub fn normalize(&mut self) {
         let b = self.bounds();
         let diag = b.extent().length();
@@ -183,10 +191,11 @@ impl Mesh {
         self.positions.iter_mut().for_each(|p| *p = (*p - c) * s);
     }
 
-    /// The mesh mirrored about the yz-plane (x → −x), triangles re-wound.
-    pub fn mirrored_x(&self) -> Mesh {
+    /// The mesh mirrored about the xy-plane (z → −z, left ↔ right of a car),
+    /// triangles re-wound.
+    pub fn mirrored_z(&self) -> Mesh {
         let mut m = self.clone();
-        m.positions.iter_mut().for_each(|p| p.x = -p.x);
+        m.positions.iter_mut().for_each(|p| p.z = -p.z);
         m.triangles.iter_mut().for_each(|t| t.swap(1, 2));
         m
     }

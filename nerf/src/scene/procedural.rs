@@ -1,9 +1,10 @@
 //! Seeded procedural cars: sedan, hatchback, SUV, pickup, sports car, van
 //! and wagon. Each car is a body (a side profile extruded across the car),
 //! a cabin with glass windows under a roof, four wheels with hubs, and
-//! head and tail lights. Every part is placed symmetrically about the
-//! yz-plane, so cars are mirror-symmetric about their long axis (z), as the
-//! paper assumes (Sec. 2.8). Front is +z, y up, normalised like ShapeNet.
+//! head and tail lights. Cars are built facing +z with every part placed
+//! symmetrically about x = 0, then turned to the common convention (front
+//! +x, y up, symmetric under z → −z: mirror-symmetric about their long
+//! axis, as the paper assumes, Sec. 2.8) and normalised like ShapeNet.
 
 use super::{Material, Mesh};
 use glam::{Vec2, Vec3};
@@ -190,6 +191,7 @@ impl CarSpec {
                 box_mesh(Vec3::new(x0, c + 0.6 * h, z(0.0) - 0.015), Vec3::new(x1, c + 0.75 * h, z(0.0) + 0.02), 5),
             );
         }
+        mesh.front_z_to_x();
         mesh.normalize();
         mesh
     }

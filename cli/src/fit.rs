@@ -1,0 +1,233 @@
+//! `svrf fit`: fits a radiance field to one image (its canonical view,
+//! optionally with the symmetry assumption) or to a folder of posed views,
+//! with the pixel loss. Progress shows loss, PSNR and steps/s; checkpoints
+//! are written atomically and `--resume` continues from one.
+
+use anyhow::{bail, Context, Result};
+use nerf::dataset::cars::ImagePipeline;
+use nerf::dataset::nerf_synthetic;
+use nerf::fit::{FitConfig, TrainView, Trainer};
+use nerf::image::Image;
+use nerf::metrics::psnr;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// One image of the object (its canonical view): one of our renders or a photo/drawing on a plain background.
+    #[arg(long, conflicts_with = "views")]
+    image: Option<PathBuf>,
+    /// The image's pose on the ring, degrees (0: the canonical side view).
+    #[arg(long, default_value_t = 0.0)]
+    pose: f32,
+    /// A NeRF-synthetic folder (transforms.json) of posed views to fit instead.
+    #[arg(long)]
+    views: Option<PathBuf>,
+    /// With --views: leave out this frame (by index) and report its PSNR.
+    #[arg(long)]
+    hold_out: Option<usize>,
+    /// fast (4×64) or paper (JaxNeRF 8×256, coarse + fine).
+    #[arg(long, default_value = "fast")]
+    preset: String,
+    /// Training steps (default: the preset's).
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Use the mirrored canonical image as the ground truth at pose + 180° (Sec. 2.8).
+    #[arg(long)]
+    symmetry: bool,
+    /// Weighted L2 of eqs. (5)–(6) with this β (the paper tried 9).
+    #[arg(long)]
+    beta: Option<f32>,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Initial learning rate (default: the preset's).
+    #[arg(long)]
+    lr_init: Option<f64>,
+    /// Final learning rate (default: the preset's).
+    #[arg(long)]
+    lr_final: Option<f64>,
+    /// Rays per step, drawn from all training pixels (0: all; default: the preset's).
+    #[arg(long)]
+    rays_per_step: Option<usize>,
+    /// Samples per ray of the coarse network (default: the preset's).
+    #[arg(long)]
+    samples: Option<usize>,
+    /// Output folder (checkpoint, renders, summary).
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue from the checkpoint in this folder.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Steps between checkpoints.
+    #[arg(long, default_value_t = 250)]
+    checkpoint_every: u64,
+}
+
+/// Prepares a user image: if it is not already a 32×32 render with alpha,
+/// the background is taken from the border, the object is cropped with a
+/// margin, resized to 32×32 and put on black. Returns the image and what was done.
+pub fn prepare_image(path: &Path, size: u32) -> Result<(Image, Vec<String>)> {
+    let img = Image::load(path)?;
+    let has_alpha = img.data.iter().any(|p| p[3] < 0.99);
+    if (img.width, img.height) == (size, size) && has_alpha {
+        return Ok((img, vec![format!("used {} as is ({size}×{size} with alpha)", path.display())]));
+    }
+    let mut notes = Vec::new();
+    let (w, h) = (img.width, img.height);
+    let mask: Vec<bool> = if has_alpha {
+        notes.push("object mask from the alpha channel".into());
+        img.data.iter().map(|p| p[3] > 0.5).collect()
+    } else {
+        let mut border: Vec<[f32; 4]> = Vec::new();
+        for x in 0..w {
+            border.push(img.at(x, 0));
+            border.push(img.at(x, h - 1));
+        }
+        for y in 0..h {
+            border.push(img.at(0, y));
+            border.push(img.at(w - 1, y));
+        }
+        let median = |c: usize| {
+            let mut v: Vec<f32> = border.iter().map(|p| p[c]).collect();
+            v.sort_by(f32::total_cmp);
+            v[v.len() / 2]
+        };
+        let bg = [median(0), median(1), median(2)];
+        notes.push(format!("background colour {:.2} {:.2} {:.2} detected from the border", bg[0], bg[1], bg[2]));
+        img.data.iter().map(|p| (0..3).map(|c| (p[c] - bg[c]).abs()).fold(0.0, f32::max) > 0.08).collect()
+    };
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+    let mut count = 0;
+    for y in 0..h {
+        for x in 0..w {
+            if mask[(y * w + x) as usize] {
+                (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+                count += 1;
+            }
+        }
+    }
+    if count < 16 {
+        bail!("{}: no object found (it looks like a plain background)", path.display());
+    }
+    // A square crop around the object with a 20 % margin, clamped to the image.
+    let side = ((x1 - x0 + 1).max(y1 - y0 + 1) as f32 * 1.2).ceil() as u32;
+    let side = side.min(w.max(h));
+    let cx = (x0 + x1) / 2;
+    let cy = (y0 + y1) / 2;
+    let mut sq = Image::new(side, side);
+    for y in 0..side {
+        for x in 0..side {
+            let (sx, sy) = ((cx + x) as i64 - (side / 2) as i64, (cy + y) as i64 - (side / 2) as i64);
+            if sx >= 0 && sy >= 0 && (sx as u32) < w && (sy as u32) < h {
+                let k = (sy as u32 * w + sx as u32) as usize;
+                let p = img.data[k];
+                sq.data[(y * side + x) as usize] = if mask[k] { [p[0], p[1], p[2], 1.0] } else { [0.0; 4] };
+            }
+        }
+    }
+    notes.push(format!("cropped to the object: {side}×{side} px around ({cx}, {cy}) with a 20 % margin, resized to {size}×{size}, on black"));
+    Ok((sq.resize_area(size, size), notes))
+}
+
+pub fn run(a: &Args) -> Result<()> {
+    let mut trainer = match &a.resume {
+        Some(dir) => Trainer::load(dir).with_context(|| format!("resuming from {}", dir.display()))?,
+        None => {
+            let mut cfg = FitConfig::preset(&a.preset)?;
+            cfg.seed = a.seed;
+            cfg.weighted_beta = a.beta;
+            if let Some(s) = a.steps {
+                cfg.steps = s;
+            }
+            if let Some(lr) = a.lr_init {
+                cfg.lr_init = lr;
+            }
+            if let Some(lr) = a.lr_final {
+                cfg.lr_final = lr;
+            }
+            if let Some(n) = a.rays_per_step {
+                cfg.rays_per_step = n;
+            }
+            if let Some(n) = a.samples {
+                anyhow::ensure!(n >= 2, "--samples must be at least 2");
+                cfg.coarse_samples = n;
+            }
+            Trainer::new(cfg)
+        }
+    };
+    if let (Some(s), Some(_)) = (a.steps, &a.resume) {
+        trainer.model.cfg.steps = s;
+    }
+    let pipe = ImagePipeline::default();
+    let beta = trainer.model.cfg.weighted_beta;
+    let (views, held): (Vec<TrainView>, Option<(nerf::camera::Camera, Image)>) = if let Some(path) = &a.image {
+        let (img, notes) = prepare_image(path, pipe.out_size)?;
+        notes.iter().for_each(|n| eprintln!("input: {n}"));
+        let cam = pipe.final_camera(a.pose);
+        let mut v = vec![TrainView::new(&cam, &img, beta)];
+        if a.symmetry {
+            v.push(TrainView::new(&pipe.final_camera(a.pose + 180.0), &img.mirrored(), beta));
+        }
+        (v, Some((cam, img)))
+    } else if let Some(dir) = &a.views {
+        let all = nerf_synthetic::read(dir, true)?;
+        if let Some(k) = a.hold_out {
+            anyhow::ensure!(k < all.len(), "--hold-out {k}: {} has only {} views", dir.display(), all.len());
+        }
+        let mut train = Vec::new();
+        let mut held = None;
+        for (k, v) in all.iter().enumerate() {
+            let img = v.image.as_ref().expect("loaded");
+            if Some(k) == a.hold_out {
+                held = Some((v.camera(), img.clone()));
+            } else {
+                train.push(TrainView::new(&v.camera(), img, beta));
+            }
+        }
+        anyhow::ensure!(!train.is_empty(), "no training views left");
+        (train, held)
+    } else {
+        bail!("give --image IMG or --views DIR");
+    };
+    let steps = trainer.model.cfg.steps;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let bar = crate::progress::bar(steps, "steps");
+    bar.set_position(trainer.step);
+    let t0 = Instant::now();
+    let start = trainer.step;
+    let mut last = None;
+    while trainer.step < steps {
+        let s = trainer.step(&views).with_context(|| format!("step {}", trainer.step))?;
+        let rate = (trainer.step - start) as f64 / t0.elapsed().as_secs_f64();
+        bar.set_position(trainer.step);
+        bar.set_message(format!("loss {:.5} PSNR {:.2} dB, {rate:.1} steps/s", s.loss, s.psnr));
+        if trainer.step % a.checkpoint_every == 0 {
+            trainer.save(&a.out)?;
+        }
+        last = Some(s);
+    }
+    bar.finish_and_clear();
+    let path = trainer.save(&a.out)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let mut summary = serde_json::json!({
+        "preset": trainer.model.cfg.preset, "steps": trainer.step, "seconds": secs,
+        "train_loss": last.map(|s| s.loss), "train_psnr": last.map(|s| s.psnr),
+    });
+    if let Some((cam, img)) = held {
+        let r = trainer.model.render(&cam);
+        let p = psnr(&r.image, &img);
+        let iou = nerf::metrics::silhouette_iou(&r.image, &img);
+        summary["check_view_psnr"] = p.into();
+        summary["check_view_iou"] = iou.into();
+        Image::grid(&[img, r.image], 2).save_png(&a.out.join("check_view.png"))?;
+        println!(
+            "{}: PSNR {p:.2} dB, IoU {iou:.3} (truth | render in {})",
+            if a.image.is_some() { "input view" } else { "held-out view" },
+            a.out.join("check_view.png").display()
+        );
+    }
+    autodiff::io::atomic_write(&a.out.join("fit.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    println!("fitted {} steps in {secs:.1} s; checkpoint {}", trainer.step - start, path.display());
+    Ok(())
+}

@@ -1,0 +1,199 @@
+//! The radiance field: JaxNeRF's MLP (Sec. 2.6 reuses it).
+//!
+//! `γ(x)` (L = 10 by default) → `depth` dense layers of `width` with ReLU,
+//! `γ(x)` concatenated again before layer `skip` → σ head (1, raw) and,
+//! with view directions, a linear `width` bottleneck concatenated with
+//! `γ(d)` (L = 4) → a `view_width` ReLU layer → rgb (3, sigmoid). Without
+//! view directions (scenes with no view-dependent effects) rgb comes
+//! straight from the trunk. σ is activated later by [`DensityActivation`].
+
+use autodiff::nn::{Init, Linear, Mlp, ParamStore};
+use autodiff::{Activation, Float, Tape, Var};
+use ndarray::{Array2, ArrayD};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+/// How raw density becomes σ ≥ 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DensityActivation {
+    /// σ = max(raw, 0) (JaxNeRF).
+    Relu,
+    /// σ = softplus(raw): never stuck at zero gradient, but never 0 either
+    /// (with the last δ = 1e10 every ray ends opaque).
+    Softplus,
+}
+
+/// The field's shape.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FieldConfig {
+    pub depth: usize,
+    pub width: usize,
+    /// Concatenate γ(x) before this trunk layer (0-based); JaxNeRF: 5.
+    pub skip: Option<usize>,
+    pub l_xyz: usize,
+    pub l_dir: usize,
+    pub use_viewdirs: bool,
+    pub view_width: usize,
+    pub density: DensityActivation,
+    /// Std of Gaussian noise added to raw density while training (0: none).
+    pub density_noise: f32,
+}
+
+impl FieldConfig {
+    /// JaxNeRF's layout: 8×256, skip before layer 5 (after layer 4), view branch 128.
+    pub fn paper() -> Self {
+        FieldConfig {
+            depth: 8,
+            width: 256,
+            skip: Some(5),
+            l_xyz: 10,
+            l_dir: 4,
+            use_viewdirs: true,
+            view_width: 128,
+            density: DensityActivation::Relu,
+            density_noise: 0.0,
+        }
+    }
+
+    /// A CPU preset: 4×64, no view branch (our Lambertian-plus-highlight cars
+    /// show little view dependence at 32×32). ReLU density as JaxNeRF: the
+    /// last sample's δ = 1e10 makes any σ > 0 there opaque, so softplus (never
+    /// 0) would paint every ray's end and no silhouette could be learned.
+    pub fn fast() -> Self {
+        FieldConfig {
+            depth: 4,
+            width: 64,
+            skip: None,
+            l_xyz: 8,
+            l_dir: 4,
+            use_viewdirs: false,
+            view_width: 32,
+            density: DensityActivation::Relu,
+            density_noise: 0.0,
+        }
+    }
+
+    fn dx(&self) -> usize {
+        3 + 6 * self.l_xyz
+    }
+    fn dd(&self) -> usize {
+        3 + 6 * self.l_dir
+    }
+}
+
+/// One radiance-field network's layers (its weights live in a `ParamStore`).
+#[derive(Clone, Debug)]
+pub struct Field {
+    pub cfg: FieldConfig,
+    trunk: Mlp,
+    sigma: Linear,
+    bottleneck: Option<Linear>,
+    view: Option<Linear>,
+    rgb: Linear,
+}
+
+/// Raw field outputs at N points.
+pub struct FieldOutput {
+    /// σ ≥ 0, shape (N, 1).
+    pub sigma: Var,
+    /// rgb in (0, 1), shape (N, 3).
+    pub rgb: Var,
+}
+
+impl Field {
+    /// Registers the network under `name` (`{name}.trunk.0.w`, …).
+    pub fn new<F: Float>(cfg: FieldConfig, store: &mut ParamStore<F>, name: &str, rng: &mut impl Rng) -> Self {
+        let trunk = Mlp::builder(cfg.dx()).hidden(cfg.depth, cfg.width).skip_before(cfg.skip).build(
+            store,
+            &format!("{name}.trunk"),
+            rng,
+        );
+        let w = cfg.width;
+        let sigma = Linear::new(store, &format!("{name}.sigma"), w, 1, Init::GlorotUniform, rng);
+        let (bottleneck, view, rgb) = if cfg.use_viewdirs {
+            let b = Linear::new(store, &format!("{name}.bottleneck"), w, w, Init::GlorotUniform, rng);
+            let v = Linear::new(store, &format!("{name}.view"), w + cfg.dd(), cfg.view_width, Init::GlorotUniform, rng);
+            let r = Linear::new(store, &format!("{name}.rgb"), cfg.view_width, 3, Init::GlorotUniform, rng);
+            (Some(b), Some(v), r)
+        } else {
+            (None, None, Linear::new(store, &format!("{name}.rgb"), w, 3, Init::GlorotUniform, rng))
+        };
+        Field { cfg, trunk, sigma, bottleneck, view, rgb }
+    }
+
+    /// Evaluates the field at points `(N, 3)` seen along unit directions
+    /// `(N, 3)`. With `noise`, adds N(0, std²) to raw density (training).
+    pub fn forward<F: Float>(
+        &self,
+        tape: &mut Tape<F>,
+        store: &ParamStore<F>,
+        points: &Array2<F>,
+        dirs: &Array2<F>,
+        noise: Option<&mut dyn rand::RngCore>,
+    ) -> FieldOutput {
+        let p = tape.constant(points.clone().into_dyn());
+        let x = tape.positional_encoding(p, self.cfg.l_xyz);
+        let (h, _) = self.trunk.forward(tape, store, x);
+        let mut raw = self.sigma.forward(tape, store, h, Activation::Identity);
+        if let (Some(rng), true) = (noise, self.cfg.density_noise > 0.0) {
+            let std = self.cfg.density_noise as f64;
+            let n = ArrayD::from_shape_simple_fn(tape.shape(raw).to_vec(), || {
+                let z: f64 = StandardNormal.sample(rng);
+                F::c(std * z)
+            });
+            let n = tape.constant(n);
+            raw = tape.add(raw, n);
+        }
+        let sigma = match self.cfg.density {
+            DensityActivation::Relu => tape.relu(raw),
+            DensityActivation::Softplus => tape.softplus(raw),
+        };
+        let rgb = match (&self.bottleneck, &self.view) {
+            (Some(b), Some(v)) => {
+                let bott = b.forward(tape, store, h, Activation::Identity);
+                let d = tape.constant(dirs.clone().into_dyn());
+                let e = tape.positional_encoding(d, self.cfg.l_dir);
+                let cat = tape.concat(&[bott, e], 1);
+                let hv = v.forward(tape, store, cat, Activation::Relu);
+                self.rgb.forward(tape, store, hv, Activation::Sigmoid)
+            }
+            _ => self.rgb.forward(tape, store, h, Activation::Sigmoid),
+        };
+        FieldOutput { sigma, rgb }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn paper_layout_has_jaxnerf_parameter_count() {
+        let mut s = ParamStore::<f32>::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        Field::new(FieldConfig::paper(), &mut s, "coarse", &mut rng);
+        // The peers' W1 network (595,844) is this layout with the skip before layer 4;
+        // ours follows JaxNeRF's code (after layer 4, i.e. before layer 5): same count.
+        assert_eq!(s.num_trainable(), 595_844);
+    }
+
+    #[test]
+    fn outputs_have_the_right_shapes_and_ranges() {
+        for cfg in [FieldConfig::paper(), FieldConfig::fast()] {
+            let mut s = ParamStore::<f32>::new();
+            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            let f = Field::new(cfg, &mut s, "f", &mut rng);
+            let pts = Array2::from_shape_fn((10, 3), |(i, c)| (i * 3 + c) as f32 * 0.05 - 0.5);
+            let dirs = Array2::from_shape_fn((10, 3), |(_, c)| if c == 2 { -1.0 } else { 0.0 });
+            let mut t = Tape::new();
+            let out = f.forward(&mut t, &s, &pts, &dirs, None);
+            assert_eq!(t.shape(out.sigma), &[10, 1]);
+            assert_eq!(t.shape(out.rgb), &[10, 3]);
+            assert!(t.value(out.sigma).iter().all(|v| *v >= 0.0));
+            assert!(t.value(out.rgb).iter().all(|v| *v > 0.0 && *v < 1.0));
+        }
+    }
+}

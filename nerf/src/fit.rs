@@ -1,0 +1,404 @@
+//! Per-scene fitting with the pixel loss (the generator half of Fig. 2):
+//! presets, the model (coarse and optional fine field), training views,
+//! one training step, image rendering, and checkpoints.
+//!
+//! Loss: the pixel L2 of the coarse and (if any) fine renders, summed as in
+//! JaxNeRF, or the paper's weighted L2 (eqs. 5–6) with `weighted_beta`.
+//! Adam with JaxNeRF's log-linear learning-rate decay.
+
+use crate::camera::Camera;
+use crate::field::{Field, FieldConfig};
+use crate::image::Image;
+use crate::volume::{camera_rays, composite_over, merge_sorted, sample_pdf, sample_points, stratified, Rays};
+use autodiff::io::TensorFile;
+use autodiff::nn::ParamStore;
+use autodiff::optim::{Adam, LrSchedule};
+use autodiff::{Tape, Var};
+use ndarray::{Array2, Axis};
+use rand::seq::SliceRandom;
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// A fitting problem, naming the file where there is one.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    #[error("{path}: {msg}")]
+    Checkpoint { path: PathBuf, msg: String },
+    #[error("{0}")]
+    Config(String),
+    #[error("non-finite loss or gradient at step {step}: the run stopped; the last checkpoint is kept")]
+    NonFinite { step: u64 },
+    #[error(transparent)]
+    Autodiff(#[from] autodiff::Error),
+}
+
+/// Everything that defines a fit (saved in every checkpoint).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitConfig {
+    pub preset: String,
+    pub field: FieldConfig,
+    pub coarse_samples: usize,
+    /// Fine samples (0: no fine network).
+    pub fine_samples: usize,
+    pub steps: u64,
+    pub lr_init: f64,
+    pub lr_final: f64,
+    /// Rays per step drawn from all training pixels (0: every pixel).
+    pub rays_per_step: usize,
+    pub weighted_beta: Option<f32>,
+    /// The background the images are composited on (black for our scenes).
+    pub background: [f32; 3],
+    /// Train over a random background colour per ray (targets re-composited
+    /// from their alpha), so opacity is learned: over a black background
+    /// alone, black fog and empty space give the same pixels and the
+    /// silhouette is not determined. Off reproduces the paper's setting.
+    pub random_background: bool,
+    /// End rays at the far bound instead of JaxNeRF's δ = 1e10 behind the
+    /// last sample (see `volume::composite_over`): with one view, nothing
+    /// else teaches the field that the space behind the object is empty.
+    pub open_far: bool,
+    pub seed: u64,
+}
+
+impl FitConfig {
+    /// `fast`: 4×64, 64 coarse samples, no fine net, lr 3e-3 → 3e-5, 1000
+    /// steps of 1024 random rays (one 32×32 image's worth).
+    /// `paper`: JaxNeRF's 8×256 coarse and fine, 64 + 128 samples, lr 5e-4 → 5e-6.
+    pub fn preset(name: &str) -> Result<FitConfig, FitError> {
+        match name {
+            "fast" => Ok(FitConfig {
+                preset: "fast".into(),
+                field: FieldConfig::fast(),
+                coarse_samples: 64,
+                fine_samples: 0,
+                steps: 1000,
+                lr_init: 3e-3,
+                lr_final: 3e-5,
+                rays_per_step: 1024,
+                weighted_beta: None,
+                background: [0.0; 3],
+                random_background: true,
+                open_far: true,
+                seed: 0,
+            }),
+            "paper" => Ok(FitConfig {
+                preset: "paper".into(),
+                field: FieldConfig::paper(),
+                coarse_samples: 64,
+                fine_samples: 128,
+                steps: 2000,
+                lr_init: 5e-4,
+                lr_final: 5e-6,
+                rays_per_step: 1024,
+                weighted_beta: None,
+                background: [0.0; 3],
+                random_background: true,
+                open_far: true,
+                seed: 0,
+            }),
+            other => Err(FitError::Config(format!("unknown preset {other:?}: use fast or paper"))),
+        }
+    }
+
+    /// The learning-rate schedule.
+    pub fn schedule(&self) -> LrSchedule {
+        LrSchedule::LogLinear {
+            lr_init: self.lr_init,
+            lr_final: self.lr_final,
+            max_steps: self.steps,
+            delay_steps: 0,
+            delay_mult: 1.0,
+        }
+    }
+}
+
+/// One training image: its rays, target colours and eq. (6) weights.
+pub struct TrainView {
+    pub rays: Rays,
+    /// (R, 3) target RGB, composited over black.
+    pub target: Array2<f32>,
+    /// (R, 1) target alpha.
+    pub alpha: Array2<f32>,
+    /// (R, 1) per-pixel weights of eq. (6) (ones when unweighted).
+    pub weights: Array2<f32>,
+}
+
+impl TrainView {
+    /// The view of `image` seen by `camera`. With `beta`, eq. (6):
+    /// `wᵢ = (1 + β·[xᵢ ≠ 0]) / Σⱼ (1 + β·[xⱼ ≠ 0])`, times N so that β = 0
+    /// gives the plain L2.
+    pub fn new(camera: &Camera, image: &Image, beta: Option<f32>) -> TrainView {
+        let rays = camera_rays(camera);
+        let n = image.data.len();
+        let target = Array2::from_shape_fn((n, 3), |(k, c)| image.data[k][c]);
+        let raw: Vec<f32> = image
+            .data
+            .iter()
+            .map(|p| 1.0 + beta.unwrap_or(0.0) * f32::from(u8::from(p[..3].iter().any(|&v| v > 1.0 / 255.0))))
+            .collect();
+        let sum: f32 = raw.iter().sum();
+        let weights = Array2::from_shape_fn((n, 1), |(k, _)| raw[k] / sum * n as f32);
+        let alpha = Array2::from_shape_fn((n, 1), |(k, _)| image.data[k][3]);
+        TrainView { rays, target, alpha, weights }
+    }
+}
+
+/// The radiance fields and their parameters.
+pub struct Model {
+    pub cfg: FitConfig,
+    pub params: ParamStore<f32>,
+    coarse: Field,
+    fine: Option<Field>,
+}
+
+/// A rendered image with its opacity and depth.
+pub struct Rendered {
+    /// RGB with alpha = accumulated opacity.
+    pub image: Image,
+    /// Expected depth, per pixel (row-major).
+    pub depth: Vec<f32>,
+}
+
+impl Model {
+    /// A freshly initialised model (seeded by `cfg.seed`).
+    pub fn new(cfg: FitConfig) -> Model {
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let mut params = ParamStore::new();
+        let coarse = Field::new(cfg.field.clone(), &mut params, "coarse", &mut rng);
+        let fine = (cfg.fine_samples > 0).then(|| Field::new(cfg.field.clone(), &mut params, "fine", &mut rng));
+        Model { cfg, params, coarse, fine }
+    }
+
+    /// The last δ: JaxNeRF's 1e10, or (with `open_far`) the distance from the
+    /// last sample to the far bound (the sample's own bin).
+    fn last_delta(&self, rays: &Rays, t: &Array2<f32>) -> f32 {
+        if self.cfg.open_far {
+            (rays.far - t[[0, t.ncols() - 1]]).max(0.0) + 0.5 * (rays.far - rays.near) / t.ncols() as f32
+        } else {
+            crate::volume::LAST_DELTA
+        }
+    }
+
+    /// Renders `rays` on `tape`: (coarse colour, fine colour, final composite).
+    fn render_rays(
+        &self,
+        tape: &mut Tape<f32>,
+        rays: &Rays,
+        bg: &Array2<f32>,
+        train: bool,
+        rng: &mut ChaCha8Rng,
+    ) -> (Var, Option<Var>, crate::volume::Composite) {
+        let t = stratified(rays.len(), self.cfg.coarse_samples, rays.near, rays.far, train, rng);
+        let (pts, dirs) = sample_points::<f32>(rays, &t);
+        let out = self.coarse.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
+        let c = composite_over(tape, out.sigma, out.rgb, &t, rays, bg, self.last_delta(rays, &t));
+        let Some(fine) = &self.fine else { return (c.color, None, c) };
+        // Hierarchical sampling from the coarse weights (positions carry no gradient).
+        let w = tape.value(c.weights).view().into_dimensionality::<ndarray::Ix2>().expect("2-D").to_owned();
+        let s = t.ncols();
+        let mids = Array2::from_shape_fn((t.nrows(), s - 1), |(r, k)| 0.5 * (t[[r, k]] + t[[r, k + 1]]));
+        let inner = w.slice(ndarray::s![.., 1..s - 1]).to_owned();
+        let tf = merge_sorted(&t, &sample_pdf(&mids, &inner, self.cfg.fine_samples, train, rng));
+        let (pts, dirs) = sample_points::<f32>(rays, &tf);
+        let out = fine.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
+        let f = composite_over(tape, out.sigma, out.rgb, &tf, rays, bg, self.last_delta(rays, &tf));
+        (c.color, Some(f.color), f)
+    }
+
+    /// Renders a whole image without recording gradients, in chunks of rays.
+    pub fn render(&self, camera: &Camera) -> Rendered {
+        let rays = camera_rays(camera);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let bg = Array2::from_shape_fn((1, 3), |(_, c)| self.cfg.background[c]);
+        let (mut rgb, mut acc, mut depth) = (Vec::new(), Vec::new(), Vec::new());
+        for chunk in (0..rays.len()).collect::<Vec<_>>().chunks(2048) {
+            let sub = rays.select(chunk);
+            let mut tape = Tape::new();
+            tape.no_grad(|t| {
+                let (_, _, c) = self.render_rays(t, &sub, &bg, false, &mut rng);
+                rgb.extend(t.value(c.color).iter().copied());
+                acc.extend(t.value(c.opacity).iter().copied());
+                depth.extend(t.value(c.depth).iter().copied());
+            });
+        }
+        let data = (0..rays.len())
+            .map(|k| [rgb[3 * k], rgb[3 * k + 1], rgb[3 * k + 2], acc[k]].map(|v| v.clamp(0.0, 1.0)))
+            .collect();
+        Rendered { image: Image { width: camera.width, height: camera.height, data }, depth }
+    }
+}
+
+/// Loss and PSNR of one step.
+#[derive(Clone, Copy, Debug)]
+pub struct StepStats {
+    pub loss: f32,
+    pub psnr: f32,
+    pub lr: f64,
+}
+
+/// A model with its optimizer, step counter and random stream.
+pub struct Trainer {
+    pub model: Model,
+    adam: Adam<f32>,
+    pub step: u64,
+    rng: ChaCha8Rng,
+    tape: Tape<f32>,
+}
+
+impl Trainer {
+    /// A fresh trainer.
+    pub fn new(cfg: FitConfig) -> Trainer {
+        let seed = cfg.seed;
+        Trainer {
+            model: Model::new(cfg),
+            adam: Adam::new(0.0),
+            step: 0,
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x7261_7973),
+            tape: Tape::new(),
+        }
+    }
+
+    /// One Adam step on rays drawn from `views`.
+    pub fn step(&mut self, views: &[TrainView]) -> Result<StepStats, FitError> {
+        let cfg = &self.model.cfg;
+        let (rays, mut target, alpha, weights) = gather(views, cfg.rays_per_step, &mut self.rng);
+        let bg = if cfg.random_background {
+            let bg = Array2::from_shape_simple_fn((rays.len(), 3), || self.rng.gen_range(0.0f32..1.0));
+            // target over black + (1 − α)·bg: the same image over bg.
+            target = &target + &(&bg * &alpha.mapv(|a| 1.0 - a));
+            bg
+        } else {
+            Array2::from_shape_fn((1, 3), |(_, c)| cfg.background[c])
+        };
+        let lr = cfg.schedule().at(self.step);
+        let beta = cfg.weighted_beta;
+        let t = &mut self.tape;
+        t.clear();
+        let (coarse, fine, _) = self.model.render_rays(t, &rays, &bg, true, &mut self.rng);
+        let tv = t.constant(target.into_dyn());
+        let w = weights.into_dyn();
+        let loss_of = |t: &mut Tape<f32>, c: Var| if beta.is_some() { t.weighted_mse(c, tv, &w) } else { t.mse(c, tv) };
+        let lc = loss_of(t, coarse);
+        let (loss, last) = match fine {
+            Some(f) => {
+                let lf = loss_of(t, f);
+                (t.add(lc, lf), lf)
+            }
+            None => (lc, lc),
+        };
+        let loss_value = t.value(loss)[[]];
+        let last_value = t.value(last)[[]];
+        let grads = t.backward(loss);
+        if !loss_value.is_finite() || !grads.all_finite() {
+            return Err(FitError::NonFinite { step: self.step });
+        }
+        self.adam.lr = lr;
+        self.adam.step(&mut self.model.params, &grads);
+        self.step += 1;
+        Ok(StepStats { loss: loss_value, psnr: -10.0 * last_value.max(1e-10).log10(), lr })
+    }
+
+    /// Writes `dir/checkpoint.safetensors` atomically: weights, Adam state,
+    /// step, configuration and the random stream's position.
+    pub fn save(&self, dir: &Path) -> Result<PathBuf, FitError> {
+        let path = dir.join("checkpoint.safetensors");
+        let mut tensors = self.model.params.to_tensors("param/");
+        tensors.extend(self.adam.to_tensors(&self.model.params, "adam/"));
+        let mut metadata = HashMap::new();
+        metadata.insert("format".into(), "svrf-fit-1".into());
+        metadata.insert("step".into(), self.step.to_string());
+        metadata.insert("adam_t".into(), self.adam.t.to_string());
+        metadata.insert("rng_word_pos".into(), self.rng.get_word_pos().to_string());
+        metadata.insert("config".into(), serde_json::to_string(&self.model.cfg).expect("serialisable"));
+        TensorFile { tensors, metadata }.save(&path)?;
+        Ok(path)
+    }
+
+    /// Restores a trainer from `dir/checkpoint.safetensors`.
+    pub fn load(dir: &Path) -> Result<Trainer, FitError> {
+        let path = dir.join("checkpoint.safetensors");
+        if !path.is_file() {
+            return Err(FitError::Checkpoint { path, msg: "no checkpoint here (nothing to resume)".into() });
+        }
+        let file = TensorFile::<f32>::load(&path)?;
+        let fail = |msg: String| FitError::Checkpoint { path: path.clone(), msg };
+        let meta = |k: &str| {
+            file.metadata.get(k).cloned().ok_or_else(|| fail(format!("metadata {k} missing (not an svrf checkpoint?)")))
+        };
+        if meta("format")? != "svrf-fit-1" {
+            return Err(fail("unknown checkpoint format".into()));
+        }
+        let cfg: FitConfig = serde_json::from_str(&meta("config")?).map_err(|e| fail(format!("bad config: {e}")))?;
+        let num = |k: &str| -> Result<u64, FitError> {
+            meta(k)?.parse::<u64>().map_err(|_| fail(format!("metadata {k} is not a number")))
+        };
+        let (step, adam_t) = (num("step")?, num("adam_t")?);
+        let word_pos: u128 = meta("rng_word_pos")?.parse().map_err(|_| fail("bad rng position".into()))?;
+        let mut tr = Trainer::new(cfg);
+        tr.model.params.load_tensors(&file, "param/", &path)?;
+        tr.adam.load_tensors(&tr.model.params, &file, "adam/", adam_t, &path)?;
+        tr.step = step;
+        tr.rng.set_word_pos(word_pos);
+        Ok(tr)
+    }
+
+    /// Loads only the model of a checkpoint, checking it is of `preset` when given.
+    pub fn load_model(dir: &Path, preset: Option<&str>) -> Result<Model, FitError> {
+        let tr = Trainer::load(dir)?;
+        if let Some(p) = preset.filter(|p| *p != tr.model.cfg.preset) {
+            return Err(FitError::Checkpoint {
+                path: dir.join("checkpoint.safetensors"),
+                msg: format!("checkpoint is of preset {}, not {p}", tr.model.cfg.preset),
+            });
+        }
+        Ok(tr.model)
+    }
+}
+
+/// All pixels of all views, or `n` of them drawn without replacement:
+/// rays, target colours, target alphas, eq. (6) weights.
+fn gather(views: &[TrainView], n: usize, rng: &mut ChaCha8Rng) -> (Rays, Array2<f32>, Array2<f32>, Array2<f32>) {
+    let cat = |f: &dyn Fn(&TrainView) -> ndarray::ArrayView2<f32>| {
+        let parts: Vec<_> = views.iter().map(f).collect();
+        ndarray::concatenate(Axis(0), &parts).expect("same widths")
+    };
+    let rays = Rays {
+        origins: cat(&|v| v.rays.origins.view()),
+        dirs: cat(&|v| v.rays.dirs.view()),
+        near: views[0].rays.near,
+        far: views[0].rays.far,
+    };
+    let (target, alpha, weights) = (cat(&|v| v.target.view()), cat(&|v| v.alpha.view()), cat(&|v| v.weights.view()));
+    if n == 0 || n >= rays.len() {
+        return (rays, target, alpha, weights);
+    }
+    let mut idx: Vec<usize> = (0..rays.len()).collect();
+    idx.shuffle(rng);
+    idx.truncate(n);
+    (rays.select(&idx), target.select(Axis(0), &idx), alpha.select(Axis(0), &idx), weights.select(Axis(0), &idx))
+}
+
+/// The depth channel as a grey image normalised to [near, far] (near is white).
+pub fn depth_image(r: &Rendered, near: f32, far: f32) -> Image {
+    let data = r
+        .depth
+        .iter()
+        .zip(&r.image.data)
+        .map(|(&d, p)| {
+            let v =
+                if p[3] > 0.05 { (1.0 - ((d / p[3].max(1e-6)) - near) / (far - near)).clamp(0.0, 1.0) } else { 0.0 };
+            [v, v, v, 1.0]
+        })
+        .collect();
+    Image { width: r.image.width, height: r.image.height, data }
+}
+
+/// The opacity channel as a grey image.
+pub fn opacity_image(r: &Rendered) -> Image {
+    let data = r.image.data.iter().map(|p| [p[3], p[3], p[3], 1.0]).collect();
+    Image { width: r.image.width, height: r.image.height, data }
+}

@@ -1,0 +1,125 @@
+//! Image metrics against ground truth: PSNR, SSIM and silhouette IoU.
+
+use crate::image::Image;
+
+/// PSNR in dB of the RGB channels, values in [0, 1]:
+/// `10·log10(1 / MSE)`; ∞ for identical images (capped at 100 dB).
+pub fn psnr(a: &Image, b: &Image) -> f64 {
+    let mse = rgb_mse(a, b);
+    if mse <= 1e-10 {
+        100.0
+    } else {
+        -10.0 * mse.log10()
+    }
+}
+
+/// Mean squared RGB error.
+pub fn rgb_mse(a: &Image, b: &Image) -> f64 {
+    assert_eq!((a.width, a.height), (b.width, b.height), "metrics need images of one size");
+    let n = a.data.len() as f64 * 3.0;
+    a.data.iter().zip(&b.data).map(|(p, q)| (0..3).map(|c| ((p[c] - q[c]) as f64).powi(2)).sum::<f64>()).sum::<f64>()
+        / n
+}
+
+/// SSIM (Wang et al. 2004) on luma-free per-channel RGB, averaged: Gaussian
+/// window 11×11, σ = 1.5, K₁ = 0.01, K₂ = 0.03, data range 1, valid window
+/// positions only (the standard `skimage`/JaxNeRF setting). Images smaller
+/// than the window use the largest odd window that fits.
+pub fn ssim(a: &Image, b: &Image) -> f64 {
+    assert_eq!((a.width, a.height), (b.width, b.height), "metrics need images of one size");
+    let (w, h) = (a.width as usize, a.height as usize);
+    let size = 11.min(w.min(h) | 1).min(w.min(h));
+    let size = if size % 2 == 0 { size - 1 } else { size };
+    let half = size / 2;
+    let sigma = 1.5f64;
+    let kernel: Vec<f64> =
+        (0..size).map(|i| (-(((i as f64) - half as f64).powi(2)) / (2.0 * sigma * sigma)).exp()).collect();
+    let ksum: f64 = kernel.iter().sum();
+    let kernel: Vec<f64> = kernel.iter().map(|k| k / ksum).collect();
+    let (c1, c2) = (0.01f64.powi(2), 0.03f64.powi(2));
+    let mut total = 0.0;
+    let mut count = 0usize;
+    for ch in 0..3 {
+        let x: Vec<f64> = a.data.iter().map(|p| p[ch] as f64).collect();
+        let y: Vec<f64> = b.data.iter().map(|p| p[ch] as f64).collect();
+        for cy in half..h - half {
+            for cx in half..w - half {
+                let (mut mx, mut my, mut xx, mut yy, mut xy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+                for (j, kj) in kernel.iter().enumerate() {
+                    for (i, ki) in kernel.iter().enumerate() {
+                        let k = kj * ki;
+                        let idx = (cy + j - half) * w + cx + i - half;
+                        let (u, v) = (x[idx], y[idx]);
+                        mx += k * u;
+                        my += k * v;
+                        xx += k * u * u;
+                        yy += k * v * v;
+                        xy += k * u * v;
+                    }
+                }
+                let (vx, vy, cxy) = (xx - mx * mx, yy - my * my, xy - mx * my);
+                total += ((2.0 * mx * my + c1) * (2.0 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2));
+                count += 1;
+            }
+        }
+    }
+    total / count.max(1) as f64
+}
+
+/// IoU of the silhouettes `alpha > 0.5` of two images (1 when both empty).
+pub fn silhouette_iou(a: &Image, b: &Image) -> f64 {
+    assert_eq!((a.width, a.height), (b.width, b.height), "metrics need images of one size");
+    let (mut inter, mut union) = (0usize, 0usize);
+    for (p, q) in a.data.iter().zip(&b.data) {
+        let (x, y) = (p[3] > 0.5, q[3] > 0.5);
+        inter += usize::from(x && y);
+        union += usize::from(x || y);
+    }
+    if union == 0 {
+        1.0
+    } else {
+        inter as f64 / union as f64
+    }
+}
+
+/// Width in pixels of the silhouette (`alpha > 0.5`): rightmost − leftmost + 1.
+pub fn silhouette_width(a: &Image) -> u32 {
+    let cols: Vec<u32> = (0..a.width).filter(|&x| (0..a.height).any(|y| a.at(x, y)[3] > 0.5)).collect();
+    match (cols.first(), cols.last()) {
+        (Some(l), Some(r)) => r - l + 1,
+        _ => 0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn noise(seed: u32, w: u32) -> Image {
+        let mut img = Image::new(w, w);
+        for (k, p) in img.data.iter_mut().enumerate() {
+            let h = ((k as u64 + 1) * (2 * seed as u64 + 1)).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+            let v = (h % 1000) as f32 / 1000.0;
+            *p = [v, 1.0 - v, v * v, if v > 0.3 { 1.0 } else { 0.0 }];
+        }
+        img
+    }
+
+    #[test]
+    fn metrics_of_identical_and_different_images() {
+        let a = noise(1, 32);
+        assert_eq!(psnr(&a, &a), 100.0);
+        assert!((ssim(&a, &a) - 1.0).abs() < 1e-12);
+        assert_eq!(silhouette_iou(&a, &a), 1.0);
+        let b = noise(7, 32);
+        assert!(psnr(&a, &b) < 15.0);
+        assert!(ssim(&a, &b) < 0.3);
+        let iou = silhouette_iou(&a, &b);
+        assert!(iou > 0.3 && iou < 0.9);
+        // PSNR of a uniform offset of 0.1 is exactly 20 dB.
+        let mut c = a.clone();
+        c.data.iter_mut().for_each(|p| (0..3).for_each(|k| p[k] += 0.1));
+        assert!((psnr(&a, &c) - 20.0).abs() < 1e-4);
+        assert_eq!(silhouette_width(&Image::new(4, 4)), 0);
+    }
+}

@@ -1,0 +1,153 @@
+//! Fitting end to end: one view reproduces its image, five views
+//! reconstruct a sixth, checkpoints resume exactly, and bad checkpoints are
+//! clear errors.
+
+use nerf::dataset::cars::{dataset_scene, ImagePipeline};
+use nerf::fit::{FitConfig, FitError, TrainView, Trainer};
+use nerf::image::Image;
+use nerf::metrics::{psnr, silhouette_iou};
+use nerf::scene::procedural::car;
+use nerf::scene::render::PreparedMesh;
+use std::path::PathBuf;
+
+fn views_of(index: usize, angles: &[f32]) -> Vec<(nerf::camera::Camera, Image)> {
+    let scene = PreparedMesh::new(car(11, index).1).unwrap();
+    let pipe = ImagePipeline::default();
+    angles
+        .iter()
+        .map(|&a| (pipe.final_camera(a), pipe.view(&scene, a, &dataset_scene(), String::new()).0.image.unwrap()))
+        .collect()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("svrf-fit-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The paper's first claim: a single-view, pixel-only fit at 32×32
+/// replicates its input (we require ≥ 30 dB and a matching silhouette).
+#[test]
+fn single_view_fit_replicates_the_canonical_view() {
+    let v = views_of(0, &[0.0]);
+    let mut cfg = FitConfig::preset("fast").unwrap();
+    cfg.steps = 500;
+    let mut tr = Trainer::new(cfg);
+    let train = vec![TrainView::new(&v[0].0, &v[0].1, None)];
+    for _ in 0..500 {
+        tr.step(&train).unwrap();
+    }
+    let r = tr.model.render(&v[0].0);
+    let (p, iou) = (psnr(&r.image, &v[0].1), silhouette_iou(&r.image, &v[0].1));
+    println!("canonical PSNR {p:.2} dB, IoU {iou:.3}");
+    assert!(p >= 30.0, "canonical PSNR {p:.2} dB");
+    assert!(iou >= 0.95, "canonical IoU {iou:.3}");
+}
+
+/// The sanity check of the core: fitted on 5 of 6 views of a procedural
+/// car, the field reconstructs the sixth (≥ 25 dB, IoU ≥ 0.9).
+#[test]
+fn five_views_reconstruct_the_sixth() {
+    let v = views_of(2, &[0.0, 60.0, 120.0, 180.0, 240.0, 300.0]);
+    let (held_cam, held_img) = v[3].clone();
+    let train: Vec<TrainView> =
+        v.iter().enumerate().filter(|(k, _)| *k != 3).map(|(_, (c, i))| TrainView::new(c, i, None)).collect();
+    let mut cfg = FitConfig::preset("fast").unwrap();
+    cfg.steps = 900;
+    let mut tr = Trainer::new(cfg);
+    for _ in 0..900 {
+        tr.step(&train).unwrap();
+    }
+    let r = tr.model.render(&held_cam);
+    let (p, iou) = (psnr(&r.image, &held_img), silhouette_iou(&r.image, &held_img));
+    println!("held-out view PSNR {p:.2} dB, IoU {iou:.3}");
+    assert!(p >= 25.0, "held-out PSNR {p:.2} dB");
+    assert!(iou >= 0.9, "held-out IoU {iou:.3}");
+}
+
+/// A run interrupted after a checkpoint and resumed ends with exactly the
+/// weights of a run that was never interrupted.
+#[test]
+fn resume_reproduces_an_uninterrupted_run() {
+    let v = views_of(1, &[0.0]);
+    let train = vec![TrainView::new(&v[0].0, &v[0].1, None)];
+    let mut cfg = FitConfig::preset("fast").unwrap();
+    cfg.steps = 12;
+    let mut straight = Trainer::new(cfg.clone());
+    for _ in 0..12 {
+        straight.step(&train).unwrap();
+    }
+    let dir = tmp("resume");
+    let mut first = Trainer::new(cfg);
+    for _ in 0..5 {
+        first.step(&train).unwrap();
+    }
+    first.save(&dir).unwrap();
+    drop(first);
+    let mut resumed = Trainer::load(&dir).unwrap();
+    assert_eq!(resumed.step, 5);
+    for _ in 5..12 {
+        resumed.step(&train).unwrap();
+    }
+    for id in straight.model.params.ids() {
+        assert_eq!(
+            straight.model.params.value(id),
+            resumed.model.params.value(id),
+            "{}",
+            straight.model.params.name(id)
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_checkpoints_are_clear_errors() {
+    let dir = tmp("bad");
+    let e = Trainer::load(&dir).err().unwrap().to_string();
+    assert!(e.contains("nothing to resume"), "{e}");
+    let mut cfg = FitConfig::preset("fast").unwrap();
+    cfg.steps = 1;
+    let tr = Trainer::new(cfg);
+    let path = tr.save(&dir).unwrap();
+    assert!(Trainer::load(&dir).is_ok());
+    // A crash mid-write leaves a temporary file beside the checkpoint: the
+    // checkpoint itself is untouched and still loads.
+    std::fs::write(dir.join(".checkpoint.safetensors.12345.tmp"), b"half a checkpoint").unwrap();
+    assert_eq!(Trainer::load(&dir).unwrap().step, 0);
+    // Another preset's checkpoint.
+    let e = Trainer::load_model(&dir, Some("paper")).err().unwrap().to_string();
+    assert!(e.contains("preset fast, not paper"), "{e}");
+    // Corrupt and truncated files.
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    let e = Trainer::load(&dir).err().unwrap().to_string();
+    assert!(e.contains("checkpoint.safetensors") && e.contains("not a safetensors file"), "{e}");
+    std::fs::write(&path, b"garbage").unwrap();
+    assert!(Trainer::load(&dir).is_err());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A non-finite loss stops the step with a message naming it.
+#[test]
+fn non_finite_loss_is_reported_with_its_step() {
+    let v = views_of(0, &[0.0]);
+    let mut bad = v[0].1.clone();
+    bad.data[100][0] = f32::NAN;
+    let mut tr = Trainer::new(FitConfig::preset("fast").unwrap());
+    let e = tr.step(&[TrainView::new(&v[0].0, &bad, None)]).err().unwrap();
+    assert!(matches!(e, FitError::NonFinite { step: 0 }), "{e}");
+    assert!(e.to_string().contains("step 0"));
+}
+
+/// Eq. (6): with β the non-black pixels weigh 1 + β times the black ones,
+/// and the weights average to 1.
+#[test]
+fn weighted_loss_weights_follow_eq_6() {
+    let v = views_of(0, &[0.0]);
+    let tv = TrainView::new(&v[0].0, &v[0].1, Some(9.0));
+    let w = &tv.weights;
+    assert!((w.mean().unwrap() - 1.0).abs() < 1e-5);
+    let (lo, hi) = (w.iter().cloned().fold(f32::MAX, f32::min), w.iter().cloned().fold(0.0, f32::max));
+    assert!((hi / lo - 10.0).abs() < 1e-4, "{hi} / {lo}");
+}
