@@ -151,3 +151,21 @@ fn weighted_loss_weights_follow_eq_6() {
     let (lo, hi) = (w.iter().cloned().fold(f32::MAX, f32::min), w.iter().cloned().fold(0.0, f32::max));
     assert!((hi / lo - 10.0).abs() < 1e-4, "{hi} / {lo}");
 }
+
+/// The paper preset (JaxNeRF 8×256, coarse + fine with hierarchical
+/// sampling) trains and renders.
+#[test]
+fn paper_preset_steps_and_renders() {
+    let v = views_of(0, &[0.0]);
+    let mut cfg = FitConfig::preset("paper").unwrap();
+    cfg.rays_per_step = 64;
+    let mut tr = Trainer::new(cfg);
+    let train = vec![TrainView::new(&v[0].0, &v[0].1, None)];
+    let a = tr.step(&train).unwrap();
+    let b = tr.step(&train).unwrap();
+    assert!(a.loss.is_finite() && b.loss.is_finite());
+    let small = v[0].0.resized(8, 8);
+    let r = tr.model.render(&small);
+    assert!(r.image.data.iter().all(|p| p.iter().all(|c| c.is_finite())));
+    assert_eq!(r.depth.len(), 64);
+}

@@ -1,0 +1,143 @@
+//! `svrf dataset`, `fit`, `render`, `eval` end to end, and their errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn svrf(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_svrf")).args(args).output().expect("run svrf")
+}
+
+fn ok(out: &Output) -> String {
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{text}");
+    text
+}
+
+fn fails(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "expected failure");
+    assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("svrf-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn dataset_fit_resume_render_eval() {
+    let d = tmp("flow");
+    let data = d.join("cars");
+    ok(&svrf(&["dataset", "--cars", "2", "--views", "2", "--out", s(&data)]));
+    let split: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("split.json")).unwrap()).unwrap();
+    let held = split["held_out"][0].as_str().unwrap().to_string();
+    let canon = data.join(&held).join("canonical/canonical.png");
+    let fit = d.join("fit");
+    let text = ok(&svrf(&["fit", "--image", s(&canon), "--steps", "20", "--symmetry", "--out", s(&fit)]));
+    assert!(text.contains("input view: PSNR"), "{text}");
+    assert!(fit.join("checkpoint.safetensors").is_file());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fit.join("fit.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 20);
+    ok(&svrf(&["fit", "--image", s(&canon), "--resume", s(&fit), "--steps", "30", "--out", s(&fit)]));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fit.join("fit.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 30);
+    let grid = d.join("grid.png");
+    let gif = d.join("turn.gif");
+    ok(&svrf(&["render", "--checkpoint", s(&fit), "--out", s(&grid), "--depth", "--gif", s(&gif)]));
+    let img = nerf::image::Image::load(&grid).unwrap();
+    assert_eq!((img.width, img.height), (6 * 32 * 4, 3 * 32 * 4));
+    assert!(std::fs::metadata(&gif).unwrap().len() > 1000);
+    let text = ok(&svrf(&["eval", "--checkpoint", s(&fit), "--truth", s(&data.join(&held).join("eval"))]));
+    assert!(text.contains("| deg_090 | 90 |"), "{text}");
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fit.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(metrics["views"].as_array().unwrap().len(), 6);
+    assert!(metrics["mean"]["psnr"].as_f64().unwrap().is_finite());
+    // Multi-view fit from the folder, holding one view out.
+    let mv = d.join("mv");
+    let text = ok(&svrf(&["fit", "--views", s(&data.join(&held)), "--hold-out", "1", "--steps", "5", "--out", s(&mv)]));
+    assert!(text.contains("held-out view: PSNR"), "{text}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_photo_on_a_plain_background_is_detected_and_cropped() {
+    let d = tmp("photo");
+    let mut img = nerf::image::Image::new(120, 80);
+    for (k, p) in img.data.iter_mut().enumerate() {
+        let (x, y) = (k % 120, k / 120);
+        *p = if (40..90).contains(&x) && (30..55).contains(&y) { [0.8, 0.1, 0.1, 1.0] } else { [1.0, 1.0, 1.0, 1.0] };
+    }
+    let photo = d.join("photo.png");
+    img.save_png(&photo).unwrap();
+    let text = ok(&svrf(&["fit", "--image", s(&photo), "--steps", "3", "--out", s(&d.join("f"))]));
+    assert!(text.contains("background colour 1.00 1.00 1.00") && text.contains("cropped to the object"), "{text}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn bad_input_is_a_clear_error_never_a_panic() {
+    let d = tmp("bad");
+    let out = d.join("o");
+    fails(&svrf(&["fit", "--image", s(&d.join("missing.png")), "--out", s(&out)]), "missing.png");
+    std::fs::write(d.join("corrupt.png"), b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    fails(&svrf(&["fit", "--image", s(&d.join("corrupt.png")), "--out", s(&out)]), "not a readable image");
+    nerf::image::Image { width: 40, height: 40, data: vec![[0.5, 0.5, 0.5, 1.0]; 1600] }
+        .save_png(&d.join("plain.png"))
+        .unwrap();
+    fails(&svrf(&["fit", "--image", s(&d.join("plain.png")), "--out", s(&out)]), "no object found");
+    fails(
+        &svrf(&["fit", "--image", s(&d.join("plain.png")), "--resume", s(&d), "--out", s(&out)]),
+        "nothing to resume",
+    );
+    fails(&svrf(&["fit", "--image", s(&d.join("plain.png")), "--preset", "huge", "--out", s(&out)]), "unknown preset");
+    std::fs::create_dir_all(d.join("ck")).unwrap();
+    std::fs::write(d.join("ck/checkpoint.safetensors"), b"garbage").unwrap();
+    fails(&svrf(&["render", "--checkpoint", s(&d.join("ck")), "--out", s(&d.join("g.png"))]), "checkpoint.safetensors");
+    fails(&svrf(&["eval", "--checkpoint", s(&d.join("ck")), "--truth", s(&d)]), "checkpoint.safetensors");
+    fails(&svrf(&["render-mesh", s(&d.join("none.glb")), "--out", s(&d.join("g.png"))]), "none.glb");
+    std::fs::write(d.join("scene.toml"), "lights = [").unwrap();
+    fails(
+        &svrf(&["dataset", "--cars", "1", "--out", s(&d.join("ds")), "--scene", s(&d.join("scene.toml"))]),
+        "scene.toml",
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// `kill -9` while a fit writes checkpoints every step: whatever instant it
+/// dies at, the checkpoint left behind is a complete, loadable one.
+#[test]
+fn a_fit_killed_mid_checkpoint_leaves_a_readable_checkpoint() {
+    let d = tmp("kill");
+    let mut img = nerf::image::Image::new(32, 32);
+    for (k, p) in img.data.iter_mut().enumerate() {
+        if (10..22).contains(&(k % 32)) && (12..20).contains(&(k / 32)) {
+            *p = [0.2, 0.4, 0.9, 1.0];
+        }
+    }
+    let input = d.join("in.png");
+    img.save_png(&input).unwrap();
+    let out = d.join("fit");
+    for wait_ms in [1500u64, 2300, 3100] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_svrf"))
+            .args(["fit", "--image", s(&input), "--steps", "1000000", "--checkpoint-every", "1", "--out", s(&out)])
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(wait_ms));
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        let tr = nerf::fit::Trainer::load(&out).expect("the last checkpoint survives a kill -9");
+        assert!(tr.step >= 1, "at least one checkpoint was written");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
