@@ -26,9 +26,12 @@ pub struct Args {
     /// With --views: leave out this frame (by index) and report its PSNR.
     #[arg(long)]
     hold_out: Option<usize>,
-    /// fast (4×64) or paper (JaxNeRF 8×256, coarse + fine).
-    #[arg(long, default_value = "fast")]
-    preset: String,
+    /// fast (4×64) or paper (JaxNeRF 8×256, coarse + fine); default fast.
+    #[arg(long)]
+    preset: Option<String>,
+    /// Background the images are composited on: black (our renders) or white (SRN, NeRF-synthetic).
+    #[arg(long, default_value = "black")]
+    background: String,
     /// Training steps (default: the preset's).
     #[arg(long)]
     steps: Option<u64>,
@@ -65,8 +68,9 @@ pub struct Args {
 }
 
 /// Prepares a user image: if it is not already a 32×32 render with alpha,
-/// the background is taken from the border, the object is cropped with a
-/// margin, resized to 32×32 and put on black. Returns the image and what was done.
+/// the background is taken from the border (or the alpha channel), the
+/// object is cropped to a square with a 20 % margin, resized to 32×32 and
+/// put on black with its mask as alpha. Returns the image and what was done.
 pub fn prepare_image(path: &Path, size: u32) -> Result<(Image, Vec<String>)> {
     let img = Image::load(path)?;
     let has_alpha = img.data.iter().any(|p| p[3] < 0.99);
@@ -131,11 +135,27 @@ pub fn prepare_image(path: &Path, size: u32) -> Result<(Image, Vec<String>)> {
 }
 
 pub fn run(a: &Args) -> Result<()> {
+    let background = match a.background.as_str() {
+        "black" => [0.0; 3],
+        "white" => [1.0; 3],
+        other => bail!("--background must be black or white, not {other:?}"),
+    };
     let mut trainer = match &a.resume {
-        Some(dir) => Trainer::load(dir).with_context(|| format!("resuming from {}", dir.display()))?,
+        Some(dir) => {
+            let tr = Trainer::load(dir).with_context(|| format!("resuming from {}", dir.display()))?;
+            if let Some(p) = a.preset.as_deref().filter(|p| *p != tr.model.cfg.preset) {
+                bail!(
+                    "{}: the checkpoint is of preset {}, not {p}",
+                    dir.join("checkpoint.safetensors").display(),
+                    tr.model.cfg.preset
+                );
+            }
+            tr
+        }
         None => {
-            let mut cfg = FitConfig::preset(&a.preset)?;
+            let mut cfg = FitConfig::preset(a.preset.as_deref().unwrap_or("fast"))?;
             cfg.seed = a.seed;
+            cfg.background = background;
             cfg.weighted_beta = a.beta;
             if let Some(s) = a.steps {
                 cfg.steps = s;
