@@ -59,6 +59,8 @@ pub struct Tape<F: Float> {
     grad_enabled: bool,
     /// Parameter → the leaf it entered the tape as (each enters once a step).
     param_vars: Vec<Option<Var>>,
+    /// Address of the store those parameters come from (one store a step).
+    param_owner: usize,
 }
 
 impl<F: Float> Default for Tape<F> {
@@ -70,7 +72,7 @@ impl<F: Float> Default for Tape<F> {
 impl<F: Float> Tape<F> {
     /// An empty tape that records gradients.
     pub fn new() -> Self {
-        Tape { nodes: Vec::new(), grad_enabled: true, param_vars: Vec::new() }
+        Tape { nodes: Vec::new(), grad_enabled: true, param_vars: Vec::new(), param_owner: 0 }
     }
 
     /// Forgets every node but keeps the arena's capacity, so a training loop
@@ -119,7 +121,20 @@ impl<F: Float> Tape<F> {
 
     /// Enters parameter `id` of `store` as a leaf. A parameter used twice in
     /// a step enters once, so its gradient contributions add up in one place.
+    ///
+    /// # Panics
+    /// If parameters of two different stores enter one tape between clears
+    /// (their ids would collide): keep a whole model in one store.
+    #[track_caller]
     pub fn param(&mut self, store: &ParamStore<F>, id: ParamId) -> Var {
+        let owner = store as *const ParamStore<F> as usize;
+        if self.param_vars.is_empty() {
+            self.param_owner = owner;
+        }
+        assert!(
+            self.param_owner == owner,
+            "Tape::param: parameters of two different ParamStores on one tape; keep a model in one store"
+        );
         if let Some(Some(v)) = self.param_vars.get(id.0) {
             return *v;
         }

@@ -7,8 +7,13 @@
 //! * [`loss`] — the generator loss of eq. (1) and the discriminator loss of
 //!   eq. (3), from logits in the stable softplus form.
 //!
-//! The per-scene adversarial training loop, `svrf experiment paper` and
-//! `svrf demo` build on these (issue 5, in progress).
+//! * [`train`] — one iteration of the training flow of Fig. 2: a D step on
+//!   real views of other cars against the generator's views, then a G step
+//!   with the pixel loss on the canonical view plus λ × eq. (1).
+//!
+//! `svrf fit --adversarial`, `svrf experiment paper` and `svrf demo` build
+//! on these (issue 5, in progress).
 
 pub mod discriminator;
 pub mod loss;
+pub mod train;

@@ -183,8 +183,10 @@ impl Model {
         }
     }
 
-    /// Renders `rays` on `tape`: (coarse colour, fine colour, final composite).
-    fn render_rays(
+    /// Renders `rays` on `tape` over per-ray (or one) background colours:
+    /// (coarse colour, fine colour, final composite). With `train`, samples
+    /// are jittered and density noise (if configured) is added.
+    pub fn render_rays(
         &self,
         tape: &mut Tape<f32>,
         rays: &Rays,
@@ -207,6 +209,43 @@ impl Model {
         let out = fine.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
         let f = composite_over(tape, out.sigma, out.rgb, &tf, rays, bg, self.last_delta(rays, &tf));
         (c.color, Some(f.color), f)
+    }
+
+    /// The pixel loss of `rays` against `target` (composited over black)
+    /// with its `alpha` and eq. (6) `weights`: L2 (or weighted L2) of the
+    /// coarse render plus the fine one, over a random background per ray
+    /// when configured. Returns (total loss, loss of the final render).
+    pub fn pixel_loss(
+        &self,
+        tape: &mut Tape<f32>,
+        rays: &Rays,
+        mut target: Array2<f32>,
+        alpha: &Array2<f32>,
+        weights: &Array2<f32>,
+        rng: &mut ChaCha8Rng,
+    ) -> (Var, Var) {
+        let cfg = &self.cfg;
+        let bg = if cfg.random_background {
+            let bg = Array2::from_shape_simple_fn((rays.len(), 3), || rng.gen_range(0.0f32..1.0));
+            // target over black + (1 − α)·bg: the same image over bg.
+            target = &target + &(&bg * &alpha.mapv(|a| 1.0 - a));
+            bg
+        } else {
+            Array2::from_shape_fn((1, 3), |(_, c)| cfg.background[c])
+        };
+        let (coarse, fine, _) = self.render_rays(tape, rays, &bg, true, rng);
+        let tv = tape.constant(target.into_dyn());
+        let w = weights.clone().into_dyn();
+        let weighted = cfg.weighted_beta.is_some();
+        let loss_of = |t: &mut Tape<f32>, c: Var| if weighted { t.weighted_mse(c, tv, &w) } else { t.mse(c, tv) };
+        let lc = loss_of(tape, coarse);
+        match fine {
+            Some(f) => {
+                let lf = loss_of(tape, f);
+                (tape.add(lc, lf), lf)
+            }
+            None => (lc, lc),
+        }
     }
 
     /// Renders a whole image without recording gradients, in chunks of rays.
@@ -264,35 +303,13 @@ impl Trainer {
 
     /// One Adam step on rays drawn from `views`.
     pub fn step(&mut self, views: &[TrainView]) -> Result<StepStats, FitError> {
-        let cfg = &self.model.cfg;
-        let (rays, mut target, alpha, weights) = gather(views, cfg.rays_per_step, &mut self.rng);
-        let bg = if cfg.random_background {
-            let bg = Array2::from_shape_simple_fn((rays.len(), 3), || self.rng.gen_range(0.0f32..1.0));
-            // target over black + (1 − α)·bg: the same image over bg.
-            target = &target + &(&bg * &alpha.mapv(|a| 1.0 - a));
-            bg
-        } else {
-            Array2::from_shape_fn((1, 3), |(_, c)| cfg.background[c])
-        };
-        let lr = cfg.schedule().at(self.step);
-        let beta = cfg.weighted_beta;
-        let t = &mut self.tape;
-        t.clear();
-        let (coarse, fine, _) = self.model.render_rays(t, &rays, &bg, true, &mut self.rng);
-        let tv = t.constant(target.into_dyn());
-        let w = weights.into_dyn();
-        let loss_of = |t: &mut Tape<f32>, c: Var| if beta.is_some() { t.weighted_mse(c, tv, &w) } else { t.mse(c, tv) };
-        let lc = loss_of(t, coarse);
-        let (loss, last) = match fine {
-            Some(f) => {
-                let lf = loss_of(t, f);
-                (t.add(lc, lf), lf)
-            }
-            None => (lc, lc),
-        };
-        let loss_value = t.value(loss)[[]];
-        let last_value = t.value(last)[[]];
-        let grads = t.backward(loss);
+        let (rays, target, alpha, weights) = gather(views, self.model.cfg.rays_per_step, &mut self.rng);
+        let lr = self.model.cfg.schedule().at(self.step);
+        self.tape.clear();
+        let (loss, last) = self.model.pixel_loss(&mut self.tape, &rays, target, &alpha, &weights, &mut self.rng);
+        let loss_value = self.tape.value(loss)[[]];
+        let last_value = self.tape.value(last)[[]];
+        let grads = self.tape.backward(loss);
         if !loss_value.is_finite() || !grads.all_finite() {
             return Err(FitError::NonFinite { step: self.step });
         }

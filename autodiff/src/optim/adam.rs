@@ -38,6 +38,13 @@ impl<F: Float> Adam<F> {
     /// One update of every trainable parameter that has a gradient, at
     /// learning rate `self.lr`.
     pub fn step(&mut self, store: &mut ParamStore<F>, grads: &Gradients<F>) {
+        self.step_where(store, grads, |_| true)
+    }
+
+    /// Like [`Adam::step`], for the parameters whose name satisfies `keep`
+    /// (a generator and a discriminator share one store and one tape, but
+    /// each has its own optimizer).
+    pub fn step_where(&mut self, store: &mut ParamStore<F>, grads: &Gradients<F>, keep: impl Fn(&str) -> bool) {
         self.t += 1;
         let t = self.t as i32;
         let (b1, b2) = (F::c(self.beta1), F::c(self.beta2));
@@ -46,7 +53,7 @@ impl<F: Float> Adam<F> {
         let (lr, eps, wd) = (F::c(self.lr), F::c(self.eps), F::c(self.weight_decay));
         let one = F::one();
         for (id, g) in grads.params() {
-            if !store.is_trainable(id) {
+            if !store.is_trainable(id) || !keep(store.name(id)) {
                 continue;
             }
             let k = id.0;
