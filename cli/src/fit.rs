@@ -65,6 +65,81 @@ pub struct Args {
     /// Steps between checkpoints.
     #[arg(long, default_value_t = 250)]
     checkpoint_every: u64,
+    /// Add the adversarial loss (Fig. 2): needs --image and --dataset.
+    #[arg(long, requires = "dataset", requires = "image")]
+    adversarial: bool,
+    /// A dataset from `svrf dataset`: the discriminator's real views come from its train cars.
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// Generated views per step for the discriminator (the paper: 16).
+    #[arg(long, default_value_t = 4)]
+    batch: usize,
+    /// Weight λ of the adversarial generator loss, eq. (1).
+    #[arg(long, default_value_t = 0.05)]
+    adv_weight: f64,
+}
+
+/// Real views for the discriminator: every view of every train car of
+/// `dir/split.json` (never a held-out car), each with its car's canonical view.
+fn real_views(dir: &Path) -> Result<Vec<gan::train::RealView>> {
+    let split = nerf::dataset::cars::Split::load(dir)?;
+    let mut out = Vec::new();
+    for car in &split.train {
+        let canon = nerf_synthetic::read(&dir.join(car).join("canonical"), true)?;
+        let canonical = canon[0].image.clone().expect("loaded");
+        for v in nerf_synthetic::read(&dir.join(car), true)? {
+            out.push(gan::train::RealView { image: v.image.expect("loaded"), canonical: canonical.clone() });
+        }
+    }
+    anyhow::ensure!(!out.is_empty(), "{}: no train cars in split.json", dir.display());
+    Ok(out)
+}
+
+fn run_adversarial(a: &Args) -> Result<()> {
+    let image = a.image.as_ref().expect("clap requires --image");
+    let dataset = a.dataset.as_ref().expect("clap requires --dataset");
+    anyhow::ensure!(a.resume.is_none(), "--resume is not supported with --adversarial yet");
+    let mut fit = FitConfig::preset(a.preset.as_deref().unwrap_or("fast"))?;
+    fit.seed = a.seed;
+    fit.weighted_beta = a.beta;
+    if let Some(s) = a.steps {
+        fit.steps = s;
+    }
+    let steps = fit.steps;
+    let adv =
+        gan::train::AdvConfig { batch: a.batch, adv_weight: a.adv_weight, symmetry: a.symmetry, ..Default::default() };
+    let reals = real_views(dataset)?;
+    let (canonical, notes) = prepare_image(image, 32)?;
+    notes.iter().for_each(|n| eprintln!("input: {n}"));
+    let mut tr = gan::train::AdversarialTrainer::new(fit, adv)?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let bar = crate::progress::bar(steps, "steps");
+    let mut csv = String::from("step,pixel_loss,generator_loss,discriminator_loss\n");
+    let t0 = Instant::now();
+    while tr.step < steps {
+        let s = tr.step(&canonical, &reals).with_context(|| format!("adversarial step {}", tr.step))?;
+        // The first iteration has no generated views yet, so no D step.
+        let d = if s.discriminator.is_finite() { s.discriminator.to_string() } else { String::new() };
+        csv += &format!("{},{},{},{d}\n", tr.step, s.pixel, s.generator);
+        bar.set_position(tr.step);
+        bar.set_message(format!("pixel {:.5} G {:.3} D {:.3}", s.pixel, s.generator, s.discriminator));
+        if tr.step % a.checkpoint_every == 0 {
+            tr.save_generator(&a.out)?;
+            autodiff::io::atomic_write(&a.out.join("losses.csv"), csv.as_bytes())?;
+        }
+    }
+    bar.finish_and_clear();
+    let path = tr.save_generator(&a.out)?;
+    autodiff::io::atomic_write(&a.out.join("losses.csv"), csv.as_bytes())?;
+    let r = tr.model.render(&ImagePipeline::default().final_camera(a.pose));
+    println!(
+        "input view: PSNR {:.2} dB after {steps} adversarial steps in {:.1} s; checkpoint {}, losses {}",
+        psnr(&r.image, &canonical),
+        t0.elapsed().as_secs_f64(),
+        path.display(),
+        a.out.join("losses.csv").display()
+    );
+    Ok(())
 }
 
 /// Prepares a user image: if it is not already a 32×32 render with alpha,
@@ -135,6 +210,9 @@ pub fn prepare_image(path: &Path, size: u32) -> Result<(Image, Vec<String>)> {
 }
 
 pub fn run(a: &Args) -> Result<()> {
+    if a.adversarial {
+        return run_adversarial(a);
+    }
     let background = match a.background.as_str() {
         "black" => [0.0; 3],
         "white" => [1.0; 3],

@@ -63,6 +63,28 @@ fn dataset_fit_resume_render_eval() {
         serde_json::from_str(&std::fs::read_to_string(fit.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(metrics["views"].as_array().unwrap().len(), 6);
     assert!(metrics["mean"]["psnr"].as_f64().unwrap().is_finite());
+    // The adversarial fit: real views from the train car only.
+    let adv = d.join("adv");
+    let text = ok(&svrf(&[
+        "fit",
+        "--adversarial",
+        "--dataset",
+        s(&data),
+        "--image",
+        s(&canon),
+        "--steps",
+        "3",
+        "--batch",
+        "2",
+        "--out",
+        s(&adv),
+    ]));
+    assert!(text.contains("adversarial steps"), "{text}");
+    let csv = std::fs::read_to_string(adv.join("losses.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    assert!(csv.lines().nth(2).unwrap().split(',').all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)), "{csv}");
+    ok(&svrf(&["render", "--checkpoint", s(&adv), "--out", s(&d.join("adv.png"))]));
+    fails(&svrf(&["fit", "--adversarial", "--image", s(&canon), "--out", s(&adv)]), "--dataset");
     // Multi-view fit from the folder, holding one view out.
     let mv = d.join("mv");
     let text = ok(&svrf(&["fit", "--views", s(&data.join(&held)), "--hold-out", "1", "--steps", "5", "--out", s(&mv)]));

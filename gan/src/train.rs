@@ -179,6 +179,14 @@ impl AdversarialTrainer {
     }
 }
 
+impl AdversarialTrainer {
+    /// Writes the generator as a checkpoint `svrf render` and `svrf eval`
+    /// read (the discriminator's weights ride along under `disc.`).
+    pub fn save_generator(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, nerf::fit::FitError> {
+        nerf::fit::write_checkpoint(dir, &self.model, None, self.step, 0)
+    }
+}
+
 fn check(loss: f32, grads_finite: bool, step: u64, who: &str) -> Result<(), Error> {
     if loss.is_finite() && grads_finite {
         Ok(())

@@ -322,17 +322,7 @@ impl Trainer {
     /// Writes `dir/checkpoint.safetensors` atomically: weights, Adam state,
     /// step, configuration and the random stream's position.
     pub fn save(&self, dir: &Path) -> Result<PathBuf, FitError> {
-        let path = dir.join("checkpoint.safetensors");
-        let mut tensors = self.model.params.to_tensors("param/");
-        tensors.extend(self.adam.to_tensors(&self.model.params, "adam/"));
-        let mut metadata = HashMap::new();
-        metadata.insert("format".into(), "svrf-fit-1".into());
-        metadata.insert("step".into(), self.step.to_string());
-        metadata.insert("adam_t".into(), self.adam.t.to_string());
-        metadata.insert("rng_word_pos".into(), self.rng.get_word_pos().to_string());
-        metadata.insert("config".into(), serde_json::to_string(&self.model.cfg).expect("serialisable"));
-        TensorFile { tensors, metadata }.save(&path)?;
-        Ok(path)
+        write_checkpoint(dir, &self.model, Some(&self.adam), self.step, self.rng.get_word_pos())
     }
 
     /// Restores a trainer from `dir/checkpoint.safetensors`.
@@ -374,6 +364,30 @@ impl Trainer {
         }
         Ok(tr.model)
     }
+}
+
+/// Writes a checkpoint of `model` (and its optimizer, if any) atomically to
+/// `dir/checkpoint.safetensors`; `svrf render`, `eval` and `--resume` read it.
+pub fn write_checkpoint(
+    dir: &Path,
+    model: &Model,
+    adam: Option<&Adam<f32>>,
+    step: u64,
+    rng_word_pos: u128,
+) -> Result<PathBuf, FitError> {
+    let path = dir.join("checkpoint.safetensors");
+    let mut tensors = model.params.to_tensors("param/");
+    if let Some(a) = adam {
+        tensors.extend(a.to_tensors(&model.params, "adam/"));
+    }
+    let mut metadata = HashMap::new();
+    metadata.insert("format".into(), "svrf-fit-1".into());
+    metadata.insert("step".into(), step.to_string());
+    metadata.insert("adam_t".into(), adam.map(|a| a.t).unwrap_or(0).to_string());
+    metadata.insert("rng_word_pos".into(), rng_word_pos.to_string());
+    metadata.insert("config".into(), serde_json::to_string(&model.cfg).expect("serialisable"));
+    TensorFile { tensors, metadata }.save(&path)?;
+    Ok(path)
 }
 
 /// All pixels of all views, or `n` of them drawn without replacement:

@@ -62,8 +62,8 @@ fn at_least_317_distinct_symmetric_cars_of_every_kind() {
         );
         let b = mesh.bounds();
         assert!(
-            (b.extent().length() - 1.0).abs() < 1e-4 && b.extent().z > b.extent().x,
-            "car {i}: long axis must be z"
+            (b.extent().length() - 1.0).abs() < 1e-4 && b.extent().x > b.extent().z,
+            "car {i}: long axis must be x"
         );
     }
     assert_eq!(kinds.len(), CarKind::ALL.len());
