@@ -81,7 +81,7 @@ pub struct Args {
 
 /// Real views for the discriminator: every view of every train car of
 /// `dir/split.json` (never a held-out car), each with its car's canonical view.
-fn real_views(dir: &Path) -> Result<Vec<gan::train::RealView>> {
+pub fn real_views(dir: &Path) -> Result<Vec<gan::train::RealView>> {
     let split = nerf::dataset::cars::Split::load(dir)?;
     let mut out = Vec::new();
     for car in &split.train {

@@ -3,6 +3,7 @@
 //! Subcommands are one file each; this file only parses and dispatches.
 
 mod dataset;
+mod demo;
 mod eval;
 mod fit;
 mod gradcheck;
@@ -25,6 +26,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The main job: dataset, single-view fits with and without the adversarial loss, grids, GIFs, metrics, report.
+    Demo(demo::Args),
     /// Check every autodiff op's gradient against central finite differences (f64).
     Gradcheck(gradcheck::Args),
     /// Render the car dataset (NeRF-synthetic layout) that stands in for ShapeNet + pbrt.
@@ -46,6 +49,7 @@ fn main() -> ExitCode {
     );
     let result = match cli.command {
         Command::Gradcheck(args) => gradcheck::run(&args),
+        Command::Demo(args) => demo::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Dataset(args) => dataset::run(&args).map(|()| ExitCode::SUCCESS),
         Command::RenderMesh(args) => render_mesh::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Fit(args) => fit::run(&args).map(|()| ExitCode::SUCCESS),

@@ -41,26 +41,41 @@ pub fn upscale(img: &Image, k: u32) -> Image {
     out
 }
 
+/// Writes the Fig. 8 row of `model` at `angles` (with depth and opacity
+/// rows when `depth`) to `out`, and a 36-frame turntable to `gif`.
+pub fn write_views(
+    model: &nerf::fit::Model,
+    angles: &[f32],
+    out: &std::path::Path,
+    depth: bool,
+    gif: Option<&std::path::Path>,
+    scale: u32,
+) -> Result<()> {
+    let pipe = ImagePipeline::default();
+    let renders: Vec<_> = angles.iter().map(|&deg| model.render(&pipe.final_camera(deg))).collect();
+    let mut tiles: Vec<Image> = renders.iter().map(|r| r.image.clone()).collect();
+    if depth {
+        let (near, far) = nerf::volume::bounds_for(&pipe.final_camera(0.0));
+        tiles.extend(renders.iter().map(|r| depth_image(r, near, far)));
+        tiles.extend(renders.iter().map(opacity_image));
+    }
+    let tiles: Vec<Image> = tiles.iter().map(|t| upscale(t, scale)).collect();
+    Image::grid(&tiles, angles.len()).save_png(out)?;
+    if let Some(g) = gif {
+        let frames: Vec<Image> =
+            (0..36).map(|k| upscale(&model.render(&pipe.final_camera(k as f32 * 10.0)).image, scale)).collect();
+        Image::save_gif(&frames, g)?;
+    }
+    Ok(())
+}
+
 pub fn run(a: &Args) -> Result<()> {
     anyhow::ensure!(!a.angles.is_empty() && a.angles.iter().all(|v| v.is_finite()), "--angles needs finite numbers");
     anyhow::ensure!((1..=64).contains(&a.scale), "--scale must be 1..=64");
     let model = Trainer::load(&a.checkpoint).with_context(|| format!("loading {}", a.checkpoint.display()))?.model;
-    let pipe = ImagePipeline::default();
-    let renders: Vec<_> = a.angles.iter().map(|&deg| model.render(&pipe.final_camera(deg))).collect();
-    let mut tiles: Vec<Image> = renders.iter().map(|r| r.image.clone()).collect();
-    if a.depth {
-        let cam = pipe.final_camera(0.0);
-        let (near, far) = nerf::volume::bounds_for(&cam);
-        tiles.extend(renders.iter().map(|r| depth_image(r, near, far)));
-        tiles.extend(renders.iter().map(opacity_image));
-    }
-    let tiles: Vec<Image> = tiles.iter().map(|t| upscale(t, a.scale)).collect();
-    Image::grid(&tiles, a.angles.len()).save_png(&a.out)?;
+    write_views(&model, &a.angles, &a.out, a.depth, a.gif.as_deref(), a.scale)?;
     println!("{} views at {:?}° → {}", a.angles.len(), a.angles, a.out.display());
     if let Some(g) = &a.gif {
-        let frames: Vec<Image> =
-            (0..36).map(|k| upscale(&model.render(&pipe.final_camera(k as f32 * 10.0)).image, a.scale)).collect();
-        Image::save_gif(&frames, g)?;
         println!("turntable → {}", g.display());
     }
     Ok(())

@@ -163,3 +163,28 @@ fn a_fit_killed_mid_checkpoint_leaves_a_readable_checkpoint() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// `svrf demo --quick`: every artefact of the main job is written.
+#[test]
+fn demo_quick_writes_every_artefact() {
+    let d = tmp("demo");
+    let text = ok(&svrf(&["demo", "--quick", "--out", s(&d)]));
+    assert!(text.contains("report:"), "{text}");
+    for f in [
+        "report.md",
+        "pixel/views.png",
+        "pixel/turntable.gif",
+        "pixel/metrics.md",
+        "pixel/losses.csv",
+        "adversarial/views.png",
+        "adversarial/turntable.gif",
+        "adversarial/metrics.md",
+        "adversarial/losses.csv",
+    ] {
+        assert!(d.join(f).is_file(), "{f} missing");
+    }
+    let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(report.contains("| pixel loss | 20 |") && report.contains("mean novel-view PSNR"), "{report}");
+    assert_eq!(std::fs::read_to_string(d.join("adversarial/losses.csv")).unwrap().lines().count(), 6);
+    std::fs::remove_dir_all(&d).unwrap();
+}
