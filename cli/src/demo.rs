@@ -27,6 +27,9 @@ pub struct Args {
     /// Adversarial steps (pixel + adversarial loss).
     #[arg(long, default_value_t = 400)]
     adv_steps: u64,
+    /// Weight λ of the adversarial generator loss, eq. (1).
+    #[arg(long, default_value_t = 0.05)]
+    adv_weight: f64,
     /// A tiny run for smoke tests (3 cars, 20 + 5 steps).
     #[arg(long)]
     quick: bool,
@@ -90,7 +93,8 @@ pub fn run(a: &Args) -> Result<()> {
     eprintln!("3/4 fitting with the adversarial loss ({adv_steps} steps) …");
     let mut adv_fit = fit;
     adv_fit.steps = steps + adv_steps;
-    let mut at = gan::train::AdversarialTrainer::new(adv_fit, gan::train::AdvConfig::default())?;
+    let adv_cfg = gan::train::AdvConfig { adv_weight: a.adv_weight, ..gan::train::AdvConfig::default() };
+    let mut at = gan::train::AdversarialTrainer::new(adv_fit, adv_cfg)?;
     // Start from the pixel fit and continue its learning-rate schedule.
     for id in tr.model.params.ids() {
         let name = tr.model.params.name(id);
