@@ -71,12 +71,93 @@ pub struct Args {
     /// A dataset from `svrf dataset`: the discriminator's real views come from its train cars.
     #[arg(long)]
     dataset: Option<PathBuf>,
+    #[command(flatten)]
+    adv: AdvArgs,
+}
+
+/// The adversarial settings on the command line (defaults: `gan::train::AdvConfig`).
+#[derive(clap::Args, Clone)]
+pub struct AdvArgs {
     /// Generated views per step for the discriminator (the paper: 16).
-    #[arg(long, default_value_t = 4)]
-    batch: usize,
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
     /// Weight λ of the adversarial generator loss, eq. (1).
     #[arg(long, default_value_t = 0.05)]
-    adv_weight: f64,
+    pub adv_weight: f64,
+    /// Steps over which λ ramps up linearly from 0.
+    #[arg(long, default_value_t = 0)]
+    pub adv_warmup: u64,
+    /// D steps per G step (the D:G update ratio).
+    #[arg(long, default_value_t = 1)]
+    pub d_steps: usize,
+    /// Discriminator learning rate.
+    #[arg(long, default_value_t = 2e-4)]
+    pub d_lr: f64,
+    /// R1 penalty weight γ on real views (0: off).
+    #[arg(long, default_value_t = 0.0)]
+    pub r1: f64,
+    /// Draw adversarial poses at least this many degrees from the supervised ones.
+    #[arg(long, default_value_t = 0.0)]
+    pub pose_margin: f32,
+    /// Discriminator normalisation: batch (the paper), instance (GRAF) or none.
+    #[arg(long, default_value = "batch")]
+    pub disc_norm: String,
+    /// Spectral normalisation in the discriminator.
+    #[arg(long)]
+    pub spectral: bool,
+}
+
+impl Default for AdvArgs {
+    /// The command line's defaults.
+    fn default() -> Self {
+        let d = gan::train::AdvConfig::default();
+        AdvArgs {
+            batch: d.batch,
+            adv_weight: d.adv_weight,
+            adv_warmup: d.adv_warmup,
+            d_steps: d.d_steps,
+            d_lr: d.d_lr,
+            r1: d.r1_gamma,
+            pose_margin: d.pose_margin_deg,
+            disc_norm: "batch".into(),
+            spectral: false,
+        }
+    }
+}
+
+impl AdvArgs {
+    pub fn config(&self, symmetry: bool) -> Result<gan::train::AdvConfig> {
+        use gan::discriminator::Norm;
+        let norm = match self.disc_norm.as_str() {
+            "batch" => Norm::Batch,
+            "instance" => Norm::Instance,
+            "none" => Norm::None,
+            other => bail!("--disc-norm must be batch, instance or none, not {other:?}"),
+        };
+        let d = gan::train::AdvConfig::default();
+        let cfg = gan::train::AdvConfig {
+            batch: self.batch,
+            adv_weight: self.adv_weight,
+            adv_warmup: self.adv_warmup,
+            d_steps: self.d_steps,
+            d_lr: self.d_lr,
+            r1_gamma: self.r1,
+            pose_margin_deg: self.pose_margin,
+            symmetry,
+            disc: gan::discriminator::DiscConfig { norm, spectral: self.spectral, ..d.disc.clone() },
+            ..d
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+/// The CSV header of adversarial loss curves and one row of it.
+pub const ADV_CSV_HEADER: &str = "step,pixel_loss,generator_loss,discriminator_loss,r1,d_real,d_fake\n";
+
+pub fn adv_csv_row(step: u64, s: &gan::train::AdvStats) -> String {
+    let f = |v: f32| if v.is_finite() { v.to_string() } else { String::new() };
+    format!("{step},{},{},{},{},{},{}\n", s.pixel, s.generator, f(s.discriminator), f(s.r1), f(s.d_real), f(s.d_fake))
 }
 
 /// Real views for the discriminator: every view of every train car of
@@ -98,46 +179,61 @@ pub fn real_views(dir: &Path) -> Result<Vec<gan::train::RealView>> {
 fn run_adversarial(a: &Args) -> Result<()> {
     let image = a.image.as_ref().expect("clap requires --image");
     let dataset = a.dataset.as_ref().expect("clap requires --dataset");
-    anyhow::ensure!(a.resume.is_none(), "--resume is not supported with --adversarial yet");
-    let mut fit = FitConfig::preset(a.preset.as_deref().unwrap_or("fast"))?;
-    fit.seed = a.seed;
-    fit.weighted_beta = a.beta;
-    if let Some(s) = a.steps {
-        fit.steps = s;
+    let mut tr = match &a.resume {
+        Some(dir) => {
+            gan::train::AdversarialTrainer::load(dir).with_context(|| format!("resuming from {}", dir.display()))?
+        }
+        None => {
+            let mut fit = FitConfig::preset(a.preset.as_deref().unwrap_or("fast"))?;
+            fit.seed = a.seed;
+            fit.weighted_beta = a.beta;
+            if let Some(s) = a.steps {
+                fit.steps = s;
+            }
+            gan::train::AdversarialTrainer::new(fit, a.adv.config(a.symmetry)?)?
+        }
+    };
+    if let (Some(s), Some(_)) = (a.steps, &a.resume) {
+        tr.model.cfg.steps = s;
     }
-    let steps = fit.steps;
-    let adv =
-        gan::train::AdvConfig { batch: a.batch, adv_weight: a.adv_weight, symmetry: a.symmetry, ..Default::default() };
+    let steps = tr.model.cfg.steps;
     let reals = real_views(dataset)?;
     let (canonical, notes) = prepare_image(image, 32)?;
     notes.iter().for_each(|n| eprintln!("input: {n}"));
-    let mut tr = gan::train::AdversarialTrainer::new(fit, adv)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let csv_path = a.out.join("losses.csv");
+    // On resume keep the curve up to the checkpoint's step (later rows were lost with the process).
+    let mut csv = match (&a.resume, std::fs::read_to_string(&csv_path)) {
+        (Some(_), Ok(old)) => old
+            .lines()
+            .take_while(|l| l.split(',').next().and_then(|v| v.parse::<u64>().ok()).is_none_or(|k| k <= tr.step))
+            .map(|l| format!("{l}\n"))
+            .collect(),
+        _ => ADV_CSV_HEADER.to_string(),
+    };
     let bar = crate::progress::bar(steps, "steps");
-    let mut csv = String::from("step,pixel_loss,generator_loss,discriminator_loss\n");
+    bar.set_position(tr.step);
     let t0 = Instant::now();
     while tr.step < steps {
-        let s = tr.step(&canonical, &reals).with_context(|| format!("adversarial step {}", tr.step))?;
-        // The first iteration has no generated views yet, so no D step.
-        let d = if s.discriminator.is_finite() { s.discriminator.to_string() } else { String::new() };
-        csv += &format!("{},{},{},{d}\n", tr.step, s.pixel, s.generator);
+        let s = tr.step(&canonical, &reals).context("adversarial training stopped")?;
+        csv += &adv_csv_row(tr.step, &s);
         bar.set_position(tr.step);
         bar.set_message(format!("pixel {:.5} G {:.3} D {:.3}", s.pixel, s.generator, s.discriminator));
         if tr.step % a.checkpoint_every == 0 {
-            tr.save_generator(&a.out)?;
-            autodiff::io::atomic_write(&a.out.join("losses.csv"), csv.as_bytes())?;
+            autodiff::io::atomic_write(&csv_path, csv.as_bytes())?;
+            tr.save(&a.out)?;
         }
     }
     bar.finish_and_clear();
-    let path = tr.save_generator(&a.out)?;
-    autodiff::io::atomic_write(&a.out.join("losses.csv"), csv.as_bytes())?;
+    autodiff::io::atomic_write(&csv_path, csv.as_bytes())?;
+    let path = tr.save(&a.out)?;
     let r = tr.model.render(&ImagePipeline::default().final_camera(a.pose));
     println!(
         "input view: PSNR {:.2} dB after {steps} adversarial steps in {:.1} s; checkpoint {}, losses {}",
         psnr(&r.image, &canonical),
         t0.elapsed().as_secs_f64(),
         path.display(),
-        a.out.join("losses.csv").display()
+        csv_path.display()
     );
     Ok(())
 }

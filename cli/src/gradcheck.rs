@@ -21,9 +21,57 @@ pub struct Args {
     /// Only ops whose name contains this.
     #[arg(long)]
     filter: Option<String>,
+    /// Instead of the suite: write the finite-difference error against h
+    /// (f32 and f64, a few ops) to DIR/h_curve.csv and DIR/h_curve.png.
+    #[arg(long, value_name = "DIR")]
+    h_curve: Option<std::path::PathBuf>,
+}
+
+/// The V-shaped curves of `autodiff::check::hcurve`, as CSV and a log–log plot.
+fn write_h_curve(dir: &std::path::Path) -> Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let pts = autodiff::check::hcurve::h_curve();
+    let mut csv = String::from("op,precision,h,max_abs_err\n");
+    for p in &pts {
+        csv += &format!("{},{},{:e},{:e}\n", p.op, p.precision, p.h, p.max_abs_err);
+    }
+    autodiff::io::atomic_write(&dir.join("h_curve.csv"), csv.as_bytes())?;
+    let mut series = Vec::new();
+    for prec in ["f64", "f32"] {
+        for (k, op) in autodiff::check::hcurve::CurveOp::ALL.into_iter().enumerate() {
+            let points = pts
+                .iter()
+                .filter(|p| p.op == op.name() && p.precision == prec)
+                // A zero error (exact) has no place on a log axis: floor it at 1e-17.
+                .map(|p| (p.h, p.max_abs_err.max(1e-17)))
+                .collect();
+            let (colour, dashed) = (Some(k), prec == "f32");
+            series.push(crate::plot::Series { name: format!("{} {prec}", op.name()), points, colour, dashed });
+        }
+    }
+    let png = dir.join("h_curve.png");
+    crate::plot::loglog(&png, "central-difference error against h", "h", "max |FD − exact|", &series)?;
+    println!("h-curve: {} and {}", dir.join("h_curve.csv").display(), png.display());
+    for prec in ["f32", "f64"] {
+        for op in autodiff::check::hcurve::CurveOp::ALL {
+            if let Some(best) = pts
+                .iter()
+                .filter(|p| p.op == op.name() && p.precision == prec)
+                .min_by(|a, b| a.max_abs_err.total_cmp(&b.max_abs_err))
+            {
+                println!("{prec} {:>13}: smallest error {:.1e} at h = {:.0e}", op.name(), best.max_abs_err, best.h);
+            }
+        }
+    }
+    Ok(())
 }
 
 pub fn run(args: &Args) -> Result<ExitCode> {
+    if let Some(dir) = &args.h_curve {
+        write_h_curve(dir)?;
+        return Ok(ExitCode::SUCCESS);
+    }
     if !(args.h > 0.0 && args.h.is_finite() && args.atol >= 0.0 && args.rtol >= 0.0) {
         bail!("--h must be positive and finite, --atol and --rtol non-negative");
     }

@@ -5,11 +5,15 @@
 mod dataset;
 mod demo;
 mod eval;
+mod experiment;
 mod fit;
 mod gradcheck;
+mod plot;
 mod progress;
 mod render;
 mod render_mesh;
+mod report;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -28,6 +32,10 @@ struct Cli {
 enum Command {
     /// The main job: dataset, single-view fits with and without the adversarial loss, grids, GIFs, metrics, report.
     Demo(demo::Args),
+    /// The paper's experiment: pixel loss against pixel + adversarial loss on K held-out cars (Figs. 8-11, metrics).
+    Experiment(experiment::Args),
+    /// What accuracy costs in time: a measured sweep of every knob, Pareto plots, a table.
+    Sweep(sweep::Args),
     /// Check every autodiff op's gradient against central finite differences (f64).
     Gradcheck(gradcheck::Args),
     /// Render the car dataset (NeRF-synthetic layout) that stands in for ShapeNet + pbrt.
@@ -50,6 +58,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Gradcheck(args) => gradcheck::run(&args),
         Command::Demo(args) => demo::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Experiment(args) => experiment::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Sweep(args) => sweep::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Dataset(args) => dataset::run(&args).map(|()| ExitCode::SUCCESS),
         Command::RenderMesh(args) => render_mesh::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Fit(args) => fit::run(&args).map(|()| ExitCode::SUCCESS),

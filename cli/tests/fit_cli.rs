@@ -82,7 +82,10 @@ fn dataset_fit_resume_render_eval() {
     assert!(text.contains("adversarial steps"), "{text}");
     let csv = std::fs::read_to_string(adv.join("losses.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
-    assert!(csv.lines().nth(2).unwrap().split(',').all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)), "{csv}");
+    // Every cell of a step with a D step is a finite number but R1's (off by default: empty).
+    let row: Vec<&str> = csv.lines().nth(2).unwrap().split(',').collect();
+    assert_eq!(row.len(), 7, "{csv}");
+    assert!(row.iter().enumerate().all(|(k, v)| (k == 4 && v.is_empty()) || v.parse::<f64>().is_ok_and(f64::is_finite)), "{csv}");
     ok(&svrf(&["render", "--checkpoint", s(&adv), "--out", s(&d.join("adv.png"))]));
     fails(&svrf(&["fit", "--adversarial", "--image", s(&canon), "--out", s(&adv)]), "--dataset");
     // Multi-view fit from the folder, holding one view out.
@@ -169,9 +172,16 @@ fn a_fit_killed_mid_checkpoint_leaves_a_readable_checkpoint() {
 fn demo_quick_writes_every_artefact() {
     let d = tmp("demo");
     let text = ok(&svrf(&["demo", "--quick", "--out", s(&d)]));
-    assert!(text.contains("report:"), "{text}");
+    assert!(text.contains("report:") && text.contains("Fig. 8 grid:"), "{text}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let car = summary["cars"][0]["name"].as_str().unwrap().to_string();
+    let c = d.join(&car);
     for f in [
-        "report.md",
+        "fig8.png",
+        "fig9_pixel_loss.png",
+        "fig10_discriminator_loss.png",
+        "fig11_generator_loss.png",
         "pixel/views.png",
         "pixel/turntable.gif",
         "pixel/metrics.md",
@@ -181,10 +191,11 @@ fn demo_quick_writes_every_artefact() {
         "adversarial/metrics.md",
         "adversarial/losses.csv",
     ] {
-        assert!(d.join(f).is_file(), "{f} missing");
+        assert!(c.join(f).is_file(), "{f} missing");
     }
     let report = std::fs::read_to_string(d.join("report.md")).unwrap();
-    assert!(report.contains("| pixel loss | 20 |") && report.contains("mean novel-view PSNR"), "{report}");
-    assert_eq!(std::fs::read_to_string(d.join("adversarial/losses.csv")).unwrap().lines().count(), 6);
+    assert!(report.contains("| canonical PSNR dB |") && report.contains("Narrower at 90° and 270°"), "{report}");
+    // 4 adversarial steps: a header and one row per step.
+    assert_eq!(std::fs::read_to_string(c.join("adversarial/losses.csv")).unwrap().lines().count(), 5);
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -11,9 +11,13 @@
 //!   real views of other cars against the generator's views, then a G step
 //!   with the pixel loss on the canonical view plus λ × eq. (1).
 //!
+//! * [`checkpoint`] — its errors and checkpoints (G, D, both optimizers,
+//!   the random stream), from which a run resumes bit for bit.
+//!
 //! `svrf fit --adversarial`, `svrf experiment paper` and `svrf demo` build
-//! on these (issue 5, in progress).
+//! on these; docs/paper.md maps every equation and figure to its code.
 
+pub mod checkpoint;
 pub mod discriminator;
 pub mod loss;
 pub mod train;

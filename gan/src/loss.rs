@@ -7,6 +7,9 @@
 //! * Discriminator, eq. (3):
 //!   `L_D = −E[log D(x | c)] − E[log(1 − D(G(p) | c))]
 //!        = mean softplus(−z_real) + mean softplus(z_fake)`.
+//! * R1 (Mescheder et al. 2018, "Which training methods for GANs do
+//!   actually converge?"): `γ/2 · E‖∇ₓD(x | c)‖²` on real views, estimated
+//!   by a directional finite difference (see [`r1_penalty`]).
 
 use autodiff::{Float, Tape, Var};
 use ndarray::ArrayD;
@@ -24,6 +27,29 @@ pub fn discriminator_loss<F: Float>(tape: &mut Tape<F>, real_logits: Var, fake_l
     let real = tape.bce_with_logits(real_logits, &ones);
     let fake = tape.bce_with_logits(fake_logits, &zeros);
     tape.add(real, fake)
+}
+
+/// The R1 penalty `γ/2 · E‖∇ₓD(x)‖²` from logits of real views and of the
+/// same views perturbed by `σ·n`, n ~ N(0, I) drawn per pixel.
+///
+/// Our tape does not differentiate its own backward pass, so ‖∇ₓD‖² is not
+/// available as a differentiable quantity. Its directional finite
+/// difference is: D(x + σn) − D(x) = σ ∇ₓD·n + O(σ²), and
+/// E_n[(∇ₓD·n)²] = ∇ₓDᵀ E[nnᵀ] ∇ₓD = ‖∇ₓD‖², so
+/// `E[(D(x+σn) − D(x))²] / σ²` is an estimate of ‖∇ₓD‖² (one noise draw
+/// per real view and step: unbiased up to O(σ²), noisy), and it is an
+/// ordinary function of D's parameters, which the tape does differentiate.
+pub fn r1_penalty<F: Float>(
+    tape: &mut Tape<F>,
+    real_logits: Var,
+    perturbed_logits: Var,
+    sigma: f64,
+    gamma: f64,
+) -> Var {
+    let d = tape.sub(perturbed_logits, real_logits);
+    let sq = tape.mul(d, d);
+    let m = tape.mean(sq);
+    tape.mul_scalar(m, F::c(gamma / (2.0 * sigma * sigma)))
 }
 
 #[cfg(test)]
@@ -49,5 +75,46 @@ mod tests {
         // ∂L_D/∂z_real = (σ(z) − 1)/N, ∂L_D/∂z_fake = σ(z)/N.
         approx::assert_relative_eq!(g.get(zr).unwrap()[[0]], (sig(2.0) - 1.0) / 3.0, max_relative = 1e-12);
         approx::assert_relative_eq!(g.get(zf).unwrap()[[1]], sig(0.5) / 3.0, max_relative = 1e-12);
+    }
+
+    /// The finite-difference R1 estimate matches γ/2·‖∇ₓD‖² computed
+    /// exactly by the tape (first-order gradient w.r.t. the input), on a
+    /// discriminator without batch statistics.
+    #[test]
+    fn r1_estimate_matches_the_exact_input_gradient_norm() {
+        use crate::discriminator::{DiscConfig, Discriminator, Norm};
+        use autodiff::nn::ParamStore;
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let cfg = DiscConfig { image_size: 8, widths: vec![4, 8], norm: Norm::None, ..DiscConfig::default() };
+        let mut store = ParamStore::<f64>::new();
+        let disc = Discriminator::new(cfg, &mut store, "d", &mut rng).unwrap();
+        let x = ArrayD::from_shape_fn(vec![1, 3, 8, 8], |ix| ((ix[1] * 64 + ix[2] * 8 + ix[3]) as f64 * 0.37).sin());
+        let c = x.mapv(|v| 0.5 * v);
+        // Exact: backward of D(x) to the input leaf.
+        let mut t = Tape::new();
+        let (xv, cv) = (t.leaf(x.clone()), t.constant(c.clone()));
+        let z = disc.forward(&mut t, &mut store, xv, cv, true).unwrap();
+        let zs = t.sum(z);
+        let g = t.backward(zs);
+        let gamma = 10.0;
+        let exact = gamma / 2.0 * g.get(xv).unwrap().iter().map(|v| v * v).sum::<f64>();
+        // Estimate: mean over many noise draws (σ small, f64).
+        let sigma = 1e-4;
+        let draws = 4000;
+        let mut est = 0.0;
+        for _ in 0..draws {
+            let n: ArrayD<f64> = ArrayD::from_shape_fn(x.raw_dim(), |_| StandardNormal.sample(&mut rng));
+            let mut t = Tape::new();
+            let (xv, pv, cv) = (t.constant(x.clone()), t.constant(&x + &(n * sigma)), t.constant(c.clone()));
+            let zr = disc.forward(&mut t, &mut store, xv, cv, true).unwrap();
+            let zp = disc.forward(&mut t, &mut store, pv, cv, true).unwrap();
+            let r1 = r1_penalty(&mut t, zr, zp, sigma, gamma);
+            est += t.value(r1)[[]] / draws as f64;
+        }
+        // The estimator's relative standard error is sqrt(2/draws) ≈ 2.2 %.
+        assert!(exact > 0.0);
+        approx::assert_relative_eq!(est, exact, max_relative = 0.08);
     }
 }

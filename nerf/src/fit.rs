@@ -13,7 +13,7 @@ use crate::volume::{camera_rays, composite_over, merge_sorted, sample_pdf, sampl
 use autodiff::io::TensorFile;
 use autodiff::nn::ParamStore;
 use autodiff::optim::{Adam, LrSchedule};
-use autodiff::{Tape, Var};
+use autodiff::{Float, Tape, Var};
 use ndarray::{Array2, Axis};
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -147,10 +147,11 @@ impl TrainView {
     }
 }
 
-/// The radiance fields and their parameters.
-pub struct Model {
+/// The radiance fields and their parameters, in f32 (the default) or f64
+/// (the sweep's precision knob).
+pub struct Model<F: Float = f32> {
     pub cfg: FitConfig,
-    pub params: ParamStore<f32>,
+    pub params: ParamStore<F>,
     coarse: Field,
     fine: Option<Field>,
 }
@@ -163,9 +164,16 @@ pub struct Rendered {
     pub depth: Vec<f32>,
 }
 
-impl Model {
-    /// A freshly initialised model (seeded by `cfg.seed`).
+impl Model<f32> {
+    /// A freshly initialised f32 model (seeded by `cfg.seed`).
     pub fn new(cfg: FitConfig) -> Model {
+        Model::with_precision(cfg)
+    }
+}
+
+impl<F: Float> Model<F> {
+    /// A freshly initialised model in precision `F` (seeded by `cfg.seed`).
+    pub fn with_precision(cfg: FitConfig) -> Model<F> {
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let mut params = ParamStore::new();
         let coarse = Field::new(cfg.field.clone(), &mut params, "coarse", &mut rng);
@@ -188,24 +196,24 @@ impl Model {
     /// are jittered and density noise (if configured) is added.
     pub fn render_rays(
         &self,
-        tape: &mut Tape<f32>,
+        tape: &mut Tape<F>,
         rays: &Rays,
         bg: &Array2<f32>,
         train: bool,
         rng: &mut ChaCha8Rng,
     ) -> (Var, Option<Var>, crate::volume::Composite) {
         let t = stratified(rays.len(), self.cfg.coarse_samples, rays.near, rays.far, train, rng);
-        let (pts, dirs) = sample_points::<f32>(rays, &t);
+        let (pts, dirs) = sample_points::<F>(rays, &t);
         let out = self.coarse.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
         let c = composite_over(tape, out.sigma, out.rgb, &t, rays, bg, self.last_delta(rays, &t));
         let Some(fine) = &self.fine else { return (c.color, None, c) };
         // Hierarchical sampling from the coarse weights (positions carry no gradient).
-        let w = tape.value(c.weights).view().into_dimensionality::<ndarray::Ix2>().expect("2-D").to_owned();
+        let w = tape.value(c.weights).view().into_dimensionality::<ndarray::Ix2>().expect("2-D").mapv(to_f32);
         let s = t.ncols();
         let mids = Array2::from_shape_fn((t.nrows(), s - 1), |(r, k)| 0.5 * (t[[r, k]] + t[[r, k + 1]]));
         let inner = w.slice(ndarray::s![.., 1..s - 1]).to_owned();
         let tf = merge_sorted(&t, &sample_pdf(&mids, &inner, self.cfg.fine_samples, train, rng));
-        let (pts, dirs) = sample_points::<f32>(rays, &tf);
+        let (pts, dirs) = sample_points::<F>(rays, &tf);
         let out = fine.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
         let f = composite_over(tape, out.sigma, out.rgb, &tf, rays, bg, self.last_delta(rays, &tf));
         (c.color, Some(f.color), f)
@@ -217,7 +225,7 @@ impl Model {
     /// when configured. Returns (total loss, loss of the final render).
     pub fn pixel_loss(
         &self,
-        tape: &mut Tape<f32>,
+        tape: &mut Tape<F>,
         rays: &Rays,
         mut target: Array2<f32>,
         alpha: &Array2<f32>,
@@ -234,10 +242,10 @@ impl Model {
             Array2::from_shape_fn((1, 3), |(_, c)| cfg.background[c])
         };
         let (coarse, fine, _) = self.render_rays(tape, rays, &bg, true, rng);
-        let tv = tape.constant(target.into_dyn());
-        let w = weights.clone().into_dyn();
+        let tv = tape.constant(target.mapv(|v| F::c(v as f64)).into_dyn());
+        let w = weights.mapv(|v| F::c(v as f64)).into_dyn();
         let weighted = cfg.weighted_beta.is_some();
-        let loss_of = |t: &mut Tape<f32>, c: Var| if weighted { t.weighted_mse(c, tv, &w) } else { t.mse(c, tv) };
+        let loss_of = |t: &mut Tape<F>, c: Var| if weighted { t.weighted_mse(c, tv, &w) } else { t.mse(c, tv) };
         let lc = loss_of(tape, coarse);
         match fine {
             Some(f) => {
@@ -259,9 +267,9 @@ impl Model {
             let mut tape = Tape::new();
             tape.no_grad(|t| {
                 let (_, _, c) = self.render_rays(t, &sub, &bg, false, &mut rng);
-                rgb.extend(t.value(c.color).iter().copied());
-                acc.extend(t.value(c.opacity).iter().copied());
-                depth.extend(t.value(c.depth).iter().copied());
+                rgb.extend(t.value(c.color).iter().map(|&v| to_f32(v)));
+                acc.extend(t.value(c.opacity).iter().map(|&v| to_f32(v)));
+                depth.extend(t.value(c.depth).iter().map(|&v| to_f32(v)));
             });
         }
         let data = (0..rays.len())
@@ -279,21 +287,25 @@ pub struct StepStats {
     pub lr: f64,
 }
 
-/// A model with its optimizer, step counter and random stream.
-pub struct Trainer {
-    pub model: Model,
-    adam: Adam<f32>,
-    pub step: u64,
-    rng: ChaCha8Rng,
-    tape: Tape<f32>,
+fn to_f32<F: Float>(v: F) -> f32 {
+    v.to_f32().unwrap_or(f32::NAN)
 }
 
-impl Trainer {
-    /// A fresh trainer.
-    pub fn new(cfg: FitConfig) -> Trainer {
+/// A model with its optimizer, step counter and random stream.
+pub struct Trainer<F: Float = f32> {
+    pub model: Model<F>,
+    adam: Adam<F>,
+    pub step: u64,
+    rng: ChaCha8Rng,
+    tape: Tape<F>,
+}
+
+impl<F: Float> Trainer<F> {
+    /// A fresh trainer in precision `F`.
+    pub fn with_precision(cfg: FitConfig) -> Trainer<F> {
         let seed = cfg.seed;
         Trainer {
-            model: Model::new(cfg),
+            model: Model::with_precision(cfg),
             adam: Adam::new(0.0),
             step: 0,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x7261_7973),
@@ -307,8 +319,8 @@ impl Trainer {
         let lr = self.model.cfg.schedule().at(self.step);
         self.tape.clear();
         let (loss, last) = self.model.pixel_loss(&mut self.tape, &rays, target, &alpha, &weights, &mut self.rng);
-        let loss_value = self.tape.value(loss)[[]];
-        let last_value = self.tape.value(last)[[]];
+        let loss_value = to_f32(self.tape.value(loss)[[]]);
+        let last_value = to_f32(self.tape.value(last)[[]]);
         let grads = self.tape.backward(loss);
         if !loss_value.is_finite() || !grads.all_finite() {
             return Err(FitError::NonFinite { step: self.step });
@@ -317,6 +329,13 @@ impl Trainer {
         self.adam.step(&mut self.model.params, &grads);
         self.step += 1;
         Ok(StepStats { loss: loss_value, psnr: -10.0 * last_value.max(1e-10).log10(), lr })
+    }
+}
+
+impl Trainer<f32> {
+    /// A fresh f32 trainer.
+    pub fn new(cfg: FitConfig) -> Trainer {
+        Trainer::with_precision(cfg)
     }
 
     /// Writes `dir/checkpoint.safetensors` atomically: weights, Adam state,
@@ -376,6 +395,13 @@ pub fn write_checkpoint(
     rng_word_pos: u128,
 ) -> Result<PathBuf, FitError> {
     let path = dir.join("checkpoint.safetensors");
+    checkpoint_contents(model, adam, step, rng_word_pos).save(&path)?;
+    Ok(path)
+}
+
+/// What [`write_checkpoint`] writes, for callers that add their own state
+/// (the adversarial trainer adds the discriminator's optimizer).
+pub fn checkpoint_contents(model: &Model, adam: Option<&Adam<f32>>, step: u64, rng_word_pos: u128) -> TensorFile<f32> {
     let mut tensors = model.params.to_tensors("param/");
     if let Some(a) = adam {
         tensors.extend(a.to_tensors(&model.params, "adam/"));
@@ -386,8 +412,7 @@ pub fn write_checkpoint(
     metadata.insert("adam_t".into(), adam.map(|a| a.t).unwrap_or(0).to_string());
     metadata.insert("rng_word_pos".into(), rng_word_pos.to_string());
     metadata.insert("config".into(), serde_json::to_string(&model.cfg).expect("serialisable"));
-    TensorFile { tensors, metadata }.save(&path)?;
-    Ok(path)
+    TensorFile { tensors, metadata }
 }
 
 /// All pixels of all views, or `n` of them drawn without replacement:

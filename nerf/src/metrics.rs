@@ -91,9 +91,45 @@ pub fn silhouette_width(a: &Image) -> u32 {
     }
 }
 
+/// Mean colour of the silhouette (`alpha > 0.5`), or None when it is empty.
+pub fn mean_foreground_colour(a: &Image) -> Option<[f64; 3]> {
+    let fg: Vec<&[f32; 4]> = a.data.iter().filter(|p| p[3] > 0.5).collect();
+    if fg.is_empty() {
+        return None;
+    }
+    let n = fg.len() as f64;
+    Some([0, 1, 2].map(|c| fg.iter().map(|p| p[c] as f64).sum::<f64>() / n))
+}
+
+/// The paper's colour signal (Sec. 2.11: "the model is able to learn to
+/// match the color of the canonical view"): the Euclidean distance, in
+/// linear RGB on [0, 1], between the mean silhouette colours of `a` and of
+/// `canonical`. NaN when either silhouette is empty.
+pub fn colour_error(a: &Image, canonical: &Image) -> f64 {
+    match (mean_foreground_colour(a), mean_foreground_colour(canonical)) {
+        (Some(x), Some(y)) => x.iter().zip(&y).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt(),
+        _ => f64::NAN,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn colour_error_compares_mean_silhouette_colours() {
+        let mut a = Image::new(4, 4);
+        let mut b = Image::new(4, 4);
+        a.data[0] = [1.0, 0.0, 0.0, 1.0];
+        a.data[1] = [0.0, 0.0, 0.0, 1.0];
+        a.data[2] = [0.0, 1.0, 1.0, 0.2]; // outside the silhouette
+        b.data[5] = [0.5, 0.0, 0.0, 1.0];
+        assert_eq!(mean_foreground_colour(&a), Some([0.5, 0.0, 0.0]));
+        assert_eq!(colour_error(&a, &b), 0.0);
+        b.data[5] = [0.5, 0.3, 0.4, 1.0];
+        approx::assert_relative_eq!(colour_error(&a, &b), 0.5, max_relative = 1e-6);
+        assert!(colour_error(&Image::new(2, 2), &b).is_nan());
+    }
 
     fn noise(seed: u32, w: u32) -> Image {
         let mut img = Image::new(w, w);

@@ -16,6 +16,7 @@
 //! correct gradient misses by ~1e-10, five orders below atol, while a wrong
 //! formula misses by O(1). docs/autodiff.md plots the error against h.
 
+pub mod hcurve;
 pub mod suite;
 
 use crate::{Tape, Var};

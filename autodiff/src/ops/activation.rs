@@ -28,8 +28,10 @@ impl<F: Float> Tape<F> {
     }
 
     /// `y = max(x, 0)`; y′ = 1 for x > 0, else 0 (0 at the kink, as PyTorch).
+    /// NaN stays NaN, as in PyTorch (`f32::max` would turn it into 0 and
+    /// hide a diverged weight from the non-finite-loss check).
     pub fn relu(&mut self, x: Var) -> Var {
-        self.unary("relu", x, |x| x.max(F::zero()), |x, _| if x > F::zero() { F::one() } else { F::zero() })
+        self.unary("relu", x, relu_nan_preserving, |x, _| if x > F::zero() { F::one() } else { F::zero() })
     }
 
     /// `y = x` for x > 0, else `αx`; y′ = 1 for x > 0, else α.
@@ -52,22 +54,50 @@ impl<F: Float> Tape<F> {
         self.unary("softplus", x, stable_softplus, |x, _| stable_sigmoid(x))
     }
 
-    /// `y = min(max(x, lo), hi)`; y′ = 1 for lo < x < hi, else 0.
+    /// `y = min(max(x, lo), hi)`; y′ = 1 for lo < x < hi, else 0. NaN stays NaN.
     #[track_caller]
     pub fn clamp(&mut self, x: Var, lo: F, hi: F) -> Var {
         assert!(lo <= hi, "clamp: lo {lo} > hi {hi}");
         self.unary(
             "clamp",
             x,
-            move |x| x.max(lo).min(hi),
+            move |x| if x.is_nan() { x } else { x.max(lo).min(hi) },
             move |x, _| if x > lo && x < hi { F::one() } else { F::zero() },
         )
+    }
+}
+
+/// max(x, 0) that keeps NaN (NaN < 0 is false, so NaN passes through).
+pub(crate) fn relu_nan_preserving<F: Float>(x: F) -> F {
+    if x < F::zero() {
+        F::zero()
+    } else {
+        x
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A NaN input stays visible through relu and clamp (and the fused
+    /// linear+relu), so a diverged weight reaches the loss as NaN.
+    #[test]
+    fn nan_propagates_through_relu_and_clamp() {
+        let mut t = Tape::<f32>::new();
+        let x = t.leaf(ndarray::arr1(&[f32::NAN, -1.0, 2.0]).into_dyn());
+        let r = t.relu(x);
+        let c = t.clamp(x, -0.5, 0.5);
+        assert!(t.value(r)[[0]].is_nan() && t.value(c)[[0]].is_nan());
+        assert_eq!((t.value(r)[[1]], t.value(r)[[2]]), (0.0, 2.0));
+        assert_eq!((t.value(c)[[1]], t.value(c)[[2]]), (-0.5, 0.5));
+        let w = t.leaf(ndarray::arr2(&[[1.0f32]]).into_dyn());
+        let b = t.leaf(ndarray::arr1(&[0.0f32]).into_dyn());
+        let xm = t.leaf(ndarray::arr2(&[[f32::NAN], [-3.0]]).into_dyn());
+        let y = t.linear(xm, w, b, crate::Activation::Relu);
+        assert!(t.value(y)[[0, 0]].is_nan());
+        assert_eq!(t.value(y)[[1, 0]], 0.0);
+    }
     use crate::check::{gradcheck, uniform_away_from, GradcheckOptions};
     use ndarray::arr1;
 

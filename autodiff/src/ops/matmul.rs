@@ -127,7 +127,7 @@ impl Activation {
     fn apply<F: Float>(self, z: F) -> F {
         match self {
             Activation::Identity => z,
-            Activation::Relu => z.max(F::zero()),
+            Activation::Relu => super::activation::relu_nan_preserving(z),
             Activation::LeakyRelu(a) => {
                 if z > F::zero() {
                     z

@@ -1,0 +1,317 @@
+//! Metrics, figures and reports of `svrf experiment paper` (and the demo):
+//! per-angle PSNR / SSIM / IoU against the ground truth, the paper's two
+//! positive signals (silhouette width at 90° and 270° relative to 0°, and
+//! the colour error against the canonical view), the Fig. 8 grid, the
+//! Figs. 9–11 loss plots, and the averages over cars.
+
+use crate::experiment::{PaperArgs, Target};
+use crate::plot::{lines, Scale, Series};
+use anyhow::{Context, Result};
+use nerf::dataset::cars::ImagePipeline;
+use nerf::image::Image;
+use nerf::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Metrics of one rendered angle against its ground truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct AngleMetrics {
+    pub angle_deg: f32,
+    pub psnr: f64,
+    pub ssim: f64,
+    pub iou: f64,
+    pub width_px: u32,
+    pub true_width_px: u32,
+    /// ‖mean silhouette colour − that of the canonical view‖ (render, truth).
+    pub colour_error: f64,
+    pub true_colour_error: f64,
+}
+
+/// One run (a) or (b) on one car.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunResult {
+    pub kind: String,
+    pub steps: u64,
+    pub seconds: f64,
+    pub angles: Vec<AngleMetrics>,
+    pub canonical_psnr: f64,
+    /// Means over every angle but 0°.
+    pub novel_psnr: f64,
+    pub novel_ssim: f64,
+    pub novel_iou: f64,
+    pub novel_colour_error: f64,
+    /// Mean of the widths at 90° and 270° over the width at 0° (render, truth).
+    pub width_ratio: f64,
+    pub true_width_ratio: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CarResult {
+    pub name: String,
+    pub pixel: RunResult,
+    /// (a′): pixel loss alone, as many steps as (b) (None when (b) fine-tunes (a)).
+    pub control: Option<RunResult>,
+    pub adversarial: RunResult,
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = v.filter(|x| x.is_finite()).collect();
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+fn std(v: &[f64]) -> f64 {
+    let m = mean(v.iter().copied());
+    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len().max(2) - 1) as f64).sqrt()
+}
+
+/// Renders `model` at the truth's angles, writes `metrics.json`,
+/// `metrics.md`, `views.png` (colour, depth, opacity) and `turntable.gif`.
+pub fn evaluate_run(
+    kind: &str,
+    dir: &Path,
+    model: &nerf::fit::Model,
+    t: &Target,
+    seconds: f64,
+    steps: u64,
+) -> Result<RunResult> {
+    let mut angles = Vec::new();
+    for v in &t.truth {
+        let img = v.image.as_ref().expect("loaded");
+        let cam = v.camera();
+        let r = model.render(&cam).image;
+        angles.push(AngleMetrics {
+            angle_deg: crate::eval::ring_angle(&cam),
+            psnr: psnr(&r, img),
+            ssim: ssim(&r, img),
+            iou: silhouette_iou(&r, img),
+            width_px: silhouette_width(&r),
+            true_width_px: silhouette_width(img),
+            colour_error: colour_error(&r, &t.canonical),
+            true_colour_error: colour_error(img, &t.canonical),
+        });
+    }
+    let at = |deg: f32| angles.iter().find(|m| (m.angle_deg - deg).abs() < 0.5);
+    let ratio = |w: &dyn Fn(&AngleMetrics) -> u32| match (at(0.0), at(90.0), at(270.0)) {
+        (Some(a), Some(b), Some(c)) if w(a) > 0 => (w(b) + w(c)) as f64 / (2.0 * w(a) as f64),
+        _ => f64::NAN,
+    };
+    let novel = || angles.iter().filter(|m| m.angle_deg.abs() > 0.5);
+    let result = RunResult {
+        kind: kind.into(),
+        steps,
+        seconds,
+        canonical_psnr: at(0.0).map_or(f64::NAN, |m| m.psnr),
+        novel_psnr: mean(novel().map(|m| m.psnr)),
+        novel_ssim: mean(novel().map(|m| m.ssim)),
+        novel_iou: mean(novel().map(|m| m.iou)),
+        novel_colour_error: mean(novel().map(|m| m.colour_error)),
+        width_ratio: ratio(&|m| m.width_px),
+        true_width_ratio: ratio(&|m| m.true_width_px),
+        angles,
+    };
+    let mut md = String::from(
+        "| angle ° | PSNR dB | SSIM | IoU | width px (truth) | colour error (truth) |\n|---|---|---|---|---|---|\n",
+    );
+    for m in &result.angles {
+        writeln!(
+            md,
+            "| {:.0} | {:.2} | {:.3} | {:.3} | {} ({}) | {:.3} ({:.3}) |",
+            m.angle_deg, m.psnr, m.ssim, m.iou, m.width_px, m.true_width_px, m.colour_error, m.true_colour_error
+        )?;
+    }
+    writeln!(
+        md,
+        "\nwidth at 90°/270° ÷ width at 0°: {:.3} (truth {:.3}); novel-view means: PSNR {:.2} dB, SSIM {:.3}, IoU {:.3}, colour error {:.3}",
+        result.width_ratio, result.true_width_ratio, result.novel_psnr, result.novel_ssim, result.novel_iou, result.novel_colour_error
+    )?;
+    autodiff::io::atomic_write(&dir.join("metrics.md"), md.as_bytes())?;
+    autodiff::io::atomic_write(&dir.join("metrics.json"), serde_json::to_string_pretty(&result)?.as_bytes())?;
+    let angles_deg: Vec<f32> = result.angles.iter().map(|m| m.angle_deg).collect();
+    crate::render::write_views(model, &angles_deg, &dir.join("views.png"), true, Some(&dir.join("turntable.gif")), 4)?;
+    Ok(result)
+}
+
+/// Reads a loss CSV column by name as (step, value) points (empty cells skipped).
+fn column(csv: &Path, name: &str) -> Result<Vec<(f64, f64)>> {
+    let text = std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
+    let mut rows = text.lines();
+    let header: Vec<&str> = rows.next().unwrap_or("").split(',').collect();
+    let Some(k) = header.iter().position(|h| *h == name) else {
+        anyhow::bail!("{}: no column {name}", csv.display());
+    };
+    Ok(rows
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            Some((cells.first()?.parse().ok()?, cells.get(k)?.parse().ok()?))
+        })
+        .collect())
+}
+
+/// A trailing moving average (window `w`), to read a noisy curve.
+fn smooth(p: &[(f64, f64)], w: usize) -> Vec<(f64, f64)> {
+    (0..p.len())
+        .map(|i| {
+            let lo = i.saturating_sub(w - 1);
+            (p[i].0, p[lo..=i].iter().map(|q| q.1).sum::<f64>() / (i - lo + 1) as f64)
+        })
+        .collect()
+}
+
+fn raw_and_smooth(name: &str, p: Vec<(f64, f64)>) -> [Series; 2] {
+    let w = (p.len() / 20).max(1);
+    let s = smooth(&p, w);
+    [
+        Series { name: name.into(), points: p, colour: Some(0), ..Default::default() },
+        Series { name: format!("{name}, mean of {w}"), points: s, colour: Some(1), ..Default::default() },
+    ]
+}
+
+/// Fig. 8 (truth / pixel / adversarial rows) and the Figs. 9–11 plots of one car.
+pub fn write_car_report(
+    dir: &Path,
+    car: &CarResult,
+    t: &Target,
+    pixel: &nerf::fit::Model,
+    adversarial: &nerf::fit::Model,
+) -> Result<()> {
+    let pipe = ImagePipeline::default();
+    let mut tiles: Vec<Image> = t.truth.iter().map(|v| v.image.clone().expect("loaded")).collect();
+    for m in [pixel, adversarial] {
+        tiles.extend(t.truth.iter().map(|v| m.render(&pipe.final_camera(crate::eval::ring_angle(&v.camera()))).image));
+    }
+    let tiles: Vec<Image> = tiles.iter().map(|i| crate::render::upscale(i, 4)).collect();
+    Image::grid(&tiles, t.truth.len()).save_png(&dir.join("fig8.png"))?;
+    let (pcsv, acsv) = (dir.join("pixel/losses.csv"), dir.join("adversarial/losses.csv"));
+    let mut series = vec![
+        Series { name: "(a) pixel loss only".into(), points: column(&pcsv, "pixel_loss")?, ..Default::default() },
+        Series { name: "(b) pixel + adversarial".into(), points: column(&acsv, "pixel_loss")?, ..Default::default() },
+    ];
+    let ccsv = dir.join("pixel_same_steps/losses.csv");
+    if car.control.is_some() {
+        let points = column(&ccsv, "pixel_loss")?;
+        series.push(Series { name: "(a′) pixel loss only, (b)'s steps".into(), points, dashed: true, colour: Some(0) });
+    }
+    lines(
+        &dir.join("fig9_pixel_loss.png"),
+        &format!("Fig. 9: pixel loss, {}", car.name),
+        "step",
+        "pixel L2",
+        &series,
+        Scale::Log,
+    )?;
+    let d = raw_and_smooth("L_D, eq. (3)", column(&acsv, "discriminator_loss")?);
+    lines(&dir.join("fig10_discriminator_loss.png"), "Fig. 10: discriminator loss", "step", "L_D", &d, Scale::Linear)?;
+    let g = raw_and_smooth("L_G, eq. (1)", column(&acsv, "generator_loss")?);
+    lines(&dir.join("fig11_generator_loss.png"), "Fig. 11: generator loss", "step", "L_G", &g, Scale::Linear)?;
+    Ok(())
+}
+
+/// `summary.json` and `report.md` over all cars; returns the verdict line.
+pub fn write_summary(
+    a: &PaperArgs,
+    title: &str,
+    cars: &[CarResult],
+    n_reals: usize,
+    n_train: usize,
+    seconds: f64,
+) -> Result<String> {
+    let col = |f: &dyn Fn(&CarResult) -> f64| -> Vec<f64> { cars.iter().map(f).collect() };
+    let ms = |v: Vec<f64>| (mean(v.iter().copied()), std(&v));
+    type Get = fn(&RunResult) -> f64;
+    let metrics: [(&str, Get); 8] = [
+        ("canonical PSNR dB", |r| r.canonical_psnr),
+        ("novel-view PSNR dB", |r| r.novel_psnr),
+        ("novel-view SSIM", |r| r.novel_ssim),
+        ("novel-view IoU", |r| r.novel_iou),
+        ("width 90°/270° ÷ 0°", |r| r.width_ratio),
+        ("truth's width ratio", |r| r.true_width_ratio),
+        ("novel colour error", |r| r.novel_colour_error),
+        ("wall time s", |r| r.seconds),
+    ];
+    let mut md = String::new();
+    writeln!(md, "# {title}\n")?;
+    writeln!(
+        md,
+        "{} held-out car(s), each fitted from its single canonical 32×32 view, preset `{}`, symmetry assumption on. \
+         (a) pixel loss only, {} steps; (b) pixel + adversarial loss, {} steps (batch {}, λ {}, D:G {}:1, R1 γ {}), started from {}. \
+         The discriminator saw {n_reals} real views of {n_train} other cars. Mean ± standard deviation over cars; total {seconds:.0} s.\n",
+        cars.len(),
+        a.preset,
+        a.pixel_steps,
+        a.adv_steps,
+        a.adv.batch,
+        a.adv.adv_weight,
+        a.adv.d_steps,
+        a.adv.r1,
+        if a.adv_init == "pixel" { "run (a)'s weights" } else { "scratch, as in the paper" }
+    )?;
+    let has_control = cars.iter().all(|c| c.control.is_some());
+    if has_control {
+        writeln!(
+            md,
+            "| metric | (a) pixel, {} steps | (a′) pixel, {} steps | (b) pixel + adversarial, {} steps |\n|---|---|---|---|",
+            a.pixel_steps, a.adv_steps, a.adv_steps
+        )?;
+    } else {
+        writeln!(md, "| metric | (a) pixel | (b) pixel + adversarial |\n|---|---|---|")?;
+    }
+    let mut json_means = serde_json::Map::new();
+    for (name, get) in metrics {
+        let (pm, ps) = ms(col(&|c| get(&c.pixel)));
+        let (am, asd) = ms(col(&|c| get(&c.adversarial)));
+        let (cm, cs) = ms(col(&|c| c.control.as_ref().map_or(f64::NAN, get)));
+        if has_control {
+            writeln!(md, "| {name} | {pm:.3} ± {ps:.3} | {cm:.3} ± {cs:.3} | {am:.3} ± {asd:.3} |")?;
+        } else {
+            writeln!(md, "| {name} | {pm:.3} ± {ps:.3} | {am:.3} ± {asd:.3} |")?;
+        }
+        json_means.insert(
+            name.into(),
+            serde_json::json!({"pixel": pm, "control": cm, "adversarial": am, "pixel_std": ps, "control_std": cs, "adversarial_std": asd}),
+        );
+    }
+    let avg = |f: &dyn Fn(&CarResult) -> f64| mean(cars.iter().map(f));
+    let (pw, aw, tw) =
+        (avg(&|c| c.pixel.width_ratio), avg(&|c| c.adversarial.width_ratio), avg(&|c| c.pixel.true_width_ratio));
+    let (pc, ac) = (avg(&|c| c.pixel.novel_colour_error), avg(&|c| c.adversarial.novel_colour_error));
+    let (pp, ap) = (avg(&|c| c.pixel.novel_psnr), avg(&|c| c.adversarial.novel_psnr));
+    let narrower = if aw < pw - 0.05 {
+        format!("**seen**: (b)'s views at 90°/270° are narrower relative to 0° ({aw:.2}) than (a)'s ({pw:.2}); the truth's ratio is {tw:.2}")
+    } else {
+        format!("**not seen**: width ratio (b) {aw:.2} vs (a) {pw:.2} (truth {tw:.2})")
+    };
+    let colour = if ac < pc - 0.01 {
+        format!("**seen**: (b)'s novel views are closer in colour to the canonical view ({ac:.3}) than (a)'s ({pc:.3})")
+    } else {
+        format!("**not seen**: colour error (b) {ac:.3} vs (a) {pc:.3}")
+    };
+    let control_line = if has_control {
+        let (cp, cw) = (avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.novel_psnr)), avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.width_ratio)));
+        format!(
+            " Against (a′), the same number of steps without the adversarial loss: novel-view PSNR {ap:.2} vs {cp:.2} dB ({:+.2} dB), width ratio {aw:.2} vs {cw:.2}.",
+            ap - cp
+        )
+    } else {
+        String::new()
+    };
+    let verdict = if ap > pp + 0.5 {
+        format!("The adversarial loss improved the novel views by {:.2} dB on average.", ap - pp)
+    } else if ap < pp - 0.5 {
+        format!("The adversarial loss did not improve the novel views: {:.2} dB worse on average than the pixel loss alone, as in the paper (Sec. 2.11: \"the generated images … look rough\").", pp - ap)
+    } else {
+        "The adversarial loss changed the novel-view PSNR by less than 0.5 dB.".to_string()
+    };
+    let verdict = format!("{verdict}{control_line}");
+    writeln!(md, "\n{verdict}\n\nThe paper's two positive signals:\n\n1. Narrower at 90° and 270°: {narrower}.\n2. Colour matches the canonical view: {colour}.\n")?;
+    for c in cars {
+        writeln!(md, "## {}\n\n![Fig. 8](./{0}/fig8.png)\n\nRows: ground truth, (a) pixel loss, (b) pixel + adversarial loss, at 0, 45, 90, 180, 225, 270°.\n", c.name)?;
+        writeln!(md, "![Fig. 9](./{0}/fig9_pixel_loss.png)\n![Fig. 10](./{0}/fig10_discriminator_loss.png)\n![Fig. 11](./{0}/fig11_generator_loss.png)\n", c.name)?;
+        writeln!(md, "Per-angle metrics: `{0}/pixel/metrics.md`, `{0}/adversarial/metrics.md`; turntables `{0}/*/turntable.gif`; loss curves `{0}/*/losses.csv`.\n", c.name)?;
+    }
+    autodiff::io::atomic_write(&a.out.join("report.md"), md.as_bytes())?;
+    let doc = serde_json::json!({"cars": cars, "means": json_means, "verdict": verdict, "seconds": seconds,
+        "preset": a.preset, "pixel_steps": a.pixel_steps, "adv_steps": a.adv_steps});
+    autodiff::io::atomic_write(&a.out.join("summary.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    Ok(verdict)
+}

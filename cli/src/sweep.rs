@@ -1,0 +1,429 @@
+//! `svrf sweep`: what accuracy costs in time. One held-out car, fitted from
+//! its canonical view (+ the mirrored 180° view), once per point of a grid
+//! that moves one knob at a time away from a base configuration (the `fast`
+//! preset): samples per ray (coarse, fine), MLP width and depth, positional
+//! encoding frequencies, the view-direction branch, image resolution, f32
+//! against f64, the training data's supersampling, training steps, the
+//! adversarial loss, and threads. Each point records its wall time, peak
+//! memory, and quality against ground truth (canonical PSNR; novel-view
+//! PSNR, SSIM, IoU). Writes `sweep.csv`, one Pareto plot of quality against
+//! time per quality metric, the renderer's own trade-off table, and
+//! `sweep.md`.
+
+use crate::plot::{pareto, pareto_front, Labelled};
+use anyhow::{Context, Result};
+use nerf::dataset::cars::{dataset_scene, ImagePipeline, EVAL_ANGLES};
+use nerf::fit::{FitConfig, Model, TrainView, Trainer};
+use nerf::image::Image;
+use nerf::metrics::{psnr, silhouette_iou, ssim};
+use nerf::scene::procedural::car;
+use nerf::scene::render::PreparedMesh;
+use serde::Serialize;
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A small grid (about 1–2 minutes) instead of the full one (about 25 minutes on 2 cores).
+    #[arg(long)]
+    quick: bool,
+    /// Output folder.
+    #[arg(long, default_value = "out/sweep")]
+    out: PathBuf,
+    /// Seed of the car and of every fit.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// One configuration of the grid.
+#[derive(Clone, Debug)]
+struct Point {
+    knob: &'static str,
+    value: String,
+    fit: FitConfig,
+    resolution: u32,
+    supersample: u32,
+    f64: bool,
+    threads: usize,
+    adversarial: bool,
+    /// Generated views per adversarial step.
+    adv_batch: usize,
+}
+
+/// One measured point (a row of `sweep.csv`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    pub knob: String,
+    pub value: String,
+    pub seconds: f64,
+    pub data_seconds: f64,
+    pub peak_rss_mb: f64,
+    pub canonical_psnr: f64,
+    pub novel_psnr: f64,
+    pub novel_ssim: f64,
+    pub novel_iou: f64,
+    pub steps: u64,
+    pub width: usize,
+    pub depth: usize,
+    pub coarse_samples: usize,
+    pub fine_samples: usize,
+    pub l_xyz: usize,
+    pub viewdirs: bool,
+    pub resolution: u32,
+    pub precision: &'static str,
+    pub supersample: u32,
+    pub adversarial: bool,
+    pub threads: usize,
+}
+
+const TARGET_CAR: usize = 2;
+
+fn grid(quick: bool, threads: usize) -> Vec<Point> {
+    let mut base_fit = FitConfig::preset("fast").expect("preset");
+    base_fit.steps = if quick { 40 } else { 400 };
+    let base = Point {
+        knob: "base",
+        value: format!("fast, {} steps", base_fit.steps),
+        fit: base_fit.clone(),
+        resolution: 32,
+        supersample: 1,
+        f64: false,
+        threads,
+        adversarial: false,
+        adv_batch: if quick { 2 } else { 4 },
+    };
+    let with = |knob: &'static str, value: String, f: &dyn Fn(&mut Point)| {
+        let mut p = Point { knob, value, ..base.clone() };
+        f(&mut p);
+        p
+    };
+    let field = |d: usize, w: usize| {
+        move |p: &mut Point| {
+            p.fit.field.depth = d;
+            p.fit.field.width = w;
+            p.fit.field.skip = (d > 4).then_some(d / 2 + 1);
+        }
+    };
+    let mut g = vec![base.clone()];
+    let steps: &[u64] = if quick { &[20, 80] } else { &[125, 250, 1000] };
+    for &s in steps {
+        g.push(with("steps", s.to_string(), &|p| p.fit.steps = s));
+    }
+    let samples: &[usize] = if quick { &[16] } else { &[16, 32, 128] };
+    for &n in samples {
+        g.push(with("coarse samples", n.to_string(), &|p| p.fit.coarse_samples = n));
+    }
+    let archs: &[(usize, usize)] = if quick { &[(4, 32)] } else { &[(4, 32), (4, 128), (8, 128)] };
+    for &(d, w) in archs {
+        g.push(with("MLP depth×width", format!("{d}×{w}"), &field(d, w)));
+    }
+    let freqs: &[usize] = if quick { &[4] } else { &[4, 6, 10] };
+    for &l in freqs {
+        g.push(with("PE frequencies", l.to_string(), &|p| p.fit.field.l_xyz = l));
+    }
+    g.push(with("resolution", "64".into(), &|p| p.resolution = 64));
+    g.push(with("precision", "f64".into(), &|p| p.f64 = true));
+    g.push(with("data supersampling", "2×2".into(), &|p| p.supersample = 2));
+    g.push(with("threads", "1".into(), &|p| p.threads = 1));
+    g.push(with("adversarial", "on".into(), &|p| p.adversarial = true));
+    if !quick {
+        g.push(with("fine samples", "64".into(), &|p| p.fit.fine_samples = 64));
+        g.push(with("view directions", "on".into(), &|p| {
+            p.fit.field.use_viewdirs = true;
+            p.fit.field.l_dir = 4;
+        }));
+        g.push(with("resolution", "128".into(), &|p| p.resolution = 128));
+        g.push(with("data supersampling", "3×3".into(), &|p| p.supersample = 3));
+        // Combined candidates for the presets.
+        g.push(with("combined", "balanced: 4×128, L 10, 1000 steps".into(), &|p| {
+            field(4, 128)(p);
+            p.fit.field.l_xyz = 10;
+            p.fit.steps = 1000;
+        }));
+        g.push(with("combined", "fast-lite: 4×64, 32 samples, 250 steps".into(), &|p| {
+            p.fit.coarse_samples = 32;
+            p.fit.steps = 250;
+        }));
+    }
+    g
+}
+
+/// Resets the peak resident set size (Linux: `clear_refs` 5) so each point
+/// reports its own peak; NaN elsewhere.
+fn reset_peak_rss() {
+    use std::io::Write;
+    // /proc files cannot be truncated: open for writing only.
+    if let Ok(mut f) = std::fs::OpenOptions::new().write(true).open("/proc/self/clear_refs") {
+        let _ = f.write_all(b"5");
+    }
+}
+
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l.to_string()))
+        .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+/// The car's views at a resolution and supersampling: canonical, truth (2×2 reference).
+struct Views {
+    canonical: Image,
+    truth: Vec<(f32, Image)>,
+}
+
+fn pipeline(res: u32) -> ImagePipeline {
+    ImagePipeline { out_size: res, ..ImagePipeline::default() }
+}
+
+fn render_views(scene: &PreparedMesh, res: u32, ss: u32) -> Views {
+    let pipe = pipeline(res);
+    let view = |a: f32, ss: u32| {
+        let cfg = nerf::scene::config::SceneConfig { supersample: ss, ..dataset_scene() };
+        pipe.view(scene, a, &cfg, String::new()).0.image.expect("rendered")
+    };
+    Views { canonical: view(0.0, ss), truth: EVAL_ANGLES.iter().map(|&a| (a, view(a, 2))).collect() }
+}
+
+fn metrics<F: autodiff::Float>(model: &Model<F>, res: u32, truth: &[(f32, Image)]) -> (f64, f64, f64, f64) {
+    let pipe = pipeline(res);
+    let (mut canon, mut n, mut p, mut s, mut iou) = (f64::NAN, 0.0, 0.0, 0.0, 0.0);
+    for (a, img) in truth {
+        let r = model.render(&pipe.final_camera(*a)).image;
+        if *a == 0.0 {
+            canon = psnr(&r, img);
+        } else {
+            n += 1.0;
+            p += psnr(&r, img);
+            s += ssim(&r, img);
+            iou += silhouette_iou(&r, img);
+        }
+    }
+    (canon, p / n, s / n, iou / n)
+}
+
+fn train_views(v: &Views, res: u32) -> Vec<TrainView> {
+    let pipe = pipeline(res);
+    vec![
+        TrainView::new(&pipe.final_camera(0.0), &v.canonical, None),
+        TrainView::new(&pipe.final_camera(180.0), &v.canonical.mirrored(), None),
+    ]
+}
+
+fn fit_point(p: &Point, v: &Views, reals: &[gan::train::RealView]) -> Result<(f64, f64, f64, f64, f64)> {
+    let t0 = Instant::now();
+    let m = if p.adversarial {
+        let cfg = gan::train::AdvConfig { batch: p.adv_batch, ..gan::train::AdvConfig::default() };
+        let mut tr = gan::train::AdversarialTrainer::new(p.fit.clone(), cfg)?;
+        while tr.step < p.fit.steps {
+            tr.step(&v.canonical, reals)?;
+        }
+        let secs = t0.elapsed().as_secs_f64();
+        let (c, n, s, i) = metrics(&tr.model, p.resolution, &v.truth);
+        (secs, c, n, s, i)
+    } else if p.f64 {
+        let mut tr = Trainer::<f64>::with_precision(p.fit.clone());
+        let views = train_views(v, p.resolution);
+        while tr.step < p.fit.steps {
+            tr.step(&views)?;
+        }
+        let secs = t0.elapsed().as_secs_f64();
+        let (c, n, s, i) = metrics(&tr.model, p.resolution, &v.truth);
+        (secs, c, n, s, i)
+    } else {
+        let mut tr = Trainer::new(p.fit.clone());
+        let views = train_views(v, p.resolution);
+        while tr.step < p.fit.steps {
+            tr.step(&views)?;
+        }
+        let secs = t0.elapsed().as_secs_f64();
+        let (c, n, s, i) = metrics(&tr.model, p.resolution, &v.truth);
+        (secs, c, n, s, i)
+    };
+    Ok(m)
+}
+
+pub fn run(a: &Args) -> Result<()> {
+    let threads = rayon::current_num_threads();
+    let points = grid(a.quick, threads);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let t_all = Instant::now();
+    let scene = PreparedMesh::new(car(a.seed, TARGET_CAR).1)?;
+    // Real views for the adversarial point: other cars, at 32×32.
+    let reals: Vec<gan::train::RealView> = (0..6)
+        .filter(|&i| i != TARGET_CAR)
+        .map(|i| PreparedMesh::new(car(a.seed, i).1))
+        .collect::<Result<Vec<_>, _>>()?
+        .iter()
+        .flat_map(|s| {
+            let v = render_views(s, 32, 1);
+            v.truth.into_iter().map(move |(_, image)| gan::train::RealView { image, canonical: v.canonical.clone() })
+        })
+        .collect();
+    let mut cache: HashMap<(u32, u32), (Views, f64)> = HashMap::new();
+    let bar = crate::progress::bar(points.len() as u64, "points");
+    let mut rows = Vec::new();
+    for p in &points {
+        bar.set_message(format!("{} = {}", p.knob, p.value));
+        let (views, data_seconds) = cache.entry((p.resolution, p.supersample)).or_insert_with(|| {
+            let t = Instant::now();
+            let v = render_views(&scene, p.resolution, p.supersample);
+            (v, t.elapsed().as_secs_f64())
+        });
+        let (views, data_seconds) = (&*views, *data_seconds);
+        reset_peak_rss();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(p.threads).build()?;
+        let (seconds, canonical_psnr, novel_psnr, novel_ssim, novel_iou) = pool
+            .install(|| fit_point(p, views, &reals))
+            .with_context(|| format!("sweep point {} = {}", p.knob, p.value))?;
+        let f = &p.fit.field;
+        rows.push(Outcome {
+            knob: p.knob.into(),
+            value: p.value.clone(),
+            seconds,
+            data_seconds,
+            peak_rss_mb: peak_rss_mb(),
+            canonical_psnr,
+            novel_psnr,
+            novel_ssim,
+            novel_iou,
+            steps: p.fit.steps,
+            width: f.width,
+            depth: f.depth,
+            coarse_samples: p.fit.coarse_samples,
+            fine_samples: p.fit.fine_samples,
+            l_xyz: f.l_xyz,
+            viewdirs: f.use_viewdirs,
+            resolution: p.resolution,
+            precision: if p.f64 { "f64" } else { "f32" },
+            supersample: p.supersample,
+            adversarial: p.adversarial,
+            threads: p.threads,
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let tradeoffs = renderer_tradeoffs(a.quick, a.seed)?;
+    write_outputs(a, &rows, &tradeoffs, t_all.elapsed().as_secs_f64())
+}
+
+fn renderer_tradeoffs(quick: bool, seed: u64) -> Result<Vec<nerf::scene::tradeoffs::TradeoffRow>> {
+    let all = nerf::scene::tradeoffs::settings();
+    let (cars, angles, settings): (usize, &[f32], Vec<_>) = if quick {
+        (1, &[30.0], [0, 1, 4, 6].iter().map(|&i| all[i].clone()).collect())
+    } else {
+        (3, &[0.0, 135.0], all)
+    };
+    let scenes = (0..cars).map(|i| PreparedMesh::new(car(seed, i).1)).collect::<Result<Vec<_>, _>>()?;
+    Ok(nerf::scene::tradeoffs::measure(&scenes, angles, &settings))
+}
+
+/// (CSV column, plot label, short name in the table's "front" column).
+const QUALITY: [(&str, &str, &str); 4] = [
+    ("canonical_psnr", "canonical PSNR (dB)", "cPSNR"),
+    ("novel_psnr", "novel-view PSNR (dB)", "nPSNR"),
+    ("novel_ssim", "novel-view SSIM", "SSIM"),
+    ("novel_iou", "novel-view silhouette IoU", "IoU"),
+];
+
+fn quality(o: &Outcome, key: &str) -> f64 {
+    match key {
+        "canonical_psnr" => o.canonical_psnr,
+        "novel_psnr" => o.novel_psnr,
+        "novel_ssim" => o.novel_ssim,
+        _ => o.novel_iou,
+    }
+}
+
+fn write_outputs(
+    a: &Args,
+    rows: &[Outcome],
+    tradeoffs: &[nerf::scene::tradeoffs::TradeoffRow],
+    total: f64,
+) -> Result<()> {
+    let mut csv = String::from("knob,value,seconds,data_seconds,peak_rss_mb,canonical_psnr,novel_psnr,novel_ssim,novel_iou,steps,depth,width,coarse_samples,fine_samples,l_xyz,viewdirs,resolution,precision,supersample,adversarial,threads\n");
+    for r in rows {
+        writeln!(
+            csv,
+            "{},\"{}\",{:.3},{:.3},{:.1},{:.4},{:.4},{:.5},{:.5},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.knob,
+            r.value,
+            r.seconds,
+            r.data_seconds,
+            r.peak_rss_mb,
+            r.canonical_psnr,
+            r.novel_psnr,
+            r.novel_ssim,
+            r.novel_iou,
+            r.steps,
+            r.depth,
+            r.width,
+            r.coarse_samples,
+            r.fine_samples,
+            r.l_xyz,
+            r.viewdirs,
+            r.resolution,
+            r.precision,
+            r.supersample,
+            r.adversarial,
+            r.threads
+        )?;
+    }
+    autodiff::io::atomic_write(&a.out.join("sweep.csv"), csv.as_bytes())?;
+    let mut md = format!(
+        "# svrf sweep{}\n\nOne held-out car (procedural car {TARGET_CAR}, seed {}), fitted from its canonical 0° view and the mirrored 180° view; quality against 2×2-supersampled ground truth at 0, 45, 90, 180, 225, 270°. One knob moves at a time from the base point. Time is the fit's wall time (rendering the training data is `data s`). Total {total:.0} s.\n\n",
+        if a.quick { " (--quick)" } else { "" },
+        a.seed
+    );
+    md += "| knob | value | fit s | data s | peak MB | canonical PSNR | novel PSNR | novel SSIM | novel IoU | on the Pareto front of |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    let fronts: Vec<Vec<bool>> = QUALITY
+        .iter()
+        .map(|(k, _, _)| pareto_front(&rows.iter().map(|r| (r.seconds, quality(r, k))).collect::<Vec<_>>()))
+        .collect();
+    for (i, r) in rows.iter().enumerate() {
+        let on: Vec<&str> =
+            QUALITY.iter().zip(&fronts).filter(|(_, f)| f[i]).map(|((_, _, short), _)| *short).collect();
+        writeln!(
+            md,
+            "| {} | {} | {:.1} | {:.2} | {:.0} | {:.2} | {:.2} | {:.3} | {:.3} | {} |",
+            r.knob,
+            r.value,
+            r.seconds,
+            r.data_seconds,
+            r.peak_rss_mb,
+            r.canonical_psnr,
+            r.novel_psnr,
+            r.novel_ssim,
+            r.novel_iou,
+            on.join(", ")
+        )?;
+    }
+    for ((key, label, _), front) in QUALITY.iter().zip(&fronts) {
+        let pts: Vec<Labelled> = rows
+            .iter()
+            .zip(front)
+            .map(|(r, &f)| Labelled {
+                label: format!("{}={}", r.knob, r.value),
+                x: r.seconds,
+                y: quality(r, key),
+                front: f,
+            })
+            .collect();
+        let png = a.out.join(format!("pareto_{key}.png"));
+        pareto(&png, &format!("{label} against fit time"), "fit wall time (s, log)", label, &pts)?;
+        writeln!(md, "\n![{label}](pareto_{key}.png)")?;
+    }
+    md += "\n## The renderer's trade-off (training data)\n\n";
+    md += &nerf::scene::tradeoffs::markdown(tradeoffs);
+    md += "\nThe gradient check's own trade-off (finite-difference error against h): `svrf gradcheck --h-curve DIR`, shown in docs/autodiff.md.\n";
+    autodiff::io::atomic_write(&a.out.join("sweep.md"), md.as_bytes())?;
+    let doc = serde_json::json!({"points": rows, "renderer": tradeoffs, "seconds": total, "quick": a.quick});
+    autodiff::io::atomic_write(&a.out.join("sweep.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    println!("sweep: {} points in {total:.0} s → {}", rows.len(), a.out.join("sweep.md").display());
+    for (key, label, _) in QUALITY {
+        println!("  {label}: {}", a.out.join(format!("pareto_{key}.png")).display());
+    }
+    Ok(())
+}

@@ -1,0 +1,43 @@
+//! One adversarial iteration of Fig. 2 (D step + G step) at the paper's
+//! batch of 16 generated 32×32 views, for the `fast` generator and the
+//! JaxNeRF-sized `paper` one. `cargo bench -p gan --bench adv_step`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use gan::train::{AdvConfig, AdversarialTrainer, RealView};
+use nerf::dataset::cars::{dataset_scene, ImagePipeline};
+use nerf::fit::FitConfig;
+use nerf::scene::procedural::car;
+use nerf::scene::render::PreparedMesh;
+use std::time::Duration;
+
+fn views() -> (nerf::image::Image, Vec<RealView>) {
+    let pipe = ImagePipeline::default();
+    let render = |i: usize, a: f32| {
+        let s = PreparedMesh::new(car(0, i).1).unwrap();
+        pipe.view(&s, a, &dataset_scene(), String::new()).0.image.unwrap()
+    };
+    let reals = (1..5)
+        .flat_map(|i| [40.0, 100.0, 200.0, 300.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0) }))
+        .collect();
+    (render(0, 0.0), reals)
+}
+
+fn adversarial_step(c: &mut Criterion) {
+    let (canonical, reals) = views();
+    let mut g = c.benchmark_group("adversarial_step_batch16");
+    for preset in ["fast", "paper"] {
+        let mut tr = AdversarialTrainer::new(FitConfig::preset(preset).unwrap(), AdvConfig::default()).unwrap();
+        // A first step so every timed iteration has its D step.
+        tr.step(&canonical, &reals).unwrap();
+        if preset == "paper" {
+            g.sample_size(10).measurement_time(Duration::from_secs(1)).warm_up_time(Duration::from_millis(1));
+        } else {
+            g.sample_size(10).measurement_time(Duration::from_secs(20)).warm_up_time(Duration::from_secs(2));
+        }
+        g.bench_function(preset, |b| b.iter(|| tr.step(&canonical, &reals).unwrap()));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, adversarial_step);
+criterion_main!(benches);

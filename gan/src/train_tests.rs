@@ -1,0 +1,150 @@
+use super::*;
+use nerf::dataset::cars::dataset_scene;
+use nerf::scene::procedural::car;
+use nerf::scene::render::PreparedMesh;
+
+fn render(i: usize, a: f32) -> Image {
+    let pipe = ImagePipeline::default();
+    let s = PreparedMesh::new(car(5, i).1).unwrap();
+    pipe.view(&s, a, &dataset_scene(), String::new()).0.image.unwrap()
+}
+
+fn reals() -> Vec<RealView> {
+    (1..4).flat_map(|i| [30.0, 120.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0) })).collect()
+}
+
+/// A small fast-preset generator so the tests stay quick.
+fn small_fit() -> FitConfig {
+    let mut fit = FitConfig::preset("fast").unwrap();
+    fit.steps = 20;
+    fit.coarse_samples = 24;
+    fit
+}
+
+fn params_of(tr: &AdversarialTrainer) -> Vec<(String, Vec<f32>)> {
+    tr.model
+        .params
+        .ids()
+        .map(|id| (tr.model.params.name(id).to_string(), tr.model.params.value(id).iter().copied().collect()))
+        .collect()
+}
+
+/// A few iterations run, every loss is finite, and the discriminator
+/// learns to tell reals from the generator's views.
+#[test]
+fn adversarial_iterations_train_both_networks() {
+    let (reals, canonical) = (reals(), render(0, 0.0));
+    let adv = AdvConfig { batch: 2, ..AdvConfig::default() };
+    let mut tr = AdversarialTrainer::new(small_fit(), adv).unwrap();
+    let mut d_losses = Vec::new();
+    for k in 0..14 {
+        let s = tr.step(&canonical, &reals).unwrap();
+        assert!(s.pixel.is_finite() && s.generator.is_finite());
+        if k > 0 {
+            assert!(s.discriminator.is_finite() && (0.0..=1.0).contains(&s.d_real));
+            d_losses.push(s.discriminator);
+        } else {
+            assert!(s.discriminator.is_nan(), "the first iteration has no views for D yet");
+        }
+    }
+    let first: f32 = d_losses[..3].iter().sum::<f32>() / 3.0;
+    let last: f32 = d_losses[d_losses.len() - 3..].iter().sum::<f32>() / 3.0;
+    assert!(last < first, "discriminator loss {first} → {last}");
+    assert!(tr.fakes.as_ref().unwrap().0.shape() == [2, 3, 32, 32]);
+}
+
+#[test]
+fn needs_real_views_and_valid_settings() {
+    let mut tr = AdversarialTrainer::new(small_fit(), AdvConfig::default()).unwrap();
+    let e = tr.step(&Image::new(32, 32), &[]).unwrap_err().to_string();
+    assert!(e.contains("real views"), "{e}");
+    for bad in [
+        AdvConfig { batch: 0, ..AdvConfig::default() },
+        AdvConfig { adv_weight: f64::NAN, ..AdvConfig::default() },
+        AdvConfig { d_steps: 0, ..AdvConfig::default() },
+        AdvConfig { r1_gamma: -1.0, ..AdvConfig::default() },
+        AdvConfig { pose_margin_deg: 90.0, ..AdvConfig::default() },
+    ] {
+        let e = AdversarialTrainer::new(small_fit(), bad).err().expect("rejected").to_string();
+        assert!(e.starts_with("invalid adversarial settings"), "{e}");
+    }
+}
+
+/// Stopping after k steps, saving, loading and going on gives the very
+/// weights (bit for bit) of the uninterrupted run: G, D, both Adams, the
+/// pending fakes and the random stream all round-trip.
+#[test]
+fn checkpoint_resume_is_bit_identical() {
+    let (reals, canonical) = (reals(), render(0, 0.0));
+    let adv = AdvConfig { batch: 2, r1_gamma: 1.0, d_steps: 2, ..AdvConfig::default() };
+    let mut straight = AdversarialTrainer::new(small_fit(), adv.clone()).unwrap();
+    for _ in 0..5 {
+        straight.step(&canonical, &reals).unwrap();
+    }
+    let dir = std::env::temp_dir().join(format!("svrf-adv-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut first = AdversarialTrainer::new(small_fit(), adv).unwrap();
+    for _ in 0..3 {
+        first.step(&canonical, &reals).unwrap();
+    }
+    first.save(&dir).unwrap();
+    drop(first);
+    let mut resumed = AdversarialTrainer::load(&dir).unwrap();
+    assert_eq!(resumed.step, 3);
+    for _ in 0..2 {
+        resumed.step(&canonical, &reals).unwrap();
+    }
+    assert_eq!(params_of(&resumed), params_of(&straight));
+    // It is also a generator checkpoint that `svrf render` can read.
+    let model = nerf::fit::Trainer::load_model(&dir, Some("fast")).unwrap();
+    assert!(model.params.ids().all(|id| !model.params.name(id).starts_with("disc.")));
+    // A pixel-fit checkpoint is not taken for an adversarial one.
+    nerf::fit::Trainer::new(small_fit()).save(&dir).unwrap();
+    let e = AdversarialTrainer::load(&dir).err().expect("rejected").to_string();
+    assert!(e.contains("not an adversarial checkpoint"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A diverged generator (a NaN weight) stops the run with the step named,
+/// before any update is applied to the generator.
+#[test]
+fn non_finite_values_stop_the_run_naming_the_step() {
+    let (reals, canonical) = (reals(), render(0, 0.0));
+    let mut tr = AdversarialTrainer::new(small_fit(), AdvConfig { batch: 1, ..AdvConfig::default() }).unwrap();
+    tr.step(&canonical, &reals).unwrap();
+    tr.step(&canonical, &reals).unwrap();
+    let id = tr.model.params.ids().find(|&id| tr.model.params.name(id).starts_with("coarse.")).unwrap();
+    tr.model.params.value_mut(id)[[0, 0]] = f32::NAN;
+    let e = tr.step(&canonical, &reals).unwrap_err();
+    assert!(matches!(e, TrainError::NonFinite { step: 2, who: "generator" }), "{e}");
+    assert!(e.to_string().contains("at step 2"), "{e}");
+    assert_eq!(tr.step, 2, "the failed step is not counted");
+}
+
+/// Poses stay on the ring, away from the supervised ones by the margin,
+/// and cover both arcs.
+#[test]
+fn adversarial_poses_avoid_the_supervised_views() {
+    for (symmetry, margin) in [(true, 0.0), (true, 20.0), (false, 30.0)] {
+        let adv = AdvConfig { symmetry, pose_margin_deg: margin, ..AdvConfig::default() };
+        let mut tr = AdversarialTrainer::new(small_fit(), adv).unwrap();
+        let poses: Vec<f32> = (0..4000).map(|_| tr.adversarial_pose()).collect();
+        for &p in &poses {
+            assert!((margin..=360.0 - margin).contains(&p), "{p}");
+            if symmetry {
+                assert!((p - 180.0).abs() >= margin, "{p} too near 180° (margin {margin})");
+            }
+        }
+        let upper = poses.iter().filter(|&&p| p > 180.0).count() as f32 / poses.len() as f32;
+        assert!((upper - 0.5).abs() < 0.05, "half the poses on each side, got {upper}");
+    }
+}
+
+#[test]
+fn warmup_ramps_lambda_linearly() {
+    let c = AdvConfig { adv_weight: 0.1, adv_warmup: 10, ..AdvConfig::default() };
+    approx::assert_relative_eq!(c.weight_at(0), 0.01, max_relative = 1e-12);
+    approx::assert_relative_eq!(c.weight_at(4), 0.05, max_relative = 1e-12);
+    approx::assert_relative_eq!(c.weight_at(50), 0.1, max_relative = 1e-12);
+    assert_eq!(AdvConfig::default().weight_at(0), AdvConfig::default().adv_weight);
+}
