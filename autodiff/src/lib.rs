@@ -64,6 +64,17 @@ pub enum Error {
 /// maps its ~64 MB activations afresh and pays a page fault per 4 KiB page
 /// (measured: W1 2.9 s → 2.4 s a step, system time 11.8 s → 1.9 s).
 /// Call it once at start-up; later calls change nothing.
+/// Returns freed heap memory to the OS (glibc `malloc_trim`), so that the
+/// next peak-RSS reading measures what is live, not what earlier work left
+/// in the allocator's free lists (`set_threads` tells glibc to keep them).
+pub fn release_free_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only returns free pages to the kernel.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
 pub fn set_threads(n: usize) {
     let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();
     #[cfg(all(target_os = "linux", target_env = "gnu"))]

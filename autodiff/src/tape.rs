@@ -322,6 +322,19 @@ impl<F: Float> Gradients<F> {
         self.by_node.iter().filter_map(|(_, p, g)| p.map(|p| (p, g)))
     }
 
+    /// Adds `other`'s parameter gradients into these: gradient accumulation
+    /// across tapes (e.g. backpropagating one rendered image at a time).
+    pub fn accumulate_params(&mut self, other: Gradients<F>) {
+        for (_, p, g) in other.by_node {
+            let Some(p) = p else { continue };
+            match self.by_node.iter_mut().find(|(_, q, _)| *q == Some(p)) {
+                Some(e) => e.2 += &g,
+                // Past every node index, so `get`'s binary search stays valid.
+                None => self.by_node.push((usize::MAX, Some(p), g)),
+            }
+        }
+    }
+
     /// True when every gradient value is finite.
     pub fn all_finite(&self) -> bool {
         self.by_node.iter().all(|(_, _, g)| g.iter().all(|x| x.is_finite()))
@@ -332,6 +345,39 @@ impl<F: Float> Gradients<F> {
 mod tests {
     use super::*;
     use ndarray::arr1;
+
+    /// Gradients of L₁ on one tape plus those of L₂ on another equal those of
+    /// L₁ + L₂ on one tape, for shared and for unshared parameters.
+    #[test]
+    fn accumulating_across_tapes_equals_one_tape() {
+        let mut store = ParamStore::<f64>::new();
+        let a = store.add("a", arr1(&[2.0, -1.0]).into_dyn());
+        let b = store.add("b", arr1(&[0.5]).into_dyn());
+        let f1 = |t: &mut Tape<f64>| {
+            let av = t.param(&store, a);
+            let sq = t.mul(av, av);
+            t.sum(sq)
+        };
+        let f2 = |t: &mut Tape<f64>| {
+            let (av, bv) = (t.param(&store, a), t.param(&store, b));
+            let s = t.sum(av);
+            let sb = t.sum(bv);
+            t.mul(s, sb)
+        };
+        let mut t = Tape::new();
+        let (l1, l2) = (f1(&mut t), f2(&mut t));
+        let l = t.add(l1, l2);
+        let want = t.backward(l);
+        let mut t1 = Tape::new();
+        let l1 = f1(&mut t1);
+        let mut got = t1.backward(l1);
+        let mut t2 = Tape::new();
+        let l2 = f2(&mut t2);
+        got.accumulate_params(t2.backward(l2));
+        for id in [a, b] {
+            assert_eq!(got.param(id).unwrap(), want.param(id).unwrap());
+        }
+    }
 
     #[test]
     fn reused_node_accumulates_gradients() {

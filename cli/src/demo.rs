@@ -19,16 +19,16 @@ pub struct Args {
     #[arg(long, default_value_t = 40)]
     cars: usize,
     /// Steps of the pixel-loss run.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 1500)]
     steps: u64,
     /// Steps of the pixel + adversarial run.
-    #[arg(long, default_value_t = 250)]
+    #[arg(long, default_value_t = 200)]
     adv_steps: u64,
     /// Generated views per adversarial step (the paper: 16).
     #[arg(long, default_value_t = 16)]
     batch: usize,
     /// Weight λ of the adversarial generator loss, eq. (1).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.01)]
     adv_weight: f64,
     /// A tiny run for smoke tests (4 cars, 30 + 4 steps, batch 2).
     #[arg(long)]

@@ -46,7 +46,7 @@ pub struct PaperArgs {
     /// Cars to generate when no --dataset is given (train + held out; the paper: 317).
     #[arg(long, default_value_t = 60)]
     pub dataset_cars: usize,
-    /// Generator preset: fast (4×64) or paper (JaxNeRF 8×256, coarse + fine).
+    /// Generator preset: quick, fast (4×64), balanced (4×128) or paper (JaxNeRF 8×256, coarse + fine).
     #[arg(long, default_value = "fast")]
     pub preset: String,
     /// Steps of run (a), pixel loss only.

@@ -26,7 +26,7 @@ pub struct Args {
     /// With --views: leave out this frame (by index) and report its PSNR.
     #[arg(long)]
     hold_out: Option<usize>,
-    /// fast (4×64) or paper (JaxNeRF 8×256, coarse + fine); default fast.
+    /// quick, fast (4×64), balanced (4×128) or paper (JaxNeRF 8×256, coarse + fine); default fast.
     #[arg(long)]
     preset: Option<String>,
     /// Background the images are composited on: black (our renders) or white (SRN, NeRF-synthetic).
@@ -82,10 +82,10 @@ pub struct AdvArgs {
     #[arg(long, default_value_t = 16)]
     pub batch: usize,
     /// Weight λ of the adversarial generator loss, eq. (1).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.01)]
     pub adv_weight: f64,
     /// Steps over which λ ramps up linearly from 0.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 50)]
     pub adv_warmup: u64,
     /// D steps per G step (the D:G update ratio).
     #[arg(long, default_value_t = 1)]
@@ -94,10 +94,10 @@ pub struct AdvArgs {
     #[arg(long, default_value_t = 2e-4)]
     pub d_lr: f64,
     /// R1 penalty weight γ on real views (0: off).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 1.0)]
     pub r1: f64,
     /// Draw adversarial poses at least this many degrees from the supervised ones.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 20.0)]
     pub pose_margin: f32,
     /// Discriminator normalisation: batch (the paper), instance (GRAF) or none.
     #[arg(long, default_value = "batch")]

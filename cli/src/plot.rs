@@ -104,6 +104,7 @@ pub fn lines(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
                     .configure_mesh()
                     .x_desc(x_label)
                     .y_desc(y_label)
+                    .x_label_formatter(&|v| format!("{v:.0}"))
                     .label_style(("sans-serif", 13))
                     .draw()
                     .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
@@ -202,6 +203,7 @@ pub fn pareto(path: &Path, title: &str, x_label: &str, y_label: &str, points: &[
     register_font();
     let ok: Vec<&Labelled> = points.iter().filter(|p| usable((p.x, p.y), Scale::Log, Scale::Linear)).collect();
     let (x0, x1) = range(ok.iter().map(|p| p.x), Scale::Log);
+    let x1 = x1 * 1.6; // room for the rightmost labels
     let (y0, y1) = range(ok.iter().map(|p| p.y), Scale::Linear);
     let mut buf = vec![255u8; (W * H * 3) as usize];
     {
@@ -219,14 +221,17 @@ pub fn pareto(path: &Path, title: &str, x_label: &str, y_label: &str, points: &[
         chart
             .draw_series(ok.iter().filter(|p| !p.front).map(|p| Circle::new((p.x, p.y), 4, blue.stroke_width(1))))
             .map_err(err)?;
-        let mut front: Vec<(f64, f64)> = ok.iter().filter(|p| p.front).map(|p| (p.x, p.y)).collect();
-        front.sort_by(|a, b| a.0.total_cmp(&b.0));
-        chart.draw_series(LineSeries::new(front, red.stroke_width(2))).map_err(err)?;
-        for p in ok.iter().filter(|p| p.front) {
-            chart.draw_series(std::iter::once(Circle::new((p.x, p.y), 5, red.filled()))).map_err(err)?;
-            chart
-                .draw_series(std::iter::once(Text::new(p.label.clone(), (p.x, p.y), ("sans-serif", 11))))
-                .map_err(err)?;
+        let mut front: Vec<&&Labelled> = ok.iter().filter(|p| p.front).collect();
+        front.sort_by(|a, b| a.x.total_cmp(&b.x));
+        chart.draw_series(LineSeries::new(front.iter().map(|p| (p.x, p.y)), red.stroke_width(2))).map_err(err)?;
+        for (k, p) in front.iter().enumerate() {
+            // Labels alternate above and below the front so neighbours do not overlap.
+            let dy = if k % 2 == 0 { -16 } else { 6 };
+            let label: String = p.label.chars().take(34).collect();
+            let marker = EmptyElement::at((p.x, p.y))
+                + Circle::new((0, 0), 5, red.filled())
+                + Text::new(label, (-20, dy), ("sans-serif", 11));
+            chart.draw_series(std::iter::once(marker)).map_err(err)?;
         }
         root.present().map_err(err)?;
     }

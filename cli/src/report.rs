@@ -55,9 +55,14 @@ pub struct CarResult {
     pub adversarial: RunResult,
 }
 
+/// Mean of the finite values; NaN when there are none (e.g. a width ratio
+/// of a run that renders no silhouette at 0°).
 fn mean(v: impl Iterator<Item = f64>) -> f64 {
     let v: Vec<f64> = v.filter(|x| x.is_finite()).collect();
-    v.iter().sum::<f64>() / v.len().max(1) as f64
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.iter().sum::<f64>() / v.len() as f64
 }
 
 fn std(v: &[f64]) -> f64 {
@@ -93,7 +98,8 @@ pub fn evaluate_run(
     }
     let at = |deg: f32| angles.iter().find(|m| (m.angle_deg - deg).abs() < 0.5);
     let ratio = |w: &dyn Fn(&AngleMetrics) -> u32| match (at(0.0), at(90.0), at(270.0)) {
-        (Some(a), Some(b), Some(c)) if w(a) > 0 => (w(b) + w(c)) as f64 / (2.0 * w(a) as f64),
+        // An empty silhouette is not "narrow": the ratio is then undefined.
+        (Some(a), Some(b), Some(c)) if w(a) > 0 && w(b) > 0 && w(c) > 0 => (w(b) + w(c)) as f64 / (2.0 * w(a) as f64),
         _ => f64::NAN,
     };
     let novel = || angles.iter().filter(|m| m.angle_deg.abs() > 0.5);
@@ -190,7 +196,8 @@ pub fn write_car_report(
     let ccsv = dir.join("pixel_same_steps/losses.csv");
     if car.control.is_some() {
         let points = column(&ccsv, "pixel_loss")?;
-        series.push(Series { name: "(a′) pixel loss only, (b)'s steps".into(), points, dashed: true, colour: Some(0) });
+        series
+            .push(Series { name: "(a′) pixel loss only, (b)'s steps".into(), points, dashed: true, colour: Some(0) });
     }
     lines(
         &dir.join("fig9_pixel_loss.png"),
@@ -276,18 +283,27 @@ pub fn write_summary(
         (avg(&|c| c.pixel.width_ratio), avg(&|c| c.adversarial.width_ratio), avg(&|c| c.pixel.true_width_ratio));
     let (pc, ac) = (avg(&|c| c.pixel.novel_colour_error), avg(&|c| c.adversarial.novel_colour_error));
     let (pp, ap) = (avg(&|c| c.pixel.novel_psnr), avg(&|c| c.adversarial.novel_psnr));
-    let narrower = if aw < pw - 0.05 {
+    let narrower = if !(aw.is_finite() && pw.is_finite()) {
+        format!(
+            "**not measurable**: a run renders no silhouette at 0°, 90° or 270° (width ratio (b) {aw:.2}, (a) {pw:.2})"
+        )
+    } else if aw < pw - 0.05 {
         format!("**seen**: (b)'s views at 90°/270° are narrower relative to 0° ({aw:.2}) than (a)'s ({pw:.2}); the truth's ratio is {tw:.2}")
     } else {
         format!("**not seen**: width ratio (b) {aw:.2} vs (a) {pw:.2} (truth {tw:.2})")
     };
-    let colour = if ac < pc - 0.01 {
+    let colour = if !(ac.is_finite() && pc.is_finite()) {
+        format!("**not measurable**: a run renders no silhouette at the novel angles (colour error (b) {ac:.3}, (a) {pc:.3})")
+    } else if ac < pc - 0.01 {
         format!("**seen**: (b)'s novel views are closer in colour to the canonical view ({ac:.3}) than (a)'s ({pc:.3})")
     } else {
         format!("**not seen**: colour error (b) {ac:.3} vs (a) {pc:.3}")
     };
     let control_line = if has_control {
-        let (cp, cw) = (avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.novel_psnr)), avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.width_ratio)));
+        let (cp, cw) = (
+            avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.novel_psnr)),
+            avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.width_ratio)),
+        );
         format!(
             " Against (a′), the same number of steps without the adversarial loss: novel-view PSNR {ap:.2} vs {cp:.2} dB ({:+.2} dB), width ratio {aw:.2} vs {cw:.2}.",
             ap - cp

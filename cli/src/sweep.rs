@@ -111,7 +111,7 @@ fn grid(quick: bool, threads: usize) -> Vec<Point> {
     for &s in steps {
         g.push(with("steps", s.to_string(), &|p| p.fit.steps = s));
     }
-    let samples: &[usize] = if quick { &[16] } else { &[16, 32, 128] };
+    let samples: &[usize] = if quick { &[16] } else { &[16, 128] };
     for &n in samples {
         g.push(with("coarse samples", n.to_string(), &|p| p.fit.coarse_samples = n));
     }
@@ -135,17 +135,11 @@ fn grid(quick: bool, threads: usize) -> Vec<Point> {
             p.fit.field.l_dir = 4;
         }));
         g.push(with("resolution", "128".into(), &|p| p.resolution = 128));
-        g.push(with("data supersampling", "3×3".into(), &|p| p.supersample = 3));
         // Combined candidates for the presets.
-        g.push(with("combined", "balanced: 4×128, L 10, 1000 steps".into(), &|p| {
-            field(4, 128)(p);
-            p.fit.field.l_xyz = 10;
-            p.fit.steps = 1000;
+        g.push(with("preset", "balanced".into(), &|p| {
+            p.fit = FitConfig::preset("balanced").expect("preset");
         }));
-        g.push(with("combined", "fast-lite: 4×64, 32 samples, 250 steps".into(), &|p| {
-            p.fit.coarse_samples = 32;
-            p.fit.steps = 250;
-        }));
+        g.push(with("preset", "quick".into(), &|p| p.fit = FitConfig::preset("quick").expect("preset")));
     }
     g
 }
@@ -154,6 +148,7 @@ fn grid(quick: bool, threads: usize) -> Vec<Point> {
 /// reports its own peak; NaN elsewhere.
 fn reset_peak_rss() {
     use std::io::Write;
+    autodiff::release_free_memory();
     // /proc files cannot be truncated: open for writing only.
     if let Ok(mut f) = std::fs::OpenOptions::new().write(true).open("/proc/self/clear_refs") {
         let _ = f.write_all(b"5");

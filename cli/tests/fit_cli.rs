@@ -85,7 +85,10 @@ fn dataset_fit_resume_render_eval() {
     // Every cell of a step with a D step is a finite number but R1's (off by default: empty).
     let row: Vec<&str> = csv.lines().nth(2).unwrap().split(',').collect();
     assert_eq!(row.len(), 7, "{csv}");
-    assert!(row.iter().enumerate().all(|(k, v)| (k == 4 && v.is_empty()) || v.parse::<f64>().is_ok_and(f64::is_finite)), "{csv}");
+    assert!(
+        row.iter().enumerate().all(|(k, v)| (k == 4 && v.is_empty()) || v.parse::<f64>().is_ok_and(f64::is_finite)),
+        "{csv}"
+    );
     ok(&svrf(&["render", "--checkpoint", s(&adv), "--out", s(&d.join("adv.png"))]));
     fails(&svrf(&["fit", "--adversarial", "--image", s(&canon), "--out", s(&adv)]), "--dataset");
     // Multi-view fit from the folder, holding one view out.

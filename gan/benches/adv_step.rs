@@ -1,6 +1,12 @@
 //! One adversarial iteration of Fig. 2 (D step + G step) at the paper's
 //! batch of 16 generated 32×32 views, for the `fast` generator and the
 //! JaxNeRF-sized `paper` one. `cargo bench -p gan --bench adv_step`.
+//!
+//! The `paper` generator takes minutes a step (18 images × 1024 rays × 256
+//! samples through two 8×256 MLPs, backpropagated image by image), so
+//! criterion's minimum of 10 samples is half an hour: it runs only with
+//! `SVRF_BENCH_PAPER=1`; `cargo run --release -p gan --example adv_step_time
+//! -- paper 2` times two steps instead.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gan::train::{AdvConfig, AdversarialTrainer, RealView};
@@ -25,7 +31,8 @@ fn views() -> (nerf::image::Image, Vec<RealView>) {
 fn adversarial_step(c: &mut Criterion) {
     let (canonical, reals) = views();
     let mut g = c.benchmark_group("adversarial_step_batch16");
-    for preset in ["fast", "paper"] {
+    let presets: &[&str] = if std::env::var_os("SVRF_BENCH_PAPER").is_some() { &["fast", "paper"] } else { &["fast"] };
+    for &preset in presets {
         let mut tr = AdversarialTrainer::new(FitConfig::preset(preset).unwrap(), AdvConfig::default()).unwrap();
         // A first step so every timed iteration has its D step.
         tr.step(&canonical, &reals).unwrap();

@@ -34,15 +34,19 @@ use serde::{Deserialize, Serialize};
 pub use crate::checkpoint::TrainError;
 
 /// The adversarial settings. Defaults (documented per field) are the
-/// paper's where it gives one, and DCGAN's otherwise.
+/// paper's where it gives one (batch 16, alternation, symmetry, the
+/// discriminator's layout), DCGAN's for D's optimizer, and ours, measured,
+/// where the paper is silent (λ, warm-up, R1, pose margin).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AdvConfig {
     /// Generated views per G step, all 32×32 (the paper: 16).
     pub batch: usize,
-    /// λ, the weight of eq. (1) against the pixel loss (default 0.05).
+    /// λ, the weight of eq. (1) against the pixel loss (default 0.01; the
+    /// paper gives none, and at 0.05 with batch 16 the generator collapsed to
+    /// an empty render in our runs — README).
     pub adv_weight: f64,
-    /// Steps over which λ ramps linearly from 0 to `adv_weight` (default 0:
-    /// the paper's full weight from the start).
+    /// Steps over which λ ramps linearly from 0 to `adv_weight` (default 50,
+    /// so the pixel loss shapes the field before the discriminator pushes).
     pub adv_warmup: u64,
     /// Discriminator learning rate (default 2e-4, DCGAN's), constant.
     pub d_lr: f64,
@@ -50,16 +54,25 @@ pub struct AdvConfig {
     pub d_beta1: f64,
     /// D steps per G step, the D:G ratio (default 1, the paper's alternation).
     pub d_steps: usize,
-    /// R1 weight γ on the real views (default 0: off, as in the paper).
+    /// R1 weight γ on the real views (default 1, as GRAF; 0: off, as in the
+    /// paper). It keeps the discriminator from winning outright (README).
     pub r1_gamma: f64,
     /// Noise scale σ of the finite-difference R1 estimate (images in [−1, 1]).
     pub r1_sigma: f64,
     /// Adversarial poses are drawn uniformly on the ring, at least this many
     /// degrees from the pixel-supervised poses (0°, and 180° with symmetry).
-    /// Default 0: every pose but the supervised ones, as in the paper.
+    /// Default 20°: views next to the supervised ones are already pinned by
+    /// the pixel loss (0: every pose but the supervised ones, the paper).
     pub pose_margin_deg: f32,
     /// Use the mirrored canonical view as the truth at 180° (default on, Sec. 2.8).
     pub symmetry: bool,
+    /// Backpropagate the generated views one image at a time (render all
+    /// without a tape, take D's gradient w.r.t. each image, re-render each
+    /// with the same samples and push that gradient through): memory of one
+    /// image instead of the batch, for one extra forward render. None: on
+    /// when the whole batch's activations would exceed ~8 GB (the `paper`
+    /// generator at batch 16 would need ~80 GB).
+    pub per_image_backprop: Option<bool>,
     pub disc: DiscConfig,
 }
 
@@ -67,15 +80,16 @@ impl Default for AdvConfig {
     fn default() -> Self {
         AdvConfig {
             batch: 16,
-            adv_weight: 0.05,
-            adv_warmup: 0,
+            adv_weight: 0.01,
+            adv_warmup: 50,
             d_lr: 2e-4,
             d_beta1: 0.5,
             d_steps: 1,
-            r1_gamma: 0.0,
+            r1_gamma: 1.0,
             r1_sigma: 0.01,
-            pose_margin_deg: 0.0,
+            pose_margin_deg: 20.0,
             symmetry: true,
+            per_image_backprop: None,
             disc: DiscConfig::default(),
         }
     }
@@ -280,19 +294,36 @@ impl AdversarialTrainer {
         }
         // The mean over the supervised views, like the pixel-only fit's mean over their rays.
         let pixel = t.mul_scalar(pixel.expect("at least the canonical view"), 1.0 / views.len() as f32);
-        let black = Array2::zeros((1, 3));
-        let s = self.pipe.out_size as usize;
-        let mut images: Vec<Var> = Vec::with_capacity(b);
-        for _ in 0..b {
-            let theta = self.adversarial_pose();
-            let rays = camera_rays(&self.pipe.final_camera(theta));
-            let (_, _, c) = self.model.render_rays(&mut t, &rays, &black, true, &mut self.rng);
-            let img = t.reshape(c.color, &[1, s, s, 3]);
-            let img = t.permute(img, &[0, 3, 1, 2]);
-            let img = t.mul_scalar(img, 2.0);
-            images.push(t.add_scalar(img, -1.0));
-        }
-        let fake = t.concat(&images, 0);
+        let thetas: Vec<f32> = (0..b).map(|_| self.adversarial_pose()).collect();
+        let per_image = self.cfg.per_image_backprop.unwrap_or_else(|| self.batch_activation_bytes() > 8e9);
+        // Per image: the random stream before its render, to replay it exactly.
+        let mut replay = Vec::new();
+        let fake = if per_image {
+            let mut values = Vec::with_capacity(b);
+            for &theta in &thetas {
+                replay.push(self.rng.clone());
+                let mut r = self.rng.clone();
+                let mut scratch = Tape::new();
+                let v = scratch.no_grad(|st| {
+                    let img = self.render_view(st, theta, &mut r);
+                    st.value(img).clone()
+                });
+                self.rng = r;
+                values.push(v);
+            }
+            t.leaf(stack(&values))
+        } else {
+            let images: Vec<Var> = thetas
+                .iter()
+                .map(|&theta| {
+                    let mut r = std::mem::replace(&mut self.rng, ChaCha8Rng::seed_from_u64(0));
+                    let v = self.render_view(&mut t, theta, &mut r);
+                    self.rng = r;
+                    v
+                })
+                .collect();
+            t.concat(&images, 0)
+        };
         let fake_cond = stack(&vec![cond; b]);
         let fc = t.constant(fake_cond.clone());
         let zf = self.disc.forward(&mut t, &mut self.model.params, fake, fc, true)?;
@@ -301,13 +332,47 @@ impl AdversarialTrainer {
         let total = t.add(pixel, weighted);
         let (pv, gv, tv) = (t.value(pixel)[[]], t.value(adv)[[]], t.value(total)[[]]);
         let next_fakes = (t.value(fake).clone(), fake_cond);
-        let g = t.backward(total);
+        let mut g = t.backward(total);
+        if per_image {
+            // Push ∂L/∂image through each image's own render, one tape at a time.
+            let d_fake = g.get(fake).expect("the views reach the loss").clone();
+            drop(t);
+            for (k, (&theta, mut r)) in thetas.iter().zip(replay).enumerate() {
+                let mut ti = Tape::new();
+                let img = self.render_view(&mut ti, theta, &mut r);
+                let cot = d_fake.slice_axis(ndarray::Axis(0), ndarray::Slice::from(k..k + 1)).to_owned();
+                g.accumulate_params(ti.backward_with(img, cot));
+            }
+        }
         check(tv, g.all_finite(), self.step, "generator")?;
         self.fakes = Some(next_fakes);
         self.g_adam.lr = self.model.cfg.schedule().at(self.step);
         self.g_adam.step_where(&mut self.model.params, &g, |n| !n.starts_with("disc."));
         self.step += 1;
         Ok(AdvStats { pixel: pv, generator: gv, discriminator: d_loss, r1: r1_value, d_real, d_fake })
+    }
+}
+
+impl AdversarialTrainer {
+    /// One generated view at `theta` on `tape`, `(1, 3, H, W)` in [−1, 1].
+    fn render_view(&self, tape: &mut Tape<f32>, theta: f32, rng: &mut ChaCha8Rng) -> Var {
+        let s = self.pipe.out_size as usize;
+        let rays = camera_rays(&self.pipe.final_camera(theta));
+        let black = Array2::zeros((1, 3));
+        let (_, _, c) = self.model.render_rays(tape, &rays, &black, true, rng);
+        let img = tape.reshape(c.color, &[1, s, s, 3]);
+        let img = tape.permute(img, &[0, 3, 1, 2]);
+        let img = tape.mul_scalar(img, 2.0);
+        tape.add_scalar(img, -1.0)
+    }
+
+    /// A rough size of the tape's activations for the whole batch of views:
+    /// points × width × (depth + 2) layers × 4 bytes × 2 (values and gradients).
+    fn batch_activation_bytes(&self) -> f64 {
+        let c = &self.model.cfg;
+        let rays = (self.cfg.batch * (self.pipe.out_size as usize).pow(2)) as f64;
+        let samples = c.coarse_samples + if c.fine_samples > 0 { c.coarse_samples + c.fine_samples } else { 0 };
+        rays * samples as f64 * c.field.width as f64 * (c.field.depth + 2) as f64 * 8.0
     }
 }
 

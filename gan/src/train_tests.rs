@@ -146,5 +146,34 @@ fn warmup_ramps_lambda_linearly() {
     approx::assert_relative_eq!(c.weight_at(0), 0.01, max_relative = 1e-12);
     approx::assert_relative_eq!(c.weight_at(4), 0.05, max_relative = 1e-12);
     approx::assert_relative_eq!(c.weight_at(50), 0.1, max_relative = 1e-12);
-    assert_eq!(AdvConfig::default().weight_at(0), AdvConfig::default().adv_weight);
+    let none = AdvConfig { adv_warmup: 0, ..AdvConfig::default() };
+    assert_eq!(none.weight_at(0), none.adv_weight);
+}
+
+/// Backpropagating the views one image at a time (the memory-bounded path
+/// the `paper` generator needs at batch 16) trains like the one-tape path:
+/// same losses step after step, to rounding.
+#[test]
+fn per_image_backprop_matches_the_batched_tape() {
+    let (reals, canonical) = (reals(), render(0, 0.0));
+    let run = |per_image: bool| {
+        let adv = AdvConfig { batch: 3, per_image_backprop: Some(per_image), ..AdvConfig::default() };
+        let mut tr = AdversarialTrainer::new(small_fit(), adv).unwrap();
+        (0..4).map(|_| tr.step(&canonical, &reals).unwrap()).collect::<Vec<_>>()
+    };
+    let (a, b) = (run(false), run(true));
+    for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+        for (name, p, q) in [("pixel", x.pixel, y.pixel), ("generator", x.generator, y.generator)] {
+            assert!((p - q).abs() <= 1e-3 * p.abs().max(1e-3), "step {k} {name}: {p} vs {q}");
+        }
+        if k > 0 {
+            assert!((x.discriminator - y.discriminator).abs() <= 1e-3 * x.discriminator.abs(), "step {k} D");
+        }
+    }
+    assert_eq!(
+        AdversarialTrainer::new(small_fit(), AdvConfig::default()).unwrap().batch_activation_bytes() > 8e9,
+        false
+    );
+    let paper = AdversarialTrainer::new(FitConfig::preset("paper").unwrap(), AdvConfig::default()).unwrap();
+    assert!(paper.batch_activation_bytes() > 8e9, "the paper generator at batch 16 goes image by image");
 }

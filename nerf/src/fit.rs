@@ -67,6 +67,8 @@ pub struct FitConfig {
 impl FitConfig {
     /// `fast`: 4×64, 64 coarse samples, no fine net, lr 3e-3 → 3e-5, 1000
     /// steps of 1024 random rays (one 32×32 image's worth).
+    /// `quick`: `fast` with 16 samples and 250 steps. `balanced`: 4×128, L = 10,
+    /// 32 samples, 1000 steps (both chosen from `svrf sweep`'s Pareto fronts).
     /// `paper`: JaxNeRF's 8×256 coarse and fine, 64 + 128 samples, lr 5e-4 → 5e-6.
     pub fn preset(name: &str) -> Result<FitConfig, FitError> {
         match name {
@@ -85,6 +87,18 @@ impl FitConfig {
                 open_far: true,
                 seed: 0,
             }),
+            // From `svrf sweep`'s Pareto fronts (README): 16 samples cost half
+            // the time of 64 for the same quality at 32×32; 250 steps.
+            "quick" => {
+                Ok(FitConfig { preset: "quick".into(), coarse_samples: 16, steps: 250, ..FitConfig::preset("fast")? })
+            }
+            // Width 128 and L = 10 buy most of the quality the sweep found; 32 samples.
+            "balanced" => Ok(FitConfig {
+                preset: "balanced".into(),
+                field: FieldConfig { width: 128, l_xyz: 10, ..FieldConfig::fast() },
+                coarse_samples: 32,
+                ..FitConfig::preset("fast")?
+            }),
             "paper" => Ok(FitConfig {
                 preset: "paper".into(),
                 field: FieldConfig::paper(),
@@ -100,7 +114,7 @@ impl FitConfig {
                 open_far: true,
                 seed: 0,
             }),
-            other => Err(FitError::Config(format!("unknown preset {other:?}: use fast or paper"))),
+            other => Err(FitError::Config(format!("unknown preset {other:?}: use quick, fast, balanced or paper"))),
         }
     }
 
