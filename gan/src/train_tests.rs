@@ -170,10 +170,7 @@ fn per_image_backprop_matches_the_batched_tape() {
             assert!((x.discriminator - y.discriminator).abs() <= 1e-3 * x.discriminator.abs(), "step {k} D");
         }
     }
-    assert_eq!(
-        AdversarialTrainer::new(small_fit(), AdvConfig::default()).unwrap().batch_activation_bytes() > 8e9,
-        false
-    );
+    assert!(AdversarialTrainer::new(small_fit(), AdvConfig::default()).unwrap().batch_activation_bytes() <= 8e9);
     let paper = AdversarialTrainer::new(FitConfig::preset("paper").unwrap(), AdvConfig::default()).unwrap();
     assert!(paper.batch_activation_bytes() > 8e9, "the paper generator at batch 16 goes image by image");
 }
