@@ -166,6 +166,13 @@ fn elapsed_before(dir: &Path) -> f64 {
     std::fs::read_to_string(dir.join("time.txt")).ok().and_then(|s| s.trim().parse().ok()).unwrap_or(0.0)
 }
 
+/// The loss CSV and the run's seconds so far, written before each checkpoint.
+fn write_progress(dir: &Path, csv_path: &Path, csv: &str, seconds: f64) -> Result<()> {
+    autodiff::io::atomic_write(csv_path, csv.as_bytes())?;
+    autodiff::io::atomic_write(&dir.join("time.txt"), seconds.to_string().as_bytes())?;
+    Ok(())
+}
+
 fn finished(dir: &Path) -> bool {
     dir.join("done").is_file()
 }
@@ -221,11 +228,7 @@ fn pixel_run(
             bar.set_position(tr.step);
             bar.set_message(format!("pixel loss {:.5}", s.loss));
             if tr.step % a.checkpoint_every == 0 || tr.step == steps {
-                autodiff::io::atomic_write(&csv_path, csv.as_bytes())?;
-                autodiff::io::atomic_write(
-                    &dir.join("time.txt"),
-                    (before + t0.elapsed().as_secs_f64()).to_string().as_bytes(),
-                )?;
+                write_progress(dir, &csv_path, &csv, before + t0.elapsed().as_secs_f64())?;
                 tr.save(dir)?;
             }
         }
@@ -278,11 +281,7 @@ fn adversarial_run(
             bar.set_position(tr.step);
             bar.set_message(format!("pixel {:.4} G {:.2} D {:.2}", s.pixel, s.generator, s.discriminator));
             if tr.step % a.checkpoint_every == 0 || tr.step == a.adv_steps {
-                autodiff::io::atomic_write(&csv_path, csv.as_bytes())?;
-                autodiff::io::atomic_write(
-                    &dir.join("time.txt"),
-                    (before + t0.elapsed().as_secs_f64()).to_string().as_bytes(),
-                )?;
+                write_progress(dir, &csv_path, &csv, before + t0.elapsed().as_secs_f64())?;
                 tr.save(dir)?;
             }
         }
