@@ -1,0 +1,161 @@
+//! Pins what the redesign (issue 10) must not change: the same seed gives
+//! the same pixel fit and adversarial checkpoints bit for bit.
+//!
+//! PINNED_* values were taken before the refactor (commit 64a4b0a, 2026-12-14,
+//! this repo's 2-core x86_64 CI machine) by running this very test with
+//! `SVRF_PRINT_PINS=1`. Bit equality holds where matrixmultiply picks the
+//! same sgemm kernel ([`gemm_kernel`]); elsewhere the f64 sums of the weights
+//! must agree to 1e-6 (relative).
+
+use gan::train::{AdvConfig, AdversarialTrainer, RealView};
+use nerf::dataset::cars::{dataset_scene, ImagePipeline};
+use nerf::fit::{FitConfig, TrainView, Trainer};
+use nerf::image::Image;
+use nerf::scene::procedural::car;
+use nerf::scene::render::PreparedMesh;
+
+/// The sgemm kernel matrixmultiply 0.3 selects at run time on this CPU
+/// (the order of its own detection in `sgemm_kernel.rs`).
+fn gemm_kernel() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return "avx512f";
+        }
+        if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2") {
+            return "fma+avx2";
+        }
+        if std::arch::is_x86_feature_detected!("avx") {
+            return "avx";
+        }
+    }
+    "other"
+}
+
+/// The kernel the pins were taken with.
+const PINNED_KERNEL: &str = "avx512f";
+
+fn render(seed: u64, i: usize, a: f32) -> Image {
+    let s = PreparedMesh::new(car(seed, i).1).unwrap();
+    ImagePipeline::default().view(&s, a, &dataset_scene(), String::new()).0.image.unwrap()
+}
+
+/// FNV-1a over the bits of every tensor, in name order, plus Σw and Σ|w| in f64.
+fn fingerprint(named: Vec<(String, Vec<f32>)>) -> (u64, f64, f64) {
+    let mut named = named;
+    named.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let (mut sum, mut abs) = (0.0f64, 0.0f64);
+    for (name, v) in &named {
+        for b in name.bytes().chain(v.iter().flat_map(|x| x.to_bits().to_le_bytes())) {
+            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+        sum += v.iter().map(|&x| x as f64).sum::<f64>();
+        abs += v.iter().map(|&x| x.abs() as f64).sum::<f64>();
+    }
+    (h, sum, abs)
+}
+
+fn check(what: &str, got: (u64, f64, f64), losses: &[f32], want: (u64, f64, f64), want_losses: &[u32]) {
+    if std::env::var_os("SVRF_PRINT_PINS").is_some() {
+        let bits: Vec<String> = losses.iter().map(|l| format!("0x{:08x}", l.to_bits())).collect();
+        println!("{what}: kernel {} hash 0x{:016x} sum {:e} abs {:e} losses [{}]", gemm_kernel(), got.0, got.1, got.2, bits.join(", "));
+    }
+    if gemm_kernel() == PINNED_KERNEL {
+        assert_eq!(got.0, want.0, "{what}: weights differ from the pinned run (bits); sums {} / {} vs {} / {}", got.1, got.2, want.1, want.2);
+        let bits: Vec<u32> = losses.iter().map(|l| l.to_bits()).collect();
+        assert_eq!(bits, want_losses, "{what}: per-step losses differ from the pinned run");
+    } else {
+        for (g, w) in [(got.1, want.1), (got.2, want.2)] {
+            assert!((g - w).abs() <= 1e-6 * w.abs().max(1.0), "{what}: {g} vs pinned {w} (kernel {})", gemm_kernel());
+        }
+    }
+}
+
+fn checkpoint_fingerprint(dir: &std::path::Path) -> (u64, f64, f64) {
+    let f = autodiff::io::TensorFile::<f32>::load(&dir.join("checkpoint.safetensors")).unwrap();
+    let mut named: Vec<(String, Vec<f32>)> =
+        f.tensors.iter().map(|(n, t)| (n.clone(), t.iter().copied().collect())).collect();
+    for k in ["step", "adam_t", "adam_d_t", "rng_word_pos"] {
+        if let Some(v) = f.metadata.get(k) {
+            named.push((format!("meta/{k}={v}"), Vec::new()));
+        }
+    }
+    fingerprint(named)
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("svrf-pinned-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// 20 pixel steps of the `fast` preset on the canonical and mirrored views.
+#[test]
+fn twenty_pixel_steps_match_the_pinned_run() {
+    let canonical = render(0, 2, 0.0);
+    let pipe = ImagePipeline::default();
+    let views = vec![
+        TrainView::new(&pipe.final_camera(0.0), &canonical, None),
+        TrainView::new(&pipe.final_camera(180.0), &canonical.mirrored(), None),
+    ];
+    let mut cfg = FitConfig::preset("fast").unwrap();
+    cfg.steps = 20;
+    let mut tr = Trainer::new(cfg);
+    let mut losses = Vec::new();
+    for _ in 0..20 {
+        losses.push(tr.step(&views).unwrap().loss);
+    }
+    let dir = tmp("pixel");
+    tr.save(&dir).unwrap();
+    if let Some(keep) = std::env::var_os("SVRF_KEEP_PINNED_CHECKPOINT") {
+        std::fs::copy(dir.join("checkpoint.safetensors"), keep).unwrap();
+    }
+    check("pixel", checkpoint_fingerprint(&dir), &losses, PINNED_PIXEL, &PINNED_PIXEL_LOSSES);
+}
+
+/// 5 adversarial iterations (batch 2, R1 on, symmetry on) from scratch.
+#[test]
+fn five_adversarial_steps_match_the_pinned_run() {
+    let reals: Vec<RealView> = (3..5)
+        .flat_map(|i| [40.0, 130.0].map(|a| RealView { image: render(0, i, a), canonical: render(0, i, 0.0) }))
+        .collect();
+    let canonical = render(0, 2, 0.0);
+    let mut fit = FitConfig::preset("fast").unwrap();
+    fit.steps = 5;
+    let adv = AdvConfig { batch: 2, ..AdvConfig::default() };
+    let mut tr = AdversarialTrainer::new(fit, adv).unwrap();
+    let mut losses = Vec::new();
+    for _ in 0..5 {
+        let s = tr.step(&canonical, &reals).unwrap();
+        losses.extend([s.pixel, s.generator, s.discriminator, s.r1]);
+    }
+    let dir = tmp("adversarial");
+    tr.save(&dir).unwrap();
+    check("adversarial", checkpoint_fingerprint(&dir), &losses, PINNED_ADV, &PINNED_ADV_LOSSES);
+}
+
+// Taken at commit 64a4b0a (before the redesign), kernel avx512f, 2 threads.
+const PINNED_PIXEL: (u64, f64, f64) = (0x71fc_f5d4_f76f_1a1a, -1.1126141457132984e1, 1.7465643692134315e3);
+const PINNED_PIXEL_LOSSES: [u32; 20] = [
+    0x3d15c63c, 0x3ce5300b, 0x3cdce1fd, 0x3ccf5535, 0x3cbbd854, 0x3cb715bf, 0x3ca90da1, 0x3ca710a7, 0x3cb400ec,
+    0x3c97105b, 0x3ca40dd6, 0x3ca1e4c4, 0x3ca26ef0, 0x3c965ca1, 0x3ca33b2d, 0x3ca2f12f, 0x3c93a8bd, 0x3c8d8567,
+    0x3c9a9966, 0x3ca094d7,
+];
+/// (pixel, generator, discriminator, R1) per iteration; the first has no D step (NaN).
+const PINNED_ADV: (u64, f64, f64) = (0x308e_8aea_ad15_82da, 2.797636209677029e3, 2.1857894238960126e5);
+const PINNED_ADV_LOSSES: [u32; 20] = [
+    0x3d116734, 0x3e6cf5fc, 0x7fc00000, 0x7fc00000, 0x3ce0da62, 0x3ea35c78, 0x4003fc75, 0x40ff1e82, 0x3cd79232,
+    0x3ee61536, 0x3fe011a5, 0x405682bb, 0x3cda6126, 0x3f1e0ae3, 0x3fe77564, 0x3e9808df, 0x3cd6c62e, 0x3f69eaca,
+    0x3fa380dc, 0x3fab3f63,
+];
+
+/// The 20-step checkpoint above, written by the code before the redesign
+/// (`SVRF_KEEP_PINNED_CHECKPOINT`), still loads, renders and resumes.
+const PRE_REDESIGN_CHECKPOINT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/pre-redesign-fit");
+/// Σ colour+alpha and Σ depth of its 45° render, and the losses and Σw of 5
+/// resumed steps, all from the old code.
+const PINNED_RENDER_45: (f64, f64) = (7.290176475411281e2, 9.327288111709058e2);
+const PINNED_RESUME_LOSSES: [u32; 5] = [0x3c9ee66d, 0x3ca46275, 0x3c9060e3, 0x3c96ee3c, 0x3c992649];
+const PINNED_RESUME_PARAM_SUM: f64 = -1.0493658613060688e1;
