@@ -57,10 +57,9 @@ struct Node<F> {
 pub struct Tape<F: Float> {
     nodes: Vec<Node<F>>,
     grad_enabled: bool,
-    /// Parameter → the leaf it entered the tape as (each enters once a step).
-    param_vars: Vec<Option<Var>>,
-    /// Address of the store those parameters come from (one store a step).
-    param_owner: usize,
+    /// Per store (by key): parameter index → the leaf it entered the tape
+    /// as (each enters once between clears).
+    param_vars: Vec<(u32, Vec<Option<Var>>)>,
 }
 
 impl<F: Float> Default for Tape<F> {
@@ -72,7 +71,7 @@ impl<F: Float> Default for Tape<F> {
 impl<F: Float> Tape<F> {
     /// An empty tape that records gradients.
     pub fn new() -> Self {
-        Tape { nodes: Vec::new(), grad_enabled: true, param_vars: Vec::new(), param_owner: 0 }
+        Tape { nodes: Vec::new(), grad_enabled: true, param_vars: Vec::new() }
     }
 
     /// Forgets every node but keeps the arena's capacity, so a training loop
@@ -121,29 +120,28 @@ impl<F: Float> Tape<F> {
 
     /// Enters parameter `id` of `store` as a leaf. A parameter used twice in
     /// a step enters once, so its gradient contributions add up in one place.
-    ///
-    /// # Panics
-    /// If parameters of two different stores enter one tape between clears
-    /// (their ids would collide): keep a whole model in one store.
+    /// Parameters of several stores may share a tape (a generator and its
+    /// discriminator): the id names its store.
     #[track_caller]
     pub fn param(&mut self, store: &ParamStore<F>, id: ParamId) -> Var {
-        let owner = store as *const ParamStore<F> as usize;
-        if self.param_vars.is_empty() {
-            self.param_owner = owner;
-        }
-        assert!(
-            self.param_owner == owner,
-            "Tape::param: parameters of two different ParamStores on one tape; keep a model in one store"
-        );
-        if let Some(Some(v)) = self.param_vars.get(id.0) {
+        assert!(store.owns(id), "Tape::param: the parameter is not in this store");
+        let k = match self.param_vars.iter().position(|(key, _)| *key == store.key()) {
+            Some(k) => k,
+            None => {
+                self.param_vars.push((store.key(), Vec::new()));
+                self.param_vars.len() - 1
+            }
+        };
+        if let Some(Some(v)) = self.param_vars[k].1.get(id.index) {
             return *v;
         }
         let requires_grad = self.grad_enabled && store.is_trainable(id);
         let v = self.push_node("param", store.value(id).clone(), Vec::new(), None, requires_grad, Some(id));
-        if self.param_vars.len() <= id.0 {
-            self.param_vars.resize(id.0 + 1, None);
+        let vars = &mut self.param_vars[k].1;
+        if vars.len() <= id.index {
+            vars.resize(id.index + 1, None);
         }
-        self.param_vars[id.0] = Some(v);
+        vars[id.index] = Some(v);
         v
     }
 

@@ -2,7 +2,7 @@
 //! meshes given) in the NeRF-synthetic layout, with a progress bar.
 
 use anyhow::{Context, Result};
-use nerf::dataset::cars::{dataset_scene, generate, DatasetConfig, ImagePipeline};
+use nerf::dataset::cars::{dataset_scene, generate, DatasetConfig};
 use nerf::scene::config::SceneConfig;
 use nerf::scene::import::Front;
 use std::path::PathBuf;
@@ -57,7 +57,7 @@ pub fn run(a: &Args) -> Result<()> {
         views: a.views,
         seed: a.seed,
         held_out: a.held_out,
-        pipeline: ImagePipeline { render_size: a.render_size, crop: a.crop, out_size: a.size },
+        rig: nerf::rig::Rig { render_size: a.render_size, crop: a.crop, out_size: a.size },
         scene,
         meshes: a.meshes.clone(),
         front: a.front,

@@ -1,13 +1,14 @@
-//! `svrf demo`: the main job on built-in defaults, nothing to download.
-//! Generates a small car dataset, holds one car out, fits it from its single
-//! canonical view with the pixel loss alone and with the adversarial loss
-//! added (the paper's experiment, `svrf experiment paper`, on one car), and
-//! writes the Fig. 8 grid, GIF turntables, Figs. 9–11 loss plots and CSVs,
-//! per-angle metrics and a short report. About 10 minutes on 2 cores.
+//! `svrf demo`: the main job on built-in defaults, nothing to download: the
+//! paper's experiment (`gan::experiment::paper`) on one held-out car of a
+//! 40-car dataset, 1500 pixel steps against 200 pixel + adversarial steps
+//! at the paper's batch of 16 (and the 200-step control), with the Fig. 8
+//! grid, GIF turntables, Figs. 9–11 plots and CSVs, per-angle metrics and a
+//! report. About 9 minutes on 2 cores.
 
-use crate::experiment::{run_paper, PaperArgs};
-use crate::fit::AdvArgs;
+use crate::progress::Bars;
 use anyhow::Result;
+use gan::config::AdvConfig;
+use gan::experiment::paper::{run_paper, PaperConfig};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -24,51 +25,50 @@ pub struct Args {
     /// Steps of the pixel + adversarial run.
     #[arg(long, default_value_t = 200)]
     adv_steps: u64,
-    /// Generated views per adversarial step (the paper: 16).
-    #[arg(long, default_value_t = 16)]
-    batch: usize,
-    /// Weight λ of the adversarial generator loss, eq. (1).
-    #[arg(long, default_value_t = 0.01)]
-    adv_weight: f64,
+    /// Generated views per adversarial step [default: 16, the paper's].
+    #[arg(long)]
+    batch: Option<usize>,
+    /// Weight λ of the adversarial generator loss, eq. (1) [default: AdvConfig's].
+    #[arg(long)]
+    adv_weight: Option<f64>,
     /// A tiny run for smoke tests (4 cars, 30 + 4 steps, batch 2).
     #[arg(long)]
     quick: bool,
-    /// Random seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
 }
 
 pub fn run(a: &Args) -> Result<()> {
-    let (cars, steps, adv_steps, batch) =
-        if a.quick { (4, 30, 4, 2) } else { (a.cars.max(2), a.steps, a.adv_steps, a.batch) };
-    let p = PaperArgs {
+    let d = AdvConfig::default();
+    let (cars, steps, adv_steps, batch) = if a.quick {
+        (4, 30, 4, 2)
+    } else {
+        (a.cars.max(2), a.steps, a.adv_steps, a.batch.unwrap_or(d.batch))
+    };
+    let adv = AdvConfig { batch, adv_weight: a.adv_weight.unwrap_or(d.adv_weight), ..d };
+    let p = PaperConfig {
         cars: 1,
-        dataset: None,
         dataset_cars: cars,
-        preset: "fast".into(),
         pixel_steps: steps,
         adv_steps,
-        adv_init: "scratch".into(),
-        adv: AdvArgs { batch, adv_weight: a.adv_weight, ..AdvArgs::default() },
+        adv,
         checkpoint_every: 50,
         seed: a.seed,
         out: a.out.clone(),
+        ..PaperConfig::default()
     };
-    let s = run_paper(&p, "svrf demo")?;
+    let s = run_paper(&p, "svrf demo", &mut Bars::default())?;
     let car = &s.cars[0];
     let dir = a.out.join(&car.name);
+    let (pe, ae) = (&car.pixel.eval, &car.adversarial.eval);
     println!("{}", s.verdict);
     println!(
         "(a) pixel loss: canonical {:.2} dB, novel views {:.2} dB; (b) + adversarial: canonical {:.2} dB, novel views {:.2} dB",
-        car.pixel.canonical_psnr, car.pixel.novel_psnr, car.adversarial.canonical_psnr, car.adversarial.novel_psnr
+        pe.canonical_psnr, pe.novel_psnr, ae.canonical_psnr, ae.novel_psnr
     );
     println!("report: {}", a.out.join("report.md").display());
     println!("Fig. 8 grid: {}", dir.join("fig8.png").display());
-    println!(
-        "turntables: {} and {}",
-        dir.join("pixel/turntable.gif").display(),
-        dir.join("adversarial/turntable.gif").display()
-    );
+    println!("turntables: {} and {}", dir.join("pixel/turntable.gif").display(), dir.join("adversarial/turntable.gif").display());
     println!("loss plots: {}", dir.join("fig9_pixel_loss.png").display());
     Ok(())
 }

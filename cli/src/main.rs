@@ -3,16 +3,17 @@
 //! Subcommands are one file each; this file only parses and dispatches.
 
 mod dataset;
+mod adv_args;
 mod demo;
 mod eval;
 mod experiment;
 mod fit;
 mod gradcheck;
-mod plot;
+
 mod progress;
 mod render;
 mod render_mesh;
-mod report;
+
 mod sweep;
 
 use clap::{Parser, Subcommand};

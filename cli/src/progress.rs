@@ -1,4 +1,5 @@
-//! Progress bars (indicatif), hidden when stderr is not a terminal.
+//! Progress bars (indicatif) for the libraries' long work, hidden when
+//! stderr is not a terminal.
 
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -12,4 +13,35 @@ pub fn bar(len: u64, unit: &str) -> ProgressBar {
         .expect("valid template"),
     );
     b
+}
+
+/// The libraries' progress as bars, one per phase; notes go to stderr.
+#[derive(Default)]
+pub struct Bars {
+    bar: Option<ProgressBar>,
+}
+
+impl nerf::run::Progress for Bars {
+    fn start(&mut self, label: &str, total: u64) {
+        let b = bar(total, "steps");
+        b.set_prefix(label.to_string());
+        self.bar = Some(b);
+    }
+    fn update(&mut self, done: u64, message: &str) {
+        if let Some(b) = &self.bar {
+            b.set_position(done);
+            b.set_message(message.to_string());
+        }
+    }
+    fn finish(&mut self) {
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
+        }
+    }
+    fn note(&mut self, line: &str) {
+        match &self.bar {
+            Some(b) => b.println(line),
+            None => eprintln!("{line}"),
+        }
+    }
 }

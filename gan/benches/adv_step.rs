@@ -9,18 +9,21 @@
 //! -- paper 2` times two steps instead.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use gan::train::{AdvConfig, AdversarialTrainer, RealView};
-use nerf::dataset::cars::{dataset_scene, ImagePipeline};
-use nerf::fit::FitConfig;
+use gan::config::AdvConfig;
+use gan::reals::RealView;
+use gan::train::AdversarialTrainer;
+use nerf::dataset::cars::{dataset_scene, render_view};
+use nerf::rig::Rig;
+use nerf::config::{FitConfig, Preset};
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
 use std::time::Duration;
 
 fn views() -> (nerf::image::Image, Vec<RealView>) {
-    let pipe = ImagePipeline::default();
+    let rig = Rig::default();
     let render = |i: usize, a: f32| {
         let s = PreparedMesh::new(car(0, i).1).unwrap();
-        pipe.view(&s, a, &dataset_scene(), String::new()).0.image.unwrap()
+        render_view(&rig, &s, a, &dataset_scene(), String::new()).0.image.unwrap()
     };
     let reals = (1..5)
         .flat_map(|i| [40.0, 100.0, 200.0, 300.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0) }))
@@ -33,7 +36,7 @@ fn adversarial_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("adversarial_step_batch16");
     let presets: &[&str] = if std::env::var_os("SVRF_BENCH_PAPER").is_some() { &["fast", "paper"] } else { &["fast"] };
     for &preset in presets {
-        let mut tr = AdversarialTrainer::new(FitConfig::preset(preset).unwrap(), AdvConfig::default()).unwrap();
+        let mut tr = AdversarialTrainer::new(FitConfig::preset(preset.parse::<Preset>().unwrap()), AdvConfig::default()).unwrap();
         // A first step so every timed iteration has its D step.
         tr.step(&canonical, &reals).unwrap();
         if preset == "paper" {

@@ -1,8 +1,11 @@
 //! Times a few adversarial iterations at batch 16 (a quick look before the
 //! criterion bench): `cargo run --release -p gan --example adv_step_time -- fast 5`.
-use gan::train::{AdvConfig, AdversarialTrainer, RealView};
-use nerf::dataset::cars::{dataset_scene, ImagePipeline};
-use nerf::fit::FitConfig;
+use gan::config::AdvConfig;
+use gan::reals::RealView;
+use gan::train::AdversarialTrainer;
+use nerf::dataset::cars::{dataset_scene, render_view};
+use nerf::rig::Rig;
+use nerf::config::{FitConfig, Preset};
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
 
@@ -10,16 +13,16 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let preset = args.get(1).map(String::as_str).unwrap_or("fast");
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
-    let pipe = ImagePipeline::default();
+    let rig = Rig::default();
     let render = |i: usize, a: f32| {
         let s = PreparedMesh::new(car(0, i).1).unwrap();
-        pipe.view(&s, a, &dataset_scene(), String::new()).0.image.unwrap()
+        render_view(&rig, &s, a, &dataset_scene(), String::new()).0.image.unwrap()
     };
     let reals: Vec<RealView> = (1..4)
         .flat_map(|i| [40.0, 200.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0) }))
         .collect();
     let canonical = render(0, 0.0);
-    let mut tr = AdversarialTrainer::new(FitConfig::preset(preset).unwrap(), AdvConfig::default()).unwrap();
+    let mut tr = AdversarialTrainer::new(FitConfig::preset(preset.parse::<Preset>().unwrap()), AdvConfig::default()).unwrap();
     for k in 0..n {
         let t = std::time::Instant::now();
         let s = tr.step(&canonical, &reals).unwrap();

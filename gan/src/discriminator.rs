@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 /// The normalisation after every convolution but the first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Norm {
     Batch,
     Instance,

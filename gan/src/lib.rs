@@ -1,23 +1,28 @@
 //! # gan — the paper's adversarial half (Secs. 2.5–2.7, Fig. 2)
 //!
-//! * [`discriminator`] — the conditional discriminator: a generated or real
-//!   view concatenated channel-wise with the canonical view, 4×4 stride-2
-//!   convolutions, LeakyReLU 0.2, batch normalisation, a final dense logit;
-//!   instance norm and spectral norm as options.
-//! * [`loss`] — the generator loss of eq. (1) and the discriminator loss of
-//!   eq. (3), from logits in the stable softplus form.
+//! In the order data flows (… → composite → loss ← discriminator):
 //!
-//! * [`train`] — one iteration of the training flow of Fig. 2: a D step on
-//!   real views of other cars against the generator's views, then a G step
-//!   with the pixel loss on the canonical view plus λ × eq. (1).
+//! * [`config`] — every adversarial default, written once.
+//! * [`reals`] — the discriminator's real views from a dataset's train cars.
+//! * [`discriminator`] — the conditional discriminator: a view concatenated
+//!   channel-wise with the canonical view, 4×4 stride-2 convolutions,
+//!   LeakyReLU 0.2, batch norm, a final dense logit; instance and spectral
+//!   norm as options.
+//! * [`loss`] — eqs. (1) and (3) from logits in the stable softplus form, and R1.
+//! * [`train`] — one iteration of Fig. 2: D steps, then a G step.
+//! * [`checkpoint`] — its checkpoints (G, D, both optimizers, the random
+//!   stream), resumable bit for bit, and its run for the one run loop.
+//! * [`error`] — what stops training.
+//! * [`experiment`] — the paper's experiment (Sec. 2.11, Figs. 8–11) on K
+//!   held-out cars, and the accuracy/time sweep.
 //!
-//! * [`checkpoint`] — its errors and checkpoints (G, D, both optimizers,
-//!   the random stream), from which a run resumes bit for bit.
-//!
-//! `svrf fit --adversarial`, `svrf experiment paper` and `svrf demo` build
-//! on these; docs/paper.md maps every equation and figure to its code.
+//! docs/paper.md maps every equation and figure to its code.
 
 pub mod checkpoint;
+pub mod config;
 pub mod discriminator;
+pub mod error;
+pub mod experiment;
 pub mod loss;
+pub mod reals;
 pub mod train;

@@ -1,12 +1,15 @@
 use super::*;
-use nerf::dataset::cars::dataset_scene;
+use crate::config::AdvConfig;
+use nerf::config::Preset;
+use nerf::dataset::cars::{dataset_scene, render_view};
+use nerf::rig::Rig;
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
 
 fn render(i: usize, a: f32) -> Image {
-    let pipe = ImagePipeline::default();
+    let rig = Rig::default();
     let s = PreparedMesh::new(car(5, i).1).unwrap();
-    pipe.view(&s, a, &dataset_scene(), String::new()).0.image.unwrap()
+    render_view(&rig, &s, a, &dataset_scene(), String::new()).0.image.unwrap()
 }
 
 fn reals() -> Vec<RealView> {
@@ -15,17 +18,16 @@ fn reals() -> Vec<RealView> {
 
 /// A small fast-preset generator so the tests stay quick.
 fn small_fit() -> FitConfig {
-    let mut fit = FitConfig::preset("fast").unwrap();
-    fit.steps = 20;
-    fit.coarse_samples = 24;
+    let mut fit = FitConfig::preset(Preset::Fast);
+    fit.train.steps = 20;
+    fit.model.coarse_samples = 24;
     fit
 }
 
 fn params_of(tr: &AdversarialTrainer) -> Vec<(String, Vec<f32>)> {
-    tr.model
-        .params
-        .ids()
-        .map(|id| (tr.model.params.name(id).to_string(), tr.model.params.value(id).iter().copied().collect()))
+    [&tr.model.params, &tr.d_params]
+        .into_iter()
+        .flat_map(|s| s.ids().map(|id| (s.name(id).to_string(), s.value(id).iter().copied().collect())))
         .collect()
 }
 
@@ -96,10 +98,10 @@ fn checkpoint_resume_is_bit_identical() {
     }
     assert_eq!(params_of(&resumed), params_of(&straight));
     // It is also a generator checkpoint that `svrf render` can read.
-    let model = nerf::fit::Trainer::load_model(&dir, Some("fast")).unwrap();
+    let model = nerf::checkpoint::load_model(&dir, Some(Preset::Fast)).unwrap();
     assert!(model.params.ids().all(|id| !model.params.name(id).starts_with("disc.")));
     // A pixel-fit checkpoint is not taken for an adversarial one.
-    nerf::fit::Trainer::new(small_fit()).save(&dir).unwrap();
+    nerf::train::Trainer::new(small_fit()).save(&dir).unwrap();
     let e = AdversarialTrainer::load(&dir).err().expect("rejected").to_string();
     assert!(e.contains("not an adversarial checkpoint"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
@@ -171,6 +173,6 @@ fn per_image_backprop_matches_the_batched_tape() {
         }
     }
     assert!(AdversarialTrainer::new(small_fit(), AdvConfig::default()).unwrap().batch_activation_bytes() <= 8e9);
-    let paper = AdversarialTrainer::new(FitConfig::preset("paper").unwrap(), AdvConfig::default()).unwrap();
+    let paper = AdversarialTrainer::new(FitConfig::preset(Preset::Paper), AdvConfig::default()).unwrap();
     assert!(paper.batch_activation_bytes() > 8e9, "the paper generator at batch 16 goes image by image");
 }

@@ -4,8 +4,11 @@
 //!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p nerf --bench fit_step
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
-use nerf::dataset::cars::{dataset_scene, ImagePipeline};
-use nerf::fit::{FitConfig, TrainView, Trainer};
+use nerf::dataset::cars::{dataset_scene, render_view};
+use nerf::rig::Rig;
+use nerf::config::{FitConfig, Preset};
+use nerf::train::Trainer;
+use nerf::views::TrainView;
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
 use std::time::Duration;
@@ -13,17 +16,17 @@ use std::time::Duration;
 fn benches(c: &mut Criterion) {
     autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2));
     let scene = PreparedMesh::new(car(0, 0).1).unwrap();
-    let pipe = ImagePipeline::default();
-    let img = pipe.view(&scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();
-    let views = vec![TrainView::new(&pipe.final_camera(0.0), &img, None)];
+    let rig = Rig::default();
+    let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();
+    let views = vec![TrainView::new(&rig.camera(0.0), &img, None).unwrap()];
     let mut g = c.benchmark_group("fit step 32x32, 1024 rays");
     g.sampling_mode(SamplingMode::Flat).sample_size(10);
-    for preset in ["fast", "paper"] {
-        let mut cfg = FitConfig::preset(preset).unwrap();
-        cfg.rays_per_step = 1024;
+    for preset in [Preset::Fast, Preset::Paper] {
+        let mut cfg = FitConfig::preset(preset);
+        cfg.train.rays_per_step = 1024;
         let mut tr = Trainer::new(cfg);
-        g.measurement_time(Duration::from_secs(if preset == "paper" { 60 } else { 5 }));
-        g.bench_function(preset, |b| b.iter(|| tr.step(&views).unwrap()));
+        g.measurement_time(Duration::from_secs(if preset == Preset::Paper { 60 } else { 5 }));
+        g.bench_function(preset.name(), |b| b.iter(|| tr.step(&views).unwrap()));
     }
     g.finish();
 }

@@ -6,7 +6,8 @@
 //!     cargo bench -p nerf --bench scenes
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use nerf::dataset::cars::ImagePipeline;
+use nerf::dataset::cars::render_view;
+use nerf::rig::Rig;
 use nerf::scene::config::SceneConfig;
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
@@ -15,7 +16,7 @@ use std::time::Duration;
 fn benches(c: &mut Criterion) {
     autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2));
     let scene = PreparedMesh::new(car(0, 0).1).unwrap();
-    let pipe = ImagePipeline::default();
+    let rig = Rig::default();
     let plain =
         SceneConfig { shadows: false, specular: false, ambient: None, supersample: 1, ..SceneConfig::default() };
     let settings = [
@@ -34,7 +35,7 @@ fn benches(c: &mut Criterion) {
         g.bench_function(*name, |b| {
             b.iter(|| {
                 k += 37.0;
-                pipe.view(&scene, k % 360.0, cfg, String::new())
+                render_view(&rig, &scene, k % 360.0, cfg, String::new())
             })
         });
     }

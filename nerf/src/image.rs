@@ -16,6 +16,8 @@ pub enum ImageError {
     Decode { path: PathBuf, msg: String },
     #[error("{path}: image is {got_w}×{got_h}, expected {want_w}×{want_h}")]
     WrongSize { path: PathBuf, got_w: u32, got_h: u32, want_w: u32, want_h: u32 },
+    #[error("{path}: no object found (it looks like a plain background)")]
+    NoObject { path: PathBuf },
     #[error("{path}: could not encode image ({msg})")]
     Encode { path: PathBuf, msg: String },
 }
@@ -79,6 +81,13 @@ impl Image {
             }
         }
         out
+    }
+
+    /// The image (colours over black, with alpha) composited over `bg`:
+    /// `rgb + (1 − α)·bg`, alpha kept.
+    pub fn over(&self, bg: [f32; 3]) -> Image {
+        let data = self.data.iter().map(|p| [0, 1, 2].map(|c| p[c] + (1.0 - p[3]) * bg[c])).zip(&self.data);
+        Image { width: self.width, height: self.height, data: data.map(|(c, p)| [c[0], c[1], c[2], p[3]]).collect() }
     }
 
     /// The image mirrored left–right (the symmetry assumption, Sec. 2.8).

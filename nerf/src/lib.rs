@@ -1,20 +1,43 @@
-//! # nerf — svrf's generator and its data
+//! # nerf — svrf's generator and its data, in the order data flows
 //!
-//! * [`camera`] — the paper's pinhole camera (eqs. 1–2), the ring, the
-//!   field-of-view crop (eq. 4), conventions.
-//! * [`scene`] — procedural cars, OBJ/glTF import, a BVH ray tracer with
-//!   declared effects: our stand-in for ShapeNet + pbrt.
-//! * [`dataset`] — NeRF-synthetic and SRN layouts, pose conventions, and the
-//!   car dataset generator.
-//! * [`image`] — RGBA images, crop, area resize, PNG.
-//! * [`field`], [`volume`], [`fit`], [`metrics`] — the radiance field, sampling and
-//!   volume rendering, per-scene fitting with checkpoints, and PSNR/SSIM/IoU.
+//! pose → rays → samples → field → composite → loss:
+//!
+//! * [`camera`] — the paper's pinhole camera (eqs. 1–2, 4) and conventions.
+//! * [`rig`] — the ring of cameras, the crop and resize, pose ↔ ring angle.
+//! * [`rays`] — one ray per pixel, with near/far bounds.
+//! * [`sampling`] — stratified and hierarchical depths along rays.
+//! * [`field`] — the radiance field (JaxNeRF's MLP and a CPU preset).
+//! * [`composite`] — volume rendering: colour, opacity, depth.
+//! * [`model`] — field + renderer: rays and whole images.
+//! * [`views`] — training views, eq. (6)'s weights, the supervised views, ray batches.
+//! * [`loss`] — the pixel loss (eqs. 5–6).
+//! * [`config`] — presets, model and training configurations (every default once).
+//! * [`train`] — the pixel-loss trainer; [`checkpoint`] — its file format.
+//! * [`run`] — the one run loop (progress, CSV, checkpoints, resume); [`fit`] — `svrf fit` as one call.
+//! * [`eval`] — the one evaluator (per-angle metrics, the paper's signals); [`metrics`] — PSNR/SSIM/IoU.
+//!
+//! And the data: [`scene`] (procedural cars, mesh import, the ray tracer
+//! standing in for ShapeNet + pbrt), [`dataset`] (NeRF-synthetic/SRN formats,
+//! the car dataset), [`image`] (RGBA images, PNG/GIF) and [`input`] (a
+//! user's photo made into a training view).
 
 pub mod camera;
+pub mod checkpoint;
+pub mod composite;
+pub mod config;
 pub mod dataset;
+pub mod eval;
 pub mod field;
 pub mod fit;
 pub mod image;
+pub mod input;
+pub mod loss;
 pub mod metrics;
+pub mod model;
+pub mod rays;
+pub mod rig;
+pub mod run;
+pub mod sampling;
 pub mod scene;
-pub mod volume;
+pub mod train;
+pub mod views;

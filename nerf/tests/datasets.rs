@@ -2,7 +2,8 @@
 //! generator's NeRF-synthetic output read back, and bad files.
 
 use glam::Vec3;
-use nerf::dataset::cars::{generate, DatasetConfig, ImagePipeline, Split};
+use nerf::dataset::cars::{generate, DatasetConfig, Split};
+use nerf::rig::Rig;
 use nerf::dataset::{nerf_synthetic, srn};
 use std::path::{Path, PathBuf};
 
@@ -70,7 +71,7 @@ fn generated_dataset_reads_back_with_matching_cameras() {
         cars: 3,
         views: 2,
         held_out: 1,
-        pipeline: ImagePipeline { render_size: 64, crop: 8, out_size: 16 },
+        rig: Rig { render_size: 64, crop: 8, out_size: 16 },
         ..DatasetConfig::default()
     };
     let calls = std::cell::Cell::new(0);
@@ -91,7 +92,7 @@ fn generated_dataset_reads_back_with_matching_cameras() {
         assert!(img.data.iter().any(|p| p[3] > 0.5), "{name}: the car is visible");
         let canon = nerf_synthetic::read(&d.join(name).join("canonical"), true).unwrap();
         let c = canon[0].camera();
-        let want = cfg.pipeline.final_camera(0.0);
+        let want = cfg.rig.camera(0.0);
         assert!((c.position() - want.position()).length() < 1e-5);
         approx::assert_relative_eq!(c.fov_x, want.fov_x, max_relative = 1e-6);
         // θ = 0 sits on +z.

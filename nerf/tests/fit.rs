@@ -2,8 +2,11 @@
 //! reconstruct a sixth, checkpoints resume exactly, and bad checkpoints are
 //! clear errors.
 
-use nerf::dataset::cars::{dataset_scene, ImagePipeline};
-use nerf::fit::{FitConfig, FitError, TrainView, Trainer};
+use nerf::dataset::cars::{dataset_scene, render_view};
+use nerf::rig::Rig;
+use nerf::config::{FitConfig, Preset};
+use nerf::train::{FitError, Trainer};
+use nerf::views::TrainView;
 use nerf::image::Image;
 use nerf::metrics::{psnr, silhouette_iou};
 use nerf::scene::procedural::car;
@@ -12,10 +15,10 @@ use std::path::PathBuf;
 
 fn views_of(index: usize, angles: &[f32]) -> Vec<(nerf::camera::Camera, Image)> {
     let scene = PreparedMesh::new(car(11, index).1).unwrap();
-    let pipe = ImagePipeline::default();
+    let rig = Rig::default();
     angles
         .iter()
-        .map(|&a| (pipe.final_camera(a), pipe.view(&scene, a, &dataset_scene(), String::new()).0.image.unwrap()))
+        .map(|&a| (rig.camera(a), render_view(&rig, &scene, a, &dataset_scene(), String::new()).0.image.unwrap()))
         .collect()
 }
 
@@ -31,10 +34,10 @@ fn tmp(name: &str) -> PathBuf {
 #[test]
 fn single_view_fit_replicates_the_canonical_view() {
     let v = views_of(0, &[0.0]);
-    let mut cfg = FitConfig::preset("fast").unwrap();
-    cfg.steps = 500;
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.train.steps = 500;
     let mut tr = Trainer::new(cfg);
-    let train = vec![TrainView::new(&v[0].0, &v[0].1, None)];
+    let train = vec![TrainView::new(&v[0].0, &v[0].1, None).unwrap()];
     for _ in 0..500 {
         tr.step(&train).unwrap();
     }
@@ -52,9 +55,9 @@ fn five_views_reconstruct_the_sixth() {
     let v = views_of(2, &[0.0, 60.0, 120.0, 180.0, 240.0, 300.0]);
     let (held_cam, held_img) = v[3].clone();
     let train: Vec<TrainView> =
-        v.iter().enumerate().filter(|(k, _)| *k != 3).map(|(_, (c, i))| TrainView::new(c, i, None)).collect();
-    let mut cfg = FitConfig::preset("fast").unwrap();
-    cfg.steps = 900;
+        v.iter().enumerate().filter(|(k, _)| *k != 3).map(|(_, (c, i))| TrainView::new(c, i, None).unwrap()).collect();
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.train.steps = 900;
     let mut tr = Trainer::new(cfg);
     for _ in 0..900 {
         tr.step(&train).unwrap();
@@ -71,9 +74,9 @@ fn five_views_reconstruct_the_sixth() {
 #[test]
 fn resume_reproduces_an_uninterrupted_run() {
     let v = views_of(1, &[0.0]);
-    let train = vec![TrainView::new(&v[0].0, &v[0].1, None)];
-    let mut cfg = FitConfig::preset("fast").unwrap();
-    cfg.steps = 12;
+    let train = vec![TrainView::new(&v[0].0, &v[0].1, None).unwrap()];
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.train.steps = 12;
     let mut straight = Trainer::new(cfg.clone());
     for _ in 0..12 {
         straight.step(&train).unwrap();
@@ -106,8 +109,8 @@ fn bad_checkpoints_are_clear_errors() {
     let dir = tmp("bad");
     let e = Trainer::load(&dir).err().unwrap().to_string();
     assert!(e.contains("nothing to resume"), "{e}");
-    let mut cfg = FitConfig::preset("fast").unwrap();
-    cfg.steps = 1;
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.train.steps = 1;
     let tr = Trainer::new(cfg);
     let path = tr.save(&dir).unwrap();
     assert!(Trainer::load(&dir).is_ok());
@@ -116,7 +119,7 @@ fn bad_checkpoints_are_clear_errors() {
     std::fs::write(dir.join(".checkpoint.safetensors.12345.tmp"), b"half a checkpoint").unwrap();
     assert_eq!(Trainer::load(&dir).unwrap().step, 0);
     // Another preset's checkpoint.
-    let e = Trainer::load_model(&dir, Some("paper")).err().unwrap().to_string();
+    let e = nerf::checkpoint::load_model(&dir, Some(Preset::Paper)).err().unwrap().to_string();
     assert!(e.contains("preset fast, not paper"), "{e}");
     // Corrupt and truncated files.
     let bytes = std::fs::read(&path).unwrap();
@@ -134,8 +137,8 @@ fn non_finite_loss_is_reported_with_its_step() {
     let v = views_of(0, &[0.0]);
     let mut bad = v[0].1.clone();
     bad.data[100][0] = f32::NAN;
-    let mut tr = Trainer::new(FitConfig::preset("fast").unwrap());
-    let e = tr.step(&[TrainView::new(&v[0].0, &bad, None)]).err().unwrap();
+    let mut tr = Trainer::new(FitConfig::preset(Preset::Fast));
+    let e = tr.step(&[TrainView::new(&v[0].0, &bad, None).unwrap()]).err().unwrap();
     assert!(matches!(e, FitError::NonFinite { step: 0 }), "{e}");
     assert!(e.to_string().contains("step 0"));
 }
@@ -145,7 +148,7 @@ fn non_finite_loss_is_reported_with_its_step() {
 #[test]
 fn weighted_loss_weights_follow_eq_6() {
     let v = views_of(0, &[0.0]);
-    let tv = TrainView::new(&v[0].0, &v[0].1, Some(9.0));
+    let tv = TrainView::new(&v[0].0, &v[0].1, Some(9.0)).unwrap();
     let w = &tv.weights;
     assert!((w.mean().unwrap() - 1.0).abs() < 1e-5);
     let (lo, hi) = (w.iter().cloned().fold(f32::MAX, f32::min), w.iter().cloned().fold(0.0, f32::max));
@@ -157,10 +160,10 @@ fn weighted_loss_weights_follow_eq_6() {
 #[test]
 fn paper_preset_steps_and_renders() {
     let v = views_of(0, &[0.0]);
-    let mut cfg = FitConfig::preset("paper").unwrap();
-    cfg.rays_per_step = 64;
+    let mut cfg = FitConfig::preset(Preset::Paper);
+    cfg.train.rays_per_step = 64;
     let mut tr = Trainer::new(cfg);
-    let train = vec![TrainView::new(&v[0].0, &v[0].1, None)];
+    let train = vec![TrainView::new(&v[0].0, &v[0].1, None).unwrap()];
     let a = tr.step(&train).unwrap();
     let b = tr.step(&train).unwrap();
     assert!(a.loss.is_finite() && b.loss.is_finite());

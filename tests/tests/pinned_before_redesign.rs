@@ -7,10 +7,15 @@
 //! same sgemm kernel ([`gemm_kernel`]); elsewhere the f64 sums of the weights
 //! must agree to 1e-6 (relative).
 
-use gan::train::{AdvConfig, AdversarialTrainer, RealView};
-use nerf::dataset::cars::{dataset_scene, ImagePipeline};
-use nerf::fit::{FitConfig, TrainView, Trainer};
+use gan::config::AdvConfig;
+use gan::reals::RealView;
+use gan::train::AdversarialTrainer;
+use nerf::config::{FitConfig, Preset};
+use nerf::dataset::cars::{dataset_scene, render_view};
 use nerf::image::Image;
+use nerf::rig::Rig;
+use nerf::train::Trainer;
+use nerf::views::supervised_views;
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
 
@@ -37,7 +42,7 @@ const PINNED_KERNEL: &str = "avx512f";
 
 fn render(seed: u64, i: usize, a: f32) -> Image {
     let s = PreparedMesh::new(car(seed, i).1).unwrap();
-    ImagePipeline::default().view(&s, a, &dataset_scene(), String::new()).0.image.unwrap()
+    render_view(&Rig::default(), &s, a, &dataset_scene(), String::new()).0.image.unwrap()
 }
 
 /// FNV-1a over the bits of every tensor, in name order, plus Σw and Σ|w| in f64.
@@ -95,13 +100,9 @@ fn tmp(name: &str) -> std::path::PathBuf {
 #[test]
 fn twenty_pixel_steps_match_the_pinned_run() {
     let canonical = render(0, 2, 0.0);
-    let pipe = ImagePipeline::default();
-    let views = vec![
-        TrainView::new(&pipe.final_camera(0.0), &canonical, None),
-        TrainView::new(&pipe.final_camera(180.0), &canonical.mirrored(), None),
-    ];
-    let mut cfg = FitConfig::preset("fast").unwrap();
-    cfg.steps = 20;
+    let views = supervised_views(&Rig::default(), &canonical, 0.0, true, None).unwrap();
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.train.steps = 20;
     let mut tr = Trainer::new(cfg);
     let mut losses = Vec::new();
     for _ in 0..20 {
@@ -122,8 +123,8 @@ fn five_adversarial_steps_match_the_pinned_run() {
         .flat_map(|i| [40.0, 130.0].map(|a| RealView { image: render(0, i, a), canonical: render(0, i, 0.0) }))
         .collect();
     let canonical = render(0, 2, 0.0);
-    let mut fit = FitConfig::preset("fast").unwrap();
-    fit.steps = 5;
+    let mut fit = FitConfig::preset(Preset::Fast);
+    fit.train.steps = 5;
     let adv = AdvConfig { batch: 2, ..AdvConfig::default() };
     let mut tr = AdversarialTrainer::new(fit, adv).unwrap();
     let mut losses = Vec::new();
@@ -159,3 +160,32 @@ const PRE_REDESIGN_CHECKPOINT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data
 const PINNED_RENDER_45: (f64, f64) = (7.290176475411281e2, 9.327288111709058e2);
 const PINNED_RESUME_LOSSES: [u32; 5] = [0x3c9ee66d, 0x3ca46275, 0x3c9060e3, 0x3c96ee3c, 0x3c992649];
 const PINNED_RESUME_PARAM_SUM: f64 = -1.0493658613060688e1;
+
+#[test]
+fn the_pre_redesign_checkpoint_loads_renders_and_resumes() {
+    let dir = std::path::Path::new(PRE_REDESIGN_CHECKPOINT);
+    let model = nerf::checkpoint::load_model(dir, Some(Preset::Fast)).unwrap();
+    let r = model.render(&Rig::default().camera(45.0));
+    let colour: f64 = r.image.data.iter().flat_map(|p| p.iter()).map(|&v| v as f64).sum();
+    let depth: f64 = r.depth.iter().map(|&v| v as f64).sum();
+    // A blank model renders colour sum 0; this one shows the car.
+    for (got, want) in [(colour, PINNED_RENDER_45.0), (depth, PINNED_RENDER_45.1)] {
+        assert!((got - want).abs() <= 1e-5 * want.abs(), "{got} vs pinned {want}");
+    }
+    let canonical = render(0, 2, 0.0);
+    let views = supervised_views(&Rig::default(), &canonical, 0.0, true, None).unwrap();
+    let mut tr = Trainer::load(dir).unwrap();
+    assert_eq!(tr.step, 20);
+    tr.cfg.steps = 25;
+    let mut losses = Vec::new();
+    while tr.step < 25 {
+        losses.push(tr.step(&views).unwrap().loss);
+    }
+    let sum: f64 = tr.model.params.ids().map(|id| tr.model.params.value(id).iter().map(|&v| v as f64).sum::<f64>()).sum();
+    if gemm_kernel() == PINNED_KERNEL {
+        assert_eq!(losses.iter().map(|l| l.to_bits()).collect::<Vec<_>>(), PINNED_RESUME_LOSSES);
+        assert_eq!(sum, PINNED_RESUME_PARAM_SUM);
+    } else {
+        assert!((sum - PINNED_RESUME_PARAM_SUM).abs() <= 1e-6 * PINNED_RESUME_PARAM_SUM.abs());
+    }
+}

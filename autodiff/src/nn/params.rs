@@ -9,9 +9,21 @@ use ndarray::ArrayD;
 use std::collections::HashMap;
 use std::path::Path;
 
-/// Index of a parameter in its [`ParamStore`].
+/// A parameter: which [`ParamStore`] it lives in and its index there. The
+/// store is part of the id, so one tape can hold parameters of several
+/// stores (a generator's and a discriminator's) and each optimizer updates
+/// only its own.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct ParamId(pub(crate) usize);
+pub struct ParamId {
+    pub(crate) store: u32,
+    pub(crate) index: usize,
+}
+
+/// A process-unique key for each store.
+fn next_store_key() -> u32 {
+    static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
 
 struct Entry<F> {
     name: String,
@@ -20,15 +32,31 @@ struct Entry<F> {
 }
 
 /// Named tensors: trainable parameters and non-trainable buffers.
-#[derive(Default)]
 pub struct ParamStore<F> {
+    key: u32,
     entries: Vec<Entry<F>>,
+}
+
+impl<F: Float> Default for ParamStore<F> {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl<F: Float> ParamStore<F> {
     /// An empty store.
     pub fn new() -> Self {
-        ParamStore { entries: Vec::new() }
+        ParamStore { key: next_store_key(), entries: Vec::new() }
+    }
+
+    /// This store's key (part of each of its [`ParamId`]s).
+    pub fn key(&self) -> u32 {
+        self.key
+    }
+
+    /// True when `id` names an entry of this store.
+    pub fn owns(&self, id: ParamId) -> bool {
+        id.store == self.key && id.index < self.entries.len()
     }
 
     /// Adds a trainable parameter. Names are unique.
@@ -47,28 +75,29 @@ impl<F: Float> ParamStore<F> {
     fn insert(&mut self, name: String, value: ArrayD<F>, trainable: bool) -> ParamId {
         assert!(self.id(&name).is_none(), "ParamStore: duplicate name {name}");
         self.entries.push(Entry { name, value, trainable });
-        ParamId(self.entries.len() - 1)
+        ParamId { store: self.key, index: self.entries.len() - 1 }
     }
 
     /// The id of the entry called `name`.
     pub fn id(&self, name: &str) -> Option<ParamId> {
-        self.entries.iter().position(|e| e.name == name).map(ParamId)
+        self.entries.iter().position(|e| e.name == name).map(|index| ParamId { store: self.key, index })
     }
     /// Its value.
     pub fn value(&self, id: ParamId) -> &ArrayD<F> {
-        &self.entries[id.0].value
+        &self.entries[self.index(id)].value
     }
     /// Its value, mutably (optimizers, buffer updates).
     pub fn value_mut(&mut self, id: ParamId) -> &mut ArrayD<F> {
-        &mut self.entries[id.0].value
+        let i = self.index(id);
+        &mut self.entries[i].value
     }
     /// Its name.
     pub fn name(&self, id: ParamId) -> &str {
-        &self.entries[id.0].name
+        &self.entries[self.index(id)].name
     }
     /// Whether optimizers update it.
     pub fn is_trainable(&self, id: ParamId) -> bool {
-        self.entries[id.0].trainable
+        self.entries[self.index(id)].trainable
     }
     /// Number of entries.
     pub fn len(&self) -> usize {
@@ -80,7 +109,18 @@ impl<F: Float> ParamStore<F> {
     }
     /// Every id, in insertion order.
     pub fn ids(&self) -> impl Iterator<Item = ParamId> {
-        (0..self.entries.len()).map(ParamId)
+        let store = self.key;
+        (0..self.entries.len()).map(move |index| ParamId { store, index })
+    }
+
+    /// The entry index of `id`.
+    ///
+    /// # Panics
+    /// If `id` belongs to another store.
+    #[track_caller]
+    fn index(&self, id: ParamId) -> usize {
+        assert!(id.store == self.key, "ParamStore: parameter of another store");
+        id.index
     }
     /// Number of trainable scalars.
     pub fn num_trainable(&self) -> usize {
@@ -151,13 +191,14 @@ mod tests {
         t.add_buffer("bn.running_mean", ArrayD::zeros(vec![1]));
         let meta = t.load(&p).unwrap();
         assert_eq!(meta["preset"], "tiny");
-        assert_eq!(t.value(ParamId(0)), s.value(ParamId(0)));
-        assert_eq!(t.value(ParamId(1))[[0]], 0.5);
+        let (s0, t0, t1) = (s.id("layer.w").unwrap(), t.id("layer.w").unwrap(), t.id("bn.running_mean").unwrap());
+        assert_eq!(t.value(t0), s.value(s0));
+        assert_eq!(t.value(t1)[[0]], 0.5);
         let mut wrong = ParamStore::<f32>::new();
         wrong.add("layer.w", ArrayD::zeros(vec![2, 2]));
         let err = wrong.load(&p).unwrap_err().to_string();
         assert!(err.contains("shape [1, 2]") && err.contains("[2, 2]"), "{err}");
-        assert!(wrong.value(ParamId(0)).iter().all(|&v| v == 0.0), "a failed load changes nothing");
+        assert!(wrong.value(wrong.id("layer.w").unwrap()).iter().all(|&v| v == 0.0), "a failed load changes nothing");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

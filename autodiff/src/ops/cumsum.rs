@@ -1,4 +1,4 @@
-//! Exclusive cumulative sum, the core of volume-rendering transmittance.
+//! Exclusive cumulative sum and the volume-rendering weights built on it.
 //!
 //! `yᵢ = Σ_{j<i} xⱼ` along an axis (y₀ = 0). It is linear, with
 //! ∂yᵢ/∂xⱼ = 1 for j < i, so the adjoint is the *reverse* exclusive cumsum:
@@ -36,6 +36,25 @@ impl<F: Float> Tape<F> {
         let y = exclusive_cumsum(self.value(x), ax, false);
         self.push("exclusive_cumsum", y, &[x], move |c| vec![Some(exclusive_cumsum(&c.grad, ax, true))])
     }
+
+    /// The volume-rendering weights of optical depths `x = σδ ≥ 0` along
+    /// the last axis (NeRF, Mildenhall et al. 2020, eq. 3):
+    /// `wᵢ = Tᵢ·αᵢ` with `Tᵢ = exp(−Σ_{j<i} xⱼ)` and `αᵢ = −expm1(−xᵢ)`.
+    ///
+    /// A composite of recorded ops (its gradient is theirs): the exclusive
+    /// cumsum keeps T finite and its backward free of divisions for any
+    /// x ≥ 0, and `expm1` keeps α accurate for tiny x. The one place svrf
+    /// computes these weights: the renderer, the benchmarks and the
+    /// gradient-check suite all call it.
+    pub fn volume_weights(&mut self, x: Var) -> Var {
+        let cs = self.exclusive_cumsum(x, -1);
+        let ncs = self.neg(cs);
+        let trans = self.exp(ncs);
+        let nx = self.neg(x);
+        let em = self.expm1(nx);
+        let alpha = self.neg(em);
+        self.mul(trans, alpha)
+    }
 }
 
 #[cfg(test)]
@@ -72,13 +91,7 @@ mod tests {
         fn run<F: Float>(sd: &[f64]) -> (Vec<f64>, Vec<f64>) {
             let mut t = Tape::<F>::new();
             let x = t.leaf(ndarray::Array1::from_iter(sd.iter().map(|&v| F::c(v))).into_dyn().insert_axis(Axis(0)));
-            let cs = t.exclusive_cumsum(x, 1);
-            let neg = t.neg(cs);
-            let trans = t.exp(neg);
-            let nx = t.neg(x);
-            let em = t.expm1(nx);
-            let alpha = t.neg(em); // α = −expm1(−σδ) = 1 − e^−σδ
-            let w = t.mul(trans, alpha);
+            let w = t.volume_weights(x);
             let s = t.sum(w);
             let wv = t.value(w).iter().map(|v| v.f64()).collect();
             let g = t.backward(s).get(x).unwrap().iter().map(|v| v.f64()).collect();

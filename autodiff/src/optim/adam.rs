@@ -35,16 +35,10 @@ impl<F: Float> Adam<F> {
         self
     }
 
-    /// One update of every trainable parameter that has a gradient, at
-    /// learning rate `self.lr`.
+    /// One update of every trainable parameter of `store` that has a
+    /// gradient, at learning rate `self.lr`. Gradients of other stores'
+    /// parameters (a discriminator's, on the same tape) are left alone.
     pub fn step(&mut self, store: &mut ParamStore<F>, grads: &Gradients<F>) {
-        self.step_where(store, grads, |_| true)
-    }
-
-    /// Like [`Adam::step`], for the parameters whose name satisfies `keep`
-    /// (a generator and a discriminator share one store and one tape, but
-    /// each has its own optimizer).
-    pub fn step_where(&mut self, store: &mut ParamStore<F>, grads: &Gradients<F>, keep: impl Fn(&str) -> bool) {
         self.t += 1;
         let t = self.t as i32;
         let (b1, b2) = (F::c(self.beta1), F::c(self.beta2));
@@ -53,10 +47,10 @@ impl<F: Float> Adam<F> {
         let (lr, eps, wd) = (F::c(self.lr), F::c(self.eps), F::c(self.weight_decay));
         let one = F::one();
         for (id, g) in grads.params() {
-            if !store.is_trainable(id) || !keep(store.name(id)) {
+            if !store.owns(id) || !store.is_trainable(id) {
                 continue;
             }
-            let k = id.0;
+            let k = id.index;
             if self.m.len() <= k {
                 self.m.resize(k + 1, None);
                 self.v.resize(k + 1, None);
@@ -87,7 +81,7 @@ impl<F: Float> Adam<F> {
     pub fn to_tensors(&self, store: &ParamStore<F>, prefix: &str) -> Vec<(String, ArrayD<F>)> {
         let mut out = Vec::new();
         for id in store.ids() {
-            if let (Some(Some(m)), Some(Some(v))) = (self.m.get(id.0), self.v.get(id.0)) {
+            if let (Some(Some(m)), Some(Some(v))) = (self.m.get(id.index), self.v.get(id.index)) {
                 out.push((format!("{prefix}m/{}", store.name(id)), m.clone()));
                 out.push((format!("{prefix}v/{}", store.name(id)), v.clone()));
             }
@@ -122,7 +116,7 @@ impl<F: Float> Adam<F> {
                             ),
                         });
                     }
-                    slot[id.0] = Some(a.clone());
+                    slot[id.index] = Some(a.clone());
                 }
             }
         }
@@ -131,7 +125,7 @@ impl<F: Float> Adam<F> {
 
     /// The first moment of a parameter, if it has been updated.
     pub fn first_moment(&self, id: ParamId) -> Option<&ArrayD<F>> {
-        self.m.get(id.0).and_then(|m| m.as_ref())
+        self.m.get(id.index).and_then(|m| m.as_ref())
     }
 }
 

@@ -23,13 +23,13 @@ impl<F: Float> Sgd<F> {
     pub fn step(&mut self, store: &mut ParamStore<F>, grads: &Gradients<F>) {
         let (lr, mu) = (F::c(self.lr), F::c(self.momentum));
         for (id, g) in grads.params() {
-            if !store.is_trainable(id) {
+            if !store.owns(id) || !store.is_trainable(id) {
                 continue;
             }
-            if self.buf.len() <= id.0 {
-                self.buf.resize(id.0 + 1, None);
+            if self.buf.len() <= id.index {
+                self.buf.resize(id.index + 1, None);
             }
-            let b = match &mut self.buf[id.0] {
+            let b = match &mut self.buf[id.index] {
                 Some(b) => {
                     Zip::from(&mut *b).and(g).for_each(|b, &g| *b = mu * *b + g);
                     b

@@ -13,7 +13,7 @@
 //! ```
 
 use super::{nerf_synthetic, DatasetError, View};
-use crate::camera::{Camera, PAPER_FOV_DEG, RING_RADIUS};
+use crate::rig::{Rig, EVAL_ANGLES};
 use crate::scene::config::SceneConfig;
 use crate::scene::import::{load_mesh, Front};
 use crate::scene::procedural;
@@ -24,41 +24,13 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The angles of the paper's Fig. 8 rows.
-pub const EVAL_ANGLES: [f32; 6] = [0.0, 45.0, 90.0, 180.0, 225.0, 270.0];
-
-/// How a view is rendered and shrunk.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ImagePipeline {
-    /// Render size (the paper: 256).
-    pub render_size: u32,
-    /// Pixels removed from each side (the paper: 30).
-    pub crop: u32,
-    /// Final size (the paper: 32).
-    pub out_size: u32,
-}
-
-impl Default for ImagePipeline {
-    fn default() -> Self {
-        ImagePipeline { render_size: 256, crop: 30, out_size: 32 }
-    }
-}
-
-impl ImagePipeline {
-    /// The camera of the final image at `theta_deg`: the ring camera, cropped
-    /// (eq. 4), then resized (same field of view).
-    pub fn final_camera(&self, theta_deg: f32) -> Camera {
-        Camera::paper(theta_deg, self.render_size).cropped(self.crop).resized(self.out_size, self.out_size)
-    }
-
-    /// Renders, crops and resizes one view.
-    pub fn view(&self, scene: &PreparedMesh, theta_deg: f32, cfg: &SceneConfig, name: String) -> (View, RenderStats) {
-        let cam = Camera::on_ring(theta_deg, 0.0, RING_RADIUS, PAPER_FOV_DEG, self.render_size, self.render_size);
-        let r = render(scene, &cam, cfg);
-        let img = r.image.crop(self.crop).resize_area(self.out_size, self.out_size);
-        let c = self.final_camera(theta_deg);
-        (View { name, c2w: c.c2w, fov_x: c.fov_x, width: c.width, height: c.height, image: Some(img) }, r.stats)
-    }
+/// Renders one view of `scene` at `theta_deg` through `rig`: the ring
+/// camera's render, cropped (eq. 4) and area-resized, with the final camera.
+pub fn render_view(rig: &Rig, scene: &PreparedMesh, theta_deg: f32, cfg: &SceneConfig, name: String) -> (View, RenderStats) {
+    let r = render(scene, &rig.render_camera(theta_deg), cfg);
+    let img = r.image.crop(rig.crop).resize_area(rig.out_size, rig.out_size);
+    let c = rig.camera(theta_deg);
+    (View { name, c2w: c.c2w, fov_x: c.fov_x, width: c.width, height: c.height, image: Some(img) }, r.stats)
 }
 
 /// What `svrf dataset` makes.
@@ -69,7 +41,8 @@ pub struct DatasetConfig {
     pub seed: u64,
     /// Cars held out of the discriminator's training set (the last ones).
     pub held_out: usize,
-    pub pipeline: ImagePipeline,
+    #[serde(rename = "pipeline")]
+    pub rig: Rig,
     #[serde(skip)]
     pub scene: SceneConfig,
     /// Extra meshes (OBJ/glTF), added after the procedural cars.
@@ -96,7 +69,7 @@ impl Default for DatasetConfig {
             views: 6,
             seed: 0,
             held_out: 1,
-            pipeline: ImagePipeline::default(),
+            rig: Rig::default(),
             scene: dataset_scene(),
             meshes: Vec::new(),
             front: Front::PlusZ,
@@ -111,7 +84,9 @@ pub struct Split {
     pub held_out: Vec<String>,
     pub views_per_car: usize,
     pub seed: u64,
-    pub pipeline: ImagePipeline,
+    /// The rig every view was rendered with: trainers and evaluators read it here.
+    #[serde(rename = "pipeline")]
+    pub rig: Rig,
 }
 
 impl Split {
@@ -145,7 +120,7 @@ fn models(cfg: &DatasetConfig, warnings: &mut Vec<String>) -> Result<Vec<Mesh>, 
 
 /// Generates the dataset into `out`; `progress(done, total)` is called after
 /// every car.
-pub fn generate(out: &Path, cfg: &DatasetConfig, progress: impl Fn(usize, usize)) -> Result<Summary, DatasetError> {
+pub fn generate(out: &Path, cfg: &DatasetConfig, mut progress: impl FnMut(usize, usize)) -> Result<Summary, DatasetError> {
     let mut summary = Summary::default();
     let meshes = models(cfg, &mut summary.warnings)?;
     if meshes.is_empty() {
@@ -161,7 +136,7 @@ pub fn generate(out: &Path, cfg: &DatasetConfig, progress: impl Fn(usize, usize)
         held_out: Vec::new(),
         views_per_car: cfg.views,
         seed: cfg.seed,
-        pipeline: cfg.pipeline.clone(),
+        rig: cfg.rig.clone(),
     };
     for (k, mesh) in meshes.into_iter().enumerate() {
         let name = mesh.name.clone();
@@ -171,19 +146,19 @@ pub fn generate(out: &Path, cfg: &DatasetConfig, progress: impl Fn(usize, usize)
         let mut views = Vec::with_capacity(cfg.views);
         for v in 0..cfg.views {
             let theta = rng.gen_range(0.0f32..360.0);
-            let (view, s) = cfg.pipeline.view(&scene, theta, &cfg.scene, format!("r_{v}"));
+            let (view, s) = render_view(&cfg.rig, &scene, theta, &cfg.scene, format!("r_{v}"));
             summary.stats = summary.stats + s;
             views.push(view);
         }
         nerf_synthetic::write(&dir, &views)?;
-        let (canon, s) = cfg.pipeline.view(&scene, 0.0, &cfg.scene, "canonical".into());
+        let (canon, s) = render_view(&cfg.rig, &scene, 0.0, &cfg.scene, "canonical".into());
         summary.stats = summary.stats + s;
         nerf_synthetic::write(&dir.join("canonical"), &[canon])?;
         summary.images += cfg.views + 1;
         if k >= total - held {
             let mut eval = Vec::new();
             for a in EVAL_ANGLES {
-                let (view, s) = cfg.pipeline.view(&scene, a, &cfg.scene, format!("deg_{a:03.0}"));
+                let (view, s) = render_view(&cfg.rig, &scene, a, &cfg.scene, format!("deg_{a:03.0}"));
                 summary.stats = summary.stats + s;
                 eval.push(view);
             }
@@ -201,4 +176,30 @@ pub fn generate(out: &Path, cfg: &DatasetConfig, progress: impl Fn(usize, usize)
         .map_err(|e| DatasetError::Format { path, msg: e.to_string() })?;
     summary.split = Some(split);
     Ok(summary)
+}
+
+/// The first image of the NeRF-synthetic folder `dir`, or an error naming it.
+fn first_image(dir: &Path) -> Result<crate::image::Image, DatasetError> {
+    nerf_synthetic::read(dir, true)?
+        .into_iter()
+        .next()
+        .and_then(|v| v.image)
+        .ok_or_else(|| DatasetError::Format { path: dir.join("transforms.json"), msg: "no view in this folder".into() })
+}
+
+/// A car's canonical view, `DIR/<car>/canonical`.
+pub fn canonical_view(dir: &Path, car: &str) -> Result<crate::image::Image, DatasetError> {
+    first_image(&dir.join(car).join("canonical"))
+}
+
+/// A held-out car's ground truth, `DIR/<car>/eval`, as (camera, image) pairs.
+pub fn eval_views(dir: &Path, car: &str) -> Result<Vec<(crate::camera::Camera, crate::image::Image)>, DatasetError> {
+    let folder = dir.join(car).join("eval");
+    nerf_synthetic::read(&folder, true)?
+        .into_iter()
+        .map(|v| {
+            let cam = v.camera();
+            v.image.map(|i| (cam, i)).ok_or_else(|| DatasetError::Format { path: folder.clone(), msg: "a view has no image".into() })
+        })
+        .collect()
 }

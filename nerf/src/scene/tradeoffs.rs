@@ -6,7 +6,8 @@
 //! reference (every effect on, 4×4 supersampling). Effects a scene does not
 //! declare cost nothing (their rays are never cast), which the ray counts show.
 
-use crate::dataset::cars::ImagePipeline;
+use crate::dataset::cars::render_view;
+use crate::rig::Rig;
 use crate::image::Image;
 use crate::scene::config::SceneConfig;
 use crate::scene::render::PreparedMesh;
@@ -58,10 +59,10 @@ pub fn mean_abs_diff_255(a: &Image, b: &Image) -> f64 {
 
 /// Measures `settings` on `scenes` × `angles`.
 pub fn measure(scenes: &[PreparedMesh], angles: &[f32], settings: &[(String, SceneConfig)]) -> Vec<TradeoffRow> {
-    let pipe = ImagePipeline::default();
+    let rig = Rig::default();
     let refs: Vec<Image> = scenes
         .iter()
-        .flat_map(|s| angles.iter().map(|&a| pipe.view(s, a, &reference(), String::new()).0.image.expect("rendered")))
+        .flat_map(|s| angles.iter().map(|&a| render_view(&rig, s, a, &reference(), String::new()).0.image.expect("rendered")))
         .collect();
     let mut rows: Vec<TradeoffRow> = Vec::new();
     for (name, cfg) in settings {
@@ -69,7 +70,7 @@ pub fn measure(scenes: &[PreparedMesh], angles: &[f32], settings: &[(String, Sce
         for s in scenes {
             for &a in angles {
                 let t = Instant::now();
-                let (view, stats) = pipe.view(s, a, cfg, String::new());
+                let (view, stats) = render_view(&rig, s, a, cfg, String::new());
                 times.push(t.elapsed().as_secs_f64() * 1e3);
                 rays += stats.primary_rays + stats.shadow_rays;
                 diff += mean_abs_diff_255(view.image.as_ref().expect("rendered"), &refs[k]);

@@ -4,46 +4,35 @@
 //! the colour error against the canonical view), the Fig. 8 grid, the
 //! Figs. 9–11 loss plots, and the averages over cars.
 
-use crate::experiment::{PaperArgs, Target};
-use crate::plot::{lines, Scale, Series};
-use anyhow::{Context, Result};
-use nerf::dataset::cars::ImagePipeline;
+use super::paper::PaperConfig;
+use super::plot::{lines, Scale, Series};
+use super::{upscale, write, write_views, ExperimentError, Result};
+use crate::config::AdvInit;
+use nerf::camera::Camera;
+use nerf::eval::{evaluate, finite_mean, Evaluation};
 use nerf::image::Image;
-use nerf::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim};
+use nerf::model::Model;
+use nerf::rig::{ring_angle, Rig};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Metrics of one rendered angle against its ground truth.
-#[derive(Clone, Debug, Serialize)]
-pub struct AngleMetrics {
-    pub angle_deg: f32,
-    pub psnr: f64,
-    pub ssim: f64,
-    pub iou: f64,
-    pub width_px: u32,
-    pub true_width_px: u32,
-    /// ‖mean silhouette colour − that of the canonical view‖ (render, truth).
-    pub colour_error: f64,
-    pub true_colour_error: f64,
-}
-
-/// One run (a) or (b) on one car.
+/// One run (a), (a′) or (b) on one car: the evaluator's metrics, with the run's cost.
 #[derive(Clone, Debug, Serialize)]
 pub struct RunResult {
     pub kind: String,
     pub steps: u64,
     pub seconds: f64,
-    pub angles: Vec<AngleMetrics>,
-    pub canonical_psnr: f64,
-    /// Means over every angle but 0°.
-    pub novel_psnr: f64,
-    pub novel_ssim: f64,
-    pub novel_iou: f64,
-    pub novel_colour_error: f64,
-    /// Mean of the widths at 90° and 270° over the width at 0° (render, truth).
-    pub width_ratio: f64,
-    pub true_width_ratio: f64,
+    #[serde(flatten)]
+    pub eval: Evaluation,
+}
+
+/// The held-out car's inputs: its rig, canonical view and ground-truth views.
+pub struct Target {
+    pub name: String,
+    pub rig: Rig,
+    pub canonical: Image,
+    pub truth: Vec<(Camera, Image)>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -55,14 +44,8 @@ pub struct CarResult {
     pub adversarial: RunResult,
 }
 
-/// Mean of the finite values; NaN when there are none (e.g. a width ratio
-/// of a run that renders no silhouette at 0°).
 fn mean(v: impl Iterator<Item = f64>) -> f64 {
-    let v: Vec<f64> = v.filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.iter().sum::<f64>() / v.len() as f64
+    finite_mean(v)
 }
 
 fn std(v: &[f64]) -> f64 {
@@ -70,81 +53,26 @@ fn std(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len().max(2) - 1) as f64).sqrt()
 }
 
-/// Renders `model` at the truth's angles, writes `metrics.json`,
+/// Evaluates `model` against the target's truth, writes `metrics.json`,
 /// `metrics.md`, `views.png` (colour, depth, opacity) and `turntable.gif`.
-pub fn evaluate_run(
-    kind: &str,
-    dir: &Path,
-    model: &nerf::fit::Model,
-    t: &Target,
-    seconds: f64,
-    steps: u64,
-) -> Result<RunResult> {
-    let mut angles = Vec::new();
-    for v in &t.truth {
-        let img = v.image.as_ref().expect("loaded");
-        let cam = v.camera();
-        let r = model.render(&cam).image;
-        angles.push(AngleMetrics {
-            angle_deg: crate::eval::ring_angle(&cam),
-            psnr: psnr(&r, img),
-            ssim: ssim(&r, img),
-            iou: silhouette_iou(&r, img),
-            width_px: silhouette_width(&r),
-            true_width_px: silhouette_width(img),
-            colour_error: colour_error(&r, &t.canonical),
-            true_colour_error: colour_error(img, &t.canonical),
-        });
-    }
-    let at = |deg: f32| angles.iter().find(|m| (m.angle_deg - deg).abs() < 0.5);
-    let ratio = |w: &dyn Fn(&AngleMetrics) -> u32| match (at(0.0), at(90.0), at(270.0)) {
-        // An empty silhouette is not "narrow": the ratio is then undefined.
-        (Some(a), Some(b), Some(c)) if w(a) > 0 && w(b) > 0 && w(c) > 0 => (w(b) + w(c)) as f64 / (2.0 * w(a) as f64),
-        _ => f64::NAN,
-    };
-    let novel = || angles.iter().filter(|m| m.angle_deg.abs() > 0.5);
-    let result = RunResult {
-        kind: kind.into(),
-        steps,
-        seconds,
-        canonical_psnr: at(0.0).map_or(f64::NAN, |m| m.psnr),
-        novel_psnr: mean(novel().map(|m| m.psnr)),
-        novel_ssim: mean(novel().map(|m| m.ssim)),
-        novel_iou: mean(novel().map(|m| m.iou)),
-        novel_colour_error: mean(novel().map(|m| m.colour_error)),
-        width_ratio: ratio(&|m| m.width_px),
-        true_width_ratio: ratio(&|m| m.true_width_px),
-        angles,
-    };
-    let mut md = String::from(
-        "| angle ° | PSNR dB | SSIM | IoU | width px (truth) | colour error (truth) |\n|---|---|---|---|---|---|\n",
-    );
-    for m in &result.angles {
-        writeln!(
-            md,
-            "| {:.0} | {:.2} | {:.3} | {:.3} | {} ({}) | {:.3} ({:.3}) |",
-            m.angle_deg, m.psnr, m.ssim, m.iou, m.width_px, m.true_width_px, m.colour_error, m.true_colour_error
-        )?;
-    }
-    writeln!(
-        md,
-        "\nwidth at 90°/270° ÷ width at 0°: {:.3} (truth {:.3}); novel-view means: PSNR {:.2} dB, SSIM {:.3}, IoU {:.3}, colour error {:.3}",
-        result.width_ratio, result.true_width_ratio, result.novel_psnr, result.novel_ssim, result.novel_iou, result.novel_colour_error
-    )?;
-    autodiff::io::atomic_write(&dir.join("metrics.md"), md.as_bytes())?;
-    autodiff::io::atomic_write(&dir.join("metrics.json"), serde_json::to_string_pretty(&result)?.as_bytes())?;
-    let angles_deg: Vec<f32> = result.angles.iter().map(|m| m.angle_deg).collect();
-    crate::render::write_views(model, &angles_deg, &dir.join("views.png"), true, Some(&dir.join("turntable.gif")), 4)?;
+pub fn evaluate_run(kind: &str, dir: &Path, model: &Model, t: &Target, seconds: f64, steps: u64) -> Result<RunResult> {
+    let eval = evaluate(model, &t.truth, Some(&t.canonical));
+    write(&dir.join("metrics.md"), eval.markdown().as_bytes())?;
+    let result = RunResult { kind: kind.into(), steps, seconds, eval };
+    write(&dir.join("metrics.json"), serde_json::to_string_pretty(&result).expect("serialisable").as_bytes())?;
+    let angles: Vec<f32> = result.eval.angles.iter().map(|m| m.angle_deg).collect();
+    write_views(model, &t.rig, &angles, &dir.join("views.png"), true, Some(&dir.join("turntable.gif")), 4)?;
     Ok(result)
 }
 
 /// Reads a loss CSV column by name as (step, value) points (empty cells skipped).
 fn column(csv: &Path, name: &str) -> Result<Vec<(f64, f64)>> {
-    let text = std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
+    let text = std::fs::read_to_string(csv)
+        .map_err(|e| ExperimentError::File { path: csv.into(), msg: e.to_string() })?;
     let mut rows = text.lines();
     let header: Vec<&str> = rows.next().unwrap_or("").split(',').collect();
     let Some(k) = header.iter().position(|h| *h == name) else {
-        anyhow::bail!("{}: no column {name}", csv.display());
+        return Err(ExperimentError::File { path: csv.into(), msg: format!("no column {name}") });
     };
     Ok(rows
         .filter_map(|l| {
@@ -178,15 +106,14 @@ pub fn write_car_report(
     dir: &Path,
     car: &CarResult,
     t: &Target,
-    pixel: &nerf::fit::Model,
-    adversarial: &nerf::fit::Model,
+    pixel: &Model,
+    adversarial: &Model,
 ) -> Result<()> {
-    let pipe = ImagePipeline::default();
-    let mut tiles: Vec<Image> = t.truth.iter().map(|v| v.image.clone().expect("loaded")).collect();
+    let mut tiles: Vec<Image> = t.truth.iter().map(|(_, img)| img.clone()).collect();
     for m in [pixel, adversarial] {
-        tiles.extend(t.truth.iter().map(|v| m.render(&pipe.final_camera(crate::eval::ring_angle(&v.camera()))).image));
+        tiles.extend(t.truth.iter().map(|(cam, _)| m.render(&t.rig.camera(ring_angle(cam))).image));
     }
-    let tiles: Vec<Image> = tiles.iter().map(|i| crate::render::upscale(i, 4)).collect();
+    let tiles: Vec<Image> = tiles.iter().map(|i| upscale(i, 4)).collect();
     Image::grid(&tiles, t.truth.len()).save_png(&dir.join("fig8.png"))?;
     let (pcsv, acsv) = (dir.join("pixel/losses.csv"), dir.join("adversarial/losses.csv"));
     let mut series = vec![
@@ -216,7 +143,7 @@ pub fn write_car_report(
 
 /// `summary.json` and `report.md` over all cars; returns the verdict line.
 pub fn write_summary(
-    a: &PaperArgs,
+    a: &PaperConfig,
     title: &str,
     cars: &[CarResult],
     n_reals: usize,
@@ -227,13 +154,13 @@ pub fn write_summary(
     let ms = |v: Vec<f64>| (mean(v.iter().copied()), std(&v));
     type Get = fn(&RunResult) -> f64;
     let metrics: [(&str, Get); 8] = [
-        ("canonical PSNR dB", |r| r.canonical_psnr),
-        ("novel-view PSNR dB", |r| r.novel_psnr),
-        ("novel-view SSIM", |r| r.novel_ssim),
-        ("novel-view IoU", |r| r.novel_iou),
-        ("width 90°/270° ÷ 0°", |r| r.width_ratio),
-        ("truth's width ratio", |r| r.true_width_ratio),
-        ("novel colour error", |r| r.novel_colour_error),
+        ("canonical PSNR dB", |r| r.eval.canonical_psnr),
+        ("novel-view PSNR dB", |r| r.eval.novel_psnr),
+        ("novel-view SSIM", |r| r.eval.novel_ssim),
+        ("novel-view IoU", |r| r.eval.novel_iou),
+        ("width 90°/270° ÷ 0°", |r| r.eval.width_ratio),
+        ("truth's width ratio", |r| r.eval.true_width_ratio),
+        ("novel colour error", |r| r.eval.novel_colour_error),
         ("wall time s", |r| r.seconds),
     ];
     let mut md = String::new();
@@ -250,8 +177,8 @@ pub fn write_summary(
         a.adv.batch,
         a.adv.adv_weight,
         a.adv.d_steps,
-        a.adv.r1,
-        if a.adv_init == "pixel" { "run (a)'s weights" } else { "scratch, as in the paper" }
+        a.adv.r1_gamma,
+        if a.adv_init == AdvInit::Pixel { "run (a)'s weights" } else { "scratch, as in the paper" }
     )?;
     let has_control = cars.iter().all(|c| c.control.is_some());
     if has_control {
@@ -280,9 +207,9 @@ pub fn write_summary(
     }
     let avg = |f: &dyn Fn(&CarResult) -> f64| mean(cars.iter().map(f));
     let (pw, aw, tw) =
-        (avg(&|c| c.pixel.width_ratio), avg(&|c| c.adversarial.width_ratio), avg(&|c| c.pixel.true_width_ratio));
-    let (pc, ac) = (avg(&|c| c.pixel.novel_colour_error), avg(&|c| c.adversarial.novel_colour_error));
-    let (pp, ap) = (avg(&|c| c.pixel.novel_psnr), avg(&|c| c.adversarial.novel_psnr));
+        (avg(&|c| c.pixel.eval.width_ratio), avg(&|c| c.adversarial.eval.width_ratio), avg(&|c| c.pixel.eval.true_width_ratio));
+    let (pc, ac) = (avg(&|c| c.pixel.eval.novel_colour_error), avg(&|c| c.adversarial.eval.novel_colour_error));
+    let (pp, ap) = (avg(&|c| c.pixel.eval.novel_psnr), avg(&|c| c.adversarial.eval.novel_psnr));
     let narrower = if !(aw.is_finite() && pw.is_finite()) {
         format!(
             "**not measurable**: a run renders no silhouette at 0°, 90° or 270° (width ratio (b) {aw:.2}, (a) {pw:.2})"
@@ -301,8 +228,8 @@ pub fn write_summary(
     };
     let control_line = if has_control {
         let (cp, cw) = (
-            avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.novel_psnr)),
-            avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.width_ratio)),
+            avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.eval.novel_psnr)),
+            avg(&|c| c.control.as_ref().map_or(f64::NAN, |r| r.eval.width_ratio)),
         );
         format!(
             " Against (a′), the same number of steps without the adversarial loss: novel-view PSNR {ap:.2} vs {cp:.2} dB ({:+.2} dB), width ratio {aw:.2} vs {cw:.2}.",
@@ -325,9 +252,9 @@ pub fn write_summary(
         writeln!(md, "![Fig. 9](./{0}/fig9_pixel_loss.png)\n![Fig. 10](./{0}/fig10_discriminator_loss.png)\n![Fig. 11](./{0}/fig11_generator_loss.png)\n", c.name)?;
         writeln!(md, "Per-angle metrics: `{0}/pixel/metrics.md`, `{0}/adversarial/metrics.md`; turntables `{0}/*/turntable.gif`; loss curves `{0}/*/losses.csv`.\n", c.name)?;
     }
-    autodiff::io::atomic_write(&a.out.join("report.md"), md.as_bytes())?;
+    write(&a.out.join("report.md"), md.as_bytes())?;
     let doc = serde_json::json!({"cars": cars, "means": json_means, "verdict": verdict, "seconds": seconds,
         "preset": a.preset, "pixel_steps": a.pixel_steps, "adv_steps": a.adv_steps});
-    autodiff::io::atomic_write(&a.out.join("summary.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    write(&a.out.join("summary.json"), serde_json::to_string_pretty(&doc).expect("serialisable").as_bytes())?;
     Ok(verdict)
 }

@@ -3,7 +3,7 @@
 //! an in-memory RGB buffer (font: DejaVu Sans, embedded, so no system fonts
 //! are needed), then written atomically through `Image::save_png`.
 
-use anyhow::{Context, Result};
+use super::{ExperimentError, Result};
 use nerf::image::Image;
 use plotters::prelude::*;
 use std::path::Path;
@@ -82,7 +82,7 @@ fn range(vals: impl Iterator<Item = f64>, scale: Scale) -> (f64, f64) {
 
 fn save(buf: &[u8], path: &Path) -> Result<()> {
     let data = buf.chunks(3).map(|p| [p[0] as f32 / 255.0, p[1] as f32 / 255.0, p[2] as f32 / 255.0, 1.0]).collect();
-    Image { width: W, height: H, data }.save_png(path).with_context(|| format!("writing {}", path.display()))
+    Image { width: W, height: H, data }.save_png(path).map_err(ExperimentError::from)
 }
 
 /// A line plot of several series.
@@ -107,13 +107,13 @@ pub fn lines(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
                     .x_label_formatter(&|v| format!("{v:.0}"))
                     .label_style(("sans-serif", 13))
                     .draw()
-                    .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+                    .map_err(|e| ExperimentError::Plot(e.to_string()))?;
                 for (i, s) in series.iter().enumerate() {
                     let c = PALETTE[i % PALETTE.len()];
                     let p: Vec<_> = s.points.iter().copied().filter(|&p| usable(p, Scale::Linear, y_scale)).collect();
                     chart
                         .draw_series(LineSeries::new(p, c.stroke_width(2)))
-                        .map_err(|e| anyhow::anyhow!("plot: {e}"))?
+                        .map_err(|e| ExperimentError::Plot(e.to_string()))?
                         .label(s.name.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
                 }
@@ -124,17 +124,17 @@ pub fn lines(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
                         .border_style(BLACK)
                         .label_font(("sans-serif", 13))
                         .draw()
-                        .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+                        .map_err(|e| ExperimentError::Plot(e.to_string()))?;
                 }
             }};
         }
         match y_scale {
-            Scale::Linear => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| anyhow::anyhow!("plot: {e}"))?),
+            Scale::Linear => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| ExperimentError::Plot(e.to_string()))?),
             Scale::Log => {
-                body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| anyhow::anyhow!("plot: {e}"))?)
+                body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| ExperimentError::Plot(e.to_string()))?)
             }
         }
-        root.present().map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        root.present().map_err(|e| ExperimentError::Plot(e.to_string()))?;
     }
     save(&buf, path)
 }
@@ -148,7 +148,7 @@ pub fn loglog(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[
     let mut buf = vec![255u8; (W * H * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (W, H)).into_drawing_area();
-        let err = |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("plot: {e}");
+        let err = |e: DrawingAreaErrorKind<_>| ExperimentError::Plot(e.to_string());
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 20))
             .margin(12)
@@ -208,7 +208,7 @@ pub fn pareto(path: &Path, title: &str, x_label: &str, y_label: &str, points: &[
     let mut buf = vec![255u8; (W * H * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (W, H)).into_drawing_area();
-        let err = |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("plot: {e}");
+        let err = |e: DrawingAreaErrorKind<_>| ExperimentError::Plot(e.to_string());
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 20))
             .margin(12)

@@ -1,0 +1,36 @@
+//! The discriminator's real views: every view of every train car of a
+//! dataset (never a held-out car), each with its car's canonical view as
+//! the condition.
+
+use nerf::dataset::cars::{canonical_view, Split};
+use nerf::dataset::{nerf_synthetic, DatasetError};
+use nerf::image::Image;
+use std::path::Path;
+
+/// A real view for the discriminator and the canonical view of its car.
+#[derive(Clone, Debug)]
+pub struct RealView {
+    pub image: Image,
+    pub canonical: Image,
+}
+
+/// Every view of every train car of `dir/split.json`, with its car's canonical view.
+pub fn real_views(dir: &Path) -> Result<Vec<RealView>, DatasetError> {
+    let split = Split::load(dir)?;
+    let mut out = Vec::new();
+    for car in &split.train {
+        let canonical = canonical_view(dir, car)?;
+        for v in nerf_synthetic::read(&dir.join(car), true)? {
+            let image = v.image.ok_or_else(|| missing(dir, car))?;
+            out.push(RealView { image, canonical: canonical.clone() });
+        }
+    }
+    if out.is_empty() {
+        return Err(DatasetError::Format { path: dir.join("split.json"), msg: "no train cars".into() });
+    }
+    Ok(out)
+}
+
+fn missing(dir: &Path, car: &str) -> DatasetError {
+    DatasetError::Format { path: dir.join(car), msg: "a view has no image".into() }
+}

@@ -1,0 +1,103 @@
+//! The fit checkpoint: one `checkpoint.safetensors`, written atomically,
+//! with the weights (`param/`), Adam's moments (`adam/`) and, in the
+//! metadata, the format tag, the step, Adam's t, the random stream's
+//! position and the [`FitConfig`] as JSON (the flat form of older
+//! checkpoints reads too). Resuming continues a run bit for bit.
+
+use crate::config::{FitConfig, Preset};
+use crate::model::Model;
+use crate::train::{FitError, Trainer};
+use autodiff::io::TensorFile;
+use autodiff::optim::Adam;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// The file inside a checkpoint folder.
+pub const FILE: &str = "checkpoint.safetensors";
+const FORMAT: &str = "svrf-fit-1";
+
+/// The checkpoint file in `dir`, or an error saying there is nothing to resume.
+pub fn open(dir: &Path) -> Result<(PathBuf, TensorFile<f32>), FitError> {
+    let path = dir.join(FILE);
+    if !path.is_file() {
+        return Err(FitError::Checkpoint { path, msg: "no checkpoint here (nothing to resume)".into() });
+    }
+    let file = TensorFile::<f32>::load(&path)?;
+    Ok((path, file))
+}
+
+/// Metadata entry `key`, or an error naming the file.
+pub fn meta<'a>(file: &'a TensorFile<f32>, path: &Path, key: &str) -> Result<&'a str, FitError> {
+    file.metadata.get(key).map(String::as_str).ok_or_else(|| FitError::Checkpoint {
+        path: path.into(),
+        msg: format!("metadata {key} missing (not an svrf checkpoint?)"),
+    })
+}
+
+/// Metadata entry `key` as a number.
+pub fn meta_num<T: std::str::FromStr>(file: &TensorFile<f32>, path: &Path, key: &str) -> Result<T, FitError> {
+    meta(file, path, key)?
+        .parse()
+        .map_err(|_| FitError::Checkpoint { path: path.into(), msg: format!("metadata {key} is not a number") })
+}
+
+/// The fit configuration stored in a checkpoint.
+pub fn config(file: &TensorFile<f32>, path: &Path) -> Result<FitConfig, FitError> {
+    if meta(file, path, "format")? != FORMAT {
+        return Err(FitError::Checkpoint { path: path.into(), msg: "unknown checkpoint format".into() });
+    }
+    FitConfig::from_json(meta(file, path, "config")?)
+        .map_err(|e| FitError::Checkpoint { path: path.into(), msg: format!("bad config: {e}") })
+}
+
+/// What a checkpoint of `model` holds, for callers that add their own
+/// state (the adversarial trainer adds the discriminator).
+pub fn contents(cfg: &FitConfig, model: &Model, adam: Option<&Adam<f32>>, step: u64, rng_word_pos: u128) -> TensorFile<f32> {
+    let mut tensors = model.params.to_tensors("param/");
+    if let Some(a) = adam {
+        tensors.extend(a.to_tensors(&model.params, "adam/"));
+    }
+    let mut metadata = HashMap::new();
+    metadata.insert("format".into(), FORMAT.into());
+    metadata.insert("step".into(), step.to_string());
+    metadata.insert("adam_t".into(), adam.map(|a| a.t).unwrap_or(0).to_string());
+    metadata.insert("rng_word_pos".into(), rng_word_pos.to_string());
+    metadata.insert("config".into(), serde_json::to_string(cfg).expect("serialisable"));
+    TensorFile { tensors, metadata }
+}
+
+impl Trainer<f32> {
+    /// Writes `dir/checkpoint.safetensors` atomically.
+    pub fn save(&self, dir: &Path) -> Result<PathBuf, FitError> {
+        let path = dir.join(FILE);
+        contents(&self.fit_config(), &self.model, Some(&self.adam), self.step, self.rng.get_word_pos()).save(&path)?;
+        Ok(path)
+    }
+
+    /// Restores a trainer from `dir/checkpoint.safetensors`.
+    pub fn load(dir: &Path) -> Result<Trainer, FitError> {
+        let (path, file) = open(dir)?;
+        let cfg = config(&file, &path)?;
+        let (step, adam_t): (u64, u64) = (meta_num(&file, &path, "step")?, meta_num(&file, &path, "adam_t")?);
+        let word_pos: u128 = meta_num(&file, &path, "rng_word_pos")?;
+        let mut tr = Trainer::new(cfg);
+        tr.model.params.load_tensors(&file, "param/", &path)?;
+        tr.adam.load_tensors(&tr.model.params, &file, "adam/", adam_t, &path)?;
+        tr.step = step;
+        tr.rng.set_word_pos(word_pos);
+        Ok(tr)
+    }
+}
+
+/// Loads only the model of a checkpoint (a fit's or an adversarial run's),
+/// checking it is of `preset` when given.
+pub fn load_model(dir: &Path, preset: Option<Preset>) -> Result<Model, FitError> {
+    let (path, file) = open(dir)?;
+    let cfg = config(&file, &path)?;
+    if let Some(p) = preset.filter(|p| *p != cfg.preset) {
+        return Err(FitError::Checkpoint { path, msg: format!("checkpoint is of preset {}, not {p}", cfg.preset) });
+    }
+    let mut model = Model::new(cfg.model, cfg.seed);
+    model.params.load_tensors(&file, "param/", &path)?;
+    Ok(model)
+}

@@ -1,0 +1,168 @@
+//! Volume rendering (NeRF, Mildenhall et al. 2020, eq. 3; JaxNeRF's
+//! `volumetric_rendering`): the field's σ and colour at the samples become a
+//! pixel colour, an opacity and a depth.
+//!
+//! δᵢ = t_{i+1} − tᵢ is scaled by ‖d‖ to a distance; the last δ is 1e10 (the
+//! ray continues to infinity) or, for a fit, the distance to the far bound.
+//! The weights `wᵢ = Tᵢ·αᵢ`, `Tᵢ = exp(−Σ_{j<i} σⱼδⱼ)`, `αᵢ = −expm1(−σᵢδᵢ)`
+//! are autodiff's [`Tape::volume_weights`], stable for any σδ ≥ 0.
+
+use crate::rays::Rays;
+use autodiff::{Float, Tape, Var};
+use ndarray::{Array2, ArrayD};
+
+/// What compositing produces, all on the tape.
+pub struct Composite {
+    /// (R, 3) colour, background composited.
+    pub color: Var,
+    /// (R) accumulated opacity Σ wᵢ.
+    pub opacity: Var,
+    /// (R) expected depth Σ wᵢ tᵢ (no background term).
+    pub depth: Var,
+    /// (R, S) weights.
+    pub weights: Var,
+}
+
+/// Volume rendering of σ `(R·S, 1)` and rgb `(R·S, 3)` at depths `t`
+/// `(R, S)` along `rays`, over a constant `background` colour.
+pub fn composite<F: Float>(
+    tape: &mut Tape<F>,
+    sigma: Var,
+    rgb: Var,
+    t: &Array2<f32>,
+    rays: &Rays,
+    background: [f32; 3],
+) -> Composite {
+    let bg = Array2::from_shape_fn((1, 3), |(_, c)| background[c]);
+    composite_over(tape, sigma, rgb, t, rays, &bg, LAST_DELTA)
+}
+
+/// JaxNeRF's last δ: the ray continues to infinity behind its last sample.
+pub const LAST_DELTA: f32 = 1e10;
+
+/// Like [`composite`], over a background colour per ray `(R, 3)` (or one
+/// colour, `(1, 3)`): `C = Σ wᵢcᵢ + (1 − Σ wᵢ)·bg`, with the last sample's
+/// δ = `last_delta` (×‖d‖). With [`LAST_DELTA`] any density at the last
+/// sample makes the ray opaque and the gradient that could make it
+/// transparent, δ·e^{−σδ}, vanishes; `far − t_last` instead ends the ray at
+/// the far bound, so the background shows through empty space.
+pub fn composite_over<F: Float>(
+    tape: &mut Tape<F>,
+    sigma: Var,
+    rgb: Var,
+    t: &Array2<f32>,
+    rays: &Rays,
+    background: &Array2<f32>,
+    last_delta: f32,
+) -> Composite {
+    let (r, s) = t.dim();
+    let mut delta = ArrayD::<F>::zeros(vec![r, s]);
+    for ray in 0..r {
+        let d = rays.dirs.row(ray);
+        let norm = d.dot(&d).sqrt();
+        for k in 0..s {
+            let dt = if k + 1 < s { t[[ray, k + 1]] - t[[ray, k]] } else { last_delta };
+            delta[[ray, k]] = F::c((dt * norm) as f64);
+        }
+    }
+    let sigma = tape.reshape(sigma, &[r, s]);
+    let delta = tape.constant(delta);
+    let sd = tape.mul(sigma, delta);
+    let weights = tape.volume_weights(sd);
+    let w3 = tape.reshape(weights, &[r, s, 1]);
+    let rgb = tape.reshape(rgb, &[r, s, 3]);
+    let wc = tape.mul(w3, rgb);
+    let color = tape.sum_axes(wc, &[1], false);
+    let opacity = tape.sum_axes(weights, &[1], false);
+    let tt = tape.constant(t.mapv(|v| F::c(v as f64)).into_dyn());
+    let wt = tape.mul(weights, tt);
+    let depth = tape.sum_axes(wt, &[1], false);
+    let color = if background.iter().any(|&b| b != 0.0) {
+        // C + (1 − acc)·bg
+        let o = tape.reshape(opacity, &[r, 1]);
+        let inv = tape.rsub_scalar(F::one(), o);
+        let bg = tape.constant(background.mapv(|b| F::c(b as f64)).into_dyn());
+        let term = tape.mul(inv, bg);
+        tape.add(color, term)
+    } else {
+        color
+    };
+    Composite { color, opacity, depth, weights }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::stratified;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn one_ray(s: usize) -> (Rays, Array2<f32>) {
+        let rays =
+            Rays { origins: Array2::zeros((1, 3)), dirs: ndarray::arr2(&[[0.0, 0.0, -1.0]]), near: 2.0, far: 4.0 };
+        let t = stratified(1, s, 2.0, 4.0, false, &mut ChaCha8Rng::seed_from_u64(0));
+        (rays, t)
+    }
+
+    /// Renders σ given per sample; returns (colour, opacity, depth, ∂Σcolour/∂σ).
+    fn run<F: Float>(sig: &[f64], bg: [f32; 3]) -> (Vec<f64>, f64, f64, Vec<f64>) {
+        let s = sig.len();
+        let (rays, t) = one_ray(s);
+        let mut tape = Tape::<F>::new();
+        let sv = tape.leaf(ArrayD::from_shape_vec(vec![s, 1], sig.iter().map(|&v| F::c(v)).collect()).unwrap());
+        let rgb = tape.constant(ArrayD::from_elem(vec![s, 3], F::c(0.5)));
+        let c = composite(&mut tape, sv, rgb, &t, &rays, bg);
+        let color: Vec<f64> = tape.value(c.color).iter().map(|v| v.f64()).collect();
+        let (o, d) = (tape.value(c.opacity)[[0]].f64(), tape.value(c.depth)[[0]].f64());
+        let total = tape.sum(c.color);
+        let g = tape.backward(total).get(sv).unwrap().iter().map(|v| v.f64()).collect();
+        (color, o, d, g)
+    }
+
+    #[test]
+    fn empty_solid_and_huge_density_rays_stay_finite() {
+        let cases: [(&str, Vec<f64>); 4] = [
+            ("hits nothing", vec![0.0; 8]),
+            ("solid from the first sample", vec![1e3; 8]),
+            ("sigma 1e6", vec![0.0, 0.0, 1e6, 1e6, 0.0, 0.0, 0.0, 0.0]),
+            ("mixed", vec![0.0, 0.1, 5.0, 1e6, 3.0, 0.0, 1e-8, 0.0]),
+        ];
+        for (name, sig) in cases {
+            for bg in [[0.0; 3], [1.0; 3]] {
+                let (c64, o64, d64, g64) = run::<f64>(&sig, bg);
+                let (c32, o32, d32, g32) = run::<f32>(&sig, bg);
+                for v in c64.iter().chain(&g64).chain(&c32).chain(&g32).chain([&o64, &d64, &o32, &d32]) {
+                    assert!(v.is_finite(), "{name}: non-finite output");
+                }
+                assert!((o64 - o32).abs() < 1e-5, "{name}");
+                for (a, b) in c64.iter().zip(&c32) {
+                    assert!((a - b).abs() < 1e-5, "{name}: {a} vs {b}");
+                }
+            }
+        }
+        // Empty ray: no opacity, background colour; solid ray: opacity 1, depth at the first sample.
+        let (c, o, _, _) = run::<f64>(&[0.0; 8], [1.0; 3]);
+        assert_eq!((o, c[0]), (0.0, 1.0));
+        let (c, o, d, _) = run::<f64>(&[1e3; 8], [1.0; 3]);
+        assert!((o - 1.0).abs() < 1e-12 && (c[0] - 0.5).abs() < 1e-12);
+        assert!((d - 2.125).abs() < 1e-3, "depth {d}");
+    }
+
+    #[test]
+    fn gradcheck_compositing() {
+        let (rays, t) = one_ray(6);
+        let sig = autodiff::check::uniform(&[6, 1], 0.0, 3.0, 4);
+        let rgb = autodiff::check::uniform(&[6, 3], 0.0, 1.0, 5);
+        let r = autodiff::check::gradcheck(
+            |tp, v| {
+                let c = composite(tp, v[0], v[1], &t, &rays, [1.0, 0.5, 0.0]);
+                let d = tp.reshape(c.depth, &[1, 1]);
+                tp.concat(&[c.color, d], 1)
+            },
+            &[sig, rgb],
+            &autodiff::check::GradcheckOptions::default(),
+        );
+        assert!(r.passed(), "{r}");
+    }
+
+}

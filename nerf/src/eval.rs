@@ -1,0 +1,121 @@
+//! The one evaluator: a model rendered at the ground truth's cameras and
+//! compared per angle — PSNR, SSIM, silhouette IoU, silhouette width, and
+//! the colour error against the canonical view — with the paper's two
+//! positive signals (Sec. 2.11): the width at 90°/270° relative to 0°, and
+//! the colour match. `svrf eval`, the experiment's report and the sweep all
+//! use it.
+
+use crate::camera::Camera;
+use crate::image::Image;
+use crate::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim};
+use crate::model::Model;
+use crate::rig::ring_angle;
+use autodiff::Float;
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// Metrics of one rendered angle against its ground truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct AngleMetrics {
+    pub angle_deg: f32,
+    pub psnr: f64,
+    pub ssim: f64,
+    pub iou: f64,
+    pub width_px: u32,
+    pub true_width_px: u32,
+    /// ‖mean silhouette colour − that of the canonical view‖ (render, truth); NaN without a canonical view.
+    pub colour_error: f64,
+    pub true_colour_error: f64,
+}
+
+/// Every angle's metrics and their summaries.
+#[derive(Clone, Debug, Serialize)]
+pub struct Evaluation {
+    pub angles: Vec<AngleMetrics>,
+    pub canonical_psnr: f64,
+    /// Means over every angle but 0°.
+    pub novel_psnr: f64,
+    pub novel_ssim: f64,
+    pub novel_iou: f64,
+    pub novel_colour_error: f64,
+    /// Mean of the widths at 90° and 270° over the width at 0° (render, truth).
+    pub width_ratio: f64,
+    pub true_width_ratio: f64,
+}
+
+/// Mean of the finite values; NaN when there are none (e.g. a width ratio
+/// of a run that renders no silhouette at 0°).
+pub fn finite_mean(v: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = v.filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Renders `model` at each truth camera and measures it against the truth
+/// image (and `canonical`, for the colour error).
+pub fn evaluate<F: Float>(model: &Model<F>, truth: &[(Camera, Image)], canonical: Option<&Image>) -> Evaluation {
+    let colour = |img: &Image| canonical.map_or(f64::NAN, |c| colour_error(img, c));
+    let angles: Vec<AngleMetrics> = truth
+        .iter()
+        .map(|(cam, img)| {
+            let r = model.render(cam).image;
+            AngleMetrics {
+                angle_deg: ring_angle(cam),
+                psnr: psnr(&r, img),
+                ssim: ssim(&r, img),
+                iou: silhouette_iou(&r, img),
+                width_px: silhouette_width(&r),
+                true_width_px: silhouette_width(img),
+                colour_error: colour(&r),
+                true_colour_error: colour(img),
+            }
+        })
+        .collect();
+    let at = |deg: f32| angles.iter().find(|m| (m.angle_deg - deg).abs() < 0.5);
+    let ratio = |w: &dyn Fn(&AngleMetrics) -> u32| match (at(0.0), at(90.0), at(270.0)) {
+        // An empty silhouette is not "narrow": the ratio is then undefined.
+        (Some(a), Some(b), Some(c)) if w(a) > 0 && w(b) > 0 && w(c) > 0 => (w(b) + w(c)) as f64 / (2.0 * w(a) as f64),
+        _ => f64::NAN,
+    };
+    let novel = || angles.iter().filter(|m| m.angle_deg.abs() > 0.5);
+    Evaluation {
+        canonical_psnr: at(0.0).map_or(f64::NAN, |m| m.psnr),
+        novel_psnr: finite_mean(novel().map(|m| m.psnr)),
+        novel_ssim: finite_mean(novel().map(|m| m.ssim)),
+        novel_iou: finite_mean(novel().map(|m| m.iou)),
+        novel_colour_error: finite_mean(novel().map(|m| m.colour_error)),
+        width_ratio: ratio(&|m| m.width_px),
+        true_width_ratio: ratio(&|m| m.true_width_px),
+        angles,
+    }
+}
+
+impl Evaluation {
+    /// Means over every angle, 0° included: (PSNR, SSIM, IoU).
+    pub fn mean_all(&self) -> (f64, f64, f64) {
+        let m = |f: fn(&AngleMetrics) -> f64| finite_mean(self.angles.iter().map(f));
+        (m(|a| a.psnr), m(|a| a.ssim), m(|a| a.iou))
+    }
+
+    /// The per-angle table and the summary line, as markdown.
+    pub fn markdown(&self) -> String {
+        let mut md = String::from(
+            "| angle ° | PSNR dB | SSIM | IoU | width px (truth) | colour error (truth) |\n|---|---|---|---|---|---|\n",
+        );
+        for m in &self.angles {
+            let _ = writeln!(
+                md,
+                "| {:.0} | {:.2} | {:.3} | {:.3} | {} ({}) | {:.3} ({:.3}) |",
+                m.angle_deg, m.psnr, m.ssim, m.iou, m.width_px, m.true_width_px, m.colour_error, m.true_colour_error
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\nwidth at 90°/270° ÷ width at 0°: {:.3} (truth {:.3}); novel-view means: PSNR {:.2} dB, SSIM {:.3}, IoU {:.3}, colour error {:.3}",
+            self.width_ratio, self.true_width_ratio, self.novel_psnr, self.novel_ssim, self.novel_iou, self.novel_colour_error
+        );
+        md
+    }
+}

@@ -1,0 +1,72 @@
+//! The paper's camera rig, in one value: the ring of cameras (Sec. 2.9.3:
+//! radius 3, fov 22°), the crop of eq. (4) and the resize of Sec. 2.9.4
+//! (256 → 196 → 32 px), and the inverse map from a camera to its ring angle.
+//!
+//! A dataset stores its rig in `split.json` (`dataset::cars::Split`); every
+//! consumer reads it from there (or takes the default for a lone image) and
+//! passes it down, so a 64-px dataset is trained and evaluated with 64-px
+//! cameras.
+
+use crate::camera::{Camera, PAPER_FOV_DEG, RING_RADIUS};
+use serde::{Deserialize, Serialize};
+
+/// The angles of the paper's Fig. 8 rows, degrees on the ring.
+pub const EVAL_ANGLES: [f32; 6] = [0.0, 45.0, 90.0, 180.0, 225.0, 270.0];
+
+/// How a view is rendered and shrunk: the ring camera at `render_size`,
+/// `crop` pixels removed from each side (eq. 4), area-resized to `out_size`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Rig {
+    /// Render size (the paper: 256).
+    pub render_size: u32,
+    /// Pixels removed from each side (the paper: 30).
+    pub crop: u32,
+    /// Final size (the paper: 32).
+    pub out_size: u32,
+}
+
+impl Default for Rig {
+    /// The paper's: 256 px, 30 px crop, 32 px.
+    fn default() -> Self {
+        Rig { render_size: 256, crop: 30, out_size: 32 }
+    }
+}
+
+impl Rig {
+    /// The paper's rig at another final size.
+    pub fn with_out_size(out_size: u32) -> Rig {
+        Rig { out_size, ..Rig::default() }
+    }
+
+    /// The uncropped ring camera at `theta_deg` (what the renderer shoots).
+    pub fn render_camera(&self, theta_deg: f32) -> Camera {
+        Camera::on_ring(theta_deg, 0.0, RING_RADIUS, PAPER_FOV_DEG, self.render_size, self.render_size)
+    }
+
+    /// The camera of the final image at `theta_deg`: the ring camera,
+    /// cropped (eq. 4), then resized (same field of view).
+    pub fn camera(&self, theta_deg: f32) -> Camera {
+        Camera::paper(theta_deg, self.render_size).cropped(self.crop).resized(self.out_size, self.out_size)
+    }
+}
+
+/// Degrees of a camera on the ring, from its position (the inverse of
+/// [`Rig::camera`]'s pose: θ = atan2(x, z), in [0°, 360°)).
+pub fn ring_angle(camera: &Camera) -> f32 {
+    let p = camera.position();
+    p.x.atan2(p.z).to_degrees().rem_euclid(360.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ring_angle_inverts_the_rig_pose() {
+        let rig = Rig::default();
+        for a in [0.0, 45.0, 90.0, 180.0, 225.0, 270.0, 359.0] {
+            assert!((ring_angle(&rig.camera(a)) - a).abs() < 1e-3, "{a}");
+        }
+        assert_eq!((rig.camera(0.0).width, Rig::with_out_size(64).camera(0.0).width), (32, 64));
+    }
+}
