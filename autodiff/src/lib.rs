@@ -57,13 +57,6 @@ pub enum Error {
     Format { path: PathBuf, msg: String },
 }
 
-/// Sets up a compute process: `n` rayon worker threads (every parallel
-/// loop and gemm runs on this one pool, so nothing oversubscribes the
-/// cores), and, on glibc, keeps freed large buffers in the heap instead of
-/// returning them to the kernel. Without the latter every training step
-/// maps its ~64 MB activations afresh and pays a page fault per 4 KiB page
-/// (measured: W1 2.9 s → 2.4 s a step, system time 11.8 s → 1.9 s).
-/// Call it once at start-up; later calls change nothing.
 /// Returns freed heap memory to the OS (glibc `malloc_trim`), so that the
 /// next peak-RSS reading measures what is live, not what earlier work left
 /// in the allocator's free lists (`set_threads` tells glibc to keep them).
@@ -75,6 +68,13 @@ pub fn release_free_memory() {
     }
 }
 
+/// Sets up a compute process: `n` rayon worker threads (every parallel
+/// loop and gemm runs on this one pool, so nothing oversubscribes the
+/// cores), and, on glibc, keeps freed large buffers in the heap instead of
+/// returning them to the kernel. Without the latter every training step
+/// maps its ~64 MB activations afresh and pays a page fault per 4 KiB page
+/// (measured: W1 2.9 s → 2.4 s a step, system time 11.8 s → 1.9 s).
+/// Call it once at start-up; later calls change nothing.
 pub fn set_threads(n: usize) {
     let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();
     #[cfg(all(target_os = "linux", target_env = "gnu"))]

@@ -377,6 +377,25 @@ mod tests {
         }
     }
 
+    /// A generator's and a discriminator's stores on one tape: both get
+    /// gradients, and each Adam updates only its own store.
+    #[test]
+    fn two_stores_share_a_tape_and_each_optimizer_keeps_to_its_own() {
+        let (mut g, mut d) = (ParamStore::<f64>::new(), ParamStore::<f64>::new());
+        let (a, b) = (g.add("w", arr1(&[1.0]).into_dyn()), d.add("w", arr1(&[2.0]).into_dyn()));
+        assert_ne!(a, b, "same name and index, different stores");
+        let mut t = Tape::new();
+        let (av, bv) = (t.param(&g, a), t.param(&d, b));
+        assert_eq!(t.param(&g, a), av, "a parameter enters once");
+        let y = t.mul(av, bv);
+        let grads = t.backward(y);
+        assert_eq!((grads.param(a).unwrap()[[0]], grads.param(b).unwrap()[[0]]), (2.0, 1.0));
+        let mut adam = crate::optim::Adam::new(0.1);
+        adam.step(&mut g, &grads);
+        assert!(g.value(a)[[0]] < 1.0, "g moved");
+        assert_eq!(d.value(b)[[0]], 2.0, "d's parameter is not g's optimizer's business");
+    }
+
     #[test]
     fn reused_node_accumulates_gradients() {
         // b = a + a; c = b * b  ⇒ dc/da = 2b·2 = 8a (micrograd#64's case).

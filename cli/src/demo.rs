@@ -40,11 +40,8 @@ pub struct Args {
 
 pub fn run(a: &Args) -> Result<()> {
     let d = AdvConfig::default();
-    let (cars, steps, adv_steps, batch) = if a.quick {
-        (4, 30, 4, 2)
-    } else {
-        (a.cars.max(2), a.steps, a.adv_steps, a.batch.unwrap_or(d.batch))
-    };
+    let (cars, steps, adv_steps, batch) =
+        if a.quick { (4, 30, 4, 2) } else { (a.cars.max(2), a.steps, a.adv_steps, a.batch.unwrap_or(d.batch)) };
     let adv = AdvConfig { batch, adv_weight: a.adv_weight.unwrap_or(d.adv_weight), ..d };
     let p = PaperConfig {
         cars: 1,
@@ -68,7 +65,11 @@ pub fn run(a: &Args) -> Result<()> {
     );
     println!("report: {}", a.out.join("report.md").display());
     println!("Fig. 8 grid: {}", dir.join("fig8.png").display());
-    println!("turntables: {} and {}", dir.join("pixel/turntable.gif").display(), dir.join("adversarial/turntable.gif").display());
+    println!(
+        "turntables: {} and {}",
+        dir.join("pixel/turntable.gif").display(),
+        dir.join("adversarial/turntable.gif").display()
+    );
     println!("loss plots: {}", dir.join("fig9_pixel_loss.png").display());
     Ok(())
 }

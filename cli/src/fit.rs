@@ -87,19 +87,30 @@ fn config(a: &Args) -> FitConfig {
     };
     c.train.weighted_beta = a.beta;
     let t = &mut c.train;
-    (t.steps, t.lr_init, t.lr_final) = (a.steps.unwrap_or(t.steps), a.lr_init.unwrap_or(t.lr_init), a.lr_final.unwrap_or(t.lr_final));
+    (t.steps, t.lr_init, t.lr_final) =
+        (a.steps.unwrap_or(t.steps), a.lr_init.unwrap_or(t.lr_init), a.lr_final.unwrap_or(t.lr_final));
     t.rays_per_step = a.rays_per_step.unwrap_or(t.rays_per_step);
     c.model.coarse_samples = a.samples.unwrap_or(c.model.coarse_samples);
     c
 }
 
 fn run_adversarial(a: &Args, image: &std::path::Path, dataset: &std::path::Path) -> Result<()> {
-    let mut tr = gan::experiment::fit::adversarial_trainer(config(a), a.adv.config()?, dataset, a.resume.as_deref(), a.steps)
-        .with_context(|| a.resume.as_ref().map_or("starting".into(), |d| format!("resuming from {}", d.display())))?;
+    let mut tr =
+        gan::experiment::fit::adversarial_trainer(config(a), a.adv.config()?, dataset, a.resume.as_deref(), a.steps)
+            .with_context(|| {
+                a.resume.as_ref().map_or("starting".into(), |d| format!("resuming from {}", d.display()))
+            })?;
     let (canonical, notes) = prepare_image(image, tr.cfg.rig.out_size)?;
     notes.iter().for_each(|n| eprintln!("input: {n}"));
-    let r = gan::experiment::fit::fit_adversarial(&mut tr, &canonical, dataset, &a.out, a.checkpoint_every, &mut Bars::default())
-        .context("adversarial training stopped")?;
+    let r = gan::experiment::fit::fit_adversarial(
+        &mut tr,
+        &canonical,
+        dataset,
+        &a.out,
+        a.checkpoint_every,
+        &mut Bars::default(),
+    )
+    .context("adversarial training stopped")?;
     println!(
         "input view: PSNR {:.2} dB after {} adversarial steps in {:.1} s; checkpoint {}, losses {}",
         r.input_psnr,

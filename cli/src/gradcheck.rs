@@ -47,7 +47,12 @@ fn write_h_curve(dir: &std::path::Path) -> Result<()> {
                 .map(|p| (p.h, p.max_abs_err.max(1e-17)))
                 .collect();
             let (colour, dashed) = (Some(k), prec == "f32");
-            series.push(gan::experiment::plot::Series { name: format!("{} {prec}", op.name()), points, colour, dashed });
+            series.push(gan::experiment::plot::Series {
+                name: format!("{} {prec}", op.name()),
+                points,
+                colour,
+                dashed,
+            });
         }
     }
     let png = dir.join("h_curve.png");
@@ -101,6 +106,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             if ok { "pass" } else { "FAIL" }
         );
     }
-    println!("\n{} passed, {} failed", cases.len() - failed, failed);
+    // An op is one Tape method; a case is one input setting of it (linear has four activations).
+    let ops: std::collections::BTreeSet<&str> = cases.iter().map(|c| c.op.split(' ').next().unwrap_or(c.op)).collect();
+    let composite = cases.iter().filter(|c| c.op.contains("(composite)")).count();
+    println!(
+        "\n{} cases over {} ops ({composite} of them composites of other ops): {} passed, {} failed",
+        cases.len(),
+        ops.len(),
+        cases.len() - failed,
+        failed
+    );
     Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }

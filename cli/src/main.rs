@@ -2,8 +2,8 @@
 //!
 //! Subcommands are one file each; this file only parses and dispatches.
 
-mod dataset;
 mod adv_args;
+mod dataset;
 mod demo;
 mod eval;
 mod experiment;

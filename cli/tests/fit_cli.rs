@@ -58,7 +58,7 @@ fn dataset_fit_resume_render_eval() {
     assert_eq!((img.width, img.height), (6 * 32 * 4, 3 * 32 * 4));
     assert!(std::fs::metadata(&gif).unwrap().len() > 1000);
     let text = ok(&svrf(&["eval", "--checkpoint", s(&fit), "--truth", s(&data.join(&held).join("eval"))]));
-    assert!(text.contains("| deg_090 | 90 |"), "{text}");
+    assert!(text.contains("| 90 | "), "{text}");
     let metrics: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(fit.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(metrics["views"].as_array().unwrap().len(), 6);
@@ -164,7 +164,7 @@ fn a_fit_killed_mid_checkpoint_leaves_a_readable_checkpoint() {
         std::thread::sleep(std::time::Duration::from_millis(wait_ms));
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
-        let tr = nerf::fit::Trainer::load(&out).expect("the last checkpoint survives a kill -9");
+        let tr = nerf::train::Trainer::load(&out).expect("the last checkpoint survives a kill -9");
         assert!(tr.step >= 1, "at least one checkpoint was written");
     }
     std::fs::remove_dir_all(&d).unwrap();

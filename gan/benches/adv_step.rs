@@ -12,9 +12,9 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use gan::config::AdvConfig;
 use gan::reals::RealView;
 use gan::train::AdversarialTrainer;
+use nerf::config::{FitConfig, Preset};
 use nerf::dataset::cars::{dataset_scene, render_view};
 use nerf::rig::Rig;
-use nerf::config::{FitConfig, Preset};
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
 use std::time::Duration;
@@ -36,7 +36,9 @@ fn adversarial_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("adversarial_step_batch16");
     let presets: &[&str] = if std::env::var_os("SVRF_BENCH_PAPER").is_some() { &["fast", "paper"] } else { &["fast"] };
     for &preset in presets {
-        let mut tr = AdversarialTrainer::new(FitConfig::preset(preset.parse::<Preset>().unwrap()), AdvConfig::default()).unwrap();
+        let mut tr =
+            AdversarialTrainer::new(FitConfig::preset(preset.parse::<Preset>().unwrap()), AdvConfig::default())
+                .unwrap();
         // A first step so every timed iteration has its D step.
         tr.step(&canonical, &reals).unwrap();
         if preset == "paper" {

@@ -3,9 +3,9 @@
 use gan::config::AdvConfig;
 use gan::reals::RealView;
 use gan::train::AdversarialTrainer;
+use nerf::config::{FitConfig, Preset};
 use nerf::dataset::cars::{dataset_scene, render_view};
 use nerf::rig::Rig;
-use nerf::config::{FitConfig, Preset};
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
 
@@ -22,7 +22,8 @@ fn main() {
         .flat_map(|i| [40.0, 200.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0) }))
         .collect();
     let canonical = render(0, 0.0);
-    let mut tr = AdversarialTrainer::new(FitConfig::preset(preset.parse::<Preset>().unwrap()), AdvConfig::default()).unwrap();
+    let mut tr =
+        AdversarialTrainer::new(FitConfig::preset(preset.parse::<Preset>().unwrap()), AdvConfig::default()).unwrap();
     for k in 0..n {
         let t = std::time::Instant::now();
         let s = tr.step(&canonical, &reals).unwrap();

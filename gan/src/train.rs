@@ -210,7 +210,12 @@ impl AdversarialTrainer {
 
     /// One D step, eq. (3) (+ R1 on the reals): `batch` reals drawn from
     /// `reals` against the pending `fake` views.
-    fn d_step(&mut self, fake: &ArrayD<f32>, fake_cond: &ArrayD<f32>, reals: &[RealView]) -> Result<DStats, TrainError> {
+    fn d_step(
+        &mut self,
+        fake: &ArrayD<f32>,
+        fake_cond: &ArrayD<f32>,
+        reals: &[RealView],
+    ) -> Result<DStats, TrainError> {
         let b = self.cfg.batch;
         let picks: Vec<usize> = (0..b).map(|_| self.rng.gen_range(0..reals.len())).collect();
         let real = stack(&picks.iter().map(|&k| to_nchw(&reals[k].image)).collect::<Vec<_>>());
@@ -221,7 +226,12 @@ impl AdversarialTrainer {
         let zr = self.disc.forward(&mut t, &mut self.d_params, rv, rc, true)?;
         let zf = self.disc.forward(&mut t, &mut self.d_params, fv, fc, true)?;
         let mut l = discriminator_loss(&mut t, zr, zf);
-        let mut s = DStats { loss: t.value(l)[[]], r1: f32::NAN, d_real: mean_sigmoid(t.value(zr)), d_fake: mean_sigmoid(t.value(zf)) };
+        let mut s = DStats {
+            loss: t.value(l)[[]],
+            r1: f32::NAN,
+            d_real: mean_sigmoid(t.value(zr)),
+            d_fake: mean_sigmoid(t.value(zf)),
+        };
         if self.cfg.r1_gamma > 0.0 {
             let sigma = self.cfg.r1_sigma;
             let noise = ArrayD::from_shape_simple_fn(real.raw_dim(), || {
@@ -328,7 +338,13 @@ impl AdversarialTrainer {
     }
 
     /// Pushes ∂L/∂image through each image's own re-render, one tape at a time.
-    fn backprop_per_image(&self, g: &mut Gradients<f32>, thetas: &[f32], replay: Vec<ChaCha8Rng>, d_fake: &ArrayD<f32>) {
+    fn backprop_per_image(
+        &self,
+        g: &mut Gradients<f32>,
+        thetas: &[f32],
+        replay: Vec<ChaCha8Rng>,
+        d_fake: &ArrayD<f32>,
+    ) {
         for (k, (&theta, mut r)) in thetas.iter().zip(replay).enumerate() {
             let mut ti = Tape::new();
             let img = self.render_view(&mut ti, theta, &mut r);

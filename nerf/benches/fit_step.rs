@@ -4,13 +4,13 @@
 //!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p nerf --bench fit_step
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
+use nerf::config::{FitConfig, Preset};
 use nerf::dataset::cars::{dataset_scene, render_view};
 use nerf::rig::Rig;
-use nerf::config::{FitConfig, Preset};
-use nerf::train::Trainer;
-use nerf::views::TrainView;
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
+use nerf::train::Trainer;
+use nerf::views::TrainView;
 use std::time::Duration;
 
 fn benches(c: &mut Criterion) {

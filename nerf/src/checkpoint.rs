@@ -52,7 +52,13 @@ pub fn config(file: &TensorFile<f32>, path: &Path) -> Result<FitConfig, FitError
 
 /// What a checkpoint of `model` holds, for callers that add their own
 /// state (the adversarial trainer adds the discriminator).
-pub fn contents(cfg: &FitConfig, model: &Model, adam: Option<&Adam<f32>>, step: u64, rng_word_pos: u128) -> TensorFile<f32> {
+pub fn contents(
+    cfg: &FitConfig,
+    model: &Model,
+    adam: Option<&Adam<f32>>,
+    step: u64,
+    rng_word_pos: u128,
+) -> TensorFile<f32> {
     let mut tensors = model.params.to_tensors("param/");
     if let Some(a) = adam {
         tensors.extend(a.to_tensors(&model.params, "adam/"));

@@ -164,5 +164,4 @@ mod tests {
         );
         assert!(r.passed(), "{r}");
     }
-
 }

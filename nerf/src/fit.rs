@@ -49,7 +49,11 @@ fn views_of(source: &FitSource, beta: Option<f32>) -> Result<(Vec<TrainView>, Op
         FitSource::Views { dir, hold_out } => {
             let all = nerf_synthetic::read(dir, true).map_err(|e| FitError::Config(e.to_string()))?;
             if let Some(k) = hold_out.filter(|&k| k >= all.len()) {
-                return Err(FitError::Config(format!("--hold-out {k}: {} has only {} views", dir.display(), all.len())));
+                return Err(FitError::Config(format!(
+                    "--hold-out {k}: {} has only {} views",
+                    dir.display(),
+                    all.len()
+                )));
             }
             let (mut train, mut held) = (Vec::new(), None);
             for (k, v) in all.iter().enumerate() {
@@ -110,7 +114,12 @@ pub fn fit(
 
 /// The fresh trainer of `cfg`, or the one resumed from `resume` (whose
 /// preset must be `cfg`'s when `preset_given`; `steps` extends or keeps its total).
-pub fn trainer(cfg: FitConfig, resume: Option<&Path>, preset_given: bool, steps: Option<u64>) -> Result<Trainer, FitError> {
+pub fn trainer(
+    cfg: FitConfig,
+    resume: Option<&Path>,
+    preset_given: bool,
+    steps: Option<u64>,
+) -> Result<Trainer, FitError> {
     let Some(dir) = resume else { return Ok(Trainer::new(cfg)) };
     let mut tr = Trainer::load(dir)?;
     if preset_given && tr.preset != cfg.preset {

@@ -73,4 +73,3 @@ pub fn prepare_image(path: &Path, size: u32) -> Result<(Image, Vec<String>), Ima
     notes.push(format!("cropped to the object: {side}×{side} px around ({cx}, {cy}) with a 20 % margin, resized to {size}×{size}, on black"));
     Ok((sq.resize_area(size, size), notes))
 }
-

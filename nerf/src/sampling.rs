@@ -108,5 +108,4 @@ mod tests {
         let merged = merge_sorted(&bins.slice(ndarray::s![.., ..4]).to_owned(), &z);
         assert!(merged.rows().into_iter().all(|r| r.windows(2).into_iter().all(|w| w[0] <= w[1])));
     }
-
 }

@@ -91,7 +91,8 @@ pub struct RayBatch {
 /// pixel indices; rows are copied straight from each view by index, so no
 /// step copies every view. Near/far are the first view's.
 pub fn sample_batch(views: &[TrainView], n: usize, rng: &mut impl Rng) -> RayBatch {
-    let offsets: Vec<usize> = views.iter().scan(0, |acc, v| Some(std::mem::replace(acc, *acc + v.rays.len()))).collect();
+    let offsets: Vec<usize> =
+        views.iter().scan(0, |acc, v| Some(std::mem::replace(acc, *acc + v.rays.len()))).collect();
     let total: usize = views.iter().map(|v| v.rays.len()).sum();
     let idx: Vec<usize> = if n == 0 || n >= total {
         (0..total).collect()

@@ -3,8 +3,8 @@
 
 use glam::Vec3;
 use nerf::dataset::cars::{generate, DatasetConfig, Split};
-use nerf::rig::Rig;
 use nerf::dataset::{nerf_synthetic, srn};
+use nerf::rig::Rig;
 use std::path::{Path, PathBuf};
 
 fn srn_dir() -> PathBuf {

@@ -2,15 +2,15 @@
 //! reconstruct a sixth, checkpoints resume exactly, and bad checkpoints are
 //! clear errors.
 
-use nerf::dataset::cars::{dataset_scene, render_view};
-use nerf::rig::Rig;
 use nerf::config::{FitConfig, Preset};
-use nerf::train::{FitError, Trainer};
-use nerf::views::TrainView;
+use nerf::dataset::cars::{dataset_scene, render_view};
 use nerf::image::Image;
 use nerf::metrics::{psnr, silhouette_iou};
+use nerf::rig::Rig;
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
+use nerf::train::{FitError, Trainer};
+use nerf::views::TrainView;
 use std::path::PathBuf;
 
 fn views_of(index: usize, angles: &[f32]) -> Vec<(nerf::camera::Camera, Image)> {
@@ -94,12 +94,9 @@ fn resume_reproduces_an_uninterrupted_run() {
         resumed.step(&train).unwrap();
     }
     for id in straight.model.params.ids() {
-        assert_eq!(
-            straight.model.params.value(id),
-            resumed.model.params.value(id),
-            "{}",
-            straight.model.params.name(id)
-        );
+        let name = straight.model.params.name(id);
+        let twin = resumed.model.params.id(name).unwrap();
+        assert_eq!(straight.model.params.value(id), resumed.model.params.value(twin), "{name}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

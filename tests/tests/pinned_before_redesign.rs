@@ -14,10 +14,10 @@ use nerf::config::{FitConfig, Preset};
 use nerf::dataset::cars::{dataset_scene, render_view};
 use nerf::image::Image;
 use nerf::rig::Rig;
-use nerf::train::Trainer;
-use nerf::views::supervised_views;
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
+use nerf::train::Trainer;
+use nerf::views::supervised_views;
 
 /// The sgemm kernel matrixmultiply 0.3 selects at run time on this CPU
 /// (the order of its own detection in `sgemm_kernel.rs`).
@@ -64,10 +64,21 @@ fn fingerprint(named: Vec<(String, Vec<f32>)>) -> (u64, f64, f64) {
 fn check(what: &str, got: (u64, f64, f64), losses: &[f32], want: (u64, f64, f64), want_losses: &[u32]) {
     if std::env::var_os("SVRF_PRINT_PINS").is_some() {
         let bits: Vec<String> = losses.iter().map(|l| format!("0x{:08x}", l.to_bits())).collect();
-        println!("{what}: kernel {} hash 0x{:016x} sum {:e} abs {:e} losses [{}]", gemm_kernel(), got.0, got.1, got.2, bits.join(", "));
+        println!(
+            "{what}: kernel {} hash 0x{:016x} sum {:e} abs {:e} losses [{}]",
+            gemm_kernel(),
+            got.0,
+            got.1,
+            got.2,
+            bits.join(", ")
+        );
     }
     if gemm_kernel() == PINNED_KERNEL {
-        assert_eq!(got.0, want.0, "{what}: weights differ from the pinned run (bits); sums {} / {} vs {} / {}", got.1, got.2, want.1, want.2);
+        assert_eq!(
+            got.0, want.0,
+            "{what}: weights differ from the pinned run (bits); sums {} / {} vs {} / {}",
+            got.1, got.2, want.1, want.2
+        );
         let bits: Vec<u32> = losses.iter().map(|l| l.to_bits()).collect();
         assert_eq!(bits, want_losses, "{what}: per-step losses differ from the pinned run");
     } else {
@@ -181,7 +192,8 @@ fn the_pre_redesign_checkpoint_loads_renders_and_resumes() {
     while tr.step < 25 {
         losses.push(tr.step(&views).unwrap().loss);
     }
-    let sum: f64 = tr.model.params.ids().map(|id| tr.model.params.value(id).iter().map(|&v| v as f64).sum::<f64>()).sum();
+    let sum: f64 =
+        tr.model.params.ids().map(|id| tr.model.params.value(id).iter().map(|&v| v as f64).sum::<f64>()).sum();
     if gemm_kernel() == PINNED_KERNEL {
         assert_eq!(losses.iter().map(|l| l.to_bits()).collect::<Vec<_>>(), PINNED_RESUME_LOSSES);
         assert_eq!(sum, PINNED_RESUME_PARAM_SUM);

@@ -2,6 +2,7 @@
 //! All are written in their numerically stable forms (see docs/autodiff.md,
 //! "Hard cases").
 
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 
 /// σ(x) without overflow: 1/(1+e^−x) for x ≥ 0, eˣ/(1+eˣ) for x < 0, so the
@@ -74,6 +75,20 @@ pub(crate) fn relu_nan_preserving<F: Float>(x: F) -> F {
     } else {
         x
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("tanh", vec![u(&[3, 4], 24)], |t, v| t.tanh(v[0])),
+        Case::new("relu", vec![kinkless(&[4, 5], 25)], |t, v| t.relu(v[0])),
+        Case::new("leaky_relu", vec![kinkless(&[4, 5], 26)], |t, v| t.leaky_relu(v[0], 0.2)),
+        Case::new("sigmoid", vec![u(&[4, 5], 27)], |t, v| t.sigmoid(v[0])),
+        Case::new("softplus", vec![u(&[4, 5], 28)], |t, v| t.softplus(v[0])),
+        Case::new("clamp", vec![kinkless(&[4, 5], 29)], |t, v| t.clamp(v[0], -1.0, 1.0)),
+    ];
+    c
 }
 
 #[cfg(test)]

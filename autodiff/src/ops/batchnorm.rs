@@ -11,6 +11,7 @@
 //! variance, as PyTorch) lives in [`crate::nn::BatchNorm2d`]; the op itself
 //! is pure.
 
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Error, Float, Tape, Var};
 use ndarray::{Array1, ArrayD, IxDyn};
 use rayon::prelude::*;
@@ -170,6 +171,21 @@ fn check_affine(x: &[usize], g: &[usize], b: &[usize]) -> Result<(), Error> {
         )));
     }
     Ok(())
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("batch_norm_train", vec![u(&[3, 2, 3, 3], 51), pos(&[2], 52), u(&[2], 53)], |t, v| {
+            t.batch_norm_train(v[0], v[1], v[2], 1e-5).expect("valid shapes").0
+        }),
+        Case::new("batch_norm_eval", vec![u(&[3, 2, 3, 3], 54), pos(&[2], 55), u(&[2], 56)], |t, v| {
+            let (rm, rv) = (Array1::from(vec![0.2, -0.1]), Array1::from(vec![0.8, 1.4]));
+            t.batch_norm_eval(v[0], v[1], v[2], &rm, &rv, 1e-5).expect("valid shapes")
+        }),
+    ];
+    c
 }
 
 #[cfg(test)]

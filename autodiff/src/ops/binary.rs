@@ -5,6 +5,7 @@
 //! input's own shape ([`sum_to_shape`]), the adjoint of broadcasting.
 
 use super::{broadcast_zip, map, sum_to_shape, zip_map};
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, IxDyn};
 
@@ -141,6 +142,24 @@ impl<F: Float> Tape<F> {
             vec![Some(zip_map(&c.grad, &w, |g, w| g * w))]
         })
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("add (broadcast)", vec![u(&[2, 3, 4], 1), u(&[3, 1], 2)], |t, v| t.add(v[0], v[1])),
+        Case::new("sub (broadcast)", vec![u(&[3, 4], 3), u(&[4], 4)], |t, v| t.sub(v[0], v[1])),
+        Case::new("mul (broadcast)", vec![u(&[2, 1, 4], 5), u(&[3, 1], 6)], |t, v| t.mul(v[0], v[1])),
+        Case::new("div (broadcast)", vec![u(&[3, 4], 7), pos(&[1, 4], 8)], |t, v| t.div(v[0], v[1])),
+        Case::new("maximum", vec![u(&[4, 5], 9), u(&[4, 5], 10)], |t, v| t.maximum(v[0], v[1])),
+        Case::new("add_scalar", vec![u(&[3, 3], 11)], |t, v| t.add_scalar(v[0], 0.7)),
+        Case::new("mul_scalar", vec![u(&[3, 3], 12)], |t, v| t.mul_scalar(v[0], -1.3)),
+        Case::new("div_scalar (composite)", vec![u(&[3, 3], 70)], |t, v| t.div_scalar(v[0], 0.4)),
+        Case::new("rsub_scalar", vec![u(&[3, 3], 13)], |t, v| t.rsub_scalar(2.0, v[0])),
+        Case::new("maximum_scalar", vec![kinkless(&[3, 3], 14)], |t, v| t.maximum_scalar(v[0], 0.0)),
+    ];
+    c
 }
 
 #[cfg(test)]

@@ -15,6 +15,7 @@
 //! checks it).
 
 use super::matmul::matmul2;
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{Array2, ArrayD, Axis, IxDyn};
 use rayon::prelude::*;
@@ -190,6 +191,20 @@ impl<F: Float> Tape<F> {
             vec![dx, dw, db]
         })
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("conv2d s2 p1", vec![u(&[2, 3, 6, 6], 45), u(&[4, 3, 4, 4], 46), u(&[4], 47)], |t, v| {
+            t.conv2d(v[0], v[1], v[2], 2, 1)
+        }),
+        Case::new("conv2d s1 p0", vec![u(&[1, 2, 5, 5], 48), u(&[3, 2, 3, 3], 49), u(&[3], 50)], |t, v| {
+            t.conv2d(v[0], v[1], v[2], 1, 0)
+        }),
+    ];
+    c
 }
 
 #[cfg(test)]

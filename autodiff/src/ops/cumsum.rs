@@ -9,6 +9,7 @@
 //! `Π(1−αⱼ)` divides by zero in its backward once some αⱼ rounds to 1).
 
 use super::axis_index;
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, Axis, Zip};
 
@@ -55,6 +56,16 @@ impl<F: Float> Tape<F> {
         let alpha = self.neg(em);
         self.mul(trans, alpha)
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("exclusive_cumsum", vec![u(&[3, 6], 44)], |t, v| t.exclusive_cumsum(v[0], -1)),
+        Case::new("volume_weights (composite)", vec![pos(&[2, 5], 67)], |t, v| t.volume_weights(v[0])),
+    ];
+    c
 }
 
 #[cfg(test)]

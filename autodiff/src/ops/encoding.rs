@@ -6,6 +6,7 @@
 //!
 //! Backward: `∂p_c = g_c + Σₖ 2ᵏ (g_sin,k,c · cos(2ᵏp_c) − g_cos,k,c · sin(2ᵏp_c))`.
 
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::ops::matmul::as2;
 use crate::{Float, Tape, Var};
 use ndarray::{Array2, Zip};
@@ -54,6 +55,13 @@ impl<F: Float> Tape<F> {
             vec![Some(dp.into_dyn())]
         })
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![Case::new("positional_encoding L=4", vec![u(&[4, 3], 68)], |t, v| t.positional_encoding(v[0], 4))];
+    c
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 
 use super::activation::{stable_sigmoid, stable_softplus};
 use super::zip_map;
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, IxDyn, Zip};
 
@@ -67,6 +68,21 @@ impl<F: Float> Tape<F> {
             vec![Some(zip_map(c.inputs[0], &y, |x, y| k * (stable_sigmoid(x) - y)))]
         })
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("mse", vec![u(&[4, 3], 57), u(&[4, 3], 58)], |t, v| t.mse(v[0], v[1])),
+        Case::new("weighted_mse", vec![u(&[4, 3], 59), u(&[4, 3], 60)], |t, v| {
+            t.weighted_mse(v[0], v[1], &uniform(&[4, 1], 0.1, 2.0, 61))
+        }),
+        Case::new("bce_with_logits", vec![uniform(&[6], -5.0, 5.0, 62)], |t, v| {
+            t.bce_with_logits(v[0], &uniform(&[6], 0.0, 1.0, 63))
+        }),
+    ];
+    c
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 //! is `B` with its two strides swapped.
 
 use super::PAR_MIN;
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{s, Array2, ArrayD, ArrayView2, ArrayViewMut2, Axis, Ix2, Zip};
 use rayon::prelude::*;
@@ -234,6 +235,25 @@ impl<F: Float> Tape<F> {
             vec![dx, dw, db]
         })
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![Case::new("matmul", vec![u(&[5, 4], 30), u(&[4, 3], 31)], |t, v| t.matmul(v[0], v[1]))];
+    for (name, act) in [
+        ("linear (identity)", Activation::Identity),
+        ("linear (relu)", Activation::Relu),
+        ("linear (leaky 0.2)", Activation::LeakyRelu(0.2)),
+        ("linear (sigmoid)", Activation::Sigmoid),
+    ] {
+        c.push(Case::new(
+            name,
+            vec![u(&[6, 4], 64), u(&[4, 3], 65), uniform_away_from(&[3], -0.5, 0.5, &[0.0], 0.05, 66)],
+            move |t, v| t.linear(v[0], v[1], v[2], act),
+        ));
+    }
+    c
 }
 
 #[cfg(test)]

@@ -18,7 +18,29 @@ pub mod reduce;
 pub mod shape;
 pub mod unary;
 
+use crate::check::suite::Case;
 use crate::float::Float;
+
+/// Every op file's gradient-check cases: a new op file is listed here once,
+/// beside its `mod` line, and a test fails for any op without a case.
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    [
+        activation::gradcheck_cases,
+        batchnorm::gradcheck_cases,
+        binary::gradcheck_cases,
+        conv::gradcheck_cases,
+        cumsum::gradcheck_cases,
+        encoding::gradcheck_cases,
+        loss::gradcheck_cases,
+        matmul::gradcheck_cases,
+        reduce::gradcheck_cases,
+        shape::gradcheck_cases,
+        unary::gradcheck_cases,
+    ]
+    .iter()
+    .flat_map(|f| f())
+    .collect()
+}
 use ndarray::{ArrayD, Axis, IxDyn, Zip};
 
 /// Arrays at least this large are processed in parallel (rayon); below it

@@ -5,6 +5,7 @@
 //! by 1/n.
 
 use super::axis_index;
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, Axis, IxDyn};
 
@@ -67,6 +68,18 @@ impl<F: Float> Tape<F> {
         }
         self.push(op, y, &[x], move |c| vec![Some(unreduce(&c.grad, c.inputs[0].shape(), &ax, keepdim, scale))])
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("sum", vec![u(&[3, 4], 32)], |t, v| t.sum(v[0])),
+        Case::new("mean", vec![u(&[3, 4], 33)], |t, v| t.mean(v[0])),
+        Case::new("sum_axes [0,2]", vec![u(&[2, 3, 4], 34)], |t, v| t.sum_axes(v[0], &[0, 2], false)),
+        Case::new("mean_axes [-1] keepdim", vec![u(&[2, 3, 4], 35)], |t, v| t.mean_axes(v[0], &[-1], true)),
+    ];
+    c
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 //! over broadcast axes, split, zero-padded embed, scatter-add).
 
 use super::{axis_index, broadcast_shape, sum_to_shape};
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, Axis, IxDyn, Slice};
 
@@ -131,6 +132,21 @@ impl<F: Float> Tape<F> {
             vec![Some(g)]
         })
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("reshape", vec![u(&[2, 6], 36)], |t, v| t.reshape(v[0], &[3, 2, 2])),
+        Case::new("permute", vec![u(&[2, 3, 4], 37)], |t, v| t.permute(v[0], &[1, 2, 0])),
+        Case::new("transpose", vec![u(&[3, 4], 38)], |t, v| t.transpose(v[0], 0, 1)),
+        Case::new("broadcast_to", vec![u(&[3, 1], 39)], |t, v| t.broadcast_to(v[0], &[2, 3, 4])),
+        Case::new("concat", vec![u(&[2, 3], 40), u(&[2, 2], 41)], |t, v| t.concat(&[v[0], v[1]], 1)),
+        Case::new("slice", vec![u(&[4, 5], 42)], |t, v| t.slice(v[0], 1, 1, 4)),
+        Case::new("index_select", vec![u(&[5, 3], 43)], |t, v| t.index_select(v[0], 0, &[4, 0, 4, 2])),
+    ];
+    c
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 //! derivative may read the input x or the output y, whichever is cheaper.
 
 use super::map;
+use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::Zip;
 
@@ -90,6 +91,29 @@ impl<F: Float> Tape<F> {
         let y = self.value(x).clone();
         self.constant(y)
     }
+}
+
+/// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
+pub(crate) fn gradcheck_cases() -> Vec<Case> {
+    #[allow(unused_mut)]
+    let mut c = vec![
+        Case::new("neg", vec![u(&[3, 4], 15)], |t, v| t.neg(v[0])),
+        // detach passes no gradient: x + detach(x) − detach(x) has ∂/∂x = 1 exactly.
+        Case::new("detach (composite)", vec![u(&[3, 4], 69)], |t, v| {
+            let d = t.detach(v[0]);
+            let s = t.add(v[0], d);
+            t.sub(s, d)
+        }),
+        Case::new("powf", vec![pos(&[3, 4], 16)], |t, v| t.powf(v[0], 1.7)),
+        Case::new("sqrt", vec![pos(&[3, 4], 17)], |t, v| t.sqrt(v[0])),
+        Case::new("exp", vec![u(&[3, 4], 18)], |t, v| t.exp(v[0])),
+        Case::new("expm1", vec![u(&[3, 4], 19)], |t, v| t.expm1(v[0])),
+        Case::new("log", vec![pos(&[3, 4], 20)], |t, v| t.log(v[0])),
+        Case::new("log_clamped", vec![pos(&[3, 4], 21)], |t, v| t.log_clamped(v[0], 1e-12)),
+        Case::new("sin", vec![u(&[3, 4], 22)], |t, v| t.sin(v[0])),
+        Case::new("cos", vec![u(&[3, 4], 23)], |t, v| t.cos(v[0])),
+    ];
+    c
 }
 
 #[cfg(test)]

@@ -86,7 +86,8 @@ pub fn write_views(
     let tiles: Vec<_> = tiles.iter().map(|t| upscale(t, scale)).collect();
     nerf::image::Image::grid(&tiles, angles.len()).save_png(out)?;
     if let Some(g) = gif {
-        let frames: Vec<_> = (0..36).map(|k| upscale(&model.render(&rig.camera(k as f32 * 10.0)).image, scale)).collect();
+        let frames: Vec<_> =
+            (0..36).map(|k| upscale(&model.render(&rig.camera(k as f32 * 10.0)).image, scale)).collect();
         nerf::image::Image::save_gif(&frames, g)?;
     }
     Ok(())

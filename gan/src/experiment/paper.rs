@@ -77,9 +77,18 @@ fn dataset(a: &PaperConfig, progress: &mut dyn Progress) -> Result<PathBuf> {
     }
     let dir = a.out.join("cars");
     if Split::load(&dir).is_err() {
-        let cfg =
-            DatasetConfig { cars: a.dataset_cars.max(a.cars + 1), held_out: a.cars, seed: a.seed, ..DatasetConfig::default() };
-        progress.note(&format!("rendering a dataset of {} cars ({} held out) into {} …", cfg.cars, a.cars, dir.display()));
+        let cfg = DatasetConfig {
+            cars: a.dataset_cars.max(a.cars + 1),
+            held_out: a.cars,
+            seed: a.seed,
+            ..DatasetConfig::default()
+        };
+        progress.note(&format!(
+            "rendering a dataset of {} cars ({} held out) into {} …",
+            cfg.cars,
+            a.cars,
+            dir.display()
+        ));
         progress.start("cars", cfg.cars as u64);
         generate(&dir, &cfg, |d, _| progress.update(d as u64, ""))?;
         progress.finish();

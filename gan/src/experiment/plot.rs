@@ -129,9 +129,13 @@ pub fn lines(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
             }};
         }
         match y_scale {
-            Scale::Linear => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| ExperimentError::Plot(e.to_string()))?),
+            Scale::Linear => {
+                body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| ExperimentError::Plot(e.to_string()))?)
+            }
             Scale::Log => {
-                body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| ExperimentError::Plot(e.to_string()))?)
+                body!(b
+                    .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                    .map_err(|e| ExperimentError::Plot(e.to_string()))?)
             }
         }
         root.present().map_err(|e| ExperimentError::Plot(e.to_string()))?;

@@ -67,8 +67,8 @@ pub fn evaluate_run(kind: &str, dir: &Path, model: &Model, t: &Target, seconds: 
 
 /// Reads a loss CSV column by name as (step, value) points (empty cells skipped).
 fn column(csv: &Path, name: &str) -> Result<Vec<(f64, f64)>> {
-    let text = std::fs::read_to_string(csv)
-        .map_err(|e| ExperimentError::File { path: csv.into(), msg: e.to_string() })?;
+    let text =
+        std::fs::read_to_string(csv).map_err(|e| ExperimentError::File { path: csv.into(), msg: e.to_string() })?;
     let mut rows = text.lines();
     let header: Vec<&str> = rows.next().unwrap_or("").split(',').collect();
     let Some(k) = header.iter().position(|h| *h == name) else {
@@ -102,13 +102,7 @@ fn raw_and_smooth(name: &str, p: Vec<(f64, f64)>) -> [Series; 2] {
 }
 
 /// Fig. 8 (truth / pixel / adversarial rows) and the Figs. 9–11 plots of one car.
-pub fn write_car_report(
-    dir: &Path,
-    car: &CarResult,
-    t: &Target,
-    pixel: &Model,
-    adversarial: &Model,
-) -> Result<()> {
+pub fn write_car_report(dir: &Path, car: &CarResult, t: &Target, pixel: &Model, adversarial: &Model) -> Result<()> {
     let mut tiles: Vec<Image> = t.truth.iter().map(|(_, img)| img.clone()).collect();
     for m in [pixel, adversarial] {
         tiles.extend(t.truth.iter().map(|(cam, _)| m.render(&t.rig.camera(ring_angle(cam))).image));
@@ -206,8 +200,11 @@ pub fn write_summary(
         );
     }
     let avg = |f: &dyn Fn(&CarResult) -> f64| mean(cars.iter().map(f));
-    let (pw, aw, tw) =
-        (avg(&|c| c.pixel.eval.width_ratio), avg(&|c| c.adversarial.eval.width_ratio), avg(&|c| c.pixel.eval.true_width_ratio));
+    let (pw, aw, tw) = (
+        avg(&|c| c.pixel.eval.width_ratio),
+        avg(&|c| c.adversarial.eval.width_ratio),
+        avg(&|c| c.pixel.eval.true_width_ratio),
+    );
     let (pc, ac) = (avg(&|c| c.pixel.eval.novel_colour_error), avg(&|c| c.adversarial.eval.novel_colour_error));
     let (pp, ap) = (avg(&|c| c.pixel.eval.novel_psnr), avg(&|c| c.adversarial.eval.novel_psnr));
     let narrower = if !(aw.is_finite() && pw.is_finite()) {

@@ -26,7 +26,13 @@ use std::path::{Path, PathBuf};
 
 /// Renders one view of `scene` at `theta_deg` through `rig`: the ring
 /// camera's render, cropped (eq. 4) and area-resized, with the final camera.
-pub fn render_view(rig: &Rig, scene: &PreparedMesh, theta_deg: f32, cfg: &SceneConfig, name: String) -> (View, RenderStats) {
+pub fn render_view(
+    rig: &Rig,
+    scene: &PreparedMesh,
+    theta_deg: f32,
+    cfg: &SceneConfig,
+    name: String,
+) -> (View, RenderStats) {
     let r = render(scene, &rig.render_camera(theta_deg), cfg);
     let img = r.image.crop(rig.crop).resize_area(rig.out_size, rig.out_size);
     let c = rig.camera(theta_deg);
@@ -120,7 +126,11 @@ fn models(cfg: &DatasetConfig, warnings: &mut Vec<String>) -> Result<Vec<Mesh>, 
 
 /// Generates the dataset into `out`; `progress(done, total)` is called after
 /// every car.
-pub fn generate(out: &Path, cfg: &DatasetConfig, mut progress: impl FnMut(usize, usize)) -> Result<Summary, DatasetError> {
+pub fn generate(
+    out: &Path,
+    cfg: &DatasetConfig,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<Summary, DatasetError> {
     let mut summary = Summary::default();
     let meshes = models(cfg, &mut summary.warnings)?;
     if meshes.is_empty() {
@@ -199,7 +209,9 @@ pub fn eval_views(dir: &Path, car: &str) -> Result<Vec<(crate::camera::Camera, c
         .into_iter()
         .map(|v| {
             let cam = v.camera();
-            v.image.map(|i| (cam, i)).ok_or_else(|| DatasetError::Format { path: folder.clone(), msg: "a view has no image".into() })
+            v.image
+                .map(|i| (cam, i))
+                .ok_or_else(|| DatasetError::Format { path: folder.clone(), msg: "a view has no image".into() })
         })
         .collect()
 }

@@ -7,8 +7,8 @@
 //! declare cost nothing (their rays are never cast), which the ray counts show.
 
 use crate::dataset::cars::render_view;
-use crate::rig::Rig;
 use crate::image::Image;
+use crate::rig::Rig;
 use crate::scene::config::SceneConfig;
 use crate::scene::render::PreparedMesh;
 use std::time::Instant;
@@ -62,7 +62,9 @@ pub fn measure(scenes: &[PreparedMesh], angles: &[f32], settings: &[(String, Sce
     let rig = Rig::default();
     let refs: Vec<Image> = scenes
         .iter()
-        .flat_map(|s| angles.iter().map(|&a| render_view(&rig, s, a, &reference(), String::new()).0.image.expect("rendered")))
+        .flat_map(|s| {
+            angles.iter().map(|&a| render_view(&rig, s, a, &reference(), String::new()).0.image.expect("rendered"))
+        })
         .collect();
     let mut rows: Vec<TradeoffRow> = Vec::new();
     for (name, cfg) in settings {

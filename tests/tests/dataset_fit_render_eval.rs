@@ -1,0 +1,52 @@
+//! Across the crates, as a user's run goes: a dataset on disk (`nerf::dataset`),
+//! a single-view fit through the one run loop (`nerf::fit`), its checkpoint
+//! reloaded and rendered (`nerf::checkpoint`, `gan::experiment::write_views`),
+//! and the one evaluator against the held-out ground truth (`nerf::eval`),
+//! with thresholds a model that learned nothing misses.
+
+use nerf::config::{FitConfig, Preset};
+use nerf::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
+use nerf::fit::{fit, FitSource};
+use nerf::image::Image;
+use nerf::metrics::{psnr, silhouette_iou};
+use nerf::run::Silent;
+use nerf::train::Trainer;
+
+#[test]
+fn one_car_from_dataset_to_metrics() {
+    let dir = std::env::temp_dir().join(format!("svrf-e2e-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let data = dir.join("cars");
+    generate(&data, &DatasetConfig { cars: 2, views: 2, held_out: 1, ..DatasetConfig::default() }, |_, _| {}).unwrap();
+    let split = Split::load(&data).unwrap();
+    let car = &split.held_out[0];
+    let canonical = canonical_view(&data, car).unwrap();
+    let truth = eval_views(&data, car).unwrap();
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.train.steps = 300;
+    let mut tr = Trainer::new(cfg);
+    let source = FitSource::Image { image: canonical.clone(), pose_deg: 0.0, symmetry: true, rig: split.rig.clone() };
+    let report = fit(&mut tr, &source, &dir.join("fit"), 100, &mut Silent).unwrap();
+    assert_eq!(report.steps, 300);
+    // The checkpoint on disk is the model: reload it and render the grid a user would look at.
+    let model = nerf::checkpoint::load_model(&dir.join("fit"), Some(Preset::Fast)).unwrap();
+    let png = dir.join("views.png");
+    gan::experiment::write_views(&model, &split.rig, &[0.0, 90.0, 180.0], &png, true, None, 2).unwrap();
+    let grid = Image::load(&png).unwrap();
+    assert_eq!((grid.width, grid.height), (3 * 32 * 2, 3 * 32 * 2));
+    let e = nerf::eval::evaluate(&model, &truth, Some(&canonical));
+    assert_eq!(e.angles.len(), 6);
+    // What a model that learned nothing scores: an all-black render.
+    let black = Image::new(32, 32);
+    let blank_psnr: f64 = truth.iter().map(|(_, t)| psnr(&black, t)).sum::<f64>() / truth.len() as f64;
+    let blank_iou = silhouette_iou(&black, &truth[0].1);
+    println!(
+        "canonical {:.2} dB, novel {:.2} dB, IoU {:.3}; blank {blank_psnr:.2} dB",
+        e.canonical_psnr, e.novel_psnr, e.novel_iou
+    );
+    assert!(e.canonical_psnr > 30.0 && e.canonical_psnr > blank_psnr + 15.0, "canonical {:.2} dB", e.canonical_psnr);
+    assert!(e.novel_psnr > blank_psnr + 3.0, "novel {:.2} dB vs blank {blank_psnr:.2} dB", e.novel_psnr);
+    assert!(e.novel_iou > 0.5 && blank_iou == 0.0, "novel IoU {:.3}", e.novel_iou);
+    assert!(report.check_view_psnr.unwrap() > 30.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
