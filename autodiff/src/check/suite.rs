@@ -4,9 +4,8 @@
 //! max ties) so finite differences are valid.
 
 use super::{gradcheck, uniform, uniform_away_from, GradcheckOptions, GradcheckReport};
-use crate::ops::matmul::Activation;
 use crate::{Tape, Var};
-use ndarray::{Array1, ArrayD};
+use ndarray::ArrayD;
 
 type CaseFn = Box<dyn Fn(&mut Tape<f64>, &[Var]) -> Var + Send + Sync>;
 

@@ -2,7 +2,7 @@
 //! All are written in their numerically stable forms (see docs/autodiff.md,
 //! "Hard cases").
 
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{kinkless, u, Case};
 use crate::{Float, Tape, Var};
 
 /// σ(x) without overflow: 1/(1+e^−x) for x ≥ 0, eˣ/(1+eˣ) for x < 0, so the

@@ -11,7 +11,7 @@
 //! variance, as PyTorch) lives in [`crate::nn::BatchNorm2d`]; the op itself
 //! is pure.
 
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{pos, u, Case};
 use crate::{Error, Float, Tape, Var};
 use ndarray::{Array1, ArrayD, IxDyn};
 use rayon::prelude::*;

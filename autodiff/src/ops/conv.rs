@@ -15,7 +15,7 @@
 //! checks it).
 
 use super::matmul::matmul2;
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{Array2, ArrayD, Axis, IxDyn};
 use rayon::prelude::*;

@@ -9,7 +9,7 @@
 //! `Π(1−αⱼ)` divides by zero in its backward once some αⱼ rounds to 1).
 
 use super::axis_index;
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, Axis, Zip};
 

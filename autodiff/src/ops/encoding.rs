@@ -6,7 +6,7 @@
 //!
 //! Backward: `∂p_c = g_c + Σₖ 2ᵏ (g_sin,k,c · cos(2ᵏp_c) − g_cos,k,c · sin(2ᵏp_c))`.
 
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{u, Case};
 use crate::ops::matmul::as2;
 use crate::{Float, Tape, Var};
 use ndarray::{Array2, Zip};

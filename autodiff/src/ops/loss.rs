@@ -2,7 +2,8 @@
 
 use super::activation::{stable_sigmoid, stable_softplus};
 use super::zip_map;
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{u, Case};
+use crate::check::{uniform};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, IxDyn, Zip};
 

@@ -4,7 +4,8 @@
 //! is `B` with its two strides swapped.
 
 use super::PAR_MIN;
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{u, Case};
+use crate::check::{uniform_away_from};
 use crate::{Float, Tape, Var};
 use ndarray::{s, Array2, ArrayD, ArrayView2, ArrayViewMut2, Axis, Ix2, Zip};
 use rayon::prelude::*;

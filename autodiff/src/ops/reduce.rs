@@ -5,7 +5,7 @@
 //! by 1/n.
 
 use super::axis_index;
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, Axis, IxDyn};
 

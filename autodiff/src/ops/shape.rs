@@ -4,7 +4,7 @@
 //! over broadcast axes, split, zero-padded embed, scatter-add).
 
 use super::{axis_index, broadcast_shape, sum_to_shape};
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, Axis, IxDyn, Slice};
 

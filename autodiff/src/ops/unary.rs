@@ -4,7 +4,7 @@
 //! derivative may read the input x or the output y, whichever is cheaper.
 
 use super::map;
-use crate::check::suite::{kinkless, pos, u, Case};
+use crate::check::suite::{pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::Zip;
 
