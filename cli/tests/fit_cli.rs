@@ -128,7 +128,10 @@ fn bad_input_is_a_clear_error_never_a_panic() {
         &svrf(&["fit", "--image", s(&d.join("plain.png")), "--resume", s(&d), "--out", s(&out)]),
         "nothing to resume",
     );
-    fails(&svrf(&["fit", "--image", s(&d.join("plain.png")), "--preset", "huge", "--out", s(&out)]), "unknown preset");
+    fails(
+        &svrf(&["fit", "--image", s(&d.join("plain.png")), "--preset", "huge", "--out", s(&out)]),
+        "possible values: quick, fast, balanced, paper",
+    );
     std::fs::create_dir_all(d.join("ck")).unwrap();
     std::fs::write(d.join("ck/checkpoint.safetensors"), b"garbage").unwrap();
     fails(&svrf(&["render", "--checkpoint", s(&d.join("ck")), "--out", s(&d.join("g.png"))]), "checkpoint.safetensors");

@@ -13,6 +13,7 @@
 //! * [`checkpoint`] — its checkpoints (G, D, both optimizers, the random
 //!   stream), resumable bit for bit, and its run for the one run loop.
 //! * [`error`] — what stops training.
+//! * [`workload`] — the peers' W3 benchmark on this discriminator.
 //! * [`experiment`] — the paper's experiment (Sec. 2.11, Figs. 8–11) on K
 //!   held-out cars, and the accuracy/time sweep.
 //!
@@ -26,3 +27,4 @@ pub mod experiment;
 pub mod loss;
 pub mod reals;
 pub mod train;
+pub mod workload;

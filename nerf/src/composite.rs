@@ -37,6 +37,26 @@ pub fn composite<F: Float>(
     composite_over(tape, sigma, rgb, t, rays, &bg, LAST_DELTA)
 }
 
+/// The core of volume rendering: σ `(R·S, 1)` and rgb `(R·S, 3)` with
+/// distances δ `(R, S)` give the colour `Σ wᵢcᵢ` `(R, 3)` and the weights
+/// `(R, S)` ([`Tape::volume_weights`] of σδ).
+pub fn weighted_colour<F: Float>(
+    tape: &mut Tape<F>,
+    sigma: Var,
+    rgb: Var,
+    delta: Var,
+    r: usize,
+    s: usize,
+) -> (Var, Var) {
+    let sigma = tape.reshape(sigma, &[r, s]);
+    let sd = tape.mul(sigma, delta);
+    let weights = tape.volume_weights(sd);
+    let w3 = tape.reshape(weights, &[r, s, 1]);
+    let rgb = tape.reshape(rgb, &[r, s, 3]);
+    let wc = tape.mul(w3, rgb);
+    (tape.sum_axes(wc, &[1], false), weights)
+}
+
 /// JaxNeRF's last δ: the ray continues to infinity behind its last sample.
 pub const LAST_DELTA: f32 = 1e10;
 
@@ -65,14 +85,8 @@ pub fn composite_over<F: Float>(
             delta[[ray, k]] = F::c((dt * norm) as f64);
         }
     }
-    let sigma = tape.reshape(sigma, &[r, s]);
     let delta = tape.constant(delta);
-    let sd = tape.mul(sigma, delta);
-    let weights = tape.volume_weights(sd);
-    let w3 = tape.reshape(weights, &[r, s, 1]);
-    let rgb = tape.reshape(rgb, &[r, s, 3]);
-    let wc = tape.mul(w3, rgb);
-    let color = tape.sum_axes(wc, &[1], false);
+    let (color, weights) = weighted_colour(tape, sigma, rgb, delta, r, s);
     let opacity = tape.sum_axes(weights, &[1], false);
     let tt = tape.constant(t.mapv(|v| F::c(v as f64)).into_dyn());
     let wt = tape.mul(weights, tt);

@@ -39,8 +39,11 @@ pub struct FitReport {
     pub check_view_png: Option<PathBuf>,
 }
 
+/// The training views of a fit and its check view (the input, or the held-out frame).
+type FitViews = (Vec<TrainView>, Option<(Camera, Image)>);
+
 /// Training views and the check view of `source`.
-fn views_of(source: &FitSource, beta: Option<f32>) -> Result<(Vec<TrainView>, Option<(Camera, Image)>), FitError> {
+fn views_of(source: &FitSource, beta: Option<f32>) -> Result<FitViews, FitError> {
     match source {
         FitSource::Image { image, pose_deg, symmetry, rig } => {
             let views = supervised_views(rig, image, *pose_deg, *symmetry, beta)?;

@@ -14,6 +14,7 @@
 //! * [`config`] — presets, model and training configurations (every default once).
 //! * [`train`] — the pixel-loss trainer; [`checkpoint`] — its file format.
 //! * [`run`] — the one run loop (progress, CSV, checkpoints, resume); [`fit`] — `svrf fit` as one call.
+//! * [`workload`] — the peers' W1/W2 benchmarks on this code.
 //! * [`eval`] — the one evaluator (per-angle metrics, the paper's signals); [`metrics`] — PSNR/SSIM/IoU.
 //!
 //! And the data: [`scene`] (procedural cars, mesh import, the ray tracer
@@ -41,3 +42,4 @@ pub mod sampling;
 pub mod scene;
 pub mod train;
 pub mod views;
+pub mod workload;

@@ -124,7 +124,7 @@ pub fn run<S: Steps>(
         }
         progress(done, opts.steps, &run.message(&stats));
         if let (Some(d), Some(csv)) = (dir, &csv) {
-            if done % opts.checkpoint_every.max(1) == 0 || done == opts.steps {
+            if done.is_multiple_of(opts.checkpoint_every.max(1)) || done == opts.steps {
                 write(d.join(CSV), csv.as_bytes())?;
                 write(d.join(TIME), (before + t0.elapsed().as_secs_f64()).to_string().as_bytes())?;
                 run.save(d).map_err(|source| RunError::Write { path: d.into(), source })?;

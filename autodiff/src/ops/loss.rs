@@ -3,7 +3,7 @@
 use super::activation::{stable_sigmoid, stable_softplus};
 use super::zip_map;
 use crate::check::suite::{u, Case};
-use crate::check::{uniform};
+use crate::check::uniform;
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, IxDyn, Zip};
 

@@ -5,7 +5,7 @@
 
 use super::PAR_MIN;
 use crate::check::suite::{u, Case};
-use crate::check::{uniform_away_from};
+use crate::check::uniform_away_from;
 use crate::{Float, Tape, Var};
 use ndarray::{s, Array2, ArrayD, ArrayView2, ArrayViewMut2, Axis, Ix2, Zip};
 use rayon::prelude::*;

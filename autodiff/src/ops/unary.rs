@@ -98,6 +98,10 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
     #[allow(unused_mut)]
     let mut c = vec![
         Case::new("neg", vec![u(&[3, 4], 15)], |t, v| t.neg(v[0])),
+        // The builder itself, as a user would call it for a new elementwise op: y = x³, y′ = 3x².
+        Case::new("unary (user op x³)", vec![u(&[3, 4], 71)], |t, v| {
+            t.unary("cube", v[0], |x| x * x * x, |x, _| 3.0 * x * x)
+        }),
         // detach passes no gradient: x + detach(x) − detach(x) has ∂/∂x = 1 exactly.
         Case::new("detach (composite)", vec![u(&[3, 4], 69)], |t, v| {
             let d = t.detach(v[0]);

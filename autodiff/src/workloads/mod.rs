@@ -11,12 +11,6 @@
 //! Each starts either from the peers' fixtures (`.npy`, the exact weights
 //! and inputs) or from our own seeded initialisation of the same shapes.
 
-pub mod disc;
-pub mod nerf;
-
-pub use disc::DiscWorkload;
-pub use nerf::{NerfConfig, NerfWorkload};
-
 use crate::Error;
 use std::path::{Path, PathBuf};
 

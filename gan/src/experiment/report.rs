@@ -135,45 +135,27 @@ pub fn write_car_report(dir: &Path, car: &CarResult, t: &Target, pixel: &Model, 
     Ok(())
 }
 
-/// `summary.json` and `report.md` over all cars; returns the verdict line.
-pub fn write_summary(
+/// The metrics of the summary table: (name, getter).
+type Get = fn(&RunResult) -> f64;
+const METRICS: [(&str, Get); 8] = [
+    ("canonical PSNR dB", |r| r.eval.canonical_psnr),
+    ("novel-view PSNR dB", |r| r.eval.novel_psnr),
+    ("novel-view SSIM", |r| r.eval.novel_ssim),
+    ("novel-view IoU", |r| r.eval.novel_iou),
+    ("width 90°/270° ÷ 0°", |r| r.eval.width_ratio),
+    ("truth's width ratio", |r| r.eval.true_width_ratio),
+    ("novel colour error", |r| r.eval.novel_colour_error),
+    ("wall time s", |r| r.seconds),
+];
+
+/// The mean ± std table over cars, into `md`; returns the JSON means.
+fn means_table(
+    md: &mut String,
     a: &PaperConfig,
-    title: &str,
     cars: &[CarResult],
-    n_reals: usize,
-    n_train: usize,
-    seconds: f64,
-) -> Result<String> {
+) -> Result<serde_json::Map<String, serde_json::Value>> {
     let col = |f: &dyn Fn(&CarResult) -> f64| -> Vec<f64> { cars.iter().map(f).collect() };
     let ms = |v: Vec<f64>| (mean(v.iter().copied()), std(&v));
-    type Get = fn(&RunResult) -> f64;
-    let metrics: [(&str, Get); 8] = [
-        ("canonical PSNR dB", |r| r.eval.canonical_psnr),
-        ("novel-view PSNR dB", |r| r.eval.novel_psnr),
-        ("novel-view SSIM", |r| r.eval.novel_ssim),
-        ("novel-view IoU", |r| r.eval.novel_iou),
-        ("width 90°/270° ÷ 0°", |r| r.eval.width_ratio),
-        ("truth's width ratio", |r| r.eval.true_width_ratio),
-        ("novel colour error", |r| r.eval.novel_colour_error),
-        ("wall time s", |r| r.seconds),
-    ];
-    let mut md = String::new();
-    writeln!(md, "# {title}\n")?;
-    writeln!(
-        md,
-        "{} held-out car(s), each fitted from its single canonical 32×32 view, preset `{}`, symmetry assumption on. \
-         (a) pixel loss only, {} steps; (b) pixel + adversarial loss, {} steps (batch {}, λ {}, D:G {}:1, R1 γ {}), started from {}. \
-         The discriminator saw {n_reals} real views of {n_train} other cars. Mean ± standard deviation over cars; total {seconds:.0} s.\n",
-        cars.len(),
-        a.preset,
-        a.pixel_steps,
-        a.adv_steps,
-        a.adv.batch,
-        a.adv.adv_weight,
-        a.adv.d_steps,
-        a.adv.r1_gamma,
-        if a.adv_init == AdvInit::Pixel { "run (a)'s weights" } else { "scratch, as in the paper" }
-    )?;
     let has_control = cars.iter().all(|c| c.control.is_some());
     if has_control {
         writeln!(
@@ -185,7 +167,7 @@ pub fn write_summary(
         writeln!(md, "| metric | (a) pixel | (b) pixel + adversarial |\n|---|---|---|")?;
     }
     let mut json_means = serde_json::Map::new();
-    for (name, get) in metrics {
+    for (name, get) in METRICS {
         let (pm, ps) = ms(col(&|c| get(&c.pixel)));
         let (am, asd) = ms(col(&|c| get(&c.adversarial)));
         let (cm, cs) = ms(col(&|c| c.control.as_ref().map_or(f64::NAN, get)));
@@ -199,6 +181,12 @@ pub fn write_summary(
             serde_json::json!({"pixel": pm, "control": cm, "adversarial": am, "pixel_std": ps, "control_std": cs, "adversarial_std": asd}),
         );
     }
+    Ok(json_means)
+}
+
+/// The verdict line and the paper's two positive signals (Sec. 2.11), in words.
+fn verdict_and_signals(cars: &[CarResult]) -> (String, String, String) {
+    let has_control = cars.iter().all(|c| c.control.is_some());
     let avg = |f: &dyn Fn(&CarResult) -> f64| mean(cars.iter().map(f));
     let (pw, aw, tw) = (
         avg(&|c| c.pixel.eval.width_ratio),
@@ -243,6 +231,37 @@ pub fn write_summary(
         "The adversarial loss changed the novel-view PSNR by less than 0.5 dB.".to_string()
     };
     let verdict = format!("{verdict}{control_line}");
+    (verdict, narrower, colour)
+}
+
+/// `summary.json` and `report.md` over all cars; returns the verdict line.
+pub fn write_summary(
+    a: &PaperConfig,
+    title: &str,
+    cars: &[CarResult],
+    n_reals: usize,
+    n_train: usize,
+    seconds: f64,
+) -> Result<String> {
+    let mut md = String::new();
+    writeln!(md, "# {title}\n")?;
+    writeln!(
+        md,
+        "{} held-out car(s), each fitted from its single canonical 32×32 view, preset `{}`, symmetry assumption on. \
+         (a) pixel loss only, {} steps; (b) pixel + adversarial loss, {} steps (batch {}, λ {}, D:G {}:1, R1 γ {}), started from {}. \
+         The discriminator saw {n_reals} real views of {n_train} other cars. Mean ± standard deviation over cars; total {seconds:.0} s.\n",
+        cars.len(),
+        a.preset,
+        a.pixel_steps,
+        a.adv_steps,
+        a.adv.batch,
+        a.adv.adv_weight,
+        a.adv.d_steps,
+        a.adv.r1_gamma,
+        if a.adv_init == AdvInit::Pixel { "run (a)'s weights" } else { "scratch, as in the paper" }
+    )?;
+    let json_means = means_table(&mut md, a, cars)?;
+    let (verdict, narrower, colour) = verdict_and_signals(cars);
     writeln!(md, "\n{verdict}\n\nThe paper's two positive signals:\n\n1. Narrower at 90° and 270°: {narrower}.\n2. Colour matches the canonical view: {colour}.\n")?;
     for c in cars {
         writeln!(md, "## {}\n\n![Fig. 8](./{0}/fig8.png)\n\nRows: ground truth, (a) pixel loss, (b) pixel + adversarial loss, at 0, 45, 90, 180, 225, 270°.\n", c.name)?;

@@ -224,6 +224,35 @@ fn fit_point(p: &Point, v: &Views, reals: &[RealView]) -> Result<(f64, f64, f64,
     Ok((secs, c, n, s, i))
 }
 
+/// The CSV row of point `p` with its measurements.
+fn outcome(p: &Point, seconds: f64, data_seconds: f64, q: (f64, f64, f64, f64)) -> Outcome {
+    let (canonical_psnr, novel_psnr, novel_ssim, novel_iou) = q;
+    let f = &p.fit.model.field;
+    Outcome {
+        knob: p.knob.into(),
+        value: p.value.clone(),
+        seconds,
+        data_seconds,
+        peak_rss_mb: peak_rss_mb(),
+        canonical_psnr,
+        novel_psnr,
+        novel_ssim,
+        novel_iou,
+        steps: p.fit.train.steps,
+        width: f.width,
+        depth: f.depth,
+        coarse_samples: p.fit.model.coarse_samples,
+        fine_samples: p.fit.model.fine_samples,
+        l_xyz: f.l_xyz,
+        viewdirs: f.use_viewdirs,
+        resolution: p.resolution,
+        precision: if p.f64 { "f64" } else { "f32" },
+        supersample: p.supersample,
+        adversarial: p.adversarial,
+        threads: p.threads,
+    }
+}
+
 /// Runs the sweep and writes its CSV, JSON, Pareto plots and markdown into `a.out`.
 pub fn run_sweep(a: &SweepConfig, progress: &mut dyn Progress) -> Result<()> {
     let threads = rayon::current_num_threads();
@@ -261,30 +290,7 @@ pub fn run_sweep(a: &SweepConfig, progress: &mut dyn Progress) -> Result<()> {
         let (seconds, canonical_psnr, novel_psnr, novel_ssim, novel_iou) = pool
             .install(|| fit_point(p, views, &reals))
             .map_err(|e| ExperimentError::Config(format!("sweep point {} = {}: {e}", p.knob, p.value)))?;
-        let f = &p.fit.model.field;
-        rows.push(Outcome {
-            knob: p.knob.into(),
-            value: p.value.clone(),
-            seconds,
-            data_seconds,
-            peak_rss_mb: peak_rss_mb(),
-            canonical_psnr,
-            novel_psnr,
-            novel_ssim,
-            novel_iou,
-            steps: p.fit.train.steps,
-            width: f.width,
-            depth: f.depth,
-            coarse_samples: p.fit.model.coarse_samples,
-            fine_samples: p.fit.model.fine_samples,
-            l_xyz: f.l_xyz,
-            viewdirs: f.use_viewdirs,
-            resolution: p.resolution,
-            precision: if p.f64 { "f64" } else { "f32" },
-            supersample: p.supersample,
-            adversarial: p.adversarial,
-            threads: p.threads,
-        });
+        rows.push(outcome(p, seconds, data_seconds, (canonical_psnr, novel_psnr, novel_ssim, novel_iou)));
     }
     progress.finish();
     let tradeoffs = renderer_tradeoffs(a.quick, a.seed)?;
@@ -319,12 +325,8 @@ fn quality(o: &Outcome, key: &str) -> f64 {
     }
 }
 
-fn write_outputs(
-    a: &SweepConfig,
-    rows: &[Outcome],
-    tradeoffs: &[nerf::scene::tradeoffs::TradeoffRow],
-    total: f64,
-) -> Result<()> {
+/// The measured points as `sweep.csv`.
+fn to_csv(rows: &[Outcome]) -> Result<String> {
     let mut csv = String::from("knob,value,seconds,data_seconds,peak_rss_mb,canonical_psnr,novel_psnr,novel_ssim,novel_iou,steps,depth,width,coarse_samples,fine_samples,l_xyz,viewdirs,resolution,precision,supersample,adversarial,threads\n");
     for r in rows {
         writeln!(
@@ -353,6 +355,16 @@ fn write_outputs(
             r.threads
         )?;
     }
+    Ok(csv)
+}
+
+fn write_outputs(
+    a: &SweepConfig,
+    rows: &[Outcome],
+    tradeoffs: &[nerf::scene::tradeoffs::TradeoffRow],
+    total: f64,
+) -> Result<()> {
+    let csv = to_csv(rows)?;
     write(&a.out.join("sweep.csv"), csv.as_bytes())?;
     let mut md = format!(
         "# svrf sweep{}\n\nOne held-out car (procedural car {TARGET_CAR}, seed {}), fitted from its canonical 0° view and the mirrored 180° view; quality against 2×2-supersampled ground truth at 0, 45, 90, 180, 225, 270°. One knob moves at a time from the base point. Time is the fit's wall time (rendering the training data is `data s`). Total {total:.0} s.\n\n",

@@ -1,34 +1,9 @@
-//! Our workloads, started from the peers' exact weights and inputs, must
-//! reproduce the first three losses JAX and PyTorch recorded (to about 1e-5
-//! relative in f32). The fixtures are read from ../shared/peers/fixtures;
-//! `scripts/peer-fixtures.sh` (run by the README's test command) regenerates
-//! the one file the shared folder lacks (nerf-coarse/xyz.npy).
+//! W3 on gan's shipping discriminator, started from the peers' exact
+//! weights and inputs (../shared/peers/fixtures/disc), against the losses
+//! JAX and PyTorch recorded.
 
-use autodiff::workloads::{reference_losses, DiscWorkload, NerfConfig, NerfWorkload};
-
-fn assert_losses(workload: &str, ours: &[f32]) {
-    let theirs = reference_losses(workload).expect("reference losses");
-    assert_eq!(theirs.len(), 3, "{workload}: losses.txt holds three losses");
-    for (k, (a, b)) in ours.iter().zip(&theirs).enumerate() {
-        let rel = ((*a as f64) - b).abs() / b.abs();
-        println!("{workload} step {k}: ours {a:.9} peers {b:.9} rel {rel:.2e}");
-        assert!(rel < 2e-5, "{workload} step {k}: ours {a} vs peers {b} (rel {rel:.2e})");
-    }
-}
-
-#[test]
-fn nerf_tiny_reproduces_peer_losses() {
-    let mut w = NerfWorkload::from_fixtures(NerfConfig::TINY, "nerf-tiny").expect("fixtures");
-    let losses: Vec<f32> = (0..3).map(|_| w.step()).collect();
-    assert_losses("nerf-tiny", &losses);
-}
-
-#[test]
-fn nerf_coarse_reproduces_peer_losses() {
-    let mut w = NerfWorkload::from_fixtures(NerfConfig::COARSE, "nerf-coarse").expect("fixtures");
-    let losses: Vec<f32> = (0..3).map(|_| w.step()).collect();
-    assert_losses("nerf-coarse", &losses);
-}
+use autodiff::workloads::reference_losses;
+use gan::workload::DiscWorkload;
 
 /// The discriminator's step 1 is intrinsically sensitive to f32 rounding:
 /// ~70 conv weights have |∂L/∂w| < 1e-6, where Adam's update

@@ -5,7 +5,9 @@
 //!     SVRF_THREADS=2 taskset -c 0,1 /usr/bin/time -v \
 //!         target/release/examples/workload nerf-coarse 10
 
-use autodiff::workloads::{DiscWorkload, NerfConfig, NerfWorkload, SgemmWorkload};
+use autodiff::workloads::SgemmWorkload;
+use gan::workload::DiscWorkload;
+use nerf::workload::{NerfShape, NerfWorkload};
 use std::time::Instant;
 
 fn main() {
@@ -16,11 +18,11 @@ fn main() {
     autodiff::set_threads(threads);
     let mut step: Box<dyn FnMut() -> f64> = match name {
         "nerf-coarse" => {
-            let mut w = NerfWorkload::from_seed(NerfConfig::COARSE, 0);
+            let mut w = NerfWorkload::from_seed(NerfShape::coarse(), 0);
             Box::new(move || w.step() as f64)
         }
         "nerf-tiny" => {
-            let mut w = NerfWorkload::from_seed(NerfConfig::TINY, 0);
+            let mut w = NerfWorkload::from_seed(NerfShape::tiny(), 0);
             Box::new(move || w.step() as f64)
         }
         "disc" => {

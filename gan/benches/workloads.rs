@@ -1,15 +1,20 @@
 //! The four reference workloads of ../shared/peers/README.md, side by side
 //! with the peers' numbers (see the README's "Benchmarks" table).
 //!
-//!     SVRF_THREADS=1 taskset -c 0   cargo bench -p autodiff --bench workloads
-//!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p autodiff --bench workloads
+//!     SVRF_THREADS=1 taskset -c 0   cargo bench -p gan --bench workloads
+//!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p gan --bench workloads
 //!
-//! The workloads start from our own seeded weights of the peers' shapes (the
-//! timing does not depend on the values); `tests/peer_fixtures.rs` checks
-//! the same code against the peers' exact weights and losses.
+//! W1/W2 run nerf's shipping field and compositing (`nerf::workload`), W3
+//! gan's shipping discriminator (`gan::workload`), W4 autodiff's gemm. They
+//! start from the shipping code's own seeded weights of the peers' shapes
+//! (the timing does not depend on the values); `nerf/tests/peer_fixtures.rs`
+//! and `gan/tests/peer_fixtures.rs` check the same code against the peers'
+//! exact weights and losses.
 
-use autodiff::workloads::{DiscWorkload, NerfConfig, NerfWorkload, SgemmWorkload};
+use autodiff::workloads::SgemmWorkload;
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
+use gan::workload::DiscWorkload;
+use nerf::workload::{NerfShape, NerfWorkload};
 use std::time::Duration;
 
 fn threads() -> usize {
@@ -31,12 +36,12 @@ fn benches(c: &mut Criterion) {
     g.throughput(Throughput::Elements(DiscWorkload::<f32>::step_flops() as u64));
     g.bench_function("W3 disc 16x6x32x32", |b| b.iter(|| disc.step().expect("step")));
 
-    let mut tiny = NerfWorkload::from_seed(NerfConfig::TINY, 0);
-    g.throughput(Throughput::Elements(NerfConfig::TINY.step_flops() as u64));
+    let mut tiny = NerfWorkload::from_seed(NerfShape::tiny(), 0);
+    g.throughput(Throughput::Elements(NerfShape::tiny().step_flops() as u64));
     g.bench_function("W2 nerf-tiny", |b| b.iter(|| tiny.step()));
 
-    let mut coarse = NerfWorkload::from_seed(NerfConfig::COARSE, 0);
-    g.throughput(Throughput::Elements(NerfConfig::COARSE.step_flops() as u64));
+    let mut coarse = NerfWorkload::from_seed(NerfShape::coarse(), 0);
+    g.throughput(Throughput::Elements(NerfShape::coarse().step_flops() as u64));
     g.measurement_time(Duration::from_secs(20));
     g.bench_function("W1 nerf-coarse", |b| b.iter(|| coarse.step()));
     g.finish();
