@@ -6,6 +6,8 @@
 //!
 //! * [`ops`] — every differentiable op, one family a file, each with its
 //!   formula, derivative and tests side by side.
+//! * [`params`] — the named parameter store (the core: the tape enters its
+//!   parameters as leaves; `nn` re-exports it).
 //! * [`nn`] — layers (Linear, MLP with skip, Conv2d, BatchNorm2d,
 //!   InstanceNorm2d, LeakyReLU), initialisers and the named parameter store
 //!   that saves to safetensors.
@@ -30,6 +32,7 @@ pub mod io;
 pub mod nn;
 pub mod ops;
 pub mod optim;
+pub mod params;
 pub mod tape;
 pub mod workloads;
 

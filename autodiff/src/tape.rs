@@ -11,7 +11,7 @@
 //! survive, in the returned [`Gradients`].
 
 use crate::float::Float;
-use crate::nn::params::{ParamId, ParamStore};
+use crate::params::{ParamId, ParamStore};
 use ndarray::ArrayD;
 
 /// A handle to a node on the tape (its index in creation order).

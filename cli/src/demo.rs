@@ -8,7 +8,8 @@
 use crate::progress::Bars;
 use anyhow::Result;
 use gan::config::AdvConfig;
-use gan::experiment::paper::{run_paper, PaperConfig};
+use gan::experiment::paper::run_paper;
+use gan::experiment::PaperConfig;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

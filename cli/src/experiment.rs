@@ -5,7 +5,8 @@ use crate::adv_args::AdvArgs;
 use crate::progress::Bars;
 use anyhow::Result;
 use gan::config::AdvInit;
-use gan::experiment::paper::{run_paper, PaperConfig};
+use gan::experiment::paper::run_paper;
+use gan::experiment::PaperConfig;
 use nerf::config::Preset;
 use std::path::PathBuf;
 

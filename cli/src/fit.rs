@@ -46,8 +46,9 @@ pub struct Args {
     /// Weighted L2 of eqs. (5)–(6) with this β (the paper tried 9).
     #[arg(long)]
     beta: Option<f32>,
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// Random seed [default: the preset's, 0].
+    #[arg(long)]
+    seed: Option<u64>,
     /// Learning rates and sampling (default: the preset's).
     #[arg(long)]
     lr_init: Option<f64>,
@@ -80,7 +81,7 @@ pub struct Args {
 /// The preset's configuration with the given flags applied.
 fn config(a: &Args) -> FitConfig {
     let mut c = FitConfig::preset(a.preset.unwrap_or_default());
-    c.seed = a.seed;
+    c.seed = a.seed.unwrap_or(c.seed);
     c.model.background = match a.background {
         Background::Black => [0.0; 3],
         Background::White => [1.0; 3],

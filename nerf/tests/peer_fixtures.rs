@@ -1,8 +1,7 @@
-//! W1 and W2 on nerf's shipping field and compositing, started from the peers' exact weights and inputs, must
-//! reproduce the first three losses JAX and PyTorch recorded (to about 1e-5
-//! relative in f32). The fixtures are read from ../shared/peers/fixtures;
-//! `scripts/peer-fixtures.sh` (run by the README's test command) regenerates
-//! the one file the shared folder lacks (nerf-coarse/xyz.npy).
+//! W1 and W2 on nerf's shipping field and compositing, started from the
+//! peers' exact weights and inputs, must reproduce the first three losses
+//! JAX and PyTorch recorded (to about 1e-5 relative in f32). The fixtures
+//! are read in place from ../shared/peers/fixtures.
 
 use autodiff::workloads::reference_losses;
 use nerf::workload::{NerfShape, NerfWorkload};

@@ -7,10 +7,9 @@ pub mod conv;
 pub mod init;
 pub mod linear;
 pub mod norm;
-pub mod params;
 
+pub use crate::params::{ParamId, ParamStore};
 pub use conv::Conv2d;
 pub use init::Init;
 pub use linear::{Linear, Mlp, MlpBuilder};
 pub use norm::{BatchNorm2d, InstanceNorm2d, LeakyRelu};
-pub use params::{ParamId, ParamStore};

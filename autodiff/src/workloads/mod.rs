@@ -28,7 +28,7 @@ pub fn fixtures_dir() -> PathBuf {
 
 /// Locates `name` for `workload`: first in the shared fixtures, then in the
 /// regenerated copy `target/peer-fixtures` (written by
-/// `scripts/peer-fixtures.sh`; the shared folder lacks `nerf-coarse/xyz.npy`).
+/// `scripts/peer-fixtures.sh`, for an older shared folder without `nerf-coarse/xyz.npy`).
 pub fn fixture_file(workload: &str, name: &str) -> Result<PathBuf, Error> {
     let regenerated = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/peer-fixtures");
     for dir in [fixtures_dir(), regenerated] {

@@ -10,12 +10,12 @@
 //! (a finished run is only re-evaluated). The rig is the dataset's.
 
 use super::report::{evaluate_run, write_car_report, write_summary, CarResult, RunResult, Target};
-use super::{create_dir, ExperimentError, Result};
+use super::{create_dir, ExperimentError, PaperConfig, Result};
 use crate::checkpoint::AdversarialRun;
 use crate::config::{AdvConfig, AdvInit};
 use crate::reals::{real_views, RealView};
 use crate::train::AdversarialTrainer;
-use nerf::config::{FitConfig, Preset};
+use nerf::config::FitConfig;
 use nerf::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
 use nerf::model::Model;
 use nerf::run::{run_with, PixelRun, Progress, RunOptions};
@@ -23,46 +23,6 @@ use nerf::train::Trainer;
 use nerf::views::supervised_views;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Every setting of the experiment, with its defaults.
-#[derive(Clone, Debug)]
-pub struct PaperConfig {
-    /// Held-out cars to fit (the paper: 1); metrics are averaged over them.
-    pub cars: usize,
-    /// A dataset from `svrf dataset` (None: generate one into OUT/cars).
-    pub dataset: Option<PathBuf>,
-    /// Cars to generate when no dataset is given (train + held out; the paper: 317).
-    pub dataset_cars: usize,
-    pub preset: Preset,
-    /// Steps of run (a), pixel loss only.
-    pub pixel_steps: u64,
-    /// Steps of run (b), pixel + adversarial loss.
-    pub adv_steps: u64,
-    pub adv_init: AdvInit,
-    pub adv: AdvConfig,
-    pub checkpoint_every: u64,
-    /// Random seed (car k uses seed + k).
-    pub seed: u64,
-    pub out: PathBuf,
-}
-
-impl Default for PaperConfig {
-    fn default() -> Self {
-        PaperConfig {
-            cars: 3,
-            dataset: None,
-            dataset_cars: 60,
-            preset: Preset::Fast,
-            pixel_steps: 2000,
-            adv_steps: 400,
-            adv_init: AdvInit::Scratch,
-            adv: AdvConfig::default(),
-            checkpoint_every: 100,
-            seed: 0,
-            out: PathBuf::from("out/experiment"),
-        }
-    }
-}
 
 /// What a finished experiment produced.
 pub struct PaperSummary {

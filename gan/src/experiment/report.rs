@@ -4,9 +4,8 @@
 //! the colour error against the canonical view), the Fig. 8 grid, the
 //! Figs. 9–11 loss plots, and the averages over cars.
 
-use super::paper::PaperConfig;
 use super::plot::{lines, Scale, Series};
-use super::{upscale, write, write_views, ExperimentError, Result};
+use super::{upscale, write, write_views, ExperimentError, PaperConfig, Result};
 use crate::config::AdvInit;
 use nerf::camera::Camera;
 use nerf::eval::{evaluate, finite_mean, Evaluation};

@@ -1,0 +1,49 @@
+//! The README's numbers come from files: each table checked here is
+//! recomputed from the committed raw results it cites.
+
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The redesign's before/after workload table against
+/// docs/bench/redesign-before-after-20261214.jsonl.
+#[test]
+fn the_redesign_benchmark_table_matches_its_raw_lines() {
+    let raw = std::fs::read_to_string(root().join("docs/bench/redesign-before-after-20261214.jsonl")).unwrap();
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let rows: Vec<serde_json::Value> = raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    for (workload, label) in [("nerf-coarse", "W1 nerf-coarse"), ("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")] {
+        let of = |which: &str, key: &str| -> Vec<f64> {
+            rows.iter()
+                .filter(|r| r["workload"] == workload && r["which"] == which)
+                .map(|r| r[key].as_f64().unwrap())
+                .collect()
+        };
+        let (before, after) = (median(of("before", "median_ms")), median(of("after", "median_ms")));
+        assert_eq!(of("before", "median_ms").len(), 6, "{workload}: six runs each");
+        // The before/after table's row (the peer tables have rows of the same name).
+        let row = |l: &&str| l.starts_with(&format!("| {label} | ")) && l.contains(" → ");
+        let line = readme.lines().find(row).unwrap_or_else(|| panic!("{label} row"));
+        let ratio = format!("{:.3}", after / before);
+        assert!(line.contains(&format!("| {ratio} |")), "{label}: ratio {ratio} not in {line:?}");
+        let fmt = |v: f64| if v >= 1000.0 { format!("{v:.0} ms") } else { format!("{v:.1} ms") };
+        assert!(
+            line.contains(&fmt(before)) && line.contains(&fmt(after)),
+            "{label}: {} / {} not in {line:?}",
+            fmt(before),
+            fmt(after)
+        );
+    }
+}
