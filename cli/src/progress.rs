@@ -40,8 +40,9 @@ impl nerf::run::Progress for Bars {
     }
     fn note(&mut self, line: &str) {
         match &self.bar {
-            Some(b) => b.println(line),
-            None => eprintln!("{line}"),
+            // A hidden bar (stderr not a terminal) would swallow the line.
+            Some(b) if !b.is_hidden() => b.println(line),
+            _ => eprintln!("{line}"),
         }
     }
 }

@@ -47,3 +47,24 @@ fn the_redesign_benchmark_table_matches_its_raw_lines() {
         );
     }
 }
+
+/// The demo table (canonical and novel-view PSNR / SSIM / IoU per run)
+/// against docs/results/demo-20261214.json.
+#[test]
+fn the_demo_table_matches_its_result_file() {
+    let raw = std::fs::read_to_string(root().join("docs/results/demo-20261214.json")).unwrap();
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
+    assert_eq!(doc["command"], "cargo run --release -p svrf-cli -- demo");
+    let car = &doc["summary"]["cars"][0];
+    let runs = ["pixel", "control", "adversarial"].map(|k| &car[k]);
+    let f = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap();
+    let canonical = runs.map(|r| format!("{:.2} dB", f(r, "canonical_psnr"))).join(" | ");
+    assert!(readme.contains(&format!("| canonical PSNR | {canonical} |")), "canonical row: {canonical}");
+    let novel = runs
+        .map(|r| format!("{:.2} / {:.3} / {:.3}", f(r, "novel_psnr"), f(r, "novel_ssim"), f(r, "novel_iou")))
+        .join(" | ");
+    assert!(readme.contains(&format!("| novel-view PSNR / SSIM / IoU | {novel} |")), "novel row: {novel}");
+    let secs = runs.map(|r| format!("{:.0} s", f(r, "seconds"))).join(" | ");
+    assert!(readme.contains(&secs), "wall times {secs}");
+}

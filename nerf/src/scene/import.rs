@@ -173,8 +173,47 @@ fn load_gltf(path: &Path) -> Result<Imported, SceneError> {
     let mut warnings = Vec::new();
     let mut mesh = Mesh::default();
     let mut uvs = Vec::new();
+    gltf_materials(&gltf.document, &buffers, dir, path, &mut mesh, &mut warnings);
+    let default_mat = mesh.materials.len() as u32;
+    mesh.materials.push(Material::diffuse("default", Vec3::splat(0.7)));
+    let scene = gltf
+        .document
+        .default_scene()
+        .or_else(|| gltf.document.scenes().next())
+        .ok_or_else(|| fail("glTF file has no scene".into()))?;
+    let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if let Some(m) = node.mesh() {
+            for prim in m.primitives() {
+                let mut out = GltfOut { mesh: &mut mesh, uvs: &mut uvs, warnings: &mut warnings };
+                gltf_primitive(&prim, world, &buffers, default_mat, path, &mut out)?;
+            }
+        }
+        stack.extend(node.children().map(|c| (c, world)));
+    }
+    mesh.uvs = Some(uvs);
+    Ok(Imported { mesh, warnings })
+}
+
+/// What one glTF primitive adds to.
+struct GltfOut<'a> {
+    mesh: &'a mut Mesh,
+    uvs: &'a mut Vec<Vec2>,
+    warnings: &'a mut Vec<String>,
+}
+
+/// Every material of `doc`, with its base-colour texture when it loads.
+fn gltf_materials(
+    doc: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+    dir: &Path,
+    path: &Path,
+    mesh: &mut Mesh,
+    warnings: &mut Vec<String>,
+) {
     let mut texture_of_image = std::collections::HashMap::new();
-    for m in gltf.document.materials() {
+    for m in doc.materials() {
         let pbr = m.pbr_metallic_roughness();
         let f = pbr.base_color_factor();
         let mut mat = Material::diffuse(m.name().unwrap_or("material"), Vec3::new(f[0], f[1], f[2]));
@@ -185,7 +224,7 @@ fn load_gltf(path: &Path) -> Result<Imported, SceneError> {
                 let loaded = match image.source() {
                     gltf::image::Source::Uri { uri, .. } => {
                         let p = dir.join(urlencoding_decode(uri));
-                        load_texture(&p, &mut warnings)
+                        load_texture(&p, warnings)
                     }
                     gltf::image::Source::View { view, .. } => {
                         let buf = &buffers[view.buffer().index()];
@@ -211,53 +250,48 @@ fn load_gltf(path: &Path) -> Result<Imported, SceneError> {
         }
         mesh.materials.push(mat);
     }
-    let default_mat = mesh.materials.len() as u32;
-    mesh.materials.push(Material::diffuse("default", Vec3::splat(0.7)));
-    let scene = gltf
-        .document
-        .default_scene()
-        .or_else(|| gltf.document.scenes().next())
-        .ok_or_else(|| fail("glTF file has no scene".into()))?;
-    let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
-    while let Some((node, parent)) = stack.pop() {
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        if let Some(m) = node.mesh() {
-            for prim in m.primitives() {
-                if prim.mode() != gltf::mesh::Mode::Triangles {
-                    warnings.push(format!("{}: skipped a non-triangle primitive", path.display()));
-                    continue;
-                }
-                let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-                let Some(pos) = reader.read_positions() else { continue };
-                let v0 = mesh.positions.len() as u32;
-                let pos: Vec<Vec3> = pos.map(|p| world.transform_point3(Vec3::from(p))).collect();
-                let nv = pos.len() as u32;
-                mesh.positions.extend(&pos);
-                let prim_uvs: Vec<Vec2> =
-                    reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect()).unwrap_or_default();
-                if prim_uvs.len() == pos.len() {
-                    uvs.extend(prim_uvs);
-                } else {
-                    uvs.extend(std::iter::repeat_n(Vec2::ZERO, pos.len()));
-                }
-                let idx: Vec<u32> = match reader.read_indices() {
-                    Some(i) => i.into_u32().collect(),
-                    None => (0..nv).collect(),
-                };
-                if let Some(bad) = idx.iter().find(|&&i| i >= nv) {
-                    return Err(fail(format!("face index {bad} out of range ({nv} vertices in the primitive)")));
-                }
-                let mat = prim.material().index().map(|i| i as u32).unwrap_or(default_mat);
-                for t in idx.chunks_exact(3) {
-                    mesh.triangles.push([t[0] + v0, t[1] + v0, t[2] + v0]);
-                    mesh.triangle_material.push(mat);
-                }
-            }
-        }
-        stack.extend(node.children().map(|c| (c, world)));
+}
+
+/// One triangle primitive, its positions moved to the world by `world`.
+fn gltf_primitive(
+    prim: &gltf::Primitive,
+    world: Mat4,
+    buffers: &[gltf::buffer::Data],
+    default_mat: u32,
+    path: &Path,
+    out: &mut GltfOut,
+) -> Result<(), SceneError> {
+    let fail = |msg: String| SceneError::Format { path: path.into(), msg };
+    if prim.mode() != gltf::mesh::Mode::Triangles {
+        out.warnings.push(format!("{}: skipped a non-triangle primitive", path.display()));
+        return Ok(());
     }
-    mesh.uvs = Some(uvs);
-    Ok(Imported { mesh, warnings })
+    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    let Some(pos) = reader.read_positions() else { return Ok(()) };
+    let v0 = out.mesh.positions.len() as u32;
+    let pos: Vec<Vec3> = pos.map(|p| world.transform_point3(Vec3::from(p))).collect();
+    let nv = pos.len() as u32;
+    out.mesh.positions.extend(&pos);
+    let prim_uvs: Vec<Vec2> =
+        reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect()).unwrap_or_default();
+    if prim_uvs.len() == pos.len() {
+        out.uvs.extend(prim_uvs);
+    } else {
+        out.uvs.extend(std::iter::repeat_n(Vec2::ZERO, pos.len()));
+    }
+    let idx: Vec<u32> = match reader.read_indices() {
+        Some(i) => i.into_u32().collect(),
+        None => (0..nv).collect(),
+    };
+    if let Some(bad) = idx.iter().find(|&&i| i >= nv) {
+        return Err(fail(format!("face index {bad} out of range ({nv} vertices in the primitive)")));
+    }
+    let mat = prim.material().index().map(|i| i as u32).unwrap_or(default_mat);
+    for t in idx.chunks_exact(3) {
+        out.mesh.triangles.push([t[0] + v0, t[1] + v0, t[2] + v0]);
+        out.mesh.triangle_material.push(mat);
+    }
+    Ok(())
 }
 
 /// Decodes %XX escapes in a glTF URI.

@@ -126,10 +126,21 @@ impl CarSpec {
             Material::diffuse("headlight", Vec3::new(1.0, 0.95, 0.75)),
             Material::diffuse("taillight", Vec3::new(0.8, 0.05, 0.05)),
         ];
+        self.add_body(&mut mesh);
+        self.add_cabin(&mut mesh);
+        self.add_wheels(&mut mesh);
+        self.add_lights(&mut mesh);
+        mesh.front_z_to_x();
+        mesh.normalize();
+        mesh
+    }
+
+    /// The body (a convex side profile extruded across the width) and a pickup's bed walls.
+    fn add_body(&self, mesh: &mut Mesh) {
         let (l, w, c, h) = (self.length, self.width, self.clearance, self.body_height);
         let z = |f: f32| -0.5 * l + f * l;
-        // Body side profile (z, y), convex, counter-clockwise seen from +x.
         let nose = if self.kind == CarKind::Van { 0.55 } else { 0.35 };
+        // Body side profile (z, y), convex, counter-clockwise seen from +x.
         let body = [
             Vec2::new(z(0.0), c + 0.15 * h),
             Vec2::new(z(0.03), c),
@@ -139,7 +150,7 @@ impl CarSpec {
             Vec2::new(z(0.93), c + h),
             Vec2::new(z(0.02), c + h),
         ];
-        add_part(&mut mesh, extrude(&body, w, 0));
+        add_part(mesh, extrude(&body, w, 0));
         if self.kind == CarKind::Pickup {
             // The bed's side walls behind the cabin.
             for side in [-1.0f32, 1.0] {
@@ -148,9 +159,15 @@ impl CarSpec {
                     Vec3::new(x0.min(x0 + side * 0.06), c + h, z(0.02)),
                     Vec3::new(x0.max(x0 + side * 0.06), c + h + 0.25, z(self.cabin.0)),
                 );
-                add_part(&mut mesh, box_mesh(lo, hi, 0));
+                add_part(mesh, box_mesh(lo, hi, 0));
             }
         }
+    }
+
+    /// The glass cabin, slanted front and rear, with a roof slab in paint.
+    fn add_cabin(&self, mesh: &mut Mesh) {
+        let (l, w, c, h) = (self.length, self.width, self.clearance, self.body_height);
+        let z = |f: f32| -0.5 * l + f * l;
         // Cabin: glass, slanted front and rear, with a roof slab in paint.
         let (c0, c1) = self.cabin;
         let ch = self.cabin_height;
@@ -162,38 +179,48 @@ impl CarSpec {
             Vec2::new(z(c1 - rake_front), top),
             Vec2::new(z(c0 + 0.06), top),
         ];
-        add_part(&mut mesh, extrude(&cabin, 0.86 * w, 1));
+        add_part(mesh, extrude(&cabin, 0.86 * w, 1));
         let roof = [
             Vec2::new(z(c0 + 0.05), top - 0.05),
             Vec2::new(z(c1 - rake_front + 0.005), top - 0.05),
             Vec2::new(z(c1 - rake_front), top + 0.02),
             Vec2::new(z(c0 + 0.06), top + 0.02),
         ];
-        add_part(&mut mesh, extrude(&roof, 0.88 * w, 0));
+        add_part(mesh, extrude(&roof, 0.88 * w, 0));
+    }
+
+    /// Wheels on axis x at 18 % and 82 % of the length: tyres and hubs.
+    fn add_wheels(&self, mesh: &mut Mesh) {
+        let (l, w) = (self.length, self.width);
+        let z = |f: f32| -0.5 * l + f * l;
         // Wheels on axis x, at 18 % and 82 % of the length.
         let r = self.wheel_radius;
         let tyre_w = 0.22 * w;
         for zf in [0.18, 0.82] {
             for side in [-1.0f32, 1.0] {
                 let xc = side * (0.5 * w - 0.45 * tyre_w);
-                add_part(&mut mesh, cylinder_x(Vec3::new(xc, r, z(zf)), r, tyre_w, 24, 2));
-                add_part(&mut mesh, cylinder_x(Vec3::new(xc + side * 0.5 * tyre_w, r, z(zf)), 0.55 * r, 0.02, 16, 3));
+                add_part(mesh, cylinder_x(Vec3::new(xc, r, z(zf)), r, tyre_w, 24, 2));
+                add_part(mesh, cylinder_x(Vec3::new(xc + side * 0.5 * tyre_w, r, z(zf)), 0.55 * r, 0.02, 16, 3));
             }
         }
+    }
+
+    /// Head lights at the front (+z), tail lights at the rear.
+    fn add_lights(&self, mesh: &mut Mesh) {
+        let (l, w, c, h) = (self.length, self.width, self.clearance, self.body_height);
+        let z = |f: f32| -0.5 * l + f * l;
+        let nose = if self.kind == CarKind::Van { 0.55 } else { 0.35 };
         // Head lights at the front (+z), tail lights at the rear.
         for side in [-1.0f32, 1.0] {
             let (xa, xb) = (side * 0.42 * w, side * 0.25 * w);
             let (x0, x1) = (xa.min(xb), xa.max(xb));
             let y = c + (nose + 0.1) * h;
-            add_part(&mut mesh, box_mesh(Vec3::new(x0, y, z(1.0) - 0.02), Vec3::new(x1, y + 0.12, z(1.0) + 0.015), 4));
+            add_part(mesh, box_mesh(Vec3::new(x0, y, z(1.0) - 0.02), Vec3::new(x1, y + 0.12, z(1.0) + 0.015), 4));
             add_part(
-                &mut mesh,
+                mesh,
                 box_mesh(Vec3::new(x0, c + 0.6 * h, z(0.0) - 0.015), Vec3::new(x1, c + 0.75 * h, z(0.0) + 0.02), 5),
             );
         }
-        mesh.front_z_to_x();
-        mesh.normalize();
-        mesh
     }
 }
 
