@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=64))]
     scale: u32,
     /// Final image size of the rig's cameras.
-    #[arg(long, default_value_t = Rig::default().out_size)]
+    #[arg(long, default_value_t = Rig::default().out_size, value_parser = clap::value_parser!(u32).range(1..=4096))]
     size: u32,
 }
 

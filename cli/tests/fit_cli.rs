@@ -136,6 +136,7 @@ fn bad_input_is_a_clear_error_never_a_panic() {
     std::fs::write(d.join("ck/checkpoint.safetensors"), b"garbage").unwrap();
     fails(&svrf(&["render", "--checkpoint", s(&d.join("ck")), "--out", s(&d.join("g.png"))]), "checkpoint.safetensors");
     fails(&svrf(&["eval", "--checkpoint", s(&d.join("ck")), "--truth", s(&d)]), "checkpoint.safetensors");
+    fails(&svrf(&["render", "--checkpoint", s(&d.join("ck")), "--size", "0", "--out", s(&d.join("g.png"))]), "--size");
     fails(&svrf(&["render-mesh", s(&d.join("none.glb")), "--out", s(&d.join("g.png"))]), "none.glb");
     std::fs::write(d.join("scene.toml"), "lights = [").unwrap();
     fails(

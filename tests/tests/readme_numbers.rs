@@ -68,3 +68,15 @@ fn the_demo_table_matches_its_result_file() {
     let secs = runs.map(|r| format!("{:.0} s", f(r, "seconds"))).join(" | ");
     assert!(readme.contains(&secs), "wall times {secs}");
 }
+
+/// The README's CI line against docs/results/ci-20261214.json.
+#[test]
+fn the_ci_line_matches_its_result_file() {
+    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261214.json")).unwrap();
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
+    let secs = doc["seconds"].as_u64().unwrap();
+    let line = format!("**{} min {} s** on 2 cores, {} tests", secs / 60, secs % 60, doc["tests_passed"]);
+    assert!(readme.contains(&line), "README lacks {line:?}");
+    assert_eq!(doc["tests_failed"], 0);
+}
