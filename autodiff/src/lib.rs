@@ -28,6 +28,7 @@
 
 pub mod check;
 pub mod float;
+pub mod higher;
 pub mod io;
 pub mod nn;
 pub mod ops;
@@ -37,6 +38,7 @@ pub mod tape;
 pub mod workloads;
 
 pub use float::Float;
+pub use higher::GraphCtx;
 pub use ops::matmul::Activation;
 pub use tape::{BackwardCtx, Gradients, InputGrads, Tape, Var};
 
@@ -58,6 +60,10 @@ pub enum Error {
     /// A file was read but its content is wrong.
     #[error("{path}: {msg}")]
     Format { path: PathBuf, msg: String },
+    /// A gradient was asked to be differentiated again through an op that
+    /// has no second-order rule ([`Tape::grad`]).
+    #[error("op `{0}` has no second-order rule: Tape::grad cannot differentiate through it")]
+    NoSecondOrder(&'static str),
 }
 
 /// Returns freed heap memory to the OS (glibc `malloc_trim`), so that the

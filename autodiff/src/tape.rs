@@ -44,18 +44,21 @@ pub type InputGrads<F> = Vec<Option<ArrayD<F>>>;
 /// An op's backward: maps ∂L/∂output to ∂L/∂input for each input.
 pub type BackwardFn<F> = Box<dyn Fn(BackwardCtx<'_, F>) -> InputGrads<F>>;
 
-struct Node<F> {
-    op: &'static str,
-    value: Option<ArrayD<F>>,
-    inputs: Vec<usize>,
+pub(crate) struct Node<F: Float> {
+    pub(crate) op: &'static str,
+    pub(crate) value: Option<ArrayD<F>>,
+    pub(crate) inputs: Vec<usize>,
     backward: Option<BackwardFn<F>>,
-    requires_grad: bool,
+    /// The op's backward written in tape ops, for gradients that are
+    /// differentiated again ([`Tape::grad`]); `None` for first-order-only ops.
+    pub(crate) graph: Option<crate::higher::GraphRule<F>>,
+    pub(crate) requires_grad: bool,
     param: Option<ParamId>,
 }
 
 /// A reverse-mode tape over `ndarray` arrays of `F` (f32 or f64).
 pub struct Tape<F: Float> {
-    nodes: Vec<Node<F>>,
+    pub(crate) nodes: Vec<Node<F>>,
     grad_enabled: bool,
     /// Per store (by key): parameter index → the leaf it entered the tape
     /// as (each enters once between clears).
@@ -199,7 +202,7 @@ impl<F: Float> Tape<F> {
         requires_grad: bool,
         param: Option<ParamId>,
     ) -> Var {
-        self.nodes.push(Node { op, value: Some(value), inputs, backward, requires_grad, param });
+        self.nodes.push(Node { op, value: Some(value), inputs, backward, graph: None, requires_grad, param });
         Var(self.nodes.len() - 1)
     }
 

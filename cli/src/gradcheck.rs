@@ -116,5 +116,48 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         cases.len() - failed,
         failed
     );
-    Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    let failed2 = second_order(&cases);
+    Ok(if failed + failed2 == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+/// The second-order section: every case whose ops all have a graph rule,
+/// as a Hessian–vector product against finite differences of gradients.
+/// Returns the number of failures.
+fn second_order(cases: &[autodiff::check::suite::Case]) -> usize {
+    let opts = autodiff::check::hvp_options();
+    println!(
+        "\n## Second order\n\nHessian–vector products H·v of ⟨r, f(x)⟩ (f64, random r and v): the gradient recorded on \
+         the tape, differentiated again, against (∇L(x + h·v) − ∇L(x − h·v))/2h with h = {:e}; pass if |a − n| ≤ {:e} + \
+         {:e}·|n| and the recorded gradient equals the first-order one to 1e-10.\n",
+        opts.h, opts.atol, opts.rtol
+    );
+    println!("| op | input shapes | max abs err of H·v | max rel err | recorded vs first-order ∇ | pass |");
+    println!("|---|---|---|---|---|---|");
+    let (mut failed, mut run, mut ops) = (0, 0, std::collections::BTreeSet::new());
+    let mut without = std::collections::BTreeSet::new();
+    for case in cases {
+        let name = case.op.split(' ').next().unwrap_or(case.op);
+        let Some(r) = case.run_second_order(&opts) else {
+            without.insert(name);
+            continue;
+        };
+        run += 1;
+        ops.insert(name);
+        failed += usize::from(!r.passed());
+        println!(
+            "| {} | {} | {:.2e} | {:.2e} | {:.1e} | {} |",
+            case.op,
+            case.shapes(),
+            r.hv.max_abs_err(),
+            r.hv.max_rel_err(),
+            r.grad_agreement,
+            if r.passed() { "pass" } else { "FAIL" }
+        );
+    }
+    println!("\n{run} second-order cases over {} ops: {} passed, {failed} failed", ops.len(), run - failed);
+    println!(
+        "first-order only (no graph rule; the field needs none): {}",
+        without.into_iter().collect::<Vec<_>>().join(", ")
+    );
+    failed
 }

@@ -26,7 +26,14 @@ fn views() -> (nerf::image::Image, Vec<RealView>) {
         render_view(&rig, &s, a, &dataset_scene(), String::new()).0.image.unwrap()
     };
     let reals = (1..5)
-        .flat_map(|i| [40.0, 100.0, 200.0, 300.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0) }))
+        .flat_map(|i| {
+            [40.0, 100.0, 200.0, 300.0].map(|a| RealView {
+                image: render(i, a),
+                canonical: render(i, 0.0),
+                car: i,
+                theta_deg: a,
+            })
+        })
         .collect();
     (render(0, 0.0), reals)
 }

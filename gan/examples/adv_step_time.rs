@@ -19,7 +19,9 @@ fn main() {
         render_view(&rig, &s, a, &dataset_scene(), String::new()).0.image.unwrap()
     };
     let reals: Vec<RealView> = (1..4)
-        .flat_map(|i| [40.0, 200.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0) }))
+        .flat_map(|i| {
+            [40.0, 200.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0), car: i, theta_deg: a })
+        })
         .collect();
     let canonical = render(0, 0.0);
     let mut tr =

@@ -24,9 +24,10 @@ impl AdversarialTrainer {
             contents(&self.fit_config(), &self.model, Some(&self.g_adam), self.step, self.rng.get_word_pos());
         file.tensors.extend(self.d_params.to_tensors("param/"));
         file.tensors.extend(self.d_adam.to_tensors(&self.d_params, "adam_d/"));
-        if let Some((fake, cond)) = &self.fakes {
-            file.tensors.push(("fakes/views".into(), fake.clone()));
-            file.tensors.push(("fakes/conditions".into(), cond.clone()));
+        if let Some(f) = &self.fakes {
+            file.tensors.push(("fakes/views".into(), f.views.clone()));
+            file.tensors.push(("fakes/conditions".into(), f.conditions.clone()));
+            file.tensors.push(("fakes/thetas".into(), ndarray::Array1::from(f.thetas.clone()).into_dyn()));
         }
         file.metadata.insert("adversarial".into(), FORMAT.into());
         file.metadata.insert("adv_config".into(), serde_json::to_string(&self.cfg).expect("serialisable"));
@@ -56,7 +57,12 @@ impl AdversarialTrainer {
         tr.g_adam.load_tensors(&tr.model.params, &file, "adam/", g_t, &path)?;
         tr.d_adam.load_tensors(&tr.d_params, &file, "adam_d/", d_t, &path)?;
         tr.fakes = match (file.get("fakes/views"), file.get("fakes/conditions")) {
-            (Some(v), Some(c)) => Some((v.clone(), c.clone())),
+            (Some(v), Some(c)) => {
+                // Checkpoints before the pose-aware D have no poses (nothing read them).
+                let thetas =
+                    file.get("fakes/thetas").map_or_else(|| vec![0.0; v.shape()[0]], |t| t.iter().copied().collect());
+                Some(crate::pairing::Triples { views: v.clone(), conditions: c.clone(), thetas })
+            }
             (None, None) => None,
             _ => return Err(fail("fakes/views and fakes/conditions must come together".into())),
         };

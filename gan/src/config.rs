@@ -32,6 +32,20 @@ pub struct AdvConfig {
     pub r1_gamma: f64,
     /// Noise scale σ of the finite-difference R1 estimate (images in [−1, 1]).
     pub r1_sigma: f64,
+    /// How R1 is computed (default exact, by differentiating D's input
+    /// gradient; checkpoints written before the option resume with the
+    /// finite-difference estimate they were trained with).
+    #[serde(default = "old_r1")]
+    pub r1: R1,
+    /// Which (view, condition) pairs D sees as real and as fake (default
+    /// matching-aware; older checkpoints resume with their own-car pairing).
+    #[serde(default = "old_pairing")]
+    pub pairing: Pairing,
+    /// Reals, fakes and mismatched pairs go through D in one batch (default
+    /// on), so batch norm's statistics cannot tell them apart; off: one
+    /// forward each, as before (older checkpoints resume that way).
+    #[serde(default)]
+    pub joint_d_batch: bool,
     /// Adversarial poses are drawn uniformly on the ring, at least this many
     /// degrees from the pixel-supervised poses (0°, and 180° with symmetry).
     /// Default 20°: views next to the supervised ones are already pinned by
@@ -64,6 +78,9 @@ impl Default for AdvConfig {
             d_steps: 1,
             r1_gamma: 1.0,
             r1_sigma: 0.01,
+            r1: R1::Exact,
+            pairing: Pairing::Matching,
+            joint_d_batch: true,
             pose_margin_deg: 20.0,
             symmetry: true,
             per_image_backprop: None,
@@ -109,6 +126,45 @@ impl AdvConfig {
             self.adv_weight * ((step + 1) as f64 / self.adv_warmup as f64).min(1.0)
         }
     }
+}
+
+/// How the R1 penalty γ/2 · E‖∇ₓD(x | c)‖² is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum R1 {
+    /// ∇ₓD recorded on the tape and differentiated again (higher-order autodiff).
+    Exact,
+    /// E[(D(x + σn) − D(x))²]/σ², one noise draw per real view (the old estimate).
+    FiniteDifference,
+}
+
+/// The (view, condition) pairs of a D step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum Pairing {
+    /// Matching-aware (GAN-CLS, Reed et al. 2016): real = a train car's view
+    /// with its own canonical view, every canonical view with itself (the
+    /// target's too); fake = a generated view with the target's canonical
+    /// view, and a train car's view with another car's canonical view. No
+    /// condition image appears on one side only.
+    Matching,
+    /// Real = a train car's view with its own canonical view; fake = a
+    /// generated view with the target's (the pairing before the fix: D can
+    /// tell fakes by their condition alone).
+    OwnCar,
+    /// Eq. (3) read literally: real views of other cars conditioned on the
+    /// target's canonical view v_x, against generated views.
+    LiteralEq3,
+}
+
+fn old_r1() -> R1 {
+    R1::FiniteDifference
+}
+
+fn old_pairing() -> Pairing {
+    Pairing::OwnCar
 }
 
 /// Where an adversarial run's generator starts.

@@ -6,6 +6,12 @@
 //! logit. The paper's layout is the default: widths 64, 128, 256 and batch
 //! normalisation. Instance norm (GRAF) and spectral norm (Miyato et al.
 //! 2018, one power iteration a step) are options.
+//!
+//! **Pose-aware D** (the paper's future work 3; ours in form): with
+//! `pose_channels`, two constant channels sin θ and cos θ of the view's ring
+//! angle join the input, `(N, 8, H, W)`. Reals carry their dataset poses and
+//! fakes the poses they were rendered at, so D can judge whether a view looks
+//! like the car *from that angle*.
 
 use autodiff::nn::{BatchNorm2d, Conv2d, Init, InstanceNorm2d, Linear, ParamId, ParamStore};
 use autodiff::{Activation, Error, Float, Tape, Var};
@@ -35,6 +41,9 @@ pub struct DiscConfig {
     /// Spectral normalisation of every convolution and the dense layer.
     pub spectral: bool,
     pub slope: f64,
+    /// sin θ and cos θ of the view's ring angle as two more input channels.
+    #[serde(default)]
+    pub pose_channels: bool,
 }
 
 impl Default for DiscConfig {
@@ -47,6 +56,7 @@ impl Default for DiscConfig {
             norm: Norm::Batch,
             spectral: false,
             slope: 0.2,
+            pose_channels: false,
         }
     }
 }
@@ -76,7 +86,7 @@ impl Discriminator {
         rng: &mut impl Rng,
     ) -> Result<Self, Error> {
         let mut size = cfg.image_size;
-        let mut cin = 2 * cfg.image_channels;
+        let mut cin = 2 * cfg.image_channels + if cfg.pose_channels { 2 } else { 0 };
         let (mut convs, mut norms) = (Vec::new(), Vec::new());
         for (i, &w) in cfg.widths.iter().enumerate() {
             if size < 2 || !size.is_multiple_of(2) {
@@ -121,6 +131,20 @@ impl Discriminator {
         c: Var,
         train: bool,
     ) -> Result<Var, Error> {
+        self.forward_posed(tape, store, x, c, None, train)
+    }
+
+    /// [`Discriminator::forward`] with the views' ring angles in degrees
+    /// (required with `pose_channels`, ignored without).
+    pub fn forward_posed<F: Float>(
+        &self,
+        tape: &mut Tape<F>,
+        store: &mut ParamStore<F>,
+        x: Var,
+        c: Var,
+        thetas_deg: Option<&[f32]>,
+        train: bool,
+    ) -> Result<Var, Error> {
         let (xs, cs) = (tape.shape(x).to_vec(), tape.shape(c).to_vec());
         let want = [self.cfg.image_channels, self.cfg.image_size, self.cfg.image_size];
         if xs.len() != 4 || cs != xs || xs[1..] != want {
@@ -129,7 +153,20 @@ impl Discriminator {
                 want[0], want[1], want[2]
             )));
         }
-        let mut h = tape.concat(&[x, c], 1);
+        let mut h = if self.cfg.pose_channels {
+            let thetas = thetas_deg.filter(|t| t.len() == xs[0]).ok_or_else(|| {
+                Error::Shape(format!("discriminator: a pose-aware D needs one angle per view ({} views)", xs[0]))
+            })?;
+            let n = xs[0];
+            let pose = ArrayD::from_shape_fn(vec![n, 2, xs[2], xs[3]], |ix| {
+                let t = thetas[ix[0]].to_radians();
+                F::c(if ix[1] == 0 { t.sin() } else { t.cos() } as f64)
+            });
+            let p = tape.constant(pose);
+            tape.concat(&[x, c, p], 1)
+        } else {
+            tape.concat(&[x, c], 1)
+        };
         for (i, conv) in self.convs.iter().enumerate() {
             let w = self.weight(tape, store, conv.w, i, train);
             let b = tape.param(store, conv.b);
@@ -200,7 +237,15 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn small(norm: Norm, spectral: bool) -> DiscConfig {
-        DiscConfig { image_channels: 3, image_size: 8, widths: vec![4, 6], norm, spectral, slope: 0.2 }
+        DiscConfig {
+            image_channels: 3,
+            image_size: 8,
+            widths: vec![4, 6],
+            norm,
+            spectral,
+            slope: 0.2,
+            pose_channels: false,
+        }
     }
 
     #[test]

@@ -25,6 +25,7 @@ pub mod discriminator;
 pub mod error;
 pub mod experiment;
 pub mod loss;
+pub mod pairing;
 pub mod reals;
 pub mod train;
 pub mod workload;

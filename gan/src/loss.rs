@@ -29,6 +29,43 @@ pub fn discriminator_loss<F: Float>(tape: &mut Tape<F>, real_logits: Var, fake_l
     tape.add(real, fake)
 }
 
+/// Eq. (3) with mismatched pairs (GAN-CLS, Reed et al. 2016): real pairs
+/// judged real, generated and mismatched pairs judged fake, each negative
+/// kind weighted ½ so the negatives together weigh as much as the reals.
+pub fn gan_cls_loss<F: Float>(tape: &mut Tape<F>, real_logits: Var, fake_logits: Var, mismatched_logits: Var) -> Var {
+    let ones = ArrayD::from_elem(tape.shape(real_logits).to_vec(), F::one());
+    let real = tape.bce_with_logits(real_logits, &ones);
+    let negative = |t: &mut Tape<F>, z: Var| {
+        let zeros = ArrayD::from_elem(t.shape(z).to_vec(), F::zero());
+        let l = t.bce_with_logits(z, &zeros);
+        t.mul_scalar(l, F::c(0.5))
+    };
+    let (f, m) = (negative(tape, fake_logits), negative(tape, mismatched_logits));
+    let neg = tape.add(f, m);
+    tape.add(real, neg)
+}
+
+/// The exact R1 penalty `γ/2 · meanᵢ ‖∂(Σⱼ D(xⱼ))/∂xᵢ‖²` (Mescheder et al.
+/// 2018) over the real batch `real_views` `(N, …)`, whose logits are
+/// `real_logits`: the input gradient is recorded on the tape
+/// ([`Tape::grad`]), so backward differentiates it again (∂²D/∂x∂θ).
+/// With batch norm in training mode the gradient includes the coupling of
+/// the samples through the batch statistics, as training sees it.
+pub fn r1_exact<F: Float>(
+    tape: &mut Tape<F>,
+    real_logits: Var,
+    real_views: Var,
+    gamma: f64,
+) -> Result<Var, autodiff::Error> {
+    let n = tape.shape(real_views)[0];
+    let total = tape.sum(real_logits);
+    let g = tape.grad(total, &[real_views])?[0]
+        .ok_or_else(|| autodiff::Error::Shape("R1: the logits do not depend on the real views".into()))?;
+    let g2 = tape.mul(g, g);
+    let sq = tape.sum(g2);
+    Ok(tape.mul_scalar(sq, F::c(gamma / (2.0 * n as f64))))
+}
+
 /// The R1 penalty `γ/2 · E‖∇ₓD(x)‖²` from logits of real views and of the
 /// same views perturbed by `σ·n`, n ~ N(0, I) drawn per pixel.
 ///

@@ -1,6 +1,6 @@
 //! The discriminator's real views: every view of every train car of a
 //! dataset (never a held-out car), each with its car's canonical view as
-//! the condition.
+//! the condition, the car's index and the view's ring angle.
 
 use nerf::dataset::cars::{canonical_view, Split};
 use nerf::dataset::{nerf_synthetic, DatasetError};
@@ -12,17 +12,23 @@ use std::path::Path;
 pub struct RealView {
     pub image: Image,
     pub canonical: Image,
+    /// Which train car (index into the split's train list): matching-aware
+    /// pairing draws mismatched conditions from other cars.
+    pub car: usize,
+    /// The view's ring angle in degrees (a pose-aware D's input).
+    pub theta_deg: f32,
 }
 
 /// Every view of every train car of `dir/split.json`, with its car's canonical view.
 pub fn real_views(dir: &Path) -> Result<Vec<RealView>, DatasetError> {
     let split = Split::load(dir)?;
     let mut out = Vec::new();
-    for car in &split.train {
+    for (k, car) in split.train.iter().enumerate() {
         let canonical = canonical_view(dir, car)?;
         for v in nerf_synthetic::read(&dir.join(car), true)? {
+            let theta_deg = nerf::rig::ring_angle(&v.camera());
             let image = v.image.ok_or_else(|| missing(dir, car))?;
-            out.push(RealView { image, canonical: canonical.clone() });
+            out.push(RealView { image, canonical: canonical.clone(), car: k, theta_deg });
         }
     }
     if out.is_empty() {

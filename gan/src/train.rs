@@ -1,10 +1,11 @@
 //! One iteration of the paper's training flow (Fig. 2):
 //!
 //! 1. **D steps** ([`AdversarialTrainer::d_step`], `d_steps` of them, the
-//!    D:G ratio) — real views (of other cars, unposed, each with its own
-//!    canonical view as the condition) against the generator's views of the
-//!    previous G step (detached, conditioned on the target's canonical
-//!    view): eq. (3), plus the optional R1 penalty on the reals.
+//!    D:G ratio) — real pairs of the train cars against the generator's
+//!    views of the previous G step (detached, conditioned on the target's
+//!    canonical view) and, with matching-aware pairing, mismatched pairs
+//!    ([`crate::pairing`]): eq. (3) (GAN-CLS's form with mismatched pairs),
+//!    plus R1 on the reals, exact by default.
 //! 2. **G step** ([`AdversarialTrainer::g_step`]) — the pixel L2 on the
 //!    supervised views (the canonical view, and its mirror at 180° with the
 //!    symmetry assumption), plus λ × eq. (1) on `batch` views rendered at
@@ -19,10 +20,11 @@
 //! both, and each optimizer updates only its own store. Images enter the
 //! discriminator in [−1, 1].
 
-use crate::config::AdvConfig;
+use crate::config::{AdvConfig, R1};
 use crate::discriminator::Discriminator;
 use crate::error::TrainError;
-use crate::loss::{discriminator_loss, generator_loss, r1_penalty};
+use crate::loss::{discriminator_loss, gan_cls_loss, generator_loss, r1_exact, r1_penalty};
+use crate::pairing::{stack, Triples};
 use crate::reals::RealView;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
@@ -93,8 +95,8 @@ pub struct AdversarialTrainer {
     pub(crate) d_adam: Adam<f32>,
     pub step: u64,
     pub(crate) rng: ChaCha8Rng,
-    /// The previous G step's views and their conditions (D's next fakes).
-    pub(crate) fakes: Option<(ArrayD<f32>, ArrayD<f32>)>,
+    /// The previous G step's views, conditions and poses (D's next fakes).
+    pub(crate) fakes: Option<Triples>,
     supervised: Option<Supervised>,
 }
 
@@ -102,11 +104,6 @@ pub struct AdversarialTrainer {
 pub fn to_nchw(img: &Image) -> ArrayD<f32> {
     let (w, h) = (img.width as usize, img.height as usize);
     ArrayD::from_shape_fn(vec![1, 3, h, w], |ix| 2.0 * img.data[ix[2] * w + ix[3]][ix[1]] - 1.0)
-}
-
-fn stack(images: &[ArrayD<f32>]) -> ArrayD<f32> {
-    let views: Vec<_> = images.iter().map(|a| a.view()).collect();
-    ndarray::concatenate(ndarray::Axis(0), &views).expect("same shapes")
 }
 
 fn mean_sigmoid(z: &ArrayD<f32>) -> f32 {
@@ -184,9 +181,9 @@ impl AdversarialTrainer {
         }
         self.prepare_supervised(canonical)?;
         let mut d = DStats { loss: f32::NAN, r1: f32::NAN, d_real: f32::NAN, d_fake: f32::NAN };
-        if let Some((fake, fake_cond)) = self.fakes.take() {
+        if let Some(fakes) = self.fakes.take() {
             for _ in 0..self.cfg.d_steps {
-                d = self.d_step(&fake, &fake_cond, reals)?;
+                d = self.d_step(&fakes, reals)?;
             }
         }
         let (pixel, generator) = self.g_step()?;
@@ -208,24 +205,28 @@ impl AdversarialTrainer {
         Ok(())
     }
 
-    /// One D step, eq. (3) (+ R1 on the reals): `batch` reals drawn from
-    /// `reals` against the pending `fake` views.
-    fn d_step(
-        &mut self,
-        fake: &ArrayD<f32>,
-        fake_cond: &ArrayD<f32>,
-        reals: &[RealView],
-    ) -> Result<DStats, TrainError> {
-        let b = self.cfg.batch;
-        let picks: Vec<usize> = (0..b).map(|_| self.rng.gen_range(0..reals.len())).collect();
-        let real = stack(&picks.iter().map(|&k| to_nchw(&reals[k].image)).collect::<Vec<_>>());
-        let real_cond = stack(&picks.iter().map(|&k| to_nchw(&reals[k].canonical)).collect::<Vec<_>>());
+    /// One D step, eq. (3) (+ R1 on the reals): `batch` real pairs drawn
+    /// from `reals` under the configured pairing, against the pending fakes
+    /// (and mismatched pairs).
+    fn d_step(&mut self, fakes: &Triples, reals: &[RealView]) -> Result<DStats, TrainError> {
+        let target = self.supervised.as_ref().expect("prepared by step").condition.clone();
+        let batch = crate::pairing::draw(self.cfg.pairing, self.cfg.batch, reals, &target, &mut self.rng);
+        let real = &batch.real;
+        let exact_r1 = self.cfg.r1_gamma > 0.0 && self.cfg.r1 == R1::Exact;
         let mut t = Tape::new();
-        let (rv, rc) = (t.constant(real.clone()), t.constant(real_cond));
-        let (fv, fc) = (t.constant(fake.clone()), t.constant(fake_cond.clone()));
-        let zr = self.disc.forward(&mut t, &mut self.d_params, rv, rc, true)?;
-        let zf = self.disc.forward(&mut t, &mut self.d_params, fv, fc, true)?;
-        let mut l = discriminator_loss(&mut t, zr, zf);
+        // The reals are a leaf only when R1 differentiates D's input gradient.
+        let rv = if exact_r1 { t.leaf(real.views.clone()) } else { t.constant(real.views.clone()) };
+        let rc = t.constant(real.conditions.clone());
+        let mut groups = vec![(rv, rc, real.thetas.clone())];
+        for g in std::iter::once(fakes).chain(batch.mismatched.as_ref()) {
+            groups.push((t.constant(g.views.clone()), t.constant(g.conditions.clone()), g.thetas.clone()));
+        }
+        let logits = self.judge(&mut t, &groups)?;
+        let (zr, zf) = (logits[0], logits[1]);
+        let mut l = match logits.get(2) {
+            Some(&zm) => gan_cls_loss(&mut t, zr, zf, zm),
+            None => discriminator_loss(&mut t, zr, zf),
+        };
         let mut s = DStats {
             loss: t.value(l)[[]],
             r1: f32::NAN,
@@ -233,14 +234,18 @@ impl AdversarialTrainer {
             d_fake: mean_sigmoid(t.value(zf)),
         };
         if self.cfg.r1_gamma > 0.0 {
-            let sigma = self.cfg.r1_sigma;
-            let noise = ArrayD::from_shape_simple_fn(real.raw_dim(), || {
-                let n: f32 = StandardNormal.sample(&mut self.rng);
-                sigma as f32 * n
-            });
-            let pv = t.constant(real + noise);
-            let zp = self.disc.forward(&mut t, &mut self.d_params, pv, rc, true)?;
-            let r1 = r1_penalty(&mut t, zr, zp, sigma, self.cfg.r1_gamma);
+            let r1 = if exact_r1 {
+                r1_exact(&mut t, zr, rv, self.cfg.r1_gamma)?
+            } else {
+                let sigma = self.cfg.r1_sigma;
+                let noise = ArrayD::from_shape_simple_fn(real.views.raw_dim(), || {
+                    let n: f32 = StandardNormal.sample(&mut self.rng);
+                    sigma as f32 * n
+                });
+                let pv = t.constant(&real.views + &noise);
+                let zp = self.disc.forward_posed(&mut t, &mut self.d_params, pv, rc, Some(&real.thetas), true)?;
+                r1_penalty(&mut t, zr, zp, sigma, self.cfg.r1_gamma)
+            };
             s.r1 = t.value(r1)[[]];
             l = t.add(l, r1);
         }
@@ -249,6 +254,32 @@ impl AdversarialTrainer {
         check(total, &g, self.step, "discriminator")?;
         self.d_adam.step(&mut self.d_params, &g);
         Ok(s)
+    }
+
+    /// D's logits for each group of (views, conditions, poses): one forward
+    /// over all groups (`joint_d_batch`, so batch norm sees one batch) or
+    /// one forward each.
+    fn judge(&mut self, t: &mut Tape<f32>, groups: &[(Var, Var, Vec<f32>)]) -> Result<Vec<Var>, TrainError> {
+        if !self.cfg.joint_d_batch {
+            return groups
+                .iter()
+                .map(|(v, c, th)| Ok(self.disc.forward_posed(t, &mut self.d_params, *v, *c, Some(th), true)?))
+                .collect();
+        }
+        let views: Vec<Var> = groups.iter().map(|g| g.0).collect();
+        let conds: Vec<Var> = groups.iter().map(|g| g.1).collect();
+        let thetas: Vec<f32> = groups.iter().flat_map(|g| g.2.iter().copied()).collect();
+        let (v, c) = (t.concat(&views, 0), t.concat(&conds, 0));
+        let z = self.disc.forward_posed(t, &mut self.d_params, v, c, Some(&thetas), true)?;
+        let mut start = 0;
+        Ok(groups
+            .iter()
+            .map(|g| {
+                let n = g.2.len();
+                start += n;
+                t.slice(z, 0, start - n, start)
+            })
+            .collect())
     }
 
     /// One G step: the mean pixel loss over the supervised views plus
@@ -277,12 +308,12 @@ impl AdversarialTrainer {
             }
         };
         let fc = t.constant(fake_cond.clone());
-        let zf = self.disc.forward(&mut t, &mut self.d_params, fake, fc, true)?;
+        let zf = self.disc.forward_posed(&mut t, &mut self.d_params, fake, fc, Some(&thetas), true)?;
         let adv = generator_loss(&mut t, zf);
         let weighted = t.mul_scalar(adv, self.cfg.weight_at(self.step) as f32);
         let total = t.add(pixel, weighted);
         let (pv, gv, tv) = (t.value(pixel)[[]], t.value(adv)[[]], t.value(total)[[]]);
-        let next_fakes = (t.value(fake).clone(), fake_cond);
+        let next_fakes = Triples { views: t.value(fake).clone(), conditions: fake_cond, thetas: thetas.clone() };
         let mut g = t.backward(total);
         if backprop == Backprop::PerImage {
             let d_fake = g.get(fake).expect("the views reach the loss").clone();

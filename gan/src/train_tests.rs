@@ -13,7 +13,11 @@ fn render(i: usize, a: f32) -> Image {
 }
 
 fn reals() -> Vec<RealView> {
-    (1..4).flat_map(|i| [30.0, 120.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0) })).collect()
+    (1..4)
+        .flat_map(|i| {
+            [30.0, 120.0].map(|a| RealView { image: render(i, a), canonical: render(i, 0.0), car: i, theta_deg: a })
+        })
+        .collect()
 }
 
 /// A small fast-preset generator so the tests stay quick.
@@ -52,7 +56,7 @@ fn adversarial_iterations_train_both_networks() {
     let first: f32 = d_losses[..3].iter().sum::<f32>() / 3.0;
     let last: f32 = d_losses[d_losses.len() - 3..].iter().sum::<f32>() / 3.0;
     assert!(last < first, "discriminator loss {first} → {last}");
-    assert!(tr.fakes.as_ref().unwrap().0.shape() == [2, 3, 32, 32]);
+    assert!(tr.fakes.as_ref().unwrap().views.shape() == [2, 3, 32, 32]);
 }
 
 #[test]

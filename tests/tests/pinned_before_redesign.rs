@@ -90,8 +90,13 @@ fn check(what: &str, got: (u64, f64, f64), losses: &[f32], want: (u64, f64, f64)
 
 fn checkpoint_fingerprint(dir: &std::path::Path) -> (u64, f64, f64) {
     let f = autodiff::io::TensorFile::<f32>::load(&dir.join("checkpoint.safetensors")).unwrap();
-    let mut named: Vec<(String, Vec<f32>)> =
-        f.tensors.iter().map(|(n, t)| (n.clone(), t.iter().copied().collect())).collect();
+    // The fakes' poses joined the format after the pins (for the pose-aware D).
+    let mut named: Vec<(String, Vec<f32>)> = f
+        .tensors
+        .iter()
+        .filter(|(n, _)| n != "fakes/thetas")
+        .map(|(n, t)| (n.clone(), t.iter().copied().collect()))
+        .collect();
     for k in ["step", "adam_t", "adam_d_t", "rng_word_pos"] {
         if let Some(v) = f.metadata.get(k) {
             named.push((format!("meta/{k}={v}"), Vec::new()));
@@ -131,12 +136,28 @@ fn twenty_pixel_steps_match_the_pinned_run() {
 #[test]
 fn five_adversarial_steps_match_the_pinned_run() {
     let reals: Vec<RealView> = (3..5)
-        .flat_map(|i| [40.0, 130.0].map(|a| RealView { image: render(0, i, a), canonical: render(0, i, 0.0) }))
+        .flat_map(|i| {
+            [40.0, 130.0].map(|a| RealView {
+                image: render(0, i, a),
+                canonical: render(0, i, 0.0),
+                car: i,
+                theta_deg: a,
+            })
+        })
         .collect();
     let canonical = render(0, 2, 0.0);
     let mut fit = FitConfig::preset(Preset::Fast);
     fit.train.steps = 5;
-    let adv = AdvConfig { batch: 2, ..AdvConfig::default() };
+    // The settings of the pinned run: the issue-11 fixes (exact R1, matching-aware
+    // pairing, one D batch) became the defaults after the pins; the old path they
+    // replaced stays selectable and bit-exact.
+    let adv = AdvConfig {
+        batch: 2,
+        r1: gan::config::R1::FiniteDifference,
+        pairing: gan::config::Pairing::OwnCar,
+        joint_d_batch: false,
+        ..AdvConfig::default()
+    };
     let mut tr = AdversarialTrainer::new(fit, adv).unwrap();
     let mut losses = Vec::new();
     for _ in 0..5 {

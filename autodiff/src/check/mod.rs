@@ -17,7 +17,10 @@
 //! formula misses by O(1). docs/autodiff.md plots the error against h.
 
 pub mod hcurve;
+pub mod hvp;
 pub mod suite;
+
+pub use hvp::{hvp_options, hvpcheck, HvpReport};
 
 use crate::{Tape, Var};
 use ndarray::ArrayD;

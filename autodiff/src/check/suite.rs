@@ -3,7 +3,7 @@
 //! input shapes and a closure; inputs avoid kinks (ReLU at 0, clamp bounds,
 //! max ties) so finite differences are valid.
 
-use super::{gradcheck, uniform, uniform_away_from, GradcheckOptions, GradcheckReport};
+use super::{gradcheck, hvpcheck, uniform, uniform_away_from, GradcheckOptions, GradcheckReport, HvpReport};
 use crate::{Tape, Var};
 use ndarray::ArrayD;
 
@@ -36,6 +36,16 @@ impl Case {
     pub fn run(&self, opts: &GradcheckOptions) -> GradcheckReport {
         gradcheck(|t, v| (self.f)(t, v), &self.inputs, opts)
     }
+
+    /// Runs the Hessian–vector-product check ([`super::hvp`]); `None` when
+    /// an op of the case has no second-order rule.
+    pub fn run_second_order(&self, opts: &GradcheckOptions) -> Option<HvpReport> {
+        match hvpcheck(|t, v| (self.f)(t, v), &self.inputs, opts) {
+            Ok(r) => Some(r),
+            Err(crate::Error::NoSecondOrder(_)) => None,
+            Err(e) => panic!("{}: {e}", self.op),
+        }
+    }
 }
 
 pub(crate) fn u(shape: &[usize], seed: u64) -> ArrayD<f64> {
@@ -52,6 +62,24 @@ pub(crate) fn kinkless(shape: &[usize], seed: u64) -> ArrayD<f64> {
 pub fn suite() -> Vec<Case> {
     crate::ops::gradcheck_cases()
 }
+
+/// The ops whose gradients can be differentiated again (they have a graph
+/// rule): the second-order section of `svrf gradcheck` runs every case of
+/// the suite whose ops all have one. R1 on the discriminator needs these.
+pub const SECOND_ORDER_REQUIRED: [&str; 12] = [
+    "conv2d",
+    "batch_norm_train",
+    "leaky_relu",
+    "linear",
+    "concat",
+    "reshape",
+    "bce_with_logits",
+    "softplus",
+    "sigmoid",
+    "sum",
+    "mean_axes",
+    "div",
+];
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -89,6 +117,23 @@ mod tests {
             missing.is_empty(),
             "ops without a gradient-check case (add one to the op file's gradcheck_cases): {missing:?}"
         );
+    }
+
+    /// Every case whose ops have second-order rules passes the H·v check,
+    /// and the ops R1 on the discriminator needs are among them.
+    #[test]
+    fn every_second_order_case_passes_and_covers_what_r1_needs() {
+        let opts = super::super::hvp_options();
+        let mut covered = std::collections::HashSet::new();
+        for case in suite() {
+            let Some(r) = case.run_second_order(&opts) else { continue };
+            assert!(r.passed(), "{} {}: {} (grad agreement {:.1e})", case.op, case.shapes(), r.hv, r.grad_agreement);
+            covered.insert(case.op.split(' ').next().unwrap_or(case.op).to_string());
+        }
+        for op in SECOND_ORDER_REQUIRED {
+            assert!(covered.contains(op), "no passing second-order case for {op}: {covered:?}");
+        }
+        assert!(covered.len() >= 30, "only {} ops have second-order cases", covered.len());
     }
 
     #[test]

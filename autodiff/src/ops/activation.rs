@@ -25,46 +25,67 @@ pub fn stable_softplus<F: Float>(x: F) -> F {
 impl<F: Float> Tape<F> {
     /// `y = tanh x`; y′ = 1 − y².
     pub fn tanh(&mut self, x: Var) -> Var {
-        self.unary("tanh", x, |x| x.tanh(), |_, y| F::one() - y * y)
+        let v = self.unary("tanh", x, |x| x.tanh(), |_, y| F::one() - y * y);
+        self.with_graph_rule(v, |t, c| {
+            let y2 = t.mul(c.output, c.output);
+            let d = t.rsub_scalar(F::one(), y2);
+            vec![Some(t.mul(c.grad, d))]
+        })
     }
 
     /// `y = max(x, 0)`; y′ = 1 for x > 0, else 0 (0 at the kink, as PyTorch).
     /// NaN stays NaN, as in PyTorch (`f32::max` would turn it into 0 and
     /// hide a diverged weight from the non-finite-loss check).
     pub fn relu(&mut self, x: Var) -> Var {
-        self.unary("relu", x, relu_nan_preserving, |x, _| if x > F::zero() { F::one() } else { F::zero() })
+        let v = self.unary("relu", x, relu_nan_preserving, |x, _| if x > F::zero() { F::one() } else { F::zero() });
+        self.with_graph_rule(v, |t, c| {
+            vec![Some(t.times_mask(c, |x| if x > F::zero() { F::one() } else { F::zero() }))]
+        })
     }
 
     /// `y = x` for x > 0, else `αx`; y′ = 1 for x > 0, else α.
     pub fn leaky_relu(&mut self, x: Var, alpha: F) -> Var {
-        self.unary(
-            "leaky_relu",
-            x,
-            move |x| if x > F::zero() { x } else { alpha * x },
-            move |x, _| if x > F::zero() { F::one() } else { alpha },
-        )
+        let slope = move |x: F| if x > F::zero() { F::one() } else { alpha };
+        let v = self.unary("leaky_relu", x, move |x| if x > F::zero() { x } else { alpha * x }, move |x, _| slope(x));
+        // The slope is piecewise constant: its own derivative is 0 (a.e.).
+        self.with_graph_rule(v, move |t, c| vec![Some(t.times_mask(c, slope))])
     }
 
     /// `y = σ(x) = 1/(1+e^−x)`, stable form; y′ = y(1 − y).
     pub fn sigmoid(&mut self, x: Var) -> Var {
-        self.unary("sigmoid", x, stable_sigmoid, |_, y| y * (F::one() - y))
+        let v = self.unary("sigmoid", x, stable_sigmoid, |_, y| y * (F::one() - y));
+        // ∂x = ḡ·y·(1 − y), from the output node.
+        self.with_graph_rule(v, |t, c| {
+            let one_minus = t.rsub_scalar(F::one(), c.output);
+            let d = t.mul(c.output, one_minus);
+            vec![Some(t.mul(c.grad, d))]
+        })
     }
 
     /// `y = softplus(x) = ln(1+eˣ)`, stable form; y′ = σ(x).
     pub fn softplus(&mut self, x: Var) -> Var {
-        self.unary("softplus", x, stable_softplus, |x, _| stable_sigmoid(x))
+        let v = self.unary("softplus", x, stable_softplus, |x, _| stable_sigmoid(x));
+        self.with_graph_rule(v, |t, c| {
+            let s = t.sigmoid(c.inputs[0]);
+            vec![Some(t.mul(c.grad, s))]
+        })
     }
 
     /// `y = min(max(x, lo), hi)`; y′ = 1 for lo < x < hi, else 0. NaN stays NaN.
     #[track_caller]
     pub fn clamp(&mut self, x: Var, lo: F, hi: F) -> Var {
         assert!(lo <= hi, "clamp: lo {lo} > hi {hi}");
-        self.unary(
-            "clamp",
-            x,
-            move |x| if x.is_nan() { x } else { x.max(lo).min(hi) },
-            move |x, _| if x > lo && x < hi { F::one() } else { F::zero() },
-        )
+        let inside = move |x: F| if x > lo && x < hi { F::one() } else { F::zero() };
+        let v = self.unary("clamp", x, move |x| if x.is_nan() { x } else { x.max(lo).min(hi) }, move |x, _| inside(x));
+        self.with_graph_rule(v, move |t, c| vec![Some(t.times_mask(c, inside))])
+    }
+
+    /// `ḡ ⊙ m(x)` for a piecewise-constant derivative m of the input (a
+    /// constant node: m has zero derivative away from its kinks).
+    fn times_mask(&mut self, c: &crate::GraphCtx<'_>, m: impl Fn(F) -> F + Sync + Send) -> Var {
+        let mask = super::map(self.value(c.inputs[0]), m);
+        let mask = self.constant(mask);
+        self.mul(c.grad, mask)
     }
 }
 

@@ -109,7 +109,32 @@ impl<F: Float> Tape<F> {
             });
             vec![dx, c.needs_grad[1].then(|| sum_gx.into_dyn()), c.needs_grad[2].then(|| sum_g.into_dyn())]
         });
+        // Second order through the composed form (the same function, op by op).
+        let v = self.with_graph_rule(v, move |t, c| {
+            t.grad_of_composed(c, |t, v| t.batch_norm_train_composed(v[0], v[1], v[2], eps))
+        });
         Ok((v, stats))
+    }
+
+    /// Training-mode batch norm composed from elementary ops, Alg. 1 of
+    /// Ioffe & Szegedy line by line: the slow oracle of the fused op and the
+    /// source of its second derivatives.
+    pub fn batch_norm_train_composed(&mut self, x: Var, gamma: Var, beta: Var, eps: F) -> Var {
+        let shape = self.shape(x).to_vec();
+        let axes: Vec<isize> = (0..shape.len() as isize).filter(|&a| a != 1).collect();
+        let mu = self.mean_axes(x, &axes, true);
+        let d = self.sub(x, mu);
+        let d2 = self.mul(d, d);
+        let var = self.mean_axes(d2, &axes, true);
+        let ve = self.add_scalar(var, eps);
+        let sd = self.sqrt(ve);
+        let xhat = self.div(d, sd);
+        let mut per_channel = vec![1; shape.len()];
+        per_channel[1] = shape[1];
+        let g = self.reshape(gamma, &per_channel);
+        let b = self.reshape(beta, &per_channel);
+        let y = self.mul(xhat, g);
+        self.add(y, b)
     }
 
     /// Evaluation-mode batch norm with fixed running statistics.
@@ -179,6 +204,9 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
     let mut c = vec![
         Case::new("batch_norm_train", vec![u(&[3, 2, 3, 3], 51), pos(&[2], 52), u(&[2], 53)], |t, v| {
             t.batch_norm_train(v[0], v[1], v[2], 1e-5).expect("valid shapes").0
+        }),
+        Case::new("batch_norm_train_composed", vec![u(&[3, 2, 3, 3], 51), pos(&[2], 52), u(&[2], 53)], |t, v| {
+            t.batch_norm_train_composed(v[0], v[1], v[2], 1e-5)
         }),
         Case::new("batch_norm_eval", vec![u(&[3, 2, 3, 3], 54), pos(&[2], 55), u(&[2], 56)], |t, v| {
             let (rm, rv) = (Array1::from(vec![0.2, -0.1]), Array1::from(vec![0.8, 1.4]));

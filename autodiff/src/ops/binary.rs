@@ -23,10 +23,17 @@ impl<F: Float> Tape<F> {
     #[track_caller]
     pub fn add(&mut self, a: Var, b: Var) -> Var {
         let z = broadcast_zip("add", self.value(a), self.value(b), |x, y| x + y);
-        self.push("add", z, &[a, b], |c| {
+        let v = self.push("add", z, &[a, b], |c| {
             let sa = c.inputs[0].shape();
             let sb = c.inputs[1].shape();
             vec![c.needs_grad[0].then(|| sum_to_shape(&c.grad, sa)), c.needs_grad[1].then(|| sum_to_shape(&c.grad, sb))]
+        });
+        self.with_graph_rule(v, |t, c| {
+            let (sa, sb) = (t.shape(c.inputs[0]).to_vec(), t.shape(c.inputs[1]).to_vec());
+            vec![
+                c.needs_grad[0].then(|| t.sum_to_shape(c.grad, &sa)),
+                c.needs_grad[1].then(|| t.sum_to_shape(c.grad, &sb)),
+            ]
         })
     }
 
@@ -34,13 +41,22 @@ impl<F: Float> Tape<F> {
     #[track_caller]
     pub fn sub(&mut self, a: Var, b: Var) -> Var {
         let z = broadcast_zip("sub", self.value(a), self.value(b), |x, y| x - y);
-        self.push("sub", z, &[a, b], |c| {
+        let v = self.push("sub", z, &[a, b], |c| {
             let sa = c.inputs[0].shape();
             let sb = c.inputs[1].shape();
             vec![
                 c.needs_grad[0].then(|| sum_to_shape(&c.grad, sa)),
                 c.needs_grad[1].then(|| -sum_to_shape(&c.grad, sb)),
             ]
+        });
+        self.with_graph_rule(v, |t, c| {
+            let (sa, sb) = (t.shape(c.inputs[0]).to_vec(), t.shape(c.inputs[1]).to_vec());
+            let ga = c.needs_grad[0].then(|| t.sum_to_shape(c.grad, &sa));
+            let gb = c.needs_grad[1].then(|| {
+                let s = t.sum_to_shape(c.grad, &sb);
+                t.neg(s)
+            });
+            vec![ga, gb]
         })
     }
 
@@ -48,13 +64,22 @@ impl<F: Float> Tape<F> {
     #[track_caller]
     pub fn mul(&mut self, a: Var, b: Var) -> Var {
         let z = broadcast_zip("mul", self.value(a), self.value(b), |x, y| x * y);
-        self.push("mul", z, &[a, b], |c| {
+        let v = self.push("mul", z, &[a, b], |c| {
             let (a, b) = (c.inputs[0], c.inputs[1]);
             let s = c.grad.shape();
             vec![
                 c.needs_grad[0].then(|| sum_to_shape(&zip_map(&c.grad, &expand(b, s), |g, y| g * y), a.shape())),
                 c.needs_grad[1].then(|| sum_to_shape(&zip_map(&c.grad, &expand(a, s), |g, x| g * x), b.shape())),
             ]
+        });
+        self.with_graph_rule(v, |t, c| {
+            let (a, b) = (c.inputs[0], c.inputs[1]);
+            let side = |t: &mut Tape<F>, other: Var, own: Var| {
+                let shape = t.shape(own).to_vec();
+                let p = t.mul(c.grad, other);
+                t.sum_to_shape(p, &shape)
+            };
+            vec![c.needs_grad[0].then(|| side(t, b, a)), c.needs_grad[1].then(|| side(t, a, b))]
         })
     }
 
@@ -62,7 +87,7 @@ impl<F: Float> Tape<F> {
     #[track_caller]
     pub fn div(&mut self, a: Var, b: Var) -> Var {
         let z = broadcast_zip("div", self.value(a), self.value(b), |x, y| x / y);
-        self.push("div", z, &[a, b], |c| {
+        let v = self.push("div", z, &[a, b], |c| {
             let (a, b) = (c.inputs[0], c.inputs[1]);
             let s = c.grad.shape();
             let bx = expand(b, s);
@@ -72,6 +97,18 @@ impl<F: Float> Tape<F> {
                 sum_to_shape(&gz, b.shape())
             });
             vec![c.needs_grad[0].then(|| sum_to_shape(&ga, a.shape())), gb]
+        });
+        // ∂a = ḡ/b, ∂b = −(ḡ/b)·z.
+        self.with_graph_rule(v, |t, c| {
+            let (a, b) = (c.inputs[0], c.inputs[1]);
+            let (sa, sb) = (t.shape(a).to_vec(), t.shape(b).to_vec());
+            let q = t.div(c.grad, b);
+            let gb = c.needs_grad[1].then(|| {
+                let qz = t.mul(q, c.output);
+                let s = t.sum_to_shape(qz, &sb);
+                t.neg(s)
+            });
+            vec![c.needs_grad[0].then(|| t.sum_to_shape(q, &sa)), gb]
         })
     }
 
@@ -105,19 +142,22 @@ impl<F: Float> Tape<F> {
     /// `z = a + k` for a scalar k; ∂z/∂a = 1.
     pub fn add_scalar(&mut self, a: Var, k: F) -> Var {
         let z = map(self.value(a), |x| x + k);
-        self.push("add_scalar", z, &[a], |c| vec![Some(c.grad)])
+        let v = self.push("add_scalar", z, &[a], |c| vec![Some(c.grad)]);
+        self.with_graph_rule(v, |_, c| vec![Some(c.grad)])
     }
 
     /// `z = k·a` for a scalar k; ∂z/∂a = k.
     pub fn mul_scalar(&mut self, a: Var, k: F) -> Var {
         let z = map(self.value(a), |x| x * k);
-        self.push("mul_scalar", z, &[a], move |c| vec![Some(map(&c.grad, |g| g * k))])
+        let v = self.push("mul_scalar", z, &[a], move |c| vec![Some(map(&c.grad, |g| g * k))]);
+        self.with_graph_rule(v, move |t, c| vec![Some(t.mul_scalar(c.grad, k))])
     }
 
     /// `z = k − a` for a scalar k; ∂z/∂a = −1.
     pub fn rsub_scalar(&mut self, k: F, a: Var) -> Var {
         let z = map(self.value(a), |x| k - x);
-        self.push("rsub_scalar", z, &[a], |c| vec![Some(map(&c.grad, |g| -g))])
+        let v = self.push("rsub_scalar", z, &[a], |c| vec![Some(map(&c.grad, |g| -g))]);
+        self.with_graph_rule(v, |t, c| vec![Some(t.neg(c.grad))])
     }
 
     /// `z = a / k` for a scalar k; ∂z/∂a = 1/k.

@@ -139,56 +139,133 @@ pub fn col2im<F: Float>(cols: &Array2<F>, g: ConvGeom) -> ArrayD<F> {
     x
 }
 
+/// `∂Y` `[N,O,OH,OW]` as the gemm's `[O, N·OH·OW]`.
+fn output_matrix<F: Float>(gy: &ArrayD<F>, o: usize, g: ConvGeom) -> Array2<F> {
+    let gy = gy.as_standard_layout();
+    let gs = gy.as_slice().expect("standard layout");
+    let px = g.pixels();
+    let mut gm = Array2::zeros((o, g.n * px));
+    gm.as_slice_mut().expect("fresh").par_chunks_mut(g.n * px).enumerate().for_each(|(oc, row)| {
+        for (n, seg) in row.chunks_mut(px).enumerate() {
+            seg.copy_from_slice(&gs[(n * o + oc) * px..][..px]);
+        }
+    });
+    gm
+}
+
+/// The gemm's `[O, N·OH·OW]` as `[N,O,OH,OW]`, adding `bias[o]` on the way.
+fn output_nchw<F: Float>(ym: &Array2<F>, g: ConvGeom, bias: Option<&[F]>) -> ArrayD<F> {
+    let (o, px) = (ym.nrows(), g.pixels());
+    let ys = ym.as_slice().expect("fresh");
+    let mut y = ArrayD::zeros(IxDyn(&[g.n, o, g.oh(), g.ow()]));
+    y.as_slice_mut().expect("fresh").par_chunks_mut(o * px).enumerate().for_each(|(n, yn)| {
+        for (oc, dst) in yn.chunks_mut(px).enumerate() {
+            let src = &ys[(oc * g.n + n) * px..][..px];
+            let b = bias.map_or(F::zero(), |b| b[oc]);
+            dst.iter_mut().zip(src).for_each(|(d, &s)| *d = s + b);
+        }
+    });
+    y
+}
+
+fn weight_matrix<F: Float>(w: &ArrayD<F>, g: ConvGeom) -> Array2<F> {
+    let o = w.shape()[0];
+    w.as_standard_layout().into_owned().into_shape_with_order((o, g.rows())).expect("OIHW")
+}
+
+/// `conv2d(x, W)` without bias, from x's columns.
+fn conv_of_cols<F: Float>(cols: &Array2<F>, w: &ArrayD<F>, g: ConvGeom, bias: Option<&[F]>) -> ArrayD<F> {
+    output_nchw(&matmul2(weight_matrix(w, g).view(), cols.view()), g, bias)
+}
+
+/// `∂x = col2im(Wmᵀ · ∂Y)`: the adjoint of the convolution in x.
+fn conv_input_grad<F: Float>(gm: &Array2<F>, w: &ArrayD<F>, g: ConvGeom) -> ArrayD<F> {
+    col2im(&matmul2(weight_matrix(w, g).t(), gm.view()), g)
+}
+
+/// `∂W = ∂Y · colsᵀ`: the adjoint of the convolution in W.
+fn conv_weight_grad<F: Float>(gm: &Array2<F>, cols: &Array2<F>, g: ConvGeom, o: usize) -> ArrayD<F> {
+    matmul2(gm.view(), cols.t()).into_shape_with_order(IxDyn(&[o, g.c, g.kh, g.kw])).expect("sized")
+}
+
+#[track_caller]
+fn geometry(xs: &[usize], ws: &[usize], stride: usize, pad: usize) -> ConvGeom {
+    assert!(
+        xs.len() == 4 && ws.len() == 4 && xs[1] == ws[1] && stride > 0,
+        "conv2d: shapes x {xs:?} (NCHW) and W {ws:?} (OIHW) do not agree"
+    );
+    assert!(
+        xs[2] + 2 * pad >= ws[2] && xs[3] + 2 * pad >= ws[3],
+        "conv2d: kernel {ws:?} larger than padded input {xs:?}"
+    );
+    ConvGeom { n: xs[0], c: xs[1], h: xs[2], w: xs[3], kh: ws[2], kw: ws[3], stride, pad }
+}
+
 impl<F: Float> Tape<F> {
     /// `y = conv2d(x, W) + b`: x `[N,C,H,W]`, W `[O,C,kh,kw]`, b `[O]`.
     #[track_caller]
     pub fn conv2d(&mut self, x: Var, w: Var, b: Var, stride: usize, pad: usize) -> Var {
         let (xs, ws, bs) = (self.shape(x).to_vec(), self.shape(w).to_vec(), self.shape(b).to_vec());
-        assert!(
-            xs.len() == 4 && ws.len() == 4 && xs[1] == ws[1] && bs == [ws[0]] && stride > 0,
-            "conv2d: shapes x {xs:?} (NCHW), W {ws:?} (OIHW), b {bs:?} do not agree"
-        );
-        assert!(
-            xs[2] + 2 * pad >= ws[2] && xs[3] + 2 * pad >= ws[3],
-            "conv2d: kernel {ws:?} larger than padded input {xs:?}"
-        );
-        let g = ConvGeom { n: xs[0], c: xs[1], h: xs[2], w: xs[3], kh: ws[2], kw: ws[3], stride, pad };
-        let (o, px) = (ws[0], g.pixels());
+        assert!(bs == [ws[0]], "conv2d: bias {bs:?} for W {ws:?}");
+        let g = geometry(&xs, &ws, stride, pad);
+        let o = ws[0];
         let cols = im2col(self.value(x), g);
-        let wv = self.value(w).as_standard_layout();
-        let wm = wv.view().into_shape_with_order((o, g.rows())).expect("OIHW");
-        let ym = matmul2(wm, cols.view()); // [O, N·OH·OW]
-        let ys = ym.as_slice().expect("fresh");
         let bias = self.value(b).as_standard_layout().into_owned();
-        let bias = bias.as_slice().expect("contiguous");
-        // [O, N, OH·OW] → [N, O, OH·OW], adding the bias on the way.
-        let mut y = ArrayD::zeros(IxDyn(&[g.n, o, g.oh(), g.ow()]));
-        y.as_slice_mut().expect("fresh").par_chunks_mut(o * px).enumerate().for_each(|(n, yn)| {
-            for (oc, dst) in yn.chunks_mut(px).enumerate() {
-                let src = &ys[(oc * g.n + n) * px..][..px];
-                dst.iter_mut().zip(src).for_each(|(d, &s)| *d = s + bias[oc]);
-            }
-        });
-        self.push("conv2d", y, &[x, w, b], move |c| {
-            // ∂Y as [O, N·OH·OW].
-            let gy = c.grad.as_standard_layout();
-            let gs = gy.as_slice().expect("standard layout");
-            let mut gm = Array2::zeros((o, g.n * px));
-            gm.as_slice_mut().expect("fresh").par_chunks_mut(g.n * px).enumerate().for_each(|(oc, row)| {
-                for (n, seg) in row.chunks_mut(px).enumerate() {
-                    seg.copy_from_slice(&gs[(n * o + oc) * px..][..px]);
-                }
-            });
-            let dw = c.needs_grad[1].then(|| {
-                matmul2(gm.view(), cols.t()).into_shape_with_order(IxDyn(&[o, g.c, g.kh, g.kw])).expect("sized")
-            });
+        let y = conv_of_cols(&cols, self.value(w), g, Some(bias.as_slice().expect("contiguous")));
+        let v = self.push("conv2d", y, &[x, w, b], move |c| {
+            let gm = output_matrix(&c.grad, o, g);
+            let dw = c.needs_grad[1].then(|| conv_weight_grad(&gm, &cols, g, o));
             let db = c.needs_grad[2].then(|| gm.sum_axis(Axis(1)).into_dyn());
-            let dx = c.needs_grad[0].then(|| {
-                let wv = c.inputs[1].as_standard_layout();
-                let wm = wv.view().into_shape_with_order((o, g.rows())).expect("OIHW");
-                col2im(&matmul2(wm.t(), gm.view()), g)
-            });
+            let dx = c.needs_grad[0].then(|| conv_input_grad(&gm, c.inputs[1], g));
             vec![dx, dw, db]
+        });
+        // Second order: the two adjoints as ops of their own.
+        self.with_graph_rule(v, move |t, c| {
+            let (x, w) = (c.inputs[0], c.inputs[1]);
+            let dx = c.needs_grad[0].then(|| t.conv2d_input_grad(c.grad, w, [g.h, g.w], stride, pad));
+            let dw = c.needs_grad[1].then(|| t.conv2d_weight_grad(x, c.grad, [g.kh, g.kw], stride, pad));
+            let db = c.needs_grad[2].then(|| t.sum_axes(c.grad, &[0, 2, 3], false));
+            vec![dx, dw, db]
+        })
+    }
+
+    /// `x̄ = conv2d_input_grad(ḡ, W)`: the gradient conv2d sends its input x
+    /// `[N,C,H,W]` (`hw` = H, W) for the output cotangent ḡ `[N,O,OH,OW]`, a
+    /// transposed convolution. It is bilinear in (ḡ, W), and its adjoints are
+    /// the other two faces of `B(x, W, ḡ) = ⟨ḡ, conv2d(x, W)⟩`:
+    /// `∂⟨X̄, x̄⟩/∂ḡ = conv2d(X̄, W)`, `∂⟨X̄, x̄⟩/∂W = conv2d_weight_grad(X̄, ḡ)`.
+    #[track_caller]
+    pub fn conv2d_input_grad(&mut self, gy: Var, w: Var, hw: [usize; 2], stride: usize, pad: usize) -> Var {
+        let (gs, ws) = (self.shape(gy).to_vec(), self.shape(w).to_vec());
+        let g = geometry(&[gs[0], ws[1], hw[0], hw[1]], &ws, stride, pad);
+        assert!(gs == [g.n, ws[0], g.oh(), g.ow()], "conv2d_input_grad: cotangent {gs:?} for W {ws:?}, input {hw:?}");
+        let o = ws[0];
+        let gm = output_matrix(self.value(gy), o, g);
+        let x = conv_input_grad(&gm, self.value(w), g);
+        self.push("conv2d_input_grad", x, &[gy, w], move |c| {
+            let cols = im2col(&c.grad, g);
+            let dgy = c.needs_grad[0].then(|| conv_of_cols(&cols, c.inputs[1], g, None));
+            let dw = c.needs_grad[1].then(|| conv_weight_grad(&gm, &cols, g, o));
+            vec![dgy, dw]
+        })
+    }
+
+    /// `W̄ = conv2d_weight_grad(x, ḡ)`: the gradient conv2d sends its weight
+    /// `[O,C,kh,kw]` (`k` = kh, kw). Bilinear in (x, ḡ):
+    /// `∂⟨W̃, W̄⟩/∂x = conv2d_input_grad(ḡ, W̃)`, `∂⟨W̃, W̄⟩/∂ḡ = conv2d(x, W̃)`.
+    #[track_caller]
+    pub fn conv2d_weight_grad(&mut self, x: Var, gy: Var, k: [usize; 2], stride: usize, pad: usize) -> Var {
+        let (xs, gs) = (self.shape(x).to_vec(), self.shape(gy).to_vec());
+        let o = gs[1];
+        let g = geometry(&xs, &[o, xs[1], k[0], k[1]], stride, pad);
+        assert!(gs == [g.n, o, g.oh(), g.ow()], "conv2d_weight_grad: cotangent {gs:?} for input {xs:?}");
+        let cols = im2col(self.value(x), g);
+        let gm = output_matrix(self.value(gy), o, g);
+        let w = conv_weight_grad(&gm, &cols, g, o);
+        self.push("conv2d_weight_grad", w, &[x, gy], move |c| {
+            let dx = c.needs_grad[0].then(|| conv_input_grad(&gm, &c.grad, g));
+            let dgy = c.needs_grad[1].then(|| conv_of_cols(&cols, &c.grad, g, None));
+            vec![dx, dgy]
         })
     }
 }
@@ -202,6 +279,12 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
         }),
         Case::new("conv2d s1 p0", vec![u(&[1, 2, 5, 5], 48), u(&[3, 2, 3, 3], 49), u(&[3], 50)], |t, v| {
             t.conv2d(v[0], v[1], v[2], 1, 0)
+        }),
+        Case::new("conv2d_input_grad s2 p1", vec![u(&[2, 4, 3, 3], 51), u(&[4, 3, 4, 4], 52)], |t, v| {
+            t.conv2d_input_grad(v[0], v[1], [6, 6], 2, 1)
+        }),
+        Case::new("conv2d_weight_grad s2 p1", vec![u(&[2, 3, 6, 6], 53), u(&[2, 4, 3, 3], 54)], |t, v| {
+            t.conv2d_weight_grad(v[0], v[1], [4, 4], 2, 1)
         }),
     ];
     c

@@ -20,10 +20,17 @@ impl<F: Float> Tape<F> {
         let n = F::c(self.value(pred).len() as f64);
         let d = self.value(pred) - self.value(target);
         let l = d.iter().map(|&v| v * v).sum::<F>() / n;
-        self.push("mse", ArrayD::from_elem(vec![], l), &[pred, target], move |c| {
+        let v = self.push("mse", ArrayD::from_elem(vec![], l), &[pred, target], move |c| {
             let k = F::c(2.0) * c.grad[[]] / n;
             let dp = zip_map(c.inputs[0], c.inputs[1], |p, t| k * (p - t));
             let dt = c.needs_grad[1].then(|| dp.mapv(|v| -v));
+            vec![c.needs_grad[0].then_some(dp), dt]
+        });
+        self.with_graph_rule(v, move |t, c| {
+            let d = t.sub(c.inputs[0], c.inputs[1]);
+            let d = t.mul_scalar(d, F::c(2.0) / n);
+            let dp = t.mul(c.grad, d);
+            let dt = c.needs_grad[1].then(|| t.neg(dp));
             vec![c.needs_grad[0].then_some(dp), dt]
         })
     }
@@ -63,10 +70,18 @@ impl<F: Float> Tape<F> {
         let l =
             Zip::from(self.value(logits)).and(labels).fold(F::zero(), |acc, &x, &y| acc + stable_softplus(x) - x * y)
                 / n;
-        let y = labels.clone();
-        self.push("bce_with_logits", ArrayD::from_elem(vec![], l), &[logits], move |c| {
+        let (y, labels) = (labels.clone(), labels.clone());
+        let v = self.push("bce_with_logits", ArrayD::from_elem(vec![], l), &[logits], move |c| {
             let k = c.grad[[]] / n;
             vec![Some(zip_map(c.inputs[0], &y, |x, y| k * (stable_sigmoid(x) - y)))]
+        });
+        // ∂x = ḡ·(σ(x) − y)/N: the stable sigmoid keeps ∂²ℓ/∂x² = σ(1 − σ) finite at any logit.
+        self.with_graph_rule(v, move |t, c| {
+            let s = t.sigmoid(c.inputs[0]);
+            let y = t.constant(labels.clone());
+            let d = t.sub(s, y);
+            let d = t.mul_scalar(d, F::one() / n);
+            vec![Some(t.mul(c.grad, d))]
         })
     }
 }

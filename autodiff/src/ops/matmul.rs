@@ -172,12 +172,24 @@ impl<F: Float> Tape<F> {
         let (av, bv) = (as2("matmul", self.value(a)), as2("matmul", self.value(b)));
         assert!(av.ncols() == bv.nrows(), "matmul: inner dimensions differ: {:?} · {:?}", av.shape(), bv.shape());
         let c = matmul2(av, bv).into_dyn();
-        self.push("matmul", c, &[a, b], |c| {
+        let v = self.push("matmul", c, &[a, b], |c| {
             let (a, b, g) = (as2("matmul", c.inputs[0]), as2("matmul", c.inputs[1]), as2("matmul", &c.grad));
             vec![
                 c.needs_grad[0].then(|| matmul2(g, b.t()).into_dyn()),
                 c.needs_grad[1].then(|| matmul2(a.t(), g).into_dyn()),
             ]
+        });
+        self.with_graph_rule(v, |t, c| {
+            let (a, b) = (c.inputs[0], c.inputs[1]);
+            let ga = c.needs_grad[0].then(|| {
+                let bt = t.transpose(b, 0, 1);
+                t.matmul(c.grad, bt)
+            });
+            let gb = c.needs_grad[1].then(|| {
+                let at = t.transpose(a, 0, 1);
+                t.matmul(at, c.grad)
+            });
+            vec![ga, gb]
         })
     }
 
@@ -210,7 +222,7 @@ impl<F: Float> Tape<F> {
         } else {
             ys.chunks_mut(out).for_each(row);
         }
-        self.push("linear", y.into_dyn(), &[x, w, b], move |c| {
+        let v = self.push("linear", y.into_dyn(), &[x, w, b], move |c| {
             let xv = as2("linear", c.inputs[0]);
             let wv = as2("linear", c.inputs[1]);
             // ∂z = ∂y ⊙ act′(y), in place in the owned cotangent.
@@ -234,7 +246,38 @@ impl<F: Float> Tape<F> {
             let dw = c.needs_grad[1].then(|| matmul2(xv.t(), dz.view()).into_dyn());
             let db = c.needs_grad[2].then(|| column_sums(dz.view()).into_dyn());
             vec![dx, dw, db]
-        })
+        });
+        self.with_graph_rule(v, move |t, c| t.linear_graph_rule(c, act))
+    }
+
+    /// Linear's backward in tape ops: `∂z = ḡ ⊙ act′(y)` (a constant mask
+    /// for the piecewise-linear activations, `y(1 − y)` from the output node
+    /// for the sigmoid), then `∂x = ∂z·Wᵀ`, `∂W = xᵀ·∂z`, `∂b = Σₙ ∂z`.
+    fn linear_graph_rule(&mut self, c: &crate::GraphCtx<'_>, act: Activation) -> Vec<Option<Var>> {
+        let (x, w) = (c.inputs[0], c.inputs[1]);
+        let dz = match act {
+            Activation::Identity => c.grad,
+            Activation::Sigmoid => {
+                let one_minus = self.rsub_scalar(F::one(), c.output);
+                let d = self.mul(c.output, one_minus);
+                self.mul(c.grad, d)
+            }
+            Activation::Relu | Activation::LeakyRelu(_) => {
+                let mask = self.value(c.output).mapv(|y| act.derivative_from_output(y));
+                let mask = self.constant(mask);
+                self.mul(c.grad, mask)
+            }
+        };
+        let dx = c.needs_grad[0].then(|| {
+            let wt = self.transpose(w, 0, 1);
+            self.matmul(dz, wt)
+        });
+        let dw = c.needs_grad[1].then(|| {
+            let xt = self.transpose(x, 0, 1);
+            self.matmul(xt, dz)
+        });
+        let db = c.needs_grad[2].then(|| self.sum_axes(dz, &[0], false));
+        vec![dx, dw, db]
     }
 }
 

@@ -25,14 +25,23 @@ impl<F: Float> Tape<F> {
     /// `y = Σ x` over every element (a 0-D result).
     pub fn sum(&mut self, x: Var) -> Var {
         let s = ArrayD::from_elem(vec![], self.value(x).sum());
-        self.push("sum", s, &[x], |c| vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]]))])
+        let v = self.push("sum", s, &[x], |c| vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]]))]);
+        self.with_graph_rule(v, |t, c| {
+            let shape = t.shape(c.inputs[0]).to_vec();
+            vec![Some(t.broadcast_to(c.grad, &shape))]
+        })
     }
 
     /// `y = (1/n) Σ x` over every element.
     pub fn mean(&mut self, x: Var) -> Var {
         let n = F::c(self.value(x).len() as f64);
         let s = ArrayD::from_elem(vec![], self.value(x).sum() / n);
-        self.push("mean", s, &[x], move |c| vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]] / n))])
+        let v = self.push("mean", s, &[x], move |c| vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]] / n))]);
+        self.with_graph_rule(v, move |t, c| {
+            let shape = t.shape(c.inputs[0]).to_vec();
+            let g = t.broadcast_to(c.grad, &shape);
+            vec![Some(t.mul_scalar(g, F::one() / n))]
+        })
     }
 
     /// `y = Σ x` over `axes` (negative axes count from the end); `keepdim`
@@ -66,7 +75,17 @@ impl<F: Float> Tape<F> {
         if mean {
             y.mapv_inplace(|v| v * scale);
         }
-        self.push(op, y, &[x], move |c| vec![Some(unreduce(&c.grad, c.inputs[0].shape(), &ax, keepdim, scale))])
+        let axes = ax.clone();
+        let v =
+            self.push(op, y, &[x], move |c| vec![Some(unreduce(&c.grad, c.inputs[0].shape(), &ax, keepdim, scale))]);
+        // The same map in tape ops: restore the summed axes, broadcast, scale.
+        self.with_graph_rule(v, move |t, c| {
+            let shape = t.shape(c.inputs[0]).to_vec();
+            let kept: Vec<usize> = (0..shape.len()).map(|a| if axes.contains(&a) { 1 } else { shape[a] }).collect();
+            let g = t.reshape(c.grad, &kept);
+            let g = t.broadcast_to(g, &shape);
+            vec![Some(if mean { t.mul_scalar(g, scale) } else { g })]
+        })
     }
 }
 

@@ -20,9 +20,13 @@ impl<F: Float> Tape<F> {
             xv.len()
         );
         let y = xv.as_standard_layout().into_owned().into_shape_with_order(IxDyn(shape)).expect("element counts agree");
-        self.push("reshape", y, &[x], |c| {
+        let v = self.push("reshape", y, &[x], |c| {
             let g = c.grad.as_standard_layout().into_owned();
             vec![Some(g.into_shape_with_order(IxDyn(c.inputs[0].shape())).expect("same count"))]
+        });
+        self.with_graph_rule(v, |t, c| {
+            let shape = t.shape(c.inputs[0]).to_vec();
+            vec![Some(t.reshape(c.grad, &shape))]
         })
     }
 
@@ -42,9 +46,11 @@ impl<F: Float> Tape<F> {
         for (i, &p) in perm.iter().enumerate() {
             inverse[p] = i;
         }
-        self.push("permute", y, &[x], move |c| {
+        let inv = inverse.clone();
+        let v = self.push("permute", y, &[x], move |c| {
             vec![Some(c.grad.view().permuted_axes(IxDyn(&inverse)).as_standard_layout().into_owned())]
-        })
+        });
+        self.with_graph_rule(v, move |t, c| vec![Some(t.permute(c.grad, &inv))])
     }
 
     /// Swaps two axes.
@@ -62,7 +68,11 @@ impl<F: Float> Tape<F> {
         let out = broadcast_shape("broadcast_to", &xs, shape);
         assert!(out == shape, "broadcast_to: cannot broadcast {xs:?} to {shape:?}");
         let y = self.value(x).broadcast(IxDyn(shape)).expect("checked").to_owned();
-        self.push("broadcast_to", y, &[x], |c| vec![Some(sum_to_shape(&c.grad, c.inputs[0].shape()))])
+        let v = self.push("broadcast_to", y, &[x], |c| vec![Some(sum_to_shape(&c.grad, c.inputs[0].shape()))]);
+        self.with_graph_rule(v, |t, c| {
+            let shape = t.shape(c.inputs[0]).to_vec();
+            vec![Some(t.sum_to_shape(c.grad, &shape))]
+        })
     }
 
     /// Joins arrays along `axis`; ∂xₖ is the matching block of ∂y.
@@ -79,7 +89,8 @@ impl<F: Float> Tape<F> {
         }
         let y = ndarray::concatenate(Axis(axis), &views).expect("checked shapes");
         let sizes: Vec<usize> = views.iter().map(|v| v.shape()[axis]).collect();
-        self.push("concat", y, xs, move |c| {
+        let blocks = sizes.clone();
+        let v = self.push("concat", y, xs, move |c| {
             let mut start = 0;
             sizes
                 .iter()
@@ -90,6 +101,15 @@ impl<F: Float> Tape<F> {
                     c.needs_grad[k].then(|| c.grad.slice_axis(Axis(axis), Slice::from(s..s + n)).to_owned())
                 })
                 .collect()
+        });
+        self.with_graph_rule(v, move |t, c| {
+            let mut start = 0;
+            let mut out = Vec::with_capacity(blocks.len());
+            for (k, &n) in blocks.iter().enumerate() {
+                out.push(c.needs_grad[k].then(|| t.slice(c.grad, axis as isize, start, start + n)));
+                start += n;
+            }
+            out
         })
     }
 
@@ -104,10 +124,25 @@ impl<F: Float> Tape<F> {
             xv.shape()
         );
         let y = xv.slice_axis(Axis(ax), Slice::from(start..end)).to_owned();
-        self.push("slice", y, &[x], move |c| {
+        let v = self.push("slice", y, &[x], move |c| {
             let mut g = ArrayD::zeros(c.inputs[0].shape());
             g.slice_axis_mut(Axis(ax), Slice::from(start..end)).assign(&c.grad);
             vec![Some(g)]
+        });
+        // The embedding in zeros, as a concat with constant zero blocks.
+        self.with_graph_rule(v, move |t, c| {
+            let shape = t.shape(c.inputs[0]).to_vec();
+            let mut parts = Vec::new();
+            for (lo, hi) in [(0, start), (start, end), (end, shape[ax])] {
+                if (lo, hi) == (start, end) {
+                    parts.push(c.grad);
+                } else if hi > lo {
+                    let mut s = shape.clone();
+                    s[ax] = hi - lo;
+                    parts.push(t.constant(ArrayD::zeros(s)));
+                }
+            }
+            vec![Some(t.concat(&parts, ax))]
         })
     }
 

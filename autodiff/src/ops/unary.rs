@@ -33,34 +33,50 @@ impl<F: Float> Tape<F> {
 
     /// `y = −x`; y′ = −1.
     pub fn neg(&mut self, x: Var) -> Var {
-        self.unary("neg", x, |x| -x, |_, _| -F::one())
+        let v = self.unary("neg", x, |x| -x, |_, _| -F::one());
+        self.with_graph_rule(v, |t, c| vec![Some(t.neg(c.grad))])
     }
 
     /// `y = xᵖ`; y′ = p·xᵖ⁻¹. For non-integer p, x must be positive.
     pub fn powf(&mut self, x: Var, p: F) -> Var {
-        self.unary("powf", x, move |x| x.powf(p), move |x, _| p * x.powf(p - F::one()))
+        let v = self.unary("powf", x, move |x| x.powf(p), move |x, _| p * x.powf(p - F::one()));
+        self.with_graph_rule(v, move |t, c| {
+            let d = t.powf(c.inputs[0], p - F::one());
+            let d = t.mul_scalar(d, p);
+            vec![Some(t.mul(c.grad, d))]
+        })
     }
 
     /// `y = √x`; y′ = 1/(2y). At x = 0 the derivative is +∞, as it should be.
     pub fn sqrt(&mut self, x: Var) -> Var {
-        self.unary("sqrt", x, |x| x.sqrt(), |_, y| F::c(0.5) / y)
+        let v = self.unary("sqrt", x, |x| x.sqrt(), |_, y| F::c(0.5) / y);
+        self.with_graph_rule(v, |t, c| {
+            let half = t.mul_scalar(c.grad, F::c(0.5));
+            vec![Some(t.div(half, c.output))]
+        })
     }
 
     /// `y = eˣ`; y′ = y (from the output: no recomputation).
     pub fn exp(&mut self, x: Var) -> Var {
-        self.unary("exp", x, |x| x.exp(), |_, y| y)
+        let v = self.unary("exp", x, |x| x.exp(), |_, y| y);
+        self.with_graph_rule(v, |t, c| vec![Some(t.mul(c.grad, c.output))])
     }
 
     /// `y = eˣ − 1` (exact near 0, where `exp(x) − 1` cancels); y′ = y + 1.
     /// Volume rendering's opacity is α = −expm1(−σδ).
     pub fn expm1(&mut self, x: Var) -> Var {
-        self.unary("expm1", x, |x| x.exp_m1(), |_, y| y + F::one())
+        let v = self.unary("expm1", x, |x| x.exp_m1(), |_, y| y + F::one());
+        self.with_graph_rule(v, |t, c| {
+            let d = t.add_scalar(c.output, F::one());
+            vec![Some(t.mul(c.grad, d))]
+        })
     }
 
     /// `y = ln x`; y′ = 1/x. ln 0 = −∞ and its derivative +∞; use
     /// [`Tape::log_clamped`] where the input can reach 0.
     pub fn log(&mut self, x: Var) -> Var {
-        self.unary("log", x, |x| x.ln(), |x, _| F::one() / x)
+        let v = self.unary("log", x, |x| x.ln(), |x, _| F::one() / x);
+        self.with_graph_rule(v, |t, c| vec![Some(t.div(c.grad, c.inputs[0]))])
     }
 
     /// `y = ln(max(x, ε))`, the clamped log for probabilities that may
@@ -77,12 +93,21 @@ impl<F: Float> Tape<F> {
 
     /// `y = sin x`; y′ = cos x.
     pub fn sin(&mut self, x: Var) -> Var {
-        self.unary("sin", x, |x| x.sin(), |x, _| x.cos())
+        let v = self.unary("sin", x, |x| x.sin(), |x, _| x.cos());
+        self.with_graph_rule(v, |t, c| {
+            let d = t.cos(c.inputs[0]);
+            vec![Some(t.mul(c.grad, d))]
+        })
     }
 
     /// `y = cos x`; y′ = −sin x.
     pub fn cos(&mut self, x: Var) -> Var {
-        self.unary("cos", x, |x| x.cos(), |x, _| -x.sin())
+        let v = self.unary("cos", x, |x| x.cos(), |x, _| -x.sin());
+        self.with_graph_rule(v, |t, c| {
+            let d = t.sin(c.inputs[0]);
+            let p = t.mul(c.grad, d);
+            vec![Some(t.neg(p))]
+        })
     }
 
     /// `y = x` in the forward pass, ∂y/∂x = 0: stop-gradient. (JaxNeRF stops

@@ -266,9 +266,15 @@ pub fn run_sweep(a: &SweepConfig, progress: &mut dyn Progress) -> Result<()> {
         .map(|i| PreparedMesh::new(car(a.seed, i).1))
         .collect::<std::result::Result<Vec<_>, _>>()?
         .iter()
-        .flat_map(|s| {
+        .enumerate()
+        .flat_map(|(car, s)| {
             let v = render_views(s, 32, 1);
-            v.truth.into_iter().map(move |(_, image)| RealView { image, canonical: v.canonical.clone() })
+            v.truth.into_iter().map(move |(cam, image)| RealView {
+                image,
+                canonical: v.canonical.clone(),
+                car,
+                theta_deg: nerf::rig::ring_angle(&cam),
+            })
         })
         .collect();
     let mut cache: HashMap<(u32, u32), (Views, f64)> = HashMap::new();
