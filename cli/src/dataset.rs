@@ -43,6 +43,17 @@ pub struct Args {
     /// Final image size.
     #[arg(long, default_value_t = 32)]
     size: u32,
+    /// The two spotlights when no --scene is given: `mirror` (default; the
+    /// mirrored canonical view is then exactly the 180° view) or `fig3`
+    /// (front-left and rear-right, symmetric only under a 180° turn). Both ours.
+    #[arg(long, value_enum, default_value_t = Lights::Mirror)]
+    lights: Lights,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Lights {
+    Mirror,
+    Fig3,
 }
 
 pub fn run(a: &Args) -> Result<()> {
@@ -50,6 +61,7 @@ pub fn run(a: &Args) -> Result<()> {
     anyhow::ensure!(a.size >= 1 && a.views >= 1, "--size and --views must be at least 1");
     let scene = match &a.scene {
         Some(p) => SceneConfig::load(p)?,
+        None if a.lights == Lights::Fig3 => nerf::dataset::cars::fig3_dataset_scene(),
         None => dataset_scene(),
     };
     let cfg = DatasetConfig {

@@ -18,6 +18,10 @@ pub struct Args {
     /// Output folder for metrics.json and metrics.md (default: the checkpoint folder).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Angles (degrees) some loss saw, kept out of the novel-view means:
+    /// 0 for a single-view fit, 0,180 with the symmetry assumption.
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    supervised: Vec<f32>,
 }
 
 pub fn run(a: &Args) -> Result<()> {
@@ -30,10 +34,11 @@ pub fn run(a: &Args) -> Result<()> {
             v.image.map(|i| (cam, i))
         })
         .collect();
-    let e = nerf::eval::evaluate(&model, &truth, None);
+    let e = nerf::eval::evaluate(&model, &truth, None, &a.supervised);
     let (psnr, ssim, iou) = e.mean_all();
     let doc = json!({"views": e.angles, "mean": {"psnr": psnr, "ssim": ssim, "iou": iou},
-        "canonical_psnr": e.canonical_psnr, "novel_psnr": e.novel_psnr, "width_ratio": e.width_ratio,
+        "canonical_psnr": e.canonical_psnr, "supervised_angles": e.supervised_angles,
+        "supervised_psnr": e.supervised_psnr, "novel_psnr": e.novel_psnr, "width_ratio": e.width_ratio,
         "checkpoint": a.checkpoint, "truth": a.truth});
     let md = format!("{}| mean of all views | PSNR {psnr:.2} dB | SSIM {ssim:.3} | IoU {iou:.3} |\n", e.markdown());
     let out = a.out.clone().unwrap_or_else(|| a.checkpoint.clone());

@@ -46,6 +46,13 @@ pub struct AdvConfig {
     /// forward each, as before (older checkpoints resume that way).
     #[serde(default)]
     pub joint_d_batch: bool,
+    /// The G step's pixel loss on every ray of the supervised views (2048
+    /// at 32 px with symmetry) instead of the pixel-only fit's sampler
+    /// (`rays_per_step` rays drawn by index): off by default, so (a), (a′)
+    /// and (b) see the same supervised rays per step; on in checkpoints
+    /// written before the option.
+    #[serde(default = "yes")]
+    pub whole_supervised_views: bool,
     /// Adversarial poses are drawn uniformly on the ring, at least this many
     /// degrees from the pixel-supervised poses (0°, and 180° with symmetry).
     /// Default 20°: views next to the supervised ones are already pinned by
@@ -81,6 +88,7 @@ impl Default for AdvConfig {
             r1: R1::Exact,
             pairing: Pairing::Matching,
             joint_d_batch: true,
+            whole_supervised_views: false,
             pose_margin_deg: 20.0,
             symmetry: true,
             per_image_backprop: None,
@@ -157,6 +165,10 @@ pub enum Pairing {
     /// Eq. (3) read literally: real views of other cars conditioned on the
     /// target's canonical view v_x, against generated views.
     LiteralEq3,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn old_r1() -> R1 {

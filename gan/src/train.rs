@@ -35,7 +35,7 @@ use nerf::image::Image;
 use nerf::loss::pixel_loss;
 use nerf::model::Model;
 use nerf::rays::camera_rays;
-use nerf::views::{supervised_views, whole_view, RayBatch};
+use nerf::views::{sample_batch, supervised_views, whole_view, RayBatch, TrainView};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -51,6 +51,8 @@ pub struct AdvStats {
     /// Mean D(real) and D(fake) probabilities of the last D step.
     pub d_real: f32,
     pub d_fake: f32,
+    /// How many of the last D step's fakes it judged fake (logit < 0).
+    pub fakes_judged_fake: usize,
 }
 
 /// What the last D step measured.
@@ -60,6 +62,8 @@ struct DStats {
     r1: f32,
     d_real: f32,
     d_fake: f32,
+    /// How many of the fakes D judged fake (logit < 0).
+    fakes_judged_fake: usize,
 }
 
 /// How the G step's gradient reaches the generator through the batch of views.
@@ -76,6 +80,7 @@ pub enum Backprop {
 /// The target's supervised views, built once per canonical image.
 struct Supervised {
     canonical: Image,
+    views: Vec<TrainView>,
     batches: Vec<RayBatch>,
     /// The canonical view as D's condition, `(1, 3, H, W)`.
     condition: ArrayD<f32>,
@@ -180,7 +185,7 @@ impl AdversarialTrainer {
             return Err(TrainError::Config("adversarial training needs real views of other cars".into()));
         }
         self.prepare_supervised(canonical)?;
-        let mut d = DStats { loss: f32::NAN, r1: f32::NAN, d_real: f32::NAN, d_fake: f32::NAN };
+        let mut d = DStats { loss: f32::NAN, r1: f32::NAN, d_real: f32::NAN, d_fake: f32::NAN, fakes_judged_fake: 0 };
         if let Some(fakes) = self.fakes.take() {
             for _ in 0..self.cfg.d_steps {
                 d = self.d_step(&fakes, reals)?;
@@ -188,7 +193,15 @@ impl AdversarialTrainer {
         }
         let (pixel, generator) = self.g_step()?;
         self.step += 1;
-        Ok(AdvStats { pixel, generator, discriminator: d.loss, r1: d.r1, d_real: d.d_real, d_fake: d.d_fake })
+        Ok(AdvStats {
+            pixel,
+            generator,
+            discriminator: d.loss,
+            r1: d.r1,
+            d_real: d.d_real,
+            d_fake: d.d_fake,
+            fakes_judged_fake: d.fakes_judged_fake,
+        })
     }
 
     /// Builds the supervised views once for a given canonical image.
@@ -200,6 +213,7 @@ impl AdversarialTrainer {
         self.supervised = Some(Supervised {
             canonical: canonical.clone(),
             batches: views.iter().map(whole_view).collect(),
+            views,
             condition: to_nchw(canonical),
         });
         Ok(())
@@ -232,6 +246,7 @@ impl AdversarialTrainer {
             r1: f32::NAN,
             d_real: mean_sigmoid(t.value(zr)),
             d_fake: mean_sigmoid(t.value(zf)),
+            fakes_judged_fake: t.value(zf).iter().filter(|&&z| z < 0.0).count(),
         };
         if self.cfg.r1_gamma > 0.0 {
             let r1 = if exact_r1 {
@@ -289,13 +304,19 @@ impl AdversarialTrainer {
         let b = self.cfg.batch;
         let mut t = Tape::new();
         let sup = self.supervised.as_ref().expect("prepared by step");
-        let mut pixel: Option<Var> = None;
-        for batch in &sup.batches {
-            let (l, _) = pixel_loss(&self.model, &self.train, &mut t, batch, &mut self.rng);
-            pixel = Some(pixel.map_or(l, |p| t.add(p, l)));
-        }
-        // The mean over the supervised views, like the pixel-only fit's mean over their rays.
-        let pixel = t.mul_scalar(pixel.expect("at least the canonical view"), 1.0 / sup.batches.len() as f32);
+        let pixel = if self.cfg.whole_supervised_views {
+            let mut pixel: Option<Var> = None;
+            for batch in &sup.batches {
+                let (l, _) = pixel_loss(&self.model, &self.train, &mut t, batch, &mut self.rng);
+                pixel = Some(pixel.map_or(l, |p| t.add(p, l)));
+            }
+            // The mean over the supervised views, like the pixel-only fit's mean over their rays.
+            t.mul_scalar(pixel.expect("at least the canonical view"), 1.0 / sup.batches.len() as f32)
+        } else {
+            // The pixel-only fit's sampler: the same rays per step as (a) and (a′).
+            let batch = sample_batch(&sup.views, self.train.rays_per_step, &mut self.rng);
+            pixel_loss(&self.model, &self.train, &mut t, &batch, &mut self.rng).0
+        };
         let fake_cond = stack(&vec![sup.condition.clone(); b]);
         let thetas: Vec<f32> = (0..b).map(|_| self.adversarial_pose()).collect();
         let backprop = self.backprop();
@@ -409,3 +430,7 @@ impl AdversarialTrainer {
 #[cfg(test)]
 #[path = "train_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "shortcut_tests.rs"]
+mod shortcut_tests;

@@ -180,3 +180,41 @@ fn per_image_backprop_matches_the_batched_tape() {
     let paper = AdversarialTrainer::new(FitConfig::preset(Preset::Paper), AdvConfig::default()).unwrap();
     assert!(paper.batch_activation_bytes() > 8e9, "the paper generator at batch 16 goes image by image");
 }
+
+/// G learns from D. From one saved state (6 iterations, so D has learnt
+/// something), two copies take one G step each, with λ = 0.5 and λ = 0:
+/// their generator weights differ, and under the shared, unchanged D the
+/// λ > 0 generator's views (same poses, same samples) are judged more real.
+/// Fails if the adversarial gradient never reaches G or points the wrong way.
+#[test]
+fn the_adversarial_gradient_changes_the_generator() {
+    let (reals, canonical) = (reals(), render(0, 0.0));
+    let adv = AdvConfig { batch: 4, adv_warmup: 0, ..AdvConfig::default() };
+    let mut tr = AdversarialTrainer::new(small_fit(), adv).unwrap();
+    for _ in 0..6 {
+        tr.step(&canonical, &reals).unwrap();
+    }
+    let dir = std::env::temp_dir().join(format!("svrf-g-learns-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    tr.save(&dir).unwrap();
+    let thetas = [40.0, 100.0, 220.0, 300.0];
+    let after_one_g_step = |lambda: f64| {
+        let mut tr = AdversarialTrainer::load(&dir).unwrap();
+        tr.cfg.adv_weight = lambda;
+        tr.prepare_supervised(&canonical).unwrap();
+        tr.g_step().unwrap();
+        let mut t = Tape::new();
+        let views: Vec<Var> =
+            thetas.iter().map(|&a| tr.render_view(&mut t, a, &mut ChaCha8Rng::seed_from_u64(9))).collect();
+        let v = t.concat(&views, 0);
+        let c = t.constant(stack(&vec![to_nchw(&canonical); thetas.len()]));
+        let z = tr.disc.forward_posed(&mut t, &mut tr.d_params, v, c, Some(&thetas), true).unwrap();
+        let d_fake = mean_sigmoid(t.value(z));
+        (params_of(&tr).into_iter().filter(|(n, _)| !n.starts_with("disc")).collect::<Vec<_>>(), d_fake)
+    };
+    let ((g_with, fooled), (g_without, plain)) = (after_one_g_step(0.5), after_one_g_step(0.0));
+    std::fs::remove_dir_all(&dir).ok();
+    assert_ne!(g_with, g_without, "λ > 0 left the generator's weights as λ = 0 did");
+    eprintln!("mean D(fake) after one G step: λ = 0.5 → {fooled:.5}, λ = 0 → {plain:.5}");
+    assert!(fooled > plain, "G stepped against D is not judged more real: {fooled} vs {plain}");
+}

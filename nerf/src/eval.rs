@@ -4,6 +4,11 @@
 //! positive signals (Sec. 2.11): the width at 90°/270° relative to 0°, and
 //! the colour match. `svrf eval`, the experiment's report and the sweep all
 //! use it.
+//!
+//! Supervised and unsupervised views are never mixed: the caller names the
+//! angles some loss saw (0°, and 180° through the mirrored canonical view
+//! with the symmetry assumption), and the novel-view means cover only the
+//! others.
 
 use crate::camera::Camera;
 use crate::image::Image;
@@ -33,7 +38,12 @@ pub struct AngleMetrics {
 pub struct Evaluation {
     pub angles: Vec<AngleMetrics>,
     pub canonical_psnr: f64,
-    /// Means over every angle but 0°.
+    /// The angles a loss saw (never in the novel-view means).
+    pub supervised_angles: Vec<f32>,
+    /// Mean PSNR over the supervised angles other than 0° (180° with the
+    /// symmetry assumption); NaN when there are none.
+    pub supervised_psnr: f64,
+    /// Means over the angles that no loss saw.
     pub novel_psnr: f64,
     pub novel_ssim: f64,
     pub novel_iou: f64,
@@ -53,9 +63,25 @@ pub fn finite_mean(v: impl Iterator<Item = f64>) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
+/// The angles a single-view fit at 0° supervises: 0°, and 180° (the
+/// mirrored canonical view) with the symmetry assumption.
+pub fn supervised_angles(symmetry: bool) -> Vec<f32> {
+    if symmetry {
+        vec![0.0, 180.0]
+    } else {
+        vec![0.0]
+    }
+}
+
 /// Renders `model` at each truth camera and measures it against the truth
-/// image (and `canonical`, for the colour error).
-pub fn evaluate<F: Float>(model: &Model<F>, truth: &[(Camera, Image)], canonical: Option<&Image>) -> Evaluation {
+/// image (and `canonical`, for the colour error). `supervised` lists the
+/// angles (degrees) some loss saw: they are kept out of the novel-view means.
+pub fn evaluate<F: Float>(
+    model: &Model<F>,
+    truth: &[(Camera, Image)],
+    canonical: Option<&Image>,
+    supervised: &[f32],
+) -> Evaluation {
     let colour = |img: &Image| canonical.map_or(f64::NAN, |c| colour_error(img, c));
     let angles: Vec<AngleMetrics> = truth
         .iter()
@@ -79,9 +105,12 @@ pub fn evaluate<F: Float>(model: &Model<F>, truth: &[(Camera, Image)], canonical
         (Some(a), Some(b), Some(c)) if w(a) > 0 && w(b) > 0 && w(c) > 0 => (w(b) + w(c)) as f64 / (2.0 * w(a) as f64),
         _ => f64::NAN,
     };
-    let novel = || angles.iter().filter(|m| m.angle_deg.abs() > 0.5);
+    let seen = |m: &AngleMetrics| supervised.iter().any(|&s| angle_gap(m.angle_deg, s) < 0.5);
+    let novel = || angles.iter().filter(|m| !seen(m));
     Evaluation {
         canonical_psnr: at(0.0).map_or(f64::NAN, |m| m.psnr),
+        supervised_angles: supervised.to_vec(),
+        supervised_psnr: finite_mean(angles.iter().filter(|m| seen(m) && m.angle_deg.abs() > 0.5).map(|m| m.psnr)),
         novel_psnr: finite_mean(novel().map(|m| m.psnr)),
         novel_ssim: finite_mean(novel().map(|m| m.ssim)),
         novel_iou: finite_mean(novel().map(|m| m.iou)),
@@ -90,6 +119,12 @@ pub fn evaluate<F: Float>(model: &Model<F>, truth: &[(Camera, Image)], canonical
         true_width_ratio: ratio(&|m| m.true_width_px),
         angles,
     }
+}
+
+/// The distance between two ring angles in degrees, in [0, 180].
+fn angle_gap(a: f32, b: f32) -> f32 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
 }
 
 impl Evaluation {
@@ -113,8 +148,15 @@ impl Evaluation {
         }
         let _ = writeln!(
             md,
-            "\nwidth at 90°/270° ÷ width at 0°: {:.3} (truth {:.3}); novel-view means: PSNR {:.2} dB, SSIM {:.3}, IoU {:.3}, colour error {:.3}",
-            self.width_ratio, self.true_width_ratio, self.novel_psnr, self.novel_ssim, self.novel_iou, self.novel_colour_error
+            "\nwidth at 90°/270° ÷ width at 0°: {:.3} (truth {:.3}); novel-view means (angles no loss saw; supervised: {:?}°): PSNR {:.2} dB, SSIM {:.3}, IoU {:.3}, colour error {:.3}; supervised views but 0°: PSNR {:.2} dB",
+            self.width_ratio,
+            self.true_width_ratio,
+            self.supervised_angles,
+            self.novel_psnr,
+            self.novel_ssim,
+            self.novel_iou,
+            self.novel_colour_error,
+            self.supervised_psnr
         );
         md
     }

@@ -34,7 +34,7 @@ fn one_car_from_dataset_to_metrics() {
     gan::experiment::write_views(&model, &split.rig, &[0.0, 90.0, 180.0], &png, true, None, 2).unwrap();
     let grid = Image::load(&png).unwrap();
     assert_eq!((grid.width, grid.height), (3 * 32 * 2, 3 * 32 * 2));
-    let e = nerf::eval::evaluate(&model, &truth, Some(&canonical));
+    let e = nerf::eval::evaluate(&model, &truth, Some(&canonical), &nerf::eval::supervised_angles(true));
     assert_eq!(e.angles.len(), 6);
     // What a model that learned nothing scores: an all-black render.
     let black = Image::new(32, 32);

@@ -11,7 +11,7 @@ use gan::config::AdvConfig;
 use gan::reals::RealView;
 use gan::train::AdversarialTrainer;
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{dataset_scene, render_view};
+use nerf::dataset::cars::{fig3_dataset_scene, render_view};
 use nerf::image::Image;
 use nerf::rig::Rig;
 use nerf::scene::procedural::car;
@@ -42,7 +42,7 @@ const PINNED_KERNEL: &str = "avx512f";
 
 fn render(seed: u64, i: usize, a: f32) -> Image {
     let s = PreparedMesh::new(car(seed, i).1).unwrap();
-    render_view(&Rig::default(), &s, a, &dataset_scene(), String::new()).0.image.unwrap()
+    render_view(&Rig::default(), &s, a, &fig3_dataset_scene(), String::new()).0.image.unwrap()
 }
 
 /// FNV-1a over the bits of every tensor, in name order, plus Σw and Σ|w| in f64.
@@ -156,6 +156,7 @@ fn five_adversarial_steps_match_the_pinned_run() {
         r1: gan::config::R1::FiniteDifference,
         pairing: gan::config::Pairing::OwnCar,
         joint_d_batch: false,
+        whole_supervised_views: true,
         ..AdvConfig::default()
     };
     let mut tr = AdversarialTrainer::new(fit, adv).unwrap();

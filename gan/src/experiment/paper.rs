@@ -136,7 +136,8 @@ fn pixel_run(
     }
     let mut run = PixelRun { trainer: &mut tr, views: &views };
     run_with(&mut run, &run_options(a, dir, steps), label, progress)?;
-    let result = evaluate_run("pixel", dir, &tr.model, t, nerf::run::elapsed_before(dir), tr.step)?;
+    let seen = nerf::eval::supervised_angles(true);
+    let result = evaluate_run("pixel", dir, &tr.model, t, &seen, nerf::run::elapsed_before(dir), tr.step)?;
     Ok((tr.model, result))
 }
 
@@ -175,6 +176,7 @@ fn adversarial_run(
     }
     let mut run = AdversarialRun { trainer: &mut tr, canonical: &r.target.canonical, reals: r.reals };
     run_with(&mut run, &run_options(a, dir, a.adv_steps), label, progress)?;
-    let result = evaluate_run("adversarial", dir, &tr.model, r.target, nerf::run::elapsed_before(dir), tr.step)?;
+    let seen = nerf::eval::supervised_angles(tr.cfg.symmetry);
+    let result = evaluate_run("adversarial", dir, &tr.model, r.target, &seen, nerf::run::elapsed_before(dir), tr.step)?;
     Ok((tr.model, result))
 }

@@ -54,8 +54,16 @@ fn std(v: &[f64]) -> f64 {
 
 /// Evaluates `model` against the target's truth, writes `metrics.json`,
 /// `metrics.md`, `views.png` (colour, depth, opacity) and `turntable.gif`.
-pub fn evaluate_run(kind: &str, dir: &Path, model: &Model, t: &Target, seconds: f64, steps: u64) -> Result<RunResult> {
-    let eval = evaluate(model, &t.truth, Some(&t.canonical));
+pub fn evaluate_run(
+    kind: &str,
+    dir: &Path,
+    model: &Model,
+    t: &Target,
+    supervised: &[f32],
+    seconds: f64,
+    steps: u64,
+) -> Result<RunResult> {
+    let eval = evaluate(model, &t.truth, Some(&t.canonical), supervised);
     write(&dir.join("metrics.md"), eval.markdown().as_bytes())?;
     let result = RunResult { kind: kind.into(), steps, seconds, eval };
     write(&dir.join("metrics.json"), serde_json::to_string_pretty(&result).expect("serialisable").as_bytes())?;

@@ -58,12 +58,26 @@ pub struct DatasetConfig {
     pub front: Front,
 }
 
-/// The dataset's default scene: the paper's lights and every effect, but
-/// 1×1 samples: the 256 → 196 → 32 area resize already averages ~37
-/// rays per final pixel, and measured against 4×4 supersampling the 1×1
-/// image differs by 0.39/255 on average where 2×2 costs 3.6× the time for
-/// 0.14/255 (README, "What each effect costs").
+/// The dataset's default scene: every effect of the paper's scene, the
+/// mirror-symmetric pair of spotlights ([`SceneConfig::mirror_symmetric`])
+/// and 1×1 samples.
+///
+/// * Lights: under Fig. 3's pair (front-left, rear-right) the mirrored
+///   canonical view misses the true 180° render by 37.1 dB PSNR on average
+///   over 20 cars (min 34.6 dB); under the mirrored pair it is exact
+///   (`docs/results/mirror-lights-20261214.json`), so the symmetry
+///   assumption supervises the 180° view with its truth. Both rigs are ours.
+/// * Samples: the 256 → 196 → 32 area resize already averages ~37 rays per
+///   final pixel, and measured against 4×4 supersampling the 1×1 image
+///   differs by 0.39/255 on average where 2×2 costs 3.6× the time for
+///   0.14/255 (README, "What each effect costs").
 pub fn dataset_scene() -> SceneConfig {
+    SceneConfig { supersample: 1, ..SceneConfig::mirror_symmetric() }
+}
+
+/// The dataset scene before the mirror-symmetric default: Fig. 3's pair of
+/// lights, 1×1 samples (`svrf dataset --lights fig3`).
+pub fn fig3_dataset_scene() -> SceneConfig {
     SceneConfig { supersample: 1, ..SceneConfig::default() }
 }
 
@@ -214,4 +228,31 @@ pub fn eval_views(dir: &Path, car: &str) -> Result<Vec<(crate::camera::Camera, c
                 .ok_or_else(|| DatasetError::Format { path: folder.clone(), msg: "a view has no image".into() })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod symmetry_tests {
+    use super::*;
+    use crate::metrics::psnr;
+
+    /// The symmetry assumption in colour, not only in silhouette: under the
+    /// dataset's lights the mirrored canonical view *is* the 180° render;
+    /// under Fig. 3's lights it is not (so this test can fail).
+    #[test]
+    fn mirrored_canonical_is_the_180_degree_view_under_the_dataset_lights() {
+        let rig = Rig::default();
+        for i in [0, 3, 5] {
+            let s = PreparedMesh::new(procedural::car(7, i).1).unwrap();
+            let gap = |scene: &SceneConfig| {
+                let view = |a: f32| render_view(&rig, &s, a, scene, String::new()).0.image.unwrap();
+                psnr(&view(0.0).mirrored(), &view(180.0))
+            };
+            let (mirror, fig3) = (gap(&dataset_scene()), gap(&fig3_dataset_scene()));
+            assert!(
+                mirror >= 60.0,
+                "car {i}: mirrored canonical vs 180° render {mirror:.1} dB under the mirrored lights"
+            );
+            assert!(fig3 < 45.0, "car {i}: Fig. 3's lights should break the mirror: {fig3:.1} dB");
+        }
+    }
 }

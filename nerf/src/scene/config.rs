@@ -90,6 +90,22 @@ impl Default for SceneConfig {
 }
 
 impl SceneConfig {
+    /// The paper's effects with two spotlights mirrored under z → −z (ours:
+    /// the first of Fig. 3's lights, front-left, and its mirror image), so
+    /// that a car symmetric under z → −z looks, from 180°, exactly like its
+    /// canonical view mirrored: the symmetry assumption (Sec. 2.8) holds for
+    /// the lighting too. Fig. 3's own pair (front-left, rear-right) is only
+    /// symmetric under a 180° turn.
+    pub fn mirror_symmetric() -> Self {
+        let mut s = SceneConfig::default();
+        let first = s.lights[0].clone();
+        let mut mirrored = first.clone();
+        mirrored.position[2] = -mirrored.position[2];
+        mirrored.target[2] = -mirrored.target[2];
+        s.lights = vec![first, mirrored];
+        s
+    }
+
     /// Reads a scene file (`.toml` or `.json`), naming the file in errors.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
