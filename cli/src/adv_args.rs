@@ -1,7 +1,7 @@
 //! The adversarial settings on the command line. Each flag overrides
 //! `gan::config::AdvConfig::default()` only when given.
 
-use gan::config::AdvConfig;
+use gan::config::{AdvConfig, Pairing, R1};
 use gan::discriminator::Norm;
 
 #[derive(clap::Args, Clone, Default)]
@@ -37,6 +37,18 @@ pub struct AdvArgs {
     /// [default: on with the adversarial loss (AdvConfig), off for a plain pixel fit].
     #[arg(long, num_args = 0..=1, default_missing_value = "true")]
     pub symmetry: Option<bool>,
+    /// How R1 is computed [default: exact, by higher-order autodiff].
+    #[arg(long, value_enum)]
+    pub r1_estimator: Option<R1>,
+    /// Which (view, condition) pairs D sees as real and as fake [default: matching].
+    #[arg(long, value_enum)]
+    pub pairing: Option<Pairing>,
+    /// Reals, fakes and mismatched pairs in one D batch [default: true].
+    #[arg(long)]
+    pub joint_d_batch: Option<bool>,
+    /// A pose-aware D: sin θ and cos θ of each view's angle as two more input channels.
+    #[arg(long)]
+    pub pose_aware: bool,
 }
 
 impl AdvArgs {
@@ -47,11 +59,13 @@ impl AdvArgs {
             ($($arg:ident => $field:ident),*) => { $(if let Some(v) = self.$arg { c.$field = v; })* };
         }
         set!(batch => batch, adv_weight => adv_weight, adv_warmup => adv_warmup, d_steps => d_steps,
-             d_lr => d_lr, r1 => r1_gamma, pose_margin => pose_margin_deg, symmetry => symmetry);
+             d_lr => d_lr, r1 => r1_gamma, pose_margin => pose_margin_deg, symmetry => symmetry,
+             r1_estimator => r1, pairing => pairing, joint_d_batch => joint_d_batch);
         if let Some(n) = self.disc_norm {
             c.disc.norm = n;
         }
         c.disc.spectral |= self.spectral;
+        c.disc.pose_channels |= self.pose_aware;
         c.validate()?;
         Ok(c)
     }

@@ -19,7 +19,7 @@ pub struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// Scene file (TOML or JSON) declaring lights and effects; default: the paper's two spotlights, every effect, 1×1 samples.
+    /// Scene file (TOML or JSON) declaring lights and effects; default: the paper's effects, the --lights pair of spotlights, 1×1 samples.
     #[arg(long)]
     scene: Option<PathBuf>,
     /// Extra meshes (OBJ, glTF, GLB) to add after the procedural cars.

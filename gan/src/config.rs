@@ -7,9 +7,10 @@ use nerf::rig::Rig;
 use serde::{Deserialize, Serialize};
 
 /// The adversarial settings. Defaults (documented per field) are the
-/// paper's where it gives one (batch 16, alternation, symmetry, the
-/// discriminator's layout), DCGAN's for D's optimizer, and ours, measured,
-/// where the paper is silent (λ, warm-up, R1, pose margin).
+/// paper's where it gives one (batch 16, symmetry, the discriminator's
+/// kind of layers), DCGAN's for D's optimizer, and ours where the paper is
+/// silent (λ, warm-up, the D:G ratio, R1, pose margin, D's widths, the
+/// pairing).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AdvConfig {
     /// Generated views per G step, all 32×32 (the paper: 16).
@@ -25,7 +26,7 @@ pub struct AdvConfig {
     pub d_lr: f64,
     /// Discriminator Adam β₁ (default 0.5, DCGAN's).
     pub d_beta1: f64,
-    /// D steps per G step, the D:G ratio (default 1, the paper's alternation).
+    /// D steps per G step, the D:G ratio (default 1, ours: the paper gives none).
     pub d_steps: usize,
     /// R1 weight γ on the real views (default 1, as GRAF; 0: off, as in the
     /// paper). It keeps the discriminator from winning outright (README).

@@ -3,8 +3,10 @@
 //! `(N, 6, H, W)`; then per width a 4×4 stride-2 convolution (padding 1),
 //! a normalisation (none on the first layer, as in DCGAN and the peers'
 //! W3), LeakyReLU(0.2); flattened in C, H, W order; a dense layer to one
-//! logit. The paper's layout is the default: widths 64, 128, 256 and batch
-//! normalisation. Instance norm (GRAF) and spectral norm (Miyato et al.
+//! logit. The paper names the kind of layers (Sec. 2.7: 4×4 stride-2
+//! convolutions, LeakyReLU 0.2, batch norm, a dense last layer) but no
+//! widths; the default widths 64, 128, 256 are ours (DCGAN's, as the peers'
+//! W3). Instance norm (GRAF) and spectral norm (Miyato et al.
 //! 2018, one power iteration a step) are options.
 //!
 //! **Pose-aware D** (the paper's future work 3; ours in form): with
@@ -47,7 +49,7 @@ pub struct DiscConfig {
 }
 
 impl Default for DiscConfig {
-    /// The paper's layout at 32×32.
+    /// The paper's kind of layers at 32×32, with our widths.
     fn default() -> Self {
         DiscConfig {
             image_channels: 3,

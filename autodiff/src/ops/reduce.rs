@@ -21,10 +21,32 @@ fn unreduce<F: Float>(g: &ArrayD<F>, in_shape: &[usize], axes: &[usize], keepdim
     g.broadcast(IxDyn(in_shape)).expect("reduced shape broadcasts back").mapv(|v| v * scale)
 }
 
+/// Σ xs by pairwise (cascade) summation: halves summed recursively down to
+/// blocks of 32 summed in order, so the rounding error grows as
+/// O(ε·log n) instead of a running sum's O(ε·n) (Higham 1993). Summing
+/// 65,536 f32 copies of 0.1, a running sum is off by 6.2e-4 relative
+/// (ndarray's 8-lane sum by 6.5e-5); this by < 3e-7 (docs/autodiff.md,
+/// "Hard cases").
+pub fn pairwise_sum<F: Float>(xs: &[F]) -> F {
+    if xs.len() <= 32 {
+        return xs.iter().fold(F::zero(), |a, &b| a + b);
+    }
+    let (a, b) = xs.split_at(xs.len() / 2);
+    pairwise_sum(a) + pairwise_sum(b)
+}
+
+/// Σ of every element of `x`, pairwise.
+fn total<F: Float>(x: &ArrayD<F>) -> F {
+    match x.as_slice_memory_order() {
+        Some(s) => pairwise_sum(s),
+        None => pairwise_sum(x.as_standard_layout().as_slice().expect("standard layout")),
+    }
+}
+
 impl<F: Float> Tape<F> {
-    /// `y = Σ x` over every element (a 0-D result).
+    /// `y = Σ x` over every element (a 0-D result), summed pairwise.
     pub fn sum(&mut self, x: Var) -> Var {
-        let s = ArrayD::from_elem(vec![], self.value(x).sum());
+        let s = ArrayD::from_elem(vec![], total(self.value(x)));
         let v = self.push("sum", s, &[x], |c| vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]]))]);
         self.with_graph_rule(v, |t, c| {
             let shape = t.shape(c.inputs[0]).to_vec();
@@ -35,7 +57,7 @@ impl<F: Float> Tape<F> {
     /// `y = (1/n) Σ x` over every element.
     pub fn mean(&mut self, x: Var) -> Var {
         let n = F::c(self.value(x).len() as f64);
-        let s = ArrayD::from_elem(vec![], self.value(x).sum() / n);
+        let s = ArrayD::from_elem(vec![], total(self.value(x)) / n);
         let v = self.push("mean", s, &[x], move |c| vec![Some(ArrayD::from_elem(c.inputs[0].shape(), c.grad[[]] / n))]);
         self.with_graph_rule(v, move |t, c| {
             let shape = t.shape(c.inputs[0]).to_vec();

@@ -220,4 +220,38 @@ mod tests {
         }
         assert!(hits > 100, "only {hits} rays hit: the test would prove little");
     }
+
+    /// Hard case: rays through the shared edge (and the shared vertex) of two
+    /// triangles that tile a square hit it — no crack between them — and a
+    /// degenerate triangle (three equal vertices, or three on a line) is
+    /// never hit and never gives a NaN.
+    #[test]
+    fn grazing_a_shared_edge_hits_and_degenerate_triangles_never_do() {
+        let tri = |a: Vec3, b: Vec3, c: Vec3| [a, b, c];
+        let (p0, p1, p2, p3) = (
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(-1.0, 1.0, 0.0),
+        );
+        let square = [tri(p0, p1, p2), tri(p0, p2, p3)];
+        for k in 0..=20 {
+            // Points on the diagonal p0–p2, the edge both triangles share (k = 0, 20: its vertices).
+            let s = -1.0 + 0.1 * k as f32;
+            let ray = Ray { origin: Vec3::new(s, s, 2.0), dir: Vec3::new(0.0, 0.0, -1.0) };
+            let hits: Vec<f32> =
+                square.iter().filter_map(|t| triangle_hit(t, &ray, 1e-4, f32::INFINITY)).map(|h| h.0).collect();
+            assert!(!hits.is_empty(), "a crack along the shared edge at s = {s}");
+            assert!(hits.iter().all(|&t| (t - 2.0).abs() < 1e-6), "{hits:?}");
+        }
+        let a = Vec3::new(0.3, 0.2, 0.0);
+        for degenerate in [tri(a, a, a), tri(p0, Vec3::ZERO, p2)] {
+            for dir in
+                [Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.3, 0.3, -1.0).normalize(), Vec3::new(1.0, 1.0, 0.0).normalize()]
+            {
+                let ray = Ray { origin: Vec3::new(0.0, 0.0, 2.0) - 2.0 * dir, dir };
+                assert_eq!(triangle_hit(&degenerate, &ray, 1e-4, f32::INFINITY), None);
+            }
+        }
+    }
 }
