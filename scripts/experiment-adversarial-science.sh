@@ -4,12 +4,17 @@
 #   (a) pixel, (a') pixel with (b)'s steps, (b) pixel + adversarial (unposed D,
 #   the paper's method), (b+pose) pose-aware D: K=5 held-out cars x 2 seeds;
 #   (b) with the old own-car pairing and with eq. (3) read literally: 2 cars x 1 seed.
+# The fast preset; (a) 2000 pixel steps, (a') and (b) 200 steps.
 # Car by car, so each car's result files land (and can be committed) early:
 # OUT/<variant>-s<seed>/<car>/<run>/metrics.json, copied to docs/results/adversarial-science/.
 set -euo pipefail
 OUT=${OUT:-out/adversarial-science}
 SVRF=${SVRF:-target/release/svrf}
 THREADS=${THREADS:-2}
+# 200 adversarial steps at batch 8 (the paper: batch 16): with exact R1 and
+# matching-aware pairs a batch-16 iteration takes 3.5–5.7 s on 2 cores, and
+# 24 runs of (b) must fit the ~3 h budget.
+STEPS=(--adv-steps 200 --batch 8)
 RESULTS=docs/results/adversarial-science
 mkdir -p "$OUT" "$RESULTS"
 [ -f "$OUT/cars/split.json" ] || "$SVRF" dataset --cars 45 --held-out 5 --views 6 --seed 0 --out "$OUT/cars" --threads "$THREADS"
@@ -36,7 +41,7 @@ run() { # variant seed k [flags...]
       done
     done
   fi
-  "$SVRF" experiment paper --dataset "$OUT/cars" --cars "$k" --seed "$seed" --threads "$THREADS" --out "$dir" "$@"
+  "$SVRF" experiment paper --dataset "$OUT/cars" --cars "$k" --seed "$seed" --threads "$THREADS" --out "$dir" "${STEPS[@]}" "$@"
   collect
 }
 for k in 1 2 3 4 5; do

@@ -46,6 +46,9 @@ pub struct AdvArgs {
     /// Reals, fakes and mismatched pairs in one D batch [default: true].
     #[arg(long)]
     pub joint_d_batch: Option<bool>,
+    /// Rays per generated pixel, n×n averaged, 1–4 [default: 1].
+    #[arg(long)]
+    pub fake_supersample: Option<u32>,
     /// A pose-aware D: sin θ and cos θ of each view's angle as two more input channels.
     #[arg(long)]
     pub pose_aware: bool,
@@ -60,7 +63,8 @@ impl AdvArgs {
         }
         set!(batch => batch, adv_weight => adv_weight, adv_warmup => adv_warmup, d_steps => d_steps,
              d_lr => d_lr, r1 => r1_gamma, pose_margin => pose_margin_deg, symmetry => symmetry,
-             r1_estimator => r1, pairing => pairing, joint_d_batch => joint_d_batch);
+             r1_estimator => r1, pairing => pairing, joint_d_batch => joint_d_batch,
+             fake_supersample => fake_supersample);
         if let Some(n) = self.disc_norm {
             c.disc.norm = n;
         }

@@ -54,6 +54,11 @@ pub struct AdvConfig {
     /// written before the option.
     #[serde(default = "yes")]
     pub whole_supervised_views: bool,
+    /// Rays per generated pixel, n×n averaged (default 1, as before; 2 costs
+    /// 4× the render). The reals are area-averaged from 256 px; README,
+    /// "real and generated views", measures what each n leaves different.
+    #[serde(default = "one")]
+    pub fake_supersample: u32,
     /// Adversarial poses are drawn uniformly on the ring, at least this many
     /// degrees from the pixel-supervised poses (0°, and 180° with symmetry).
     /// Default 20°: views next to the supervised ones are already pinned by
@@ -90,6 +95,7 @@ impl Default for AdvConfig {
             pairing: Pairing::Matching,
             joint_d_batch: true,
             whole_supervised_views: false,
+            fake_supersample: 1,
             pose_margin_deg: 20.0,
             symmetry: true,
             per_image_backprop: None,
@@ -116,6 +122,9 @@ impl AdvConfig {
         }
         if !(self.r1_sigma.is_finite() && self.r1_sigma > 0.0) {
             return bad(format!("r1_sigma must be > 0, not {}", self.r1_sigma));
+        }
+        if !(1..=4).contains(&self.fake_supersample) {
+            return bad(format!("fake_supersample must be 1 to 4 rays a side, not {}", self.fake_supersample));
         }
         if !(0.0..1.0).contains(&self.d_beta1) {
             return bad(format!("d_beta1 must be in [0, 1), not {}", self.d_beta1));
@@ -166,6 +175,10 @@ pub enum Pairing {
     /// Eq. (3) read literally: real views of other cars conditioned on the
     /// target's canonical view v_x, against generated views.
     LiteralEq3,
+}
+
+fn one() -> u32 {
+    1
 }
 
 fn yes() -> bool {

@@ -405,13 +405,22 @@ impl AdversarialTrainer {
         }
     }
 
-    /// One generated view at `theta` on `tape`, `(1, 3, H, W)` in [−1, 1].
+    /// One generated view at `theta` on `tape`, `(1, 3, H, W)` in [−1, 1]:
+    /// `fake_supersample`² rays a pixel, averaged (the reals are area-averaged).
     fn render_view(&self, tape: &mut Tape<f32>, theta: f32, rng: &mut ChaCha8Rng) -> Var {
         let s = self.cfg.rig.out_size as usize;
-        let rays = camera_rays(&self.cfg.rig.camera(theta));
+        let n = self.cfg.fake_supersample.max(1) as usize;
+        let camera = self.cfg.rig.camera(theta);
+        let rays = camera_rays(&if n > 1 { camera.resized((s * n) as u32, (s * n) as u32) } else { camera });
         let black = Array2::zeros((1, 3));
         let c = self.model.render_rays(tape, &rays, &black, true, rng).last;
-        let img = tape.reshape(c.color, &[1, s, s, 3]);
+        let img = if n > 1 {
+            // Row-major pixels of the (s·n)² image are (Y, dy, X, dx): average each n×n block.
+            let blocks = tape.reshape(c.color, &[1, s, n, s, n, 3]);
+            tape.mean_axes(blocks, &[2, 4], false)
+        } else {
+            tape.reshape(c.color, &[1, s, s, 3])
+        };
         let img = tape.permute(img, &[0, 3, 1, 2]);
         let img = tape.mul_scalar(img, 2.0);
         tape.add_scalar(img, -1.0)
@@ -421,7 +430,9 @@ impl AdversarialTrainer {
     /// points × width × (depth + 2) layers × 4 bytes × 2 (values and gradients).
     pub(crate) fn batch_activation_bytes(&self) -> f64 {
         let c = &self.model.cfg;
-        let rays = (self.cfg.batch * (self.cfg.rig.out_size as usize).pow(2)) as f64;
+        let rays = (self.cfg.batch
+            * (self.cfg.rig.out_size as usize * self.cfg.fake_supersample.max(1) as usize).pow(2))
+            as f64;
         let samples = c.coarse_samples + if c.fine_samples > 0 { c.coarse_samples + c.fine_samples } else { 0 };
         rays * samples as f64 * c.field.width as f64 * (c.field.depth + 2) as f64 * 8.0
     }

@@ -218,3 +218,29 @@ fn the_adversarial_gradient_changes_the_generator() {
     eprintln!("mean D(fake) after one G step: λ = 0.5 → {fooled:.5}, λ = 0 → {plain:.5}");
     assert!(fooled > plain, "G stepped against D is not judged more real: {fooled} vs {plain}");
 }
+
+/// With 2×2 rays a pixel, a generated view is the 64-px render (same
+/// weights, same samples) averaged over 2×2 blocks, in [−1, 1].
+#[test]
+fn supersampled_fakes_average_the_finer_render() {
+    let two = AdvConfig { fake_supersample: 2, ..AdvConfig::default() };
+    let fine = AdvConfig { rig: Rig::with_out_size(64), ..AdvConfig::default() };
+    let (a, b) =
+        (AdversarialTrainer::new(small_fit(), two).unwrap(), AdversarialTrainer::new(small_fit(), fine).unwrap());
+    let (mut ta, mut tb) = (Tape::new(), Tape::new());
+    let va = a.render_view(&mut ta, 70.0, &mut ChaCha8Rng::seed_from_u64(3));
+    let vb = b.render_view(&mut tb, 70.0, &mut ChaCha8Rng::seed_from_u64(3));
+    let (va, vb) = (ta.value(va), tb.value(vb));
+    assert_eq!((va.shape(), vb.shape()), (&[1, 3, 32, 32][..], &[1, 3, 64, 64][..]));
+    let mut worst = 0f32;
+    for c in 0..3 {
+        for y in 0..32 {
+            for x in 0..32 {
+                let m = (0..4).map(|k| vb[[0, c, 2 * y + k / 2, 2 * x + k % 2]]).sum::<f32>() / 4.0;
+                worst = worst.max((m - va[[0, c, y, x]]).abs());
+            }
+        }
+    }
+    assert!(worst < 1e-5, "block average differs by {worst}");
+    assert!(va.iter().any(|&v| v > -0.999), "an all-black view proves little");
+}

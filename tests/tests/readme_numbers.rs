@@ -49,10 +49,10 @@ fn the_redesign_benchmark_table_matches_its_raw_lines() {
 }
 
 /// The demo table (canonical and novel-view PSNR / SSIM / IoU per run)
-/// against docs/results/demo-20261214.json.
+/// against docs/results/demo-20261215.json.
 #[test]
 fn the_demo_table_matches_its_result_file() {
-    let raw = std::fs::read_to_string(root().join("docs/results/demo-20261214.json")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/results/demo-20261215.json")).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
     assert_eq!(doc["command"], "cargo run --release -p svrf-cli -- demo");
@@ -79,4 +79,51 @@ fn the_ci_line_matches_its_result_file() {
     let line = format!("**{} min {} s** on 2 cores, {} tests", secs / 60, secs % 60, doc["tests_passed"]);
     assert!(readme.contains(&line), "README lacks {line:?}");
     assert_eq!(doc["tests_failed"], 0);
+}
+
+/// The discriminator findings (issue 11) against their result files.
+#[test]
+fn the_discriminator_findings_match_their_result_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let load = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(root().join("docs/results").join(f)).unwrap()).unwrap()
+    };
+    let has = |s: String| assert!(readme.contains(&s), "README lacks {s:?}");
+    let shortcut = load("shortcut-20261214.json");
+    for row in shortcut["rows"].as_array().unwrap() {
+        has(format!("**{:.3}**", row["accuracy_on_perfect_fakes"].as_f64().unwrap()));
+    }
+    let r1 = load("r1-bias-20261214.json");
+    let exact = r1["exact"].as_f64().unwrap();
+    has(format!("R1 is {exact:.3}"));
+    for e in r1["estimates"].as_array().unwrap() {
+        has(format!("{:+.1} %", 100.0 * e["bias_rel"].as_f64().unwrap()));
+        has(format!("{:.0} %", 100.0 * e["fd_std_one_draw"].as_f64().unwrap() / exact));
+    }
+    for k in ["Exact", "FiniteDifference"] {
+        has(format!("{:.2} s", r1["timings"][k]["median_iteration_s"].as_f64().unwrap()));
+    }
+    let mirror = load("mirror-lights-20261214.json");
+    let fig3 = &mirror["rows"][0];
+    has(format!("**{:.2} dB**", fig3["psnr_mean_db"].as_f64().unwrap()));
+    has(format!("min {:.2} dB", fig3["psnr_min_db"].as_f64().unwrap()));
+    assert_eq!(mirror["rows"][1]["psnr_min_db"].as_f64().unwrap(), 100.0, "the mirrored rig is exact");
+    for row in load("real-vs-fake-pixels-20261215.json")["rows"].as_array().unwrap() {
+        has(format!("**{:.2} dB**", row["psnr_mean_db"].as_f64().unwrap()));
+    }
+}
+
+/// The README's gradcheck counts against docs/results/gradcheck-20261215.md.
+#[test]
+fn the_gradcheck_counts_match_their_result_file() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let out = std::fs::read_to_string(root().join("docs/results/gradcheck-20261215.md")).unwrap();
+    for prefix in ["cases over", "second-order cases over"] {
+        let line = out.lines().find(|l| l.contains(prefix) && l.contains("passed")).unwrap();
+        let (counts, passed) = line.split_once(':').unwrap();
+        let counts = counts.split(" (").next().unwrap();
+        assert!(readme.contains(counts), "README lacks {counts:?}");
+        assert!(readme.contains(passed.trim()), "README lacks {:?}", passed.trim());
+        assert!(passed.contains(" 0 failed"), "{line}");
+    }
 }
