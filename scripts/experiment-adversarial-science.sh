@@ -18,7 +18,7 @@ STEPS=(--adv-steps 200 --batch 8)
 RESULTS=docs/results/adversarial-science
 mkdir -p "$OUT" "$RESULTS"
 [ -f "$OUT/cars/split.json" ] || "$SVRF" dataset --cars 45 --held-out 5 --views 6 --seed 0 --out "$OUT/cars" --threads "$THREADS"
-cars() { sed -n 's/.*"held_out": *\[\(.*\)\].*/\1/p' "$OUT/cars/split.json" | tr -d ' "' | tr ',' '\n'; }
+cars() { tr -d ' \n' < "$OUT/cars/split.json" | sed -n 's/.*"held_out":\[\([^]]*\)\].*/\1/p' | tr -d '"' | tr ',' '\n'; }
 collect() {
   for d in "$OUT"/*-s*/; do
     v=$(basename "$d")

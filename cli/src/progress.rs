@@ -1,5 +1,7 @@
-//! Progress bars (indicatif) for the libraries' long work, hidden when
-//! stderr is not a terminal.
+//! Progress bars (indicatif) for the libraries' long work. When stderr is
+//! not a terminal (a log file, CI, `nohup`) the bar hides itself, and plain
+//! lines take its place: one at every tenth of a phase, with the elapsed
+//! time and an estimate of what is left.
 
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -19,12 +21,31 @@ pub fn bar(len: u64, unit: &str) -> ProgressBar {
 #[derive(Default)]
 pub struct Bars {
     bar: Option<ProgressBar>,
+    /// For plain lines (no terminal): the phase so far.
+    phase: Option<Phase>,
+}
+
+/// A phase as plain lines report it.
+struct Phase {
+    label: String,
+    total: u64,
+    start: std::time::Instant,
+    /// Steps already done when this process first reported (a resumed run).
+    first: Option<u64>,
+    last_tenth: u64,
 }
 
 impl nerf::run::Progress for Bars {
     fn start(&mut self, label: &str, total: u64) {
         let b = bar(total, "steps");
         b.set_prefix(label.to_string());
+        self.phase = b.is_hidden().then(|| Phase {
+            label: label.to_string(),
+            total,
+            start: std::time::Instant::now(),
+            first: None,
+            last_tenth: 0,
+        });
         self.bar = Some(b);
     }
     fn update(&mut self, done: u64, message: &str) {
@@ -32,11 +53,24 @@ impl nerf::run::Progress for Bars {
             b.set_position(done);
             b.set_message(message.to_string());
         }
+        if let Some(p) = &mut self.phase {
+            let first = *p.first.get_or_insert(done);
+            let tenth = if p.total == 0 { 10 } else { done * 10 / p.total };
+            if tenth > p.last_tenth {
+                p.last_tenth = tenth;
+                let secs = p.start.elapsed().as_secs_f64();
+                // The rate of this process's steps (a resumed run's earlier steps took no time here).
+                let rate = (done - first) as f64 / secs.max(1e-9);
+                let left = p.total.saturating_sub(done) as f64 / rate;
+                eprintln!("{}: {done}/{} ({tenth}0 %), {secs:.0} s, ~{left:.0} s left — {message}", p.label, p.total);
+            }
+        }
     }
     fn finish(&mut self) {
         if let Some(b) = self.bar.take() {
             b.finish_and_clear();
         }
+        self.phase = None;
     }
     fn note(&mut self, line: &str) {
         match &self.bar {

@@ -43,6 +43,8 @@ fn dataset_fit_resume_render_eval() {
     let fit = d.join("fit");
     let text = ok(&svrf(&["fit", "--image", s(&canon), "--steps", "20", "--symmetry", "--out", s(&fit)]));
     assert!(text.contains("input view: PSNR"), "{text}");
+    // stderr is a pipe here: the hidden bar's place is taken by plain lines, one per tenth.
+    assert!(text.contains(" 2/20 (10 %)") && text.contains(" 20/20 (100 %)"), "no progress lines: {text}");
     assert!(fit.join("checkpoint.safetensors").is_file());
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(fit.join("fit.json")).unwrap()).unwrap();

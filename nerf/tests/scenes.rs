@@ -225,6 +225,11 @@ fn bad_meshes_get_clear_errors() {
     std::fs::write(d.join("range.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
     let e = load_mesh(&d.join("range.obj"), Front::PlusZ).unwrap_err().to_string();
     assert!(e.contains("range.obj"), "{e}");
+    // Only degenerate triangles (three equal vertices; three on a line): an error, not an empty picture.
+    std::fs::write(d.join("flat.obj"), "v 1 1 1\nv 1 1 1\nv 1 1 1\nv 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 4 5 6\n")
+        .unwrap();
+    let e = load_mesh(&d.join("flat.obj"), Front::PlusZ).unwrap_err().to_string();
+    assert!(e.contains("flat.obj") && e.contains("degenerate"), "{e}");
     std::fs::write(d.join("x.stl"), "solid").unwrap();
     assert!(load_mesh(&d.join("x.stl"), Front::PlusZ).unwrap_err().to_string().contains("unsupported"));
     // A GLB whose texture is missing falls back to the base colour, with a warning.

@@ -158,6 +158,17 @@ impl Mesh {
         if let Some((k, t)) = self.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i >= n)) {
             return bad(format!("triangle {k} has index out of range {t:?} (only {n} vertices)"));
         }
+        // Zero-area triangles are never hit; a mesh of nothing else would render an empty picture.
+        let area2 = |t: &[u32; 3]| {
+            let [a, b, c] = t.map(|i| self.positions[i as usize]);
+            (b - a).cross(c - a).length()
+        };
+        if self.triangles.iter().all(|t| area2(t) <= 1e-12) {
+            return bad(format!(
+                "all {} triangles are degenerate (zero area): there is nothing to render",
+                self.triangles.len()
+            ));
+        }
         if self.triangle_material.len() != self.triangles.len() {
             return bad("triangle materials do not match the triangles".into());
         }
