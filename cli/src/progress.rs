@@ -55,7 +55,7 @@ impl nerf::run::Progress for Bars {
         }
         if let Some(p) = &mut self.phase {
             let first = *p.first.get_or_insert(done);
-            let tenth = if p.total == 0 { 10 } else { done * 10 / p.total };
+            let tenth = (done * 10).checked_div(p.total).unwrap_or(10);
             if tenth > p.last_tenth {
                 p.last_tenth = tenth;
                 let secs = p.start.elapsed().as_secs_f64();
