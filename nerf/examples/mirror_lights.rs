@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, scene) in [
         ("fig3 (front-left, rear-right)", SceneConfig { supersample: 1, ..SceneConfig::default() }),
         (
-            "mirror-symmetric (front-left and its mirror)",
+            "mirror-symmetric (one spotlight above each side)",
             SceneConfig { supersample: 1, ..SceneConfig::mirror_symmetric() },
         ),
     ] {

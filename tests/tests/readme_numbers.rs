@@ -127,3 +127,15 @@ fn the_gradcheck_counts_match_their_result_file() {
         assert!(passed.contains(" 0 failed"), "{line}");
     }
 }
+
+/// The adversarial-science table in the README is the one its result file
+/// holds (the pilot's, until the full experiment's lands).
+#[test]
+fn the_adversarial_science_table_matches_its_result_file() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/results/pilot/adversarial-science-rear-lights.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
+    let md = doc["markdown"].as_str().unwrap();
+    assert!(md.lines().count() >= 3, "an empty table");
+    assert!(readme.contains(md), "README's adversarial-science table differs from the result file");
+}

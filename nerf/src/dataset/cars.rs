@@ -59,8 +59,8 @@ pub struct DatasetConfig {
 }
 
 /// The dataset's default scene: every effect of the paper's scene, the
-/// mirror-symmetric pair of spotlights ([`SceneConfig::mirror_symmetric`])
-/// and 1×1 samples.
+/// mirror-symmetric pair of spotlights, one above each side of the car
+/// ([`SceneConfig::mirror_symmetric`]), and 1×1 samples.
 ///
 /// * Lights: under Fig. 3's pair (front-left, rear-right) the mirrored
 ///   canonical view misses the true 180° render by 37.1 dB PSNR on average

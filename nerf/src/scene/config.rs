@@ -90,19 +90,19 @@ impl Default for SceneConfig {
 }
 
 impl SceneConfig {
-    /// The paper's effects with two spotlights mirrored under z → −z (ours:
-    /// the first of Fig. 3's lights, front-left, and its mirror image), so
-    /// that a car symmetric under z → −z looks, from 180°, exactly like its
-    /// canonical view mirrored: the symmetry assumption (Sec. 2.8) holds for
-    /// the lighting too. Fig. 3's own pair (front-left, rear-right) is only
-    /// symmetric under a 180° turn.
+    /// The paper's effects with two spotlights mirrored under z → −z (ours):
+    /// one above each side of the car (x = 0, as far from the y axis as
+    /// Fig. 3's, 3.11), aimed at the origin, so both sides are lit alike and
+    /// the front and rear obliquely. A car symmetric under z → −z then looks,
+    /// from 180°, exactly like its canonical view mirrored: the symmetry
+    /// assumption (Sec. 2.8) holds for the lighting too. Fig. 3's own pair
+    /// (front-left, rear-right) is only symmetric under a 180° turn.
     pub fn mirror_symmetric() -> Self {
         let mut s = SceneConfig::default();
         let first = s.lights[0].clone();
-        let mut mirrored = first.clone();
-        mirrored.position[2] = -mirrored.position[2];
-        mirrored.target[2] = -mirrored.target[2];
-        s.lights = vec![first, mirrored];
+        let r = first.position[0].hypot(first.position[2]);
+        let side = |z: f32| SpotLight { position: [0.0, first.position[1], z], ..first.clone() };
+        s.lights = vec![side(r), side(-r)];
         s
     }
 
