@@ -106,7 +106,7 @@ pub fn hvpcheck(
 }
 
 /// Elementwise `|a − n| ≤ atol + rtol·|n|`, with the worst element.
-fn compare(analytic: &ArrayD<f64>, numeric: &ArrayD<f64>, opts: &GradcheckOptions) -> InputReport {
+pub(crate) fn compare(analytic: &ArrayD<f64>, numeric: &ArrayD<f64>, opts: &GradcheckOptions) -> InputReport {
     let mut rep = InputReport {
         shape: analytic.shape().to_vec(),
         max_abs_err: 0.0,

@@ -18,6 +18,8 @@
 
 pub mod hcurve;
 pub mod hvp;
+
+use hvp::compare;
 pub mod suite;
 
 pub use hvp::{hvp_options, hvpcheck, HvpReport};
@@ -125,9 +127,7 @@ pub fn gradcheck(
     let mut probe = inputs.to_vec();
     for (k, x) in inputs.iter().enumerate() {
         let analytic = grads.get(vars[k]).cloned().unwrap_or_else(|| ArrayD::zeros(x.shape()));
-        let mut rep =
-            InputReport { shape: x.shape().to_vec(), max_abs_err: 0.0, max_rel_err: 0.0, worst_index: 0, passed: true };
-        let mut worst_excess = f64::NEG_INFINITY;
+        let mut numeric = ArrayD::zeros(x.shape());
         for j in 0..x.len() {
             let x0 = x.as_slice_memory_order().expect("contiguous input")[j];
             probe[k].as_slice_memory_order_mut().expect("contiguous")[j] = x0 + opts.h;
@@ -135,21 +135,9 @@ pub fn gradcheck(
             probe[k].as_slice_memory_order_mut().expect("contiguous")[j] = x0 - opts.h;
             let down = project(&f, &probe, &r);
             probe[k].as_slice_memory_order_mut().expect("contiguous")[j] = x0;
-            let numeric = (up - down) / (2.0 * opts.h);
-            let a = analytic.as_slice_memory_order().expect("contiguous")[j];
-            let abs = (a - numeric).abs();
-            let excess = abs - (opts.atol + opts.rtol * numeric.abs());
-            rep.max_abs_err = rep.max_abs_err.max(abs);
-            rep.max_rel_err = rep.max_rel_err.max(abs / numeric.abs().max(opts.atol));
-            if excess.is_nan() || excess > 0.0 {
-                rep.passed = false;
-            }
-            if excess > worst_excess || excess.is_nan() {
-                worst_excess = excess;
-                rep.worst_index = j;
-            }
+            numeric.as_slice_memory_order_mut().expect("fresh")[j] = (up - down) / (2.0 * opts.h);
         }
-        reports.push(rep);
+        reports.push(compare(&analytic, &numeric, opts));
     }
     GradcheckReport { inputs: reports }
 }
