@@ -85,6 +85,20 @@ impl<F: Float> Tape<F> {
         self.param_vars.clear();
     }
 
+    /// Forgets every node recorded after the first `len`, keeping the
+    /// earlier ones (a render chunk's nodes, say, once its pixels are read):
+    /// any `Var` from after the mark is invalid afterwards.
+    pub fn truncate(&mut self, len: usize) {
+        self.nodes.truncate(len);
+        for (_, vars) in &mut self.param_vars {
+            for v in vars.iter_mut() {
+                if v.is_some_and(|v| v.0 >= len) {
+                    *v = None;
+                }
+            }
+        }
+    }
+
     /// Number of nodes recorded.
     pub fn len(&self) -> usize {
         self.nodes.len()

@@ -9,6 +9,7 @@ mod eval;
 mod experiment;
 mod fit;
 mod gradcheck;
+mod prior;
 
 mod progress;
 mod render;
@@ -49,6 +50,8 @@ enum Command {
     Render(render::Args),
     /// Metrics of a fitted field against ground-truth views (JSON + markdown).
     Eval(eval::Args),
+    /// A learned car prior: a field conditioned on one view, trained across cars.
+    Prior(prior::Args),
 }
 
 fn main() -> ExitCode {
@@ -66,6 +69,7 @@ fn main() -> ExitCode {
         Command::Fit(args) => fit::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Render(args) => render::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Eval(args) => eval::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Prior(args) => prior::run(&args).map(|()| ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,

@@ -82,11 +82,21 @@ pub fn evaluate<F: Float>(
     canonical: Option<&Image>,
     supervised: &[f32],
 ) -> Evaluation {
+    evaluate_with(&|cam| model.render(cam).image, truth, canonical, supervised)
+}
+
+/// [`evaluate`] for any renderer (a prior conditioned on an input view, say).
+pub fn evaluate_with(
+    render: &dyn Fn(&Camera) -> Image,
+    truth: &[(Camera, Image)],
+    canonical: Option<&Image>,
+    supervised: &[f32],
+) -> Evaluation {
     let colour = |img: &Image| canonical.map_or(f64::NAN, |c| colour_error(img, c));
     let angles: Vec<AngleMetrics> = truth
         .iter()
         .map(|(cam, img)| {
-            let r = model.render(cam).image;
+            let r = render(cam);
             AngleMetrics {
                 angle_deg: ring_angle(cam),
                 psnr: psnr(&r, img),

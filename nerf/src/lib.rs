@@ -35,6 +35,7 @@ pub mod input;
 pub mod loss;
 pub mod metrics;
 pub mod model;
+pub mod prior;
 pub mod rays;
 pub mod rig;
 pub mod run;

@@ -15,6 +15,7 @@ pub mod encoding;
 pub mod loss;
 pub mod matmul;
 pub mod reduce;
+pub mod sample;
 pub mod shape;
 pub mod unary;
 
@@ -34,6 +35,7 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
         loss::gradcheck_cases,
         matmul::gradcheck_cases,
         reduce::gradcheck_cases,
+        sample::gradcheck_cases,
         shape::gradcheck_cases,
         unary::gradcheck_cases,
     ]

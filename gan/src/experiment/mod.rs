@@ -6,6 +6,7 @@
 pub mod fit;
 pub mod paper;
 pub mod plot;
+pub mod prior;
 pub mod report;
 pub mod sweep;
 
@@ -80,6 +81,8 @@ pub enum ExperimentError {
     View(#[from] nerf::views::ViewError),
     #[error(transparent)]
     Autodiff(#[from] autodiff::Error),
+    #[error(transparent)]
+    Prior(#[from] nerf::prior::PriorError),
 }
 
 /// An experiment's result.

@@ -1,0 +1,124 @@
+//! `svrf prior train`: trains a car prior (a field conditioned on one view)
+//! on a dataset's train cars, resumable, with a loss plot and a model card.
+
+use anyhow::{Context, Result};
+use gan::experiment::prior::{card_path, train_prior, PriorTrainOptions};
+use nerf::prior::{Conditioning, EncoderNorm, PriorConfig, PriorTrainConfig};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Subcommand)]
+enum Command {
+    /// Train a prior on the train cars of a dataset (`svrf dataset`); kill it and run it again to resume.
+    Train(TrainArgs),
+}
+
+/// The training losses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Loss {
+    /// The multi-view pixel loss (rays of random views of random train cars).
+    Pixel,
+}
+
+#[derive(clap::Args)]
+struct TrainArgs {
+    /// The dataset folder (with split.json).
+    #[arg(long)]
+    dataset: PathBuf,
+    /// How the input view conditions the field.
+    #[arg(long, value_enum, default_value_t = Conditioning::Pixel)]
+    conditioning: Conditioning,
+    #[arg(long, value_enum, default_value_t = Loss::Pixel)]
+    loss: Loss,
+    /// The prior file to write (safetensors); the card (.md), loss plot and run folder (.run/) go beside it.
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = PriorTrainConfig::default().steps)]
+    steps: u64,
+    /// Train on the first N train cars only (default: all).
+    #[arg(long)]
+    cars: Option<usize>,
+    #[arg(long, default_value_t = PriorTrainConfig::default().cars_per_step)]
+    cars_per_step: usize,
+    #[arg(long, default_value_t = PriorTrainConfig::default().rays_per_car)]
+    rays_per_car: usize,
+    #[arg(long, default_value_t = PriorTrainConfig::default().lr_init)]
+    lr: f64,
+    #[arg(long, value_enum, default_value_t = EncoderNorm::None)]
+    encoder_norm: EncoderNorm,
+    /// Seeds the weights and the training stream.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, default_value_t = 200)]
+    checkpoint_every: u64,
+    /// Held-out cars measured (feed-forward) for the card.
+    #[arg(long, default_value_t = 10)]
+    eval_cars: usize,
+}
+
+pub fn run(a: &Args) -> Result<()> {
+    match &a.command {
+        Command::Train(t) => train(t),
+    }
+}
+
+fn commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map_or_else(|| "unknown".into(), |o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+}
+
+fn train(a: &TrainArgs) -> Result<()> {
+    anyhow::ensure!(a.loss == Loss::Pixel, "--loss {:?} is not available", a.loss);
+    anyhow::ensure!(
+        a.steps > 0 && a.cars_per_step > 0 && a.rays_per_car > 0,
+        "--steps, --cars-per-step and --rays-per-car must be positive"
+    );
+    anyhow::ensure!(a.lr.is_finite() && a.lr > 0.0, "--lr must be a positive number");
+    let mut config = PriorConfig::fast(a.conditioning);
+    config.encoder.norm = a.encoder_norm;
+    let train = PriorTrainConfig {
+        steps: a.steps,
+        lr_init: a.lr,
+        lr_final: a.lr * 1e-2,
+        cars_per_step: a.cars_per_step,
+        rays_per_car: a.rays_per_car,
+        seed: a.seed,
+        ..PriorTrainConfig::default()
+    };
+    if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let opts = PriorTrainOptions {
+        dataset: a.dataset.clone(),
+        out: a.out.clone(),
+        config,
+        train,
+        cars: a.cars,
+        checkpoint_every: a.checkpoint_every,
+        eval_cars: a.eval_cars,
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        commit: commit(),
+    };
+    let mut bars = crate::progress::Bars::default();
+    let r = train_prior(&opts, &mut bars).with_context(|| format!("training the prior {}", a.out.display()))?;
+    println!(
+        "{} steps in {:.0} s; feed-forward on {} held-out cars: canonical {:.2} dB, novel {:.2} dB, IoU {:.3}",
+        r.steps,
+        r.seconds,
+        r.held_out.len(),
+        r.canonical_psnr,
+        r.novel_psnr,
+        r.novel_iou
+    );
+    println!("wrote {} and its card {}", a.out.display(), card_path(&a.out).display());
+    Ok(())
+}

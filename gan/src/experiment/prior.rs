@@ -1,0 +1,208 @@
+//! `svrf prior train` as one library call: the train cars of a dataset, a
+//! fresh or resumed [`PriorTrainer`] stepped through the one run loop in the
+//! run folder `<stem>.run/` (checkpoint, loss CSV, wall time), then the
+//! weights-only prior file, its loss plot and its model card, with the
+//! feed-forward metrics on the dataset's held-out cars.
+
+use super::plot::{lines, Scale, Series};
+use super::{write, ExperimentError, Result};
+use nerf::camera::Camera;
+use nerf::dataset::cars::{canonical_view, eval_views, Split};
+use nerf::eval::{evaluate_with, finite_mean, Evaluation};
+use nerf::image::Image;
+use nerf::prior::data::PriorData;
+use nerf::prior::model::{InputView, PriorModel};
+use nerf::prior::train::{PriorMeta, PriorRun, PriorTrainer, CHECKPOINT};
+use nerf::prior::{PriorConfig, PriorTrainConfig};
+use nerf::run::{run_with, Progress, RunOptions, CSV};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// What `svrf prior train` was asked.
+#[derive(Clone, Debug)]
+pub struct PriorTrainOptions {
+    pub dataset: PathBuf,
+    /// The prior file to write (`.safetensors`); its card and plot go beside it.
+    pub out: PathBuf,
+    pub config: PriorConfig,
+    pub train: PriorTrainConfig,
+    /// Train on the first N train cars only (None: all).
+    pub cars: Option<usize>,
+    pub checkpoint_every: u64,
+    /// Held-out cars to measure at the end (0: none).
+    pub eval_cars: usize,
+    /// The command line, for the card.
+    pub command: String,
+    /// The commit, for the card.
+    pub commit: String,
+}
+
+/// What a finished training reports (also in the card).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PriorTrainReport {
+    pub steps: u64,
+    pub seconds: f64,
+    pub last_loss: Option<f32>,
+    /// Feed-forward metrics on held-out cars, input at 0°.
+    pub held_out: Vec<CarMetrics>,
+    pub novel_psnr: f64,
+    pub novel_iou: f64,
+    pub canonical_psnr: f64,
+}
+
+/// One held-out car's feed-forward metrics.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CarMetrics {
+    pub car: String,
+    pub canonical_psnr: f64,
+    pub novel_psnr: f64,
+    pub novel_ssim: f64,
+    pub novel_iou: f64,
+    pub width_ratio: f64,
+    pub true_width_ratio: f64,
+}
+
+/// The run folder of a prior file: `models/prior.safetensors` → `models/prior.run/`.
+pub fn run_dir(out: &Path) -> PathBuf {
+    out.with_extension("run")
+}
+
+/// The card beside a prior file: `models/prior.safetensors` → `models/prior.md`.
+pub fn card_path(out: &Path) -> PathBuf {
+    out.with_extension("md")
+}
+
+/// Trains (or resumes) the prior of `opts`.
+pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Result<PriorTrainReport> {
+    let data = PriorData::train_cars(&opts.dataset, opts.cars)?;
+    let dir = run_dir(&opts.out);
+    super::create_dir(&dir)?;
+    let mut trainer = if dir.join(CHECKPOINT).is_file() {
+        let t = PriorTrainer::resume(&dir)?;
+        let want = (&opts.config, &opts.train, &data.names());
+        if (&t.meta.config, &t.meta.train, &t.meta.cars) != want {
+            return Err(ExperimentError::Config(format!(
+                "{}: this run was started with other settings or cars; remove the folder to start afresh",
+                dir.display()
+            )));
+        }
+        t
+    } else {
+        PriorTrainer::new(opts.config.clone(), opts.train.clone(), &data)?
+    };
+    let run_opts = RunOptions {
+        dir: Some(dir.clone()),
+        steps: opts.train.steps,
+        checkpoint_every: opts.checkpoint_every,
+        mark_done: false,
+    };
+    let summary = run_with(&mut PriorRun { trainer: &mut trainer, data: &data }, &run_opts, "prior", progress)?;
+    trainer.save_prior(&opts.out)?;
+    let held = Split::load(&opts.dataset)?.held_out;
+    let held_out = held
+        .iter()
+        .take(opts.eval_cars)
+        .map(|car| Ok(car_metrics(car, &evaluate_feed_forward(&trainer.model, &opts.dataset, car)?)))
+        .collect::<Result<Vec<_>>>()?;
+    let mean = |f: fn(&CarMetrics) -> f64| finite_mean(held_out.iter().map(f));
+    let report = PriorTrainReport {
+        steps: trainer.meta.step,
+        seconds: summary.total_seconds,
+        last_loss: summary.last.map(|s| s.loss),
+        novel_psnr: mean(|m| m.novel_psnr),
+        novel_iou: mean(|m| m.novel_iou),
+        canonical_psnr: mean(|m| m.canonical_psnr),
+        held_out,
+    };
+    plot_losses(&dir.join(CSV), &opts.out.with_extension("losses.png"))?;
+    write(&card_path(&opts.out), card(opts, &trainer.meta, &report)?.as_bytes())?;
+    Ok(report)
+}
+
+/// The metrics the card and the comparison keep of an evaluation.
+pub fn car_metrics(car: &str, e: &Evaluation) -> CarMetrics {
+    CarMetrics {
+        car: car.into(),
+        canonical_psnr: e.canonical_psnr,
+        novel_psnr: e.novel_psnr,
+        novel_ssim: e.novel_ssim,
+        novel_iou: e.novel_iou,
+        width_ratio: e.width_ratio,
+        true_width_ratio: e.true_width_ratio,
+    }
+}
+
+/// Feed-forward on a held-out car of `dataset`: its canonical view (0°) is
+/// the input; every truth angle is rendered from it; 0° is the supervised angle.
+pub fn evaluate_feed_forward(model: &PriorModel, dataset: &Path, car: &str) -> Result<Evaluation> {
+    let rig = Split::load(dataset)?.rig;
+    let input = InputView { camera: rig.camera(0.0), image: canonical_view(dataset, car)? };
+    let truth = eval_views(dataset, car)?;
+    let render = |cam: &Camera| -> Image { model.render(&input, cam).image };
+    // 180° is left out of the novel means as well, as for every method the comparison
+    // reports (the symmetric fits supervise it): novel = 45°, 90°, 225°, 270°.
+    Ok(evaluate_with(&render, &truth, Some(&input.image), &[0.0, 180.0]))
+}
+
+fn plot_losses(csv: &Path, png: &Path) -> Result<()> {
+    let text =
+        std::fs::read_to_string(csv).map_err(|e| ExperimentError::File { path: csv.into(), msg: e.to_string() })?;
+    let points: Vec<(f64, f64)> = text
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let mut c = l.split(',');
+            Some((c.next()?.parse().ok()?, c.next()?.parse().ok()?))
+        })
+        .collect();
+    let series = [Series { name: "multi-view pixel loss".into(), points, ..Series::default() }];
+    lines(png, "Prior training", "step", "L2 (random background)", &series, Scale::Log)
+}
+
+/// The model card: data (dataset seed, exact cars), command, seed, commit, wall time, metrics.
+fn card(opts: &PriorTrainOptions, meta: &PriorMeta, r: &PriorTrainReport) -> Result<String> {
+    let mut s = String::new();
+    let name = opts.out.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    writeln!(s, "# Model card: `{name}`\n")?;
+    writeln!(s, "A car prior for svrf: a radiance field conditioned on one input view ({} conditioning), trained with the multi-view pixel loss.\n", meta.config.conditioning.name())?;
+    writeln!(s, "- Command: `{}`", opts.command)?;
+    writeln!(s, "- Commit: {}", opts.commit)?;
+    writeln!(s, "- Seed: {} (weights and training stream)", meta.train.seed)?;
+    writeln!(s, "- Steps: {}; wall time {:.0} s on this machine", r.steps, r.seconds)?;
+    writeln!(s, "- Last training loss: {}", r.last_loss.map_or("-".into(), |l| format!("{l:.5}")))?;
+    writeln!(s, "- Input size: {0}×{0}", meta.image_size)?;
+    writeln!(s, "\n## Data\n")?;
+    writeln!(
+        s,
+        "- Dataset: `{}`, seed {} (procedural cars are deterministic per (seed, index))",
+        opts.dataset.display(),
+        meta.dataset_seed
+    )?;
+    writeln!(s, "- {} train cars: {}", meta.cars.len(), meta.cars.join(", "))?;
+    writeln!(
+        s,
+        "\n## Settings\n\n```json\n{}\n```",
+        serde_json::to_string_pretty(&(&meta.config, &meta.train)).expect("serialisable")
+    )?;
+    writeln!(s, "\n## Feed-forward on held-out cars (input: the canonical view at 0°)\n")?;
+    writeln!(s, "Novel angles: 45°, 90°, 225°, 270° (no loss saw any view of these cars; 180° is left out as in every comparison, where the symmetric fits supervise it).\n")?;
+    writeln!(s, "| car | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width 90°/270° ÷ 0° (truth) |")?;
+    writeln!(s, "|---|---|---|---|---|---|")?;
+    for m in &r.held_out {
+        writeln!(
+            s,
+            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} ({:.2}) |",
+            m.car, m.canonical_psnr, m.novel_psnr, m.novel_ssim, m.novel_iou, m.width_ratio, m.true_width_ratio
+        )?;
+    }
+    writeln!(s, "| **mean** | {:.2} | {:.2} | | {:.3} | |", r.canonical_psnr, r.novel_psnr, r.novel_iou)?;
+    writeln!(
+        s,
+        "\n![losses]({})",
+        opts.out
+            .with_extension("losses.png")
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+    )?;
+    Ok(s)
+}

@@ -1,0 +1,96 @@
+//! The prior's data: every view of a set of cars (canonical first, then the
+//! random ones), kept once as training views, and each step's batch — a few
+//! cars, each with one input view and rays drawn by index from all its
+//! views (`views::sample_batch`), so no step copies a whole view.
+
+use super::model::InputView;
+use super::{PriorError, PriorTrainConfig};
+use crate::dataset::cars::Split;
+use crate::dataset::{nerf_synthetic, DatasetError};
+use crate::rig::Rig;
+use crate::views::{sample_batch, RayBatch, TrainView};
+use rand::seq::SliceRandom;
+use rand::Rng;
+use std::path::Path;
+
+/// One car's views.
+pub struct CarViews {
+    pub name: String,
+    /// The input candidates: the canonical view first, then the random ones.
+    pub inputs: Vec<InputView>,
+    /// The same views as training views (rays and targets).
+    pub views: Vec<TrainView>,
+}
+
+/// The cars a prior trains on (or is evaluated on).
+pub struct PriorData {
+    pub cars: Vec<CarViews>,
+    pub rig: Rig,
+    /// The dataset's seed (procedural cars are deterministic per (seed, index)).
+    pub dataset_seed: u64,
+}
+
+/// One step's batch: per car, the input view and the rays to render.
+pub struct PriorBatch {
+    pub inputs: Vec<InputView>,
+    pub rays: Vec<RayBatch>,
+}
+
+/// Every view of `car` in the dataset `dir`: canonical first.
+fn car_views(dir: &Path, car: &str) -> Result<CarViews, DatasetError> {
+    let mut views = nerf_synthetic::read(&dir.join(car).join("canonical"), true)?;
+    views.extend(nerf_synthetic::read(&dir.join(car), true)?);
+    let (mut inputs, mut train) = (Vec::new(), Vec::new());
+    for v in views {
+        let camera = v.camera();
+        let Some(image) = v.image else { continue };
+        let tv = TrainView::new(&camera, &image, None).map_err(|e| DatasetError::Format {
+            path: dir.join(car).join("transforms.json"),
+            msg: format!("view {}: {e}", v.name),
+        })?;
+        train.push(tv);
+        inputs.push(InputView { camera, image });
+    }
+    Ok(CarViews { name: car.into(), inputs, views: train })
+}
+
+impl PriorData {
+    /// The train cars of the dataset in `dir` (all of them, or the first `limit`).
+    pub fn train_cars(dir: &Path, limit: Option<usize>) -> Result<PriorData, PriorError> {
+        let split = Split::load(dir)?;
+        if split.train.is_empty() {
+            return Err(PriorError::Config(format!(
+                "{}: the dataset has no train cars (all {} are held out)",
+                dir.join("split.json").display(),
+                split.held_out.len()
+            )));
+        }
+        let names: Vec<&String> = split.train.iter().take(limit.unwrap_or(usize::MAX)).collect();
+        let cars = names.iter().map(|c| car_views(dir, c)).collect::<Result<Vec<_>, _>>()?;
+        Ok(PriorData { cars, rig: split.rig, dataset_seed: split.seed })
+    }
+
+    /// The names of the cars.
+    pub fn names(&self) -> Vec<String> {
+        self.cars.iter().map(|c| c.name.clone()).collect()
+    }
+
+    /// Draws a batch: `cars_per_step` distinct cars (all of them if fewer);
+    /// each car's input is its canonical view with probability
+    /// `canonical_input`, else one of its other views; `rays_per_car` rays
+    /// from all its views.
+    pub fn batch(&self, cfg: &PriorTrainConfig, rng: &mut impl Rng) -> PriorBatch {
+        let chosen: Vec<&CarViews> = self.cars.choose_multiple(rng, cfg.cars_per_step).collect();
+        let (mut inputs, mut rays) = (Vec::new(), Vec::new());
+        for car in chosen {
+            let k = if car.inputs.len() == 1 || rng.gen_bool(cfg.canonical_input.clamp(0.0, 1.0)) {
+                0
+            } else {
+                rng.gen_range(1..car.inputs.len())
+            };
+            inputs.push(car.inputs[k].clone());
+            rays.push(sample_batch(&car.views, cfg.rays_per_car, rng));
+        }
+        PriorBatch { inputs, rays }
+    }
+}
