@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Folder holding checkpoint.safetensors.
+    /// Folder holding checkpoint.safetensors (a fit, an adversarial run, or `svrf fit --prior`).
     #[arg(long)]
     checkpoint: PathBuf,
     /// Ground truth: a NeRF-synthetic folder (e.g. DIR/<car>/eval).
@@ -25,7 +25,7 @@ pub struct Args {
 }
 
 pub fn run(a: &Args) -> Result<()> {
-    let model = nerf::checkpoint::load_model(&a.checkpoint, None)
+    let model = nerf::prior::fitted::load_renderer(&a.checkpoint)
         .with_context(|| format!("loading {}", a.checkpoint.display()))?;
     let truth: Vec<_> = nerf_synthetic::read(&a.truth, true)?
         .into_iter()
@@ -34,7 +34,7 @@ pub fn run(a: &Args) -> Result<()> {
             v.image.map(|i| (cam, i))
         })
         .collect();
-    let e = nerf::eval::evaluate(&model, &truth, None, &a.supervised);
+    let e = nerf::eval::evaluate_with(&|cam| model.render(cam).image, &truth, None, &a.supervised);
     let (psnr, ssim, iou) = e.mean_all();
     let doc = json!({"views": e.angles, "mean": {"psnr": psnr, "ssim": ssim, "iou": iou},
         "canonical_psnr": e.canonical_psnr, "supervised_angles": e.supervised_angles,

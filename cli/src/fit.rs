@@ -76,6 +76,9 @@ pub struct Args {
     dataset: Option<PathBuf>,
     #[command(flatten)]
     adv: AdvArgs,
+    /// Apply a trained prior (`svrf prior train`, e.g. models/prior.safetensors) to --image instead of fitting from scratch.
+    #[arg(long, requires = "image", conflicts_with_all = ["views", "adversarial", "resume"])]
+    prior: Option<PathBuf>,
 }
 
 /// The preset's configuration with the given flags applied.
@@ -123,7 +126,31 @@ fn run_adversarial(a: &Args, image: &std::path::Path, dataset: &std::path::Path)
     Ok(())
 }
 
+fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Result<()> {
+    anyhow::ensure!(a.pose.is_finite(), "--pose must be a finite angle");
+    let (_, meta) =
+        nerf::prior::train::load_prior(prior).with_context(|| format!("loading the prior {}", prior.display()))?;
+    let (canonical, notes) = prepare_image(image, meta.image_size as u32)?;
+    notes.iter().for_each(|n| eprintln!("input: {n}"));
+    let r = gan::experiment::prior::fit_with_prior(prior, canonical, a.pose, &a.out)
+        .with_context(|| format!("applying the prior {}", prior.display()))?;
+    println!(
+        "{} in {:.2} s: input view re-rendered at PSNR {:.2} dB, IoU {:.3}; views {}, turntable {}, checkpoint in {}",
+        r.mode,
+        r.seconds,
+        r.input_psnr,
+        r.input_iou,
+        a.out.join("views.png").display(),
+        a.out.join("turntable.gif").display(),
+        a.out.display()
+    );
+    Ok(())
+}
+
 pub fn run(a: &Args) -> Result<()> {
+    if let (Some(prior), Some(image)) = (&a.prior, &a.image) {
+        return run_prior(a, prior, image);
+    }
     if let (true, Some(image), Some(dataset)) = (a.adversarial, &a.image, &a.dataset) {
         return run_adversarial(a, image, dataset);
     }

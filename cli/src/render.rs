@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Folder holding checkpoint.safetensors.
+    /// Folder holding checkpoint.safetensors (a fit, an adversarial run, or `svrf fit --prior`).
     #[arg(long)]
     checkpoint: PathBuf,
     /// Angles on the ring, degrees.
@@ -33,10 +33,10 @@ pub struct Args {
 
 pub fn run(a: &Args) -> Result<()> {
     anyhow::ensure!(!a.angles.is_empty() && a.angles.iter().all(|v| v.is_finite()), "--angles needs finite numbers");
-    let model = nerf::checkpoint::load_model(&a.checkpoint, None)
+    let model = nerf::prior::fitted::load_renderer(&a.checkpoint)
         .with_context(|| format!("loading {}", a.checkpoint.display()))?;
     let rig = Rig::with_out_size(a.size);
-    gan::experiment::write_views(&model, &rig, &a.angles, &a.out, a.depth, a.gif.as_deref(), a.scale)?;
+    gan::experiment::write_views(model.as_ref(), &rig, &a.angles, &a.out, a.depth, a.gif.as_deref(), a.scale)?;
     println!("{} views at {:?}° → {}", a.angles.len(), a.angles, a.out.display());
     if let Some(g) = &a.gif {
         println!("turntable → {}", g.display());

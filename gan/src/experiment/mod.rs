@@ -112,7 +112,7 @@ pub fn upscale(img: &nerf::image::Image, k: u32) -> nerf::image::Image {
 /// Writes the Fig. 8 row of `model` at `angles` through `rig` (with depth
 /// and opacity rows when `depth`) to `out`, and a 36-frame turntable to `gif`.
 pub fn write_views(
-    model: &nerf::model::Model,
+    model: &dyn nerf::prior::fitted::Render,
     rig: &nerf::rig::Rig,
     angles: &[f32],
     out: &std::path::Path,

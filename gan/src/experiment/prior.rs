@@ -206,3 +206,42 @@ fn card(opts: &PriorTrainOptions, meta: &PriorMeta, r: &PriorTrainReport) -> Res
     )?;
     Ok(s)
 }
+
+/// What `svrf fit --prior` reports (also `fit.json`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PriorFitReport {
+    pub mode: &'static str,
+    pub prior: PathBuf,
+    pub pose_deg: f32,
+    pub seconds: f64,
+    /// The input view re-rendered from the prior.
+    pub input_psnr: f64,
+    pub input_iou: f64,
+}
+
+/// Applies the prior in `prior` to `image` seen at `pose_deg` (feed-forward):
+/// writes the fit folder `out` (checkpoint for `svrf render`/`eval`, the
+/// Fig. 8 row with depth and opacity, a turntable GIF, `fit.json`).
+pub fn fit_with_prior(prior: &Path, image: Image, pose_deg: f32, out: &Path) -> Result<PriorFitReport> {
+    let t0 = std::time::Instant::now();
+    let (model, meta) = nerf::prior::train::load_prior(prior)?;
+    let rig = nerf::rig::Rig::with_out_size(meta.image_size as u32);
+    let fit = nerf::prior::fitted::PriorFit::new(model, meta, image, pose_deg, &rig)?;
+    super::create_dir(out)?;
+    fit.save(out)?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let back = nerf::prior::fitted::Render::render(&fit, &fit.input.camera).image;
+    let truth = fit.input.image.over(fit.model.cfg.background);
+    let report = PriorFitReport {
+        mode: "feed-forward",
+        prior: prior.into(),
+        pose_deg,
+        seconds,
+        input_psnr: nerf::metrics::psnr(&back, &truth),
+        input_iou: nerf::metrics::silhouette_iou(&back, &fit.input.image),
+    };
+    let angles: Vec<f32> = nerf::rig::EVAL_ANGLES.iter().map(|a| a + pose_deg).collect();
+    super::write_views(&fit, &rig, &angles, &out.join("views.png"), true, Some(&out.join("turntable.gif")), 4)?;
+    write(&out.join("fit.json"), serde_json::to_string_pretty(&report).expect("serialisable").as_bytes())?;
+    Ok(report)
+}

@@ -31,6 +31,7 @@
 pub mod data;
 pub mod encoder;
 pub mod field;
+pub mod fitted;
 pub mod model;
 pub mod train;
 
@@ -173,3 +174,6 @@ pub enum PriorError {
     #[error(transparent)]
     Autodiff(#[from] autodiff::Error),
 }
+
+#[cfg(test)]
+mod tests;

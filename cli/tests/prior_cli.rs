@@ -1,0 +1,160 @@
+//! `svrf prior train` and `svrf fit --prior` end to end: a kill -9 resumes
+//! to the same weights, the fit folder opens in `render` and `eval`, and bad
+//! input is a named error.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn svrf(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_svrf")).args(args).output().expect("run svrf")
+}
+
+fn ok(out: &Output) -> String {
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{text}");
+    text
+}
+
+fn fails(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "expected failure");
+    assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("svrf-prior-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// 4 cars at 16×16 (one held out), 2 random views each.
+fn small_dataset(d: &Path) -> PathBuf {
+    let data = d.join("cars");
+    ok(&svrf(&[
+        "dataset",
+        "--cars",
+        "4",
+        "--held-out",
+        "1",
+        "--views",
+        "2",
+        "--render-size",
+        "64",
+        "--crop",
+        "8",
+        "--size",
+        "16",
+        "--out",
+        s(&data),
+    ]));
+    data
+}
+
+const STEPS: &str = "30";
+
+fn train_args<'a>(data: &'a Path, out: &'a Path) -> Vec<&'a str> {
+    vec![
+        "prior",
+        "train",
+        "--dataset",
+        s(data),
+        "--conditioning",
+        "pixel",
+        "--steps",
+        STEPS,
+        "--cars-per-step",
+        "2",
+        "--rays-per-car",
+        "64",
+        "--checkpoint-every",
+        "3",
+        "--eval-cars",
+        "1",
+        "--out",
+        s(out),
+    ]
+}
+
+fn tensors(path: &Path) -> Vec<(String, Vec<f32>)> {
+    let f = autodiff::io::TensorFile::<f32>::load(path).unwrap();
+    let mut t: Vec<_> = f.tensors.into_iter().map(|(k, v)| (k, v.iter().copied().collect())).collect();
+    t.sort_by(|a, b| a.0.cmp(&b.0));
+    t
+}
+
+#[test]
+fn a_prior_killed_with_sigkill_resumes_to_the_same_weights() {
+    let d = tmp("kill");
+    let data = small_dataset(&d);
+    let straight = d.join("a/p.safetensors");
+    ok(&svrf(&train_args(&data, &straight)));
+    let card = std::fs::read_to_string(d.join("a/p.md")).unwrap();
+    for needle in ["car0000-sedan", "Commit:", "Seed: 0", "wall time", "canonical PSNR"] {
+        assert!(card.contains(needle), "the card lacks {needle:?}:\n{card}");
+    }
+    assert!(d.join("a/p.losses.png").is_file());
+    let killed = d.join("b/p.safetensors");
+    let csv = d.join("b/p.run/losses.csv");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_svrf")).args(train_args(&data, &killed)).spawn().unwrap();
+    // Kill it once a checkpoint past step 6 is on disk, mid-run.
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 8 {
+        assert!(t0.elapsed().as_secs() < 120, "no checkpoint in 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(!killed.is_file(), "the run was killed before it finished");
+    ok(&svrf(&train_args(&data, &killed)));
+    assert_eq!(tensors(&killed), tensors(&straight), "the resumed prior differs from the uninterrupted one");
+    let rows = |p: &Path| std::fs::read_to_string(p).unwrap().lines().count();
+    assert_eq!(rows(&csv), 1 + 30, "one CSV row per step, none repeated");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn fit_with_a_prior_renders_evaluates_and_refuses_bad_input() {
+    let d = tmp("fit");
+    let data = small_dataset(&d);
+    let prior = d.join("p.safetensors");
+    ok(&svrf(&train_args(&data, &prior)));
+    let split: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("split.json")).unwrap()).unwrap();
+    let held = split["held_out"][0].as_str().unwrap().to_string();
+    let image = data.join(&held).join("canonical/canonical.png");
+    let out = d.join("fit");
+    let text = ok(&svrf(&["fit", "--prior", s(&prior), "--image", s(&image), "--out", s(&out)]));
+    assert!(text.contains("feed-forward"), "{text}");
+    for f in ["checkpoint.safetensors", "views.png", "turntable.gif", "fit.json"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    ok(&svrf(&["render", "--checkpoint", s(&out), "--size", "16", "--out", s(&d.join("r.png"))]));
+    let eval = ok(&svrf(&["eval", "--checkpoint", s(&out), "--truth", s(&data.join(&held).join("eval"))]));
+    assert!(eval.contains("novel-view means"), "{eval}");
+    // Bad input: a missing prior, a corrupt one, a fit checkpoint given as a prior, a dataset with no train cars.
+    fails(
+        &svrf(&["fit", "--prior", s(&d.join("none.safetensors")), "--image", s(&image), "--out", s(&out)]),
+        "none.safetensors: no such prior file",
+    );
+    std::fs::write(d.join("bad.safetensors"), b"garbage!garbage!").unwrap();
+    fails(
+        &svrf(&["fit", "--prior", s(&d.join("bad.safetensors")), "--image", s(&image), "--out", s(&out)]),
+        "bad.safetensors: not a readable prior",
+    );
+    fails(
+        &svrf(&["fit", "--prior", s(&out.join("checkpoint.safetensors")), "--image", s(&image), "--out", s(&out)]),
+        "not an svrf prior",
+    );
+    let split = data.join("split.json");
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&split).unwrap()).unwrap();
+    v["train"] = serde_json::json!([]);
+    std::fs::write(&split, v.to_string()).unwrap();
+    fails(&svrf(&train_args(&data, &d.join("none/p.safetensors"))), "no train cars");
+    std::fs::remove_dir_all(&d).unwrap();
+}

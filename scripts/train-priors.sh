@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Trains the shipped priors (issue 12), resumable: run it again after an
+# interruption and each prior continues from its last checkpoint.
+#   models/prior-pixel.safetensors   pixel-aligned conditioning (pixelNeRF-style)
+#   models/prior-global.safetensors  one latent per view (the paper's CS236 baseline)
+# Data: 317 train + 10 held-out procedural cars, 6 random views each, seed 0.
+set -euo pipefail
+SVRF=${SVRF:-target/release/svrf}
+DATA=${DATA:-out/prior/cars327}
+[ -f "$DATA/split.json" ] || "$SVRF" dataset --cars 327 --held-out 10 --views 6 --seed 0 --out "$DATA"
+"$SVRF" prior train --dataset "$DATA" --conditioning pixel --steps 4000 --out models/prior-pixel.safetensors
+"$SVRF" prior train --dataset "$DATA" --conditioning global --steps 8000 --out models/prior-global.safetensors
