@@ -5,6 +5,7 @@ use crate::adv_args::AdvArgs;
 use crate::progress::Bars;
 use anyhow::Result;
 use gan::config::AdvInit;
+use gan::experiment::compare::{run_compare, CompareConfig, Method};
 use gan::experiment::paper::run_paper;
 use gan::experiment::PaperConfig;
 use nerf::config::Preset;
@@ -20,6 +21,26 @@ pub struct Args {
 enum Which {
     /// Sec. 2.11: pixel loss (2000 steps) against pixel + adversarial loss (400 steps) on K held-out cars.
     Paper(PaperArgs),
+    /// Every method that turns one view into a car (per-scene fits and the shipped priors) on the same held-out cars.
+    Compare(CompareArgs),
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    #[command(flatten)]
+    paper: PaperArgs,
+    /// Seeds per car of the per-scene methods (the feed-forward priors are deterministic).
+    #[arg(long, default_value_t = 1)]
+    seeds: usize,
+    /// The rows to run [default: all].
+    #[arg(long, value_enum, value_delimiter = ',')]
+    methods: Vec<Method>,
+    /// The global-conditioning prior.
+    #[arg(long, default_value = "models/prior-global.safetensors")]
+    prior_global: PathBuf,
+    /// The pixel-aligned prior.
+    #[arg(long, default_value = "models/prior-pixel.safetensors")]
+    prior_pixel: PathBuf,
 }
 
 /// Each flag overrides `PaperConfig::default()` only when given.
@@ -79,10 +100,42 @@ impl PaperArgs {
 }
 
 pub fn run(a: &Args) -> Result<()> {
-    let Which::Paper(p) = &a.which;
+    let p = match &a.which {
+        Which::Paper(p) => p,
+        Which::Compare(c) => return compare(c),
+    };
     let cfg = p.config()?;
     let summary = run_paper(&cfg, "svrf experiment paper", &mut Bars::default())?;
     println!("{}", summary.verdict);
     println!("report: {}", cfg.out.join("report.md").display());
+    Ok(())
+}
+
+fn compare(c: &CompareArgs) -> Result<()> {
+    let mut paper = c.paper.config()?;
+    if c.paper.out.is_none() {
+        paper.out = PathBuf::from("out/compare");
+    }
+    let methods = if c.methods.is_empty() { Method::ALL.to_vec() } else { c.methods.clone() };
+    let cfg = CompareConfig {
+        paper,
+        seeds: c.seeds,
+        methods,
+        prior_global: c.prior_global.clone(),
+        prior_pixel: c.prior_pixel.clone(),
+    };
+    let summary = run_compare(&cfg, &mut Bars::default())?;
+    for m in &cfg.methods {
+        let r = &summary["methods"][m.name()];
+        println!(
+            "{:<26} novel PSNR {:.2} dB  novel IoU {:.3}  canonical {:.2} dB  {:.1} s/car",
+            m.name(),
+            r["novel_psnr"].as_f64().unwrap_or(f64::NAN),
+            r["novel_iou"].as_f64().unwrap_or(f64::NAN),
+            r["canonical_psnr"].as_f64().unwrap_or(f64::NAN),
+            r["seconds_per_car"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    println!("report: {}", cfg.paper.out.join("report.md").display());
     Ok(())
 }

@@ -3,6 +3,7 @@
 //! measured accuracy/time sweep ([`sweep`]). The CLI only parses arguments
 //! and calls these.
 
+pub mod compare;
 pub mod fit;
 pub mod paper;
 pub mod plot;

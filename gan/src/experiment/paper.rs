@@ -31,7 +31,7 @@ pub struct PaperSummary {
 }
 
 /// The dataset to use: the given one, or one generated into OUT/cars.
-fn dataset(a: &PaperConfig, progress: &mut dyn Progress) -> Result<PathBuf> {
+pub(crate) fn dataset(a: &PaperConfig, progress: &mut dyn Progress) -> Result<PathBuf> {
     if let Some(d) = &a.dataset {
         return Ok(d.clone());
     }
@@ -112,7 +112,7 @@ fn run_options(a: &PaperConfig, dir: &Path, steps: u64) -> RunOptions {
 }
 
 /// Run (a): the pixel loss on the canonical and mirrored 180° views.
-fn pixel_run(
+pub(crate) fn pixel_run(
     a: &PaperConfig,
     steps: u64,
     t: &Target,
@@ -142,16 +142,16 @@ fn pixel_run(
 }
 
 /// What run (b) trains on.
-struct AdvRunInputs<'a> {
-    cfg: &'a AdvConfig,
-    target: &'a Target,
-    reals: &'a [RealView],
-    init: Option<&'a Model>,
-    seed: u64,
+pub(crate) struct AdvRunInputs<'a> {
+    pub cfg: &'a AdvConfig,
+    pub target: &'a Target,
+    pub reals: &'a [RealView],
+    pub init: Option<&'a Model>,
+    pub seed: u64,
 }
 
 /// Run (b): pixel + adversarial loss.
-fn adversarial_run(
+pub(crate) fn adversarial_run(
     a: &PaperConfig,
     r: &AdvRunInputs,
     dir: &Path,

@@ -8,7 +8,7 @@ use super::plot::{lines, Scale, Series};
 use super::{upscale, write, write_views, ExperimentError, PaperConfig, Result};
 use crate::config::AdvInit;
 use nerf::camera::Camera;
-use nerf::eval::{evaluate, finite_mean, Evaluation};
+use nerf::eval::{finite_mean, Evaluation};
 use nerf::image::Image;
 use nerf::model::Model;
 use nerf::rig::{ring_angle, Rig};
@@ -57,13 +57,13 @@ fn std(v: &[f64]) -> f64 {
 pub fn evaluate_run(
     kind: &str,
     dir: &Path,
-    model: &Model,
+    model: &dyn nerf::prior::fitted::Render,
     t: &Target,
     supervised: &[f32],
     seconds: f64,
     steps: u64,
 ) -> Result<RunResult> {
-    let eval = evaluate(model, &t.truth, Some(&t.canonical), supervised);
+    let eval = nerf::eval::evaluate_with(&|cam| model.render(cam).image, &t.truth, Some(&t.canonical), supervised);
     write(&dir.join("metrics.md"), eval.markdown().as_bytes())?;
     let result = RunResult { kind: kind.into(), steps, seconds, eval };
     write(&dir.join("metrics.json"), serde_json::to_string_pretty(&result).expect("serialisable").as_bytes())?;

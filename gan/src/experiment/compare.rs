@@ -1,0 +1,308 @@
+//! `svrf experiment compare`: every way svrf turns one view into a car, on
+//! the same held-out cars, with the same metrics over the same unseen angles
+//! (45°, 90°, 225°, 270°; 0° is the input and 180° its mirror, which the
+//! symmetric fits supervise).
+//!
+//! Methods: `pixel` (the paper's (a)), `adversarial` (the paper's (b)), and
+//! the shipped priors feed-forward (`prior-global-feedforward`,
+//! `prior-pixel-feedforward`). It refuses a held-out car that a prior in use
+//! trained on. Writes `summary.json` (mean and std over cars × seeds),
+//! `report.md`, and per car a grid (one row per method, plus the truth).
+
+use super::paper::{adversarial_run, pixel_run, AdvRunInputs};
+use super::report::{evaluate_run, RunResult, Target};
+use super::{create_dir, upscale, write, ExperimentError, PaperConfig, Result};
+use crate::config::AdvConfig;
+use crate::reals::real_views;
+use nerf::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
+use nerf::image::Image;
+use nerf::prior::fitted::PriorFit;
+use nerf::prior::train::{load_prior, PriorMeta};
+use nerf::rig::EVAL_ANGLES;
+use nerf::run::Progress;
+use serde_json::{json, Map, Value};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A row of the comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Method {
+    Pixel,
+    Adversarial,
+    PriorGlobalFeedforward,
+    PriorPixelFeedforward,
+}
+
+impl Method {
+    /// The name in `summary.json` and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Pixel => "pixel",
+            Method::Adversarial => "adversarial",
+            Method::PriorGlobalFeedforward => "prior-global-feedforward",
+            Method::PriorPixelFeedforward => "prior-pixel-feedforward",
+        }
+    }
+    /// Every method, in report order.
+    pub const ALL: [Method; 4] =
+        [Method::Pixel, Method::Adversarial, Method::PriorGlobalFeedforward, Method::PriorPixelFeedforward];
+}
+
+/// What `svrf experiment compare` was asked.
+#[derive(Clone, Debug)]
+pub struct CompareConfig {
+    /// Cars, dataset, steps and the adversarial settings of the per-scene rows.
+    pub paper: PaperConfig,
+    pub seeds: usize,
+    pub methods: Vec<Method>,
+    pub prior_global: PathBuf,
+    pub prior_pixel: PathBuf,
+}
+
+/// The columns of `summary.json`, per method.
+const COLUMNS: [&str; 8] = [
+    "canonical_psnr",
+    "novel_psnr",
+    "novel_ssim",
+    "novel_iou",
+    "width_ratio",
+    "truth_width_ratio",
+    "colour_error",
+    "seconds_per_car",
+];
+
+fn columns(r: &RunResult) -> [f64; 8] {
+    let e = &r.eval;
+    [
+        e.canonical_psnr,
+        e.novel_psnr,
+        e.novel_ssim,
+        e.novel_iou,
+        e.width_ratio,
+        e.true_width_ratio,
+        e.novel_colour_error,
+        r.seconds,
+    ]
+}
+
+/// Refuses a held-out car that a prior trained on (same dataset seed and car).
+pub fn check_no_leak(prior: &Path, meta: &PriorMeta, split: &Split, cars: &[String]) -> Result<()> {
+    if meta.dataset_seed != split.seed {
+        return Ok(());
+    }
+    match cars.iter().find(|c| meta.cars.contains(c)) {
+        Some(car) => Err(ExperimentError::Config(format!(
+            "held-out car {car}: the prior {} trained on it (dataset seed {}); evaluate on cars it never saw",
+            prior.display(),
+            meta.dataset_seed
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The dataset: the given one, or one regenerated from the priors' card
+/// (same seed and car count, so its held-out cars are the ones no prior saw).
+fn dataset(c: &CompareConfig, metas: &[(PathBuf, PriorMeta)], progress: &mut dyn Progress) -> Result<PathBuf> {
+    if let Some(d) = &c.paper.dataset {
+        return Ok(d.clone());
+    }
+    let Some((_, meta)) = metas.first() else { return super::paper::dataset(&c.paper, progress) };
+    let dir = c.paper.out.join("cars");
+    if Split::load(&dir).is_err() {
+        let cfg = DatasetConfig {
+            cars: meta.cars.len() + c.paper.cars,
+            held_out: c.paper.cars,
+            seed: meta.dataset_seed,
+            ..DatasetConfig::default()
+        };
+        progress.note(&format!(
+            "rendering the priors' dataset (seed {}, {} cars) into {} …",
+            cfg.seed,
+            cfg.cars,
+            dir.display()
+        ));
+        generate(&dir, &cfg, |_, _| {})?;
+    }
+    Ok(dir)
+}
+
+/// Runs the comparison.
+pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Value> {
+    let a = &c.paper;
+    if a.cars == 0 || c.seeds == 0 || c.methods.is_empty() {
+        return Err(ExperimentError::Config("--cars, --seeds and --methods must not be empty".into()));
+    }
+    create_dir(&a.out)?;
+    let priors: Vec<(Method, &PathBuf)> = c
+        .methods
+        .iter()
+        .filter_map(|m| match m {
+            Method::PriorGlobalFeedforward => Some((*m, &c.prior_global)),
+            Method::PriorPixelFeedforward => Some((*m, &c.prior_pixel)),
+            _ => None,
+        })
+        .collect();
+    let metas = priors
+        .iter()
+        .map(|(_, p)| Ok(((*p).clone(), load_prior(p).map_err(|e| ExperimentError::Config(e.to_string()))?.1)))
+        .collect::<Result<Vec<_>>>()?;
+    let data = dataset(c, &metas, progress)?;
+    let split = Split::load(&data)?;
+    if split.held_out.len() < a.cars {
+        return Err(ExperimentError::Config(format!(
+            "{}: only {} held-out cars, --cars asks for {}",
+            data.display(),
+            split.held_out.len(),
+            a.cars
+        )));
+    }
+    let cars: Vec<String> = split.held_out.iter().take(a.cars).cloned().collect();
+    for (p, m) in &metas {
+        check_no_leak(p, m, &split, &cars)?;
+    }
+    let adv_cfg = AdvConfig { rig: split.rig.clone(), ..a.adv.clone() };
+    let reals = if c.methods.contains(&Method::Adversarial) { real_views(&data)? } else { Vec::new() };
+    let mut rows: Vec<(Method, Vec<[f64; 8]>)> = c.methods.iter().map(|m| (*m, Vec::new())).collect();
+    for (k, name) in cars.iter().enumerate() {
+        let t = Target {
+            name: name.clone(),
+            rig: split.rig.clone(),
+            canonical: canonical_view(&data, name)?,
+            truth: eval_views(&data, name)?,
+        };
+        let mut tiles: Vec<Image> = t.truth.iter().map(|(_, i)| upscale(&i.over([0.0; 3]), 4)).collect();
+        for (method, results) in rows.iter_mut() {
+            for s in 0..c.seeds {
+                let seed = a.seed + k as u64 + 1000 * s as u64;
+                let dir = a.out.join(name).join(format!("{}-s{s}", method.name()));
+                let label = format!("car {}/{} ({name}) {}", k + 1, a.cars, method.name());
+                let r = run_method(c, *method, &t, &dir, seed, &label, &adv_cfg, &reals, progress)?;
+                if s == 0 {
+                    let row = image_row(&dir)?;
+                    tiles.extend(row);
+                }
+                results.push(columns(&r));
+            }
+        }
+        Image::grid(&tiles, EVAL_ANGLES.len()).save_png(&a.out.join(name).join("grid.png"))?;
+    }
+    let summary = summary_json(c, &rows);
+    write(&a.out.join("summary.json"), serde_json::to_string_pretty(&summary).expect("serialisable").as_bytes())?;
+    write(&a.out.join("report.md"), report(c, &cars, &summary)?.as_bytes())?;
+    Ok(summary)
+}
+
+/// The Fig. 8 row a run wrote (`views.png`, first row), as tiles.
+fn image_row(dir: &Path) -> Result<Vec<Image>> {
+    let img = Image::load(&dir.join("views.png"))?;
+    let w = img.width / EVAL_ANGLES.len() as u32;
+    Ok((0..EVAL_ANGLES.len() as u32)
+        .map(|k| {
+            let mut t = Image::new(w, w);
+            for y in 0..w {
+                for x in 0..w {
+                    t.data[(y * w + x) as usize] = img.at(k * w + x, y);
+                }
+            }
+            t
+        })
+        .collect())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_method(
+    c: &CompareConfig,
+    m: Method,
+    t: &Target,
+    dir: &Path,
+    seed: u64,
+    label: &str,
+    adv_cfg: &AdvConfig,
+    reals: &[crate::reals::RealView],
+    progress: &mut dyn Progress,
+) -> Result<RunResult> {
+    let a = &c.paper;
+    match m {
+        Method::Pixel => Ok(pixel_run(a, a.pixel_steps, t, dir, seed, label, progress)?.1),
+        Method::Adversarial => {
+            let inputs = AdvRunInputs { cfg: adv_cfg, target: t, reals, init: None, seed };
+            Ok(adversarial_run(a, &inputs, dir, label, progress)?.1)
+        }
+        Method::PriorGlobalFeedforward | Method::PriorPixelFeedforward => {
+            let path = if m == Method::PriorGlobalFeedforward { &c.prior_global } else { &c.prior_pixel };
+            create_dir(dir)?;
+            let t0 = Instant::now();
+            let (model, meta) = load_prior(path)?;
+            let fit = PriorFit::new(model, meta, t.canonical.clone(), 0.0, &t.rig)?;
+            let seconds = t0.elapsed().as_secs_f64();
+            fit.save(dir)?;
+            // 180° is not supervised here, but is kept out of the novel means as for every method.
+            evaluate_run(m.name(), dir, &fit, t, &[0.0, 180.0], seconds, 0)
+        }
+    }
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt())
+}
+
+/// `{"cars": K, "seeds": S, "methods": {name: {col: mean, ..., "std": {col: std}}}}`.
+fn summary_json(c: &CompareConfig, rows: &[(Method, Vec<[f64; 8]>)]) -> Value {
+    let mut methods = Map::new();
+    for (m, results) in rows {
+        let (mut means, mut stds) = (Map::new(), Map::new());
+        for (k, col) in COLUMNS.iter().enumerate() {
+            let (mean, std) = mean_std(&results.iter().map(|r| r[k]).collect::<Vec<_>>());
+            means.insert((*col).into(), json!(mean));
+            stds.insert((*col).into(), json!(std));
+        }
+        means.insert("std".into(), Value::Object(stds));
+        methods.insert(m.name().into(), Value::Object(means));
+    }
+    json!({"cars": c.paper.cars, "seeds": c.seeds, "methods": methods})
+}
+
+fn report(c: &CompareConfig, cars: &[String], summary: &Value) -> Result<String> {
+    let mut s = String::new();
+    writeln!(s, "# One view to a car: every method on {} held-out cars × {} seeds\n", c.paper.cars, c.seeds)?;
+    writeln!(s, "Novel views: 45°, 90°, 225°, 270° (no loss saw them). Mean ± std over cars × seeds.\n")?;
+    writeln!(s, "| method | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width ratio (truth) | colour error | s per car |")?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|")?;
+    for m in &c.methods {
+        let r = &summary["methods"][m.name()];
+        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+        let sd = |k: &str| r["std"][k].as_f64().unwrap_or(f64::NAN);
+        writeln!(
+            s,
+            "| {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.3} | {:.3} ± {:.3} | {:.2} ({:.2}) | {:.3} | {:.1} |",
+            m.name(),
+            f("canonical_psnr"),
+            sd("canonical_psnr"),
+            f("novel_psnr"),
+            sd("novel_psnr"),
+            f("novel_ssim"),
+            f("novel_iou"),
+            sd("novel_iou"),
+            f("width_ratio"),
+            f("truth_width_ratio"),
+            f("colour_error"),
+            f("seconds_per_car")
+        )?;
+    }
+    writeln!(
+        s,
+        "\nGrids (rows: truth, then {}; columns: 0°, 45°, 90°, 180°, 225°, 270°):\n",
+        c.methods.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
+    )?;
+    for car in cars {
+        writeln!(s, "![{car}]({car}/grid.png)")?;
+    }
+    Ok(s)
+}
