@@ -41,6 +41,9 @@ struct CompareArgs {
     /// The pixel-aligned prior.
     #[arg(long, default_value = "models/prior-pixel.safetensors")]
     prior_pixel: PathBuf,
+    /// The prior `prior-finetune` starts from.
+    #[arg(long, default_value = "models/prior.safetensors")]
+    prior_finetune: PathBuf,
 }
 
 /// Each flag overrides `PaperConfig::default()` only when given.
@@ -123,6 +126,8 @@ fn compare(c: &CompareArgs) -> Result<()> {
         methods,
         prior_global: c.prior_global.clone(),
         prior_pixel: c.prior_pixel.clone(),
+        prior_finetune: c.prior_finetune.clone(),
+        finetune: nerf::prior::finetune::FineTuneConfig::default(),
     };
     let summary = run_compare(&cfg, &mut Bars::default())?;
     for m in &cfg.methods {

@@ -79,6 +79,19 @@ pub struct Args {
     /// Apply a trained prior (`svrf prior train`, e.g. models/prior.safetensors) to --image instead of fitting from scratch.
     #[arg(long, requires = "image", conflicts_with_all = ["views", "adversarial", "resume"])]
     prior: Option<PathBuf>,
+    /// With --prior: fine-tune it on the image (latent code, then weights; the mirrored view too unless --symmetry false).
+    #[arg(long, requires = "prior")]
+    fine_tune: bool,
+    /// With --fine-tune: λ of the L2 pull to the prior's weights (0: none).
+    #[arg(long, requires = "fine_tune")]
+    pull: Option<f64>,
+    /// With --fine-tune: steps on the latent code alone, then on the weights [default: the FineTuneConfig's].
+    #[arg(long, requires = "fine_tune")]
+    latent_steps: Option<u64>,
+    #[arg(long, requires = "fine_tune")]
+    weight_steps: Option<u64>,
+    #[arg(long, requires = "fine_tune")]
+    lr_latent: Option<f64>,
 }
 
 /// The preset's configuration with the given flags applied.
@@ -132,7 +145,19 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
         nerf::prior::train::load_prior(prior).with_context(|| format!("loading the prior {}", prior.display()))?;
     let (canonical, notes) = prepare_image(image, meta.image_size as u32)?;
     notes.iter().for_each(|n| eprintln!("input: {n}"));
-    let r = gan::experiment::prior::fit_with_prior(prior, canonical, a.pose, &a.out)
+    let fine = a.fine_tune.then(|| {
+        let d = nerf::prior::finetune::FineTuneConfig::default();
+        nerf::prior::finetune::FineTuneConfig {
+            symmetry: a.adv.symmetry.unwrap_or(d.symmetry),
+            pull: a.pull.unwrap_or(d.pull),
+            latent_steps: a.latent_steps.unwrap_or(d.latent_steps),
+            weight_steps: a.weight_steps.unwrap_or(d.weight_steps),
+            lr_latent: a.lr_latent.unwrap_or(d.lr_latent),
+            seed: a.seed.unwrap_or(d.seed),
+            ..d
+        }
+    });
+    let r = gan::experiment::prior::fit_with_prior(prior, canonical, a.pose, fine.as_ref(), &a.out)
         .with_context(|| format!("applying the prior {}", prior.display()))?;
     println!(
         "{} in {:.2} s: input view re-rendered at PSNR {:.2} dB, IoU {:.3}; views {}, turntable {}, checkpoint in {}",

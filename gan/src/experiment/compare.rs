@@ -33,6 +33,7 @@ pub enum Method {
     Adversarial,
     PriorGlobalFeedforward,
     PriorPixelFeedforward,
+    PriorFinetune,
 }
 
 impl Method {
@@ -43,11 +44,17 @@ impl Method {
             Method::Adversarial => "adversarial",
             Method::PriorGlobalFeedforward => "prior-global-feedforward",
             Method::PriorPixelFeedforward => "prior-pixel-feedforward",
+            Method::PriorFinetune => "prior-finetune",
         }
     }
     /// Every method, in report order.
-    pub const ALL: [Method; 4] =
-        [Method::Pixel, Method::Adversarial, Method::PriorGlobalFeedforward, Method::PriorPixelFeedforward];
+    pub const ALL: [Method; 5] = [
+        Method::Pixel,
+        Method::Adversarial,
+        Method::PriorGlobalFeedforward,
+        Method::PriorPixelFeedforward,
+        Method::PriorFinetune,
+    ];
 }
 
 /// What `svrf experiment compare` was asked.
@@ -59,6 +66,9 @@ pub struct CompareConfig {
     pub methods: Vec<Method>,
     pub prior_global: PathBuf,
     pub prior_pixel: PathBuf,
+    /// The prior `prior-finetune` starts from (the default prior).
+    pub prior_finetune: PathBuf,
+    pub finetune: nerf::prior::finetune::FineTuneConfig,
 }
 
 /// The columns of `summary.json`, per method.
@@ -141,6 +151,7 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
         .filter_map(|m| match m {
             Method::PriorGlobalFeedforward => Some((*m, &c.prior_global)),
             Method::PriorPixelFeedforward => Some((*m, &c.prior_pixel)),
+            Method::PriorFinetune => Some((*m, &c.prior_finetune)),
             _ => None,
         })
         .collect();
@@ -230,14 +241,32 @@ fn run_method(
             let inputs = AdvRunInputs { cfg: adv_cfg, target: t, reals, init: None, seed };
             Ok(adversarial_run(a, &inputs, dir, label, progress)?.1)
         }
-        Method::PriorGlobalFeedforward | Method::PriorPixelFeedforward => {
-            let path = if m == Method::PriorGlobalFeedforward { &c.prior_global } else { &c.prior_pixel };
+        Method::PriorGlobalFeedforward | Method::PriorPixelFeedforward | Method::PriorFinetune => {
+            let path = match m {
+                Method::PriorGlobalFeedforward => &c.prior_global,
+                Method::PriorPixelFeedforward => &c.prior_pixel,
+                _ => &c.prior_finetune,
+            };
             create_dir(dir)?;
             let t0 = Instant::now();
             let (model, meta) = load_prior(path)?;
-            let fit = PriorFit::new(model, meta, t.canonical.clone(), 0.0, &t.rig)?;
-            let seconds = t0.elapsed().as_secs_f64();
+            let mut fit = PriorFit::new(model, meta, t.canonical.clone(), 0.0, &t.rig)?;
+            if m == Method::PriorFinetune {
+                if nerf::run::finished(dir) {
+                    fit = PriorFit::load(dir)?;
+                } else {
+                    progress.note(&format!("{label}: fine-tuning {} on the input", path.display()));
+                    let ft = nerf::prior::finetune::FineTuneConfig { seed, ..c.finetune.clone() };
+                    nerf::prior::finetune::fine_tune(&mut fit, &t.rig, &ft)?;
+                }
+            }
             fit.save(dir)?;
+            let seconds = match std::fs::read_to_string(dir.join("seconds.txt")) {
+                Ok(s) if m == Method::PriorFinetune => s.trim().parse().unwrap_or(f64::NAN),
+                _ => t0.elapsed().as_secs_f64(),
+            };
+            write(&dir.join("seconds.txt"), seconds.to_string().as_bytes())?;
+            write(&dir.join("done"), b"")?;
             // 180° is not supervised here, but is kept out of the novel means as for every method.
             evaluate_run(m.name(), dir, &fit, t, &[0.0, 180.0], seconds, 0)
         }

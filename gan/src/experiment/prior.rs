@@ -115,6 +115,10 @@ pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Res
         held_out,
     };
     plot_losses(&dir.join(CSV), &opts.out.with_extension("losses.png"))?;
+    // The loss log ships beside the prior (the run folder does not): a test replays its first steps.
+    let csv =
+        std::fs::read(dir.join(CSV)).map_err(|e| ExperimentError::File { path: dir.join(CSV), msg: e.to_string() })?;
+    write(&opts.out.with_extension("losses.csv"), &csv)?;
     write(&card_path(&opts.out), card(opts, &trainer.meta, &report)?.as_bytes())?;
     Ok(report)
 }
@@ -219,21 +223,31 @@ pub struct PriorFitReport {
     pub input_iou: f64,
 }
 
-/// Applies the prior in `prior` to `image` seen at `pose_deg` (feed-forward):
+/// Applies the prior in `prior` to `image` seen at `pose_deg` (feed-forward,
+/// or fine-tuned on the image with `fine_tune`):
 /// writes the fit folder `out` (checkpoint for `svrf render`/`eval`, the
 /// Fig. 8 row with depth and opacity, a turntable GIF, `fit.json`).
-pub fn fit_with_prior(prior: &Path, image: Image, pose_deg: f32, out: &Path) -> Result<PriorFitReport> {
+pub fn fit_with_prior(
+    prior: &Path,
+    image: Image,
+    pose_deg: f32,
+    fine_tune: Option<&nerf::prior::finetune::FineTuneConfig>,
+    out: &Path,
+) -> Result<PriorFitReport> {
     let t0 = std::time::Instant::now();
     let (model, meta) = nerf::prior::train::load_prior(prior)?;
     let rig = nerf::rig::Rig::with_out_size(meta.image_size as u32);
-    let fit = nerf::prior::fitted::PriorFit::new(model, meta, image, pose_deg, &rig)?;
+    let mut fit = nerf::prior::fitted::PriorFit::new(model, meta, image, pose_deg, &rig)?;
+    if let Some(cfg) = fine_tune {
+        nerf::prior::finetune::fine_tune(&mut fit, &rig, cfg)?;
+    }
     super::create_dir(out)?;
     fit.save(out)?;
     let seconds = t0.elapsed().as_secs_f64();
     let back = nerf::prior::fitted::Render::render(&fit, &fit.input.camera).image;
     let truth = fit.input.image.over(fit.model.cfg.background);
     let report = PriorFitReport {
-        mode: "feed-forward",
+        mode: if fine_tune.is_some() { "fine-tuned" } else { "feed-forward" },
         prior: prior.into(),
         pose_deg,
         seconds,

@@ -5,7 +5,7 @@
 //! like any fit ([`load_renderer`]); rendering encodes the input once and
 //! renders the asked camera (feed-forward).
 
-use super::model::{InputView, PriorModel};
+use super::model::{Condition, InputView, PriorModel};
 use super::train::PriorMeta;
 use super::PriorError;
 use crate::camera::Camera;
@@ -14,6 +14,7 @@ use crate::image::Image;
 use crate::model::{Model, Rendered};
 use crate::rig::Rig;
 use autodiff::io::TensorFile;
+use autodiff::Tape;
 use ndarray::{Array3, ArrayD};
 use std::collections::HashMap;
 use std::path::Path;
@@ -31,17 +32,27 @@ impl Render for Model<f32> {
     }
 }
 
-/// A prior conditioned on one input view.
+/// A prior conditioned on one input view: feed-forward (the condition is
+/// the encoder's), or fine-tuned (weights and condition optimised on the
+/// input, `finetune`).
 pub struct PriorFit {
     pub model: PriorModel,
     pub meta: PriorMeta,
     pub input: InputView,
     pub pose_deg: f32,
+    /// A fine-tuned condition (latent code or projected map), used instead of encoding the input.
+    pub condition: Option<ArrayD<f32>>,
 }
 
 impl Render for PriorFit {
     fn render(&self, camera: &Camera) -> Rendered {
-        self.model.render(&self.input, camera)
+        let Some(c) = &self.condition else { return self.model.render(&self.input, camera) };
+        let mut tape = Tape::new();
+        tape.no_grad(|t| {
+            let v = t.constant(c.clone());
+            let cond = Condition::of(self.model.cfg.conditioning, v, self.input.camera);
+            self.model.render_condition(t, &cond, camera)
+        })
     }
 }
 
@@ -61,7 +72,7 @@ impl PriorFit {
             )));
         }
         let camera = rig.camera(pose_deg);
-        Ok(PriorFit { model, meta, input: InputView { camera, image }, pose_deg })
+        Ok(PriorFit { model, meta, input: InputView { camera, image }, pose_deg, condition: None })
     }
 
     /// Writes `dir/checkpoint.safetensors`.
@@ -71,6 +82,9 @@ impl PriorFit {
         let (w, h) = (img.width as usize, img.height as usize);
         let pixels = Array3::from_shape_fn((h, w, 4), |(y, x, c)| img.data[y * w + x][c]).into_dyn();
         tensors.push(("input/image".into(), pixels));
+        if let Some(c) = &self.condition {
+            tensors.push(("input/condition".into(), c.clone()));
+        }
         let mut metadata = HashMap::new();
         metadata.insert("format".into(), FORMAT.into());
         metadata.insert("prior".into(), serde_json::to_string(&self.meta).expect("serialisable"));
@@ -113,7 +127,14 @@ impl PriorFit {
         let fov_x = num("fov_x").ok_or_else(|| bad("fov_x is missing or not finite"))?;
         let camera = Camera { c2w, width: w as u32, height: h as u32, fov_x, near: crate::camera::PAPER_NEAR };
         camera.validate().map_err(|e| bad(&format!("the input camera is invalid: {e}")))?;
-        Ok(PriorFit { model, meta, input: InputView { camera, image }, pose_deg })
+        let condition = file.get("input/condition").cloned();
+        if let Some(c) = &condition {
+            let want = model.condition_value(&InputView { camera, image: image.clone() });
+            if c.shape() != want.shape() || !c.iter().all(|v| v.is_finite()) {
+                return Err(bad("the fine-tuned condition has the wrong shape or non-finite values"));
+            }
+        }
+        Ok(PriorFit { model, meta, input: InputView { camera, image }, pose_deg, condition })
     }
 }
 

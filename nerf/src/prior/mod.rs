@@ -31,6 +31,7 @@
 pub mod data;
 pub mod encoder;
 pub mod field;
+pub mod finetune;
 pub mod fitted;
 pub mod model;
 pub mod train;

@@ -53,6 +53,31 @@ impl Condition {
             Condition::Global { camera, .. } | Condition::Pixel { camera, .. } => camera,
         }
     }
+
+    /// The tensor that carries the condition (the latent, or the projected map).
+    pub fn var(&self) -> Var {
+        match self {
+            Condition::Global { latent, .. } => *latent,
+            Condition::Pixel { map, .. } => *map,
+        }
+    }
+
+    /// A condition of `conditioning`'s kind carried by `v`, for the input `camera`.
+    pub fn of(conditioning: Conditioning, v: Var, camera: Camera) -> Condition {
+        match conditioning {
+            Conditioning::Global => Condition::Global { latent: v, camera },
+            Conditioning::Pixel => Condition::Pixel { map: v, camera },
+        }
+    }
+
+    /// The same kind of condition, for the same camera, carried by `v`
+    /// (a fine-tuned latent code, say).
+    pub fn with_var(&self, v: Var) -> Condition {
+        match self {
+            Condition::Global { camera, .. } => Condition::Global { latent: v, camera: *camera },
+            Condition::Pixel { camera, .. } => Condition::Pixel { map: v, camera: *camera },
+        }
+    }
 }
 
 /// Encoder, head and field with their parameters.
@@ -205,6 +230,16 @@ impl PriorModel {
         // The ray ends at the far bound (`ModelConfig::open_far`), so empty space shows the background.
         let last = (rays.far - t[[0, s - 1]]).max(0.0) + 0.5 * (rays.far - rays.near) / s as f32;
         composite_over(tape, sigma, rgb, &t, rays, bg, last)
+    }
+
+    /// The condition tensor of `input` (no gradients): the latent code to
+    /// fine-tune, or to store with a fit.
+    pub fn condition_value(&self, input: &InputView) -> ndarray::ArrayD<f32> {
+        let mut tape = Tape::new();
+        tape.no_grad(|t| {
+            let c = self.encode(t, std::slice::from_ref(input)).remove(0);
+            t.value(c.var()).clone()
+        })
     }
 
     /// Renders `camera`'s image of the car `input` shows, without gradients.

@@ -1,0 +1,133 @@
+//! Fine-tuning a prior on its one input (the paper's future work 4, in
+//! CodeNeRF's order): first the latent code alone — the condition tensor
+//! (the global latent, or the pixel conditioning's projected map) — then
+//! the field's weights with it, by the pixel loss on the input view (and its
+//! mirror at +180° with the symmetry assumption). An L2 pull to the prior's
+//! weights and code, `λ·mean((θ − θ₀)²)`, keeps the unsupervised views near
+//! the prior's (ours; without it the field is free to drift back toward the
+//! per-scene smear, which `svrf experiment compare` measures).
+
+use super::fitted::PriorFit;
+use super::model::Condition;
+use super::PriorError;
+use crate::rig::Rig;
+use crate::views::{sample_batch, supervised_views};
+use autodiff::nn::ParamStore;
+use autodiff::optim::Adam;
+use autodiff::{Tape, Var};
+use ndarray::{Array2, ArrayD};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// How a fit is fine-tuned (ours; defaults sized to ≤ 60 s on 2 cores at 32×32).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FineTuneConfig {
+    /// Steps on the latent code alone, then on the weights with it.
+    pub latent_steps: u64,
+    pub weight_steps: u64,
+    pub lr_latent: f64,
+    pub lr_weights: f64,
+    /// Rays per supervised view per step.
+    pub rays_per_view: usize,
+    /// Supervise the mirrored input at +180° too (Sec. 2.8).
+    pub symmetry: bool,
+    /// λ of the pull to the prior's weights and code (0: none).
+    pub pull: f64,
+    pub seed: u64,
+}
+
+impl Default for FineTuneConfig {
+    fn default() -> Self {
+        FineTuneConfig {
+            latent_steps: 50,
+            weight_steps: 150,
+            lr_latent: 1e-2,
+            lr_weights: 1e-4,
+            rays_per_view: 256,
+            symmetry: true,
+            pull: 1.0,
+            seed: 0,
+        }
+    }
+}
+
+/// What fine-tuning reports.
+#[derive(Clone, Debug, Serialize)]
+pub struct FineTuneStats {
+    pub steps: u64,
+    pub first_loss: f32,
+    pub last_loss: f32,
+}
+
+/// `λ·Σ(θ − θ₀)² / n` over every trainable parameter of `store`.
+fn pull_term(tape: &mut Tape<f32>, store: &ParamStore<f32>, start: &[ArrayD<f32>], lambda: f64) -> Option<Var> {
+    if lambda <= 0.0 {
+        return None;
+    }
+    let n: usize = start.iter().map(|a| a.len()).sum();
+    let mut total: Option<Var> = None;
+    for (id, t0) in store.ids().zip(start) {
+        let p = tape.param(store, id);
+        let c = tape.constant(t0.clone());
+        let d = tape.sub(p, c);
+        let sq = tape.mul(d, d);
+        let s = tape.sum(sq);
+        total = Some(match total {
+            Some(acc) => tape.add(acc, s),
+            None => s,
+        });
+    }
+    total.map(|t| tape.mul_scalar(t, (lambda / n as f64) as f32))
+}
+
+/// Fine-tunes `fit` in place (its weights and its condition) on its input.
+pub fn fine_tune(fit: &mut PriorFit, rig: &Rig, cfg: &FineTuneConfig) -> Result<FineTuneStats, PriorError> {
+    let views = supervised_views(rig, &fit.input.image, fit.pose_deg, cfg.symmetry, None)?;
+    let mut code = ParamStore::<f32>::new();
+    let code_id = code.add("condition", fit.condition.clone().unwrap_or_else(|| fit.model.condition_value(&fit.input)));
+    let start_code = vec![code.value(code_id).clone()];
+    let start_weights: Vec<ArrayD<f32>> = fit.model.params.ids().map(|id| fit.model.params.value(id).clone()).collect();
+    let (mut adam_code, mut adam_weights) = (Adam::new(cfg.lr_latent), Adam::new(cfg.lr_weights));
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6674);
+    let mut tape = Tape::new();
+    let total = cfg.latent_steps + cfg.weight_steps;
+    let (mut first, mut last) = (f32::NAN, f32::NAN);
+    for step in 0..total {
+        let weights_too = step >= cfg.latent_steps;
+        let batch = sample_batch(&views, cfg.rays_per_view * views.len(), &mut rng);
+        tape.clear();
+        let v = tape.param(&code, code_id);
+        let cond = Condition::of(fit.model.cfg.conditioning, v, fit.input.camera);
+        let n = batch.rays.len();
+        let bg = Array2::from_shape_simple_fn((n, 3), || rng.gen_range(0.0f32..1.0));
+        let target = &batch.target + &(&bg * &batch.alpha.mapv(|a| 1.0 - a));
+        let c = fit.model.render_rays(&mut tape, &cond, &batch.rays, &bg, true, &mut rng);
+        let tv = tape.constant(target.into_dyn());
+        let pixel = tape.mse(c.color, tv);
+        let mut loss = pixel;
+        if let Some(p) = pull_term(&mut tape, &code, &start_code, cfg.pull) {
+            loss = tape.add(loss, p);
+        }
+        if weights_too {
+            if let Some(p) = pull_term(&mut tape, &fit.model.params, &start_weights, cfg.pull) {
+                loss = tape.add(loss, p);
+            }
+        }
+        let value = tape.value(pixel)[[]];
+        let grads = tape.backward(loss);
+        if !value.is_finite() || !grads.all_finite() {
+            return Err(PriorError::NonFinite { step });
+        }
+        adam_code.step(&mut code, &grads);
+        if weights_too {
+            adam_weights.step(&mut fit.model.params, &grads);
+        }
+        if step == 0 {
+            first = value;
+        }
+        last = value;
+    }
+    fit.condition = Some(code.value(code_id).clone());
+    Ok(FineTuneStats { steps: total, first_loss: first, last_loss: last })
+}
