@@ -96,6 +96,11 @@ pub struct PriorConfig {
     pub samples: usize,
     /// Background of the renders (black, as the dataset's images).
     pub background: [f32; 3],
+    /// Start the head's last layer at zero, so the field starts unconditioned
+    /// and no random offset kills a trunk ReLU (ours; priors written before
+    /// this option read as `false`, their original initialisation).
+    #[serde(default)]
+    pub zero_init_head: bool,
 }
 
 impl PriorConfig {
@@ -108,6 +113,7 @@ impl PriorConfig {
             field: CondFieldConfig { depth: 4, width: 64, l_xyz: 8 },
             samples: 32,
             background: [0.0; 3],
+            zero_init_head: true,
         }
     }
 }
@@ -128,6 +134,11 @@ pub struct PriorTrainConfig {
     pub random_background: bool,
     /// Seeds the weights and the training stream.
     pub seed: u64,
+    /// JaxNeRF's learning-rate delay: the rate starts at 1 % and eases up to
+    /// the schedule over these steps (ours: without it the global prior's
+    /// density died in its first 8 steps; priors written before read 0).
+    #[serde(default)]
+    pub warmup_steps: u64,
 }
 
 impl Default for PriorTrainConfig {
@@ -142,6 +153,7 @@ impl Default for PriorTrainConfig {
             canonical_input: 0.5,
             random_background: true,
             seed: 0,
+            warmup_steps: 200,
         }
     }
 }
@@ -153,8 +165,8 @@ impl PriorTrainConfig {
             lr_init: self.lr_init,
             lr_final: self.lr_final,
             max_steps: self.steps,
-            delay_steps: 0,
-            delay_mult: 1.0,
+            delay_steps: self.warmup_steps,
+            delay_mult: if self.warmup_steps > 0 { 0.01 } else { 1.0 },
         }
     }
 }

@@ -135,6 +135,13 @@ impl PriorModel {
             }
         };
         let field = CondField::new(cfg.field.clone(), &mut params, "field", &mut rng);
+        if cfg.zero_init_head {
+            let last = match &head {
+                Head::Global { to_layers, .. } => to_layers.w,
+                Head::Pixel { project } => project.w,
+            };
+            params.value_mut(last).fill(0.0);
+        }
         PriorModel { cfg, params, encoder, head, field }
     }
 

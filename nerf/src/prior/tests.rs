@@ -31,6 +31,7 @@ fn tiny_config(c: Conditioning) -> PriorConfig {
         field: CondFieldConfig { depth: 2, width: 16, l_xyz: 4 },
         samples: 8,
         background: [0.0; 3],
+        zero_init_head: true,
     }
 }
 
