@@ -8,5 +8,8 @@ set -euo pipefail
 SVRF=${SVRF:-target/release/svrf}
 DATA=${DATA:-out/prior/cars327}
 [ -f "$DATA/split.json" ] || "$SVRF" dataset --cars 327 --held-out 10 --views 6 --seed 0 --out "$DATA"
-"$SVRF" prior train --dataset "$DATA" --conditioning pixel --steps 4000 --out models/prior-pixel.safetensors
-"$SVRF" prior train --dataset "$DATA" --conditioning global --steps 8000 --out models/prior-global.safetensors
+# The pixel prior was trained at 483c968, before the learning-rate delay and the
+# zero-initialised head existed (its metadata records warmup 0, zero_init_head false);
+# the global prior at fe5114a, with both (without them its density died in 8 steps).
+[ -f models/prior-pixel.safetensors ] || "$SVRF" prior train --dataset "$DATA" --conditioning pixel --steps 4000 --out models/prior-pixel.safetensors
+[ -f models/prior-global.safetensors ] || "$SVRF" prior train --dataset "$DATA" --conditioning global --steps 8000 --out models/prior-global.safetensors

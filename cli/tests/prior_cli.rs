@@ -137,6 +137,60 @@ fn fit_with_a_prior_renders_evaluates_and_refuses_bad_input() {
     ok(&svrf(&["render", "--checkpoint", s(&out), "--size", "16", "--out", s(&d.join("r.png"))]));
     let eval = ok(&svrf(&["eval", "--checkpoint", s(&out), "--truth", s(&data.join(&held).join("eval"))]));
     assert!(eval.contains("novel-view means"), "{eval}");
+    // The comparison: its summary has the documented shape, and a held-out car the prior trained on is refused.
+    let cmp = d.join("cmp");
+    ok(&svrf(&[
+        "experiment",
+        "compare",
+        "--dataset",
+        s(&data),
+        "--cars",
+        "1",
+        "--methods",
+        "prior-pixel-feedforward",
+        "--prior-pixel",
+        s(&prior),
+        "--out",
+        s(&cmp),
+    ]));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cmp.join("summary.json")).unwrap()).unwrap();
+    let row = &summary["methods"]["prior-pixel-feedforward"];
+    for k in [
+        "canonical_psnr",
+        "novel_psnr",
+        "novel_ssim",
+        "novel_iou",
+        "width_ratio",
+        "truth_width_ratio",
+        "colour_error",
+        "seconds_per_car",
+    ] {
+        assert!(row[k].is_number() && row["std"][k].is_number(), "{k} missing: {row}");
+    }
+    assert_eq!((summary["cars"].as_u64(), summary["seeds"].as_u64()), (Some(1), Some(1)));
+    assert!(cmp.join("report.md").is_file() && cmp.join(&held).join("grid.png").is_file());
+    let mut leaky = split.clone();
+    leaky["held_out"] = serde_json::json!(["car0000-sedan"]);
+    std::fs::write(data.join("split.json"), leaky.to_string()).unwrap();
+    fails(
+        &svrf(&[
+            "experiment",
+            "compare",
+            "--dataset",
+            s(&data),
+            "--cars",
+            "1",
+            "--methods",
+            "prior-pixel-feedforward",
+            "--prior-pixel",
+            s(&prior),
+            "--out",
+            s(&cmp),
+        ]),
+        "held-out car car0000-sedan: the prior",
+    );
+    std::fs::write(data.join("split.json"), split.to_string()).unwrap();
     // Bad input: a missing prior, a corrupt one, a fit checkpoint given as a prior, a dataset with no train cars.
     fails(
         &svrf(&["fit", "--prior", s(&d.join("none.safetensors")), "--image", s(&image), "--out", s(&out)]),

@@ -1,0 +1,65 @@
+//! A short prior training (29 cars, a few hundred steps, as `svrf prior
+//! train` runs it) already beats the per-scene pixel fit (the paper's (a):
+//! canonical + mirrored view, 300 steps) on a held-out car's novel-view
+//! silhouette IoU, the measure one view leaves free. A prior that learned
+//! nothing renders nothing (IoU 0), so this can fail.
+
+use gan::experiment::prior::evaluate_feed_forward;
+use nerf::config::{FitConfig, Preset};
+use nerf::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
+use nerf::fit::{fit, FitSource};
+use nerf::prior::data::PriorData;
+use nerf::prior::train::PriorTrainer;
+use nerf::prior::{Conditioning, PriorConfig, PriorTrainConfig};
+use nerf::run::Silent;
+use nerf::train::Trainer;
+
+/// Measured (`svrf prior train --steps 600` on these 29 cars, 1 thread): the prior's novel IoU on
+/// car0029-hatchback is 0.711 (21.96 dB); the 300-step per-scene fit's is 0.587 (19.57 dB), and its
+/// silhouette is as wide at 90° as at 0° (ratio 1.00, truth 0.44). The margin asked is half the gap.
+const STEPS: u64 = 600;
+const MARGIN: f64 = 0.06;
+
+#[test]
+fn a_short_prior_beats_the_per_scene_fit_on_novel_view_iou() {
+    let dir = std::env::temp_dir().join(format!("svrf-prior-learns-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let data_dir = dir.join("cars");
+    generate(
+        &data_dir,
+        &DatasetConfig { cars: 30, held_out: 1, views: 6, seed: 0, ..DatasetConfig::default() },
+        |_, _| {},
+    )
+    .unwrap();
+    let split = Split::load(&data_dir).unwrap();
+    let car = &split.held_out[0];
+    // The prior: the shipped pixel-aligned layout, STEPS steps on the 29 train cars.
+    let data = PriorData::train_cars(&data_dir, None).unwrap();
+    let train = PriorTrainConfig { steps: STEPS, ..PriorTrainConfig::default() };
+    let mut t = PriorTrainer::new(PriorConfig::fast(Conditioning::Pixel), train, &data).unwrap();
+    for _ in 0..STEPS {
+        t.step(&data).unwrap();
+    }
+    let prior = evaluate_feed_forward(&t.model, &data_dir, car).unwrap();
+    // The per-scene fit of the same view.
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.train.steps = 300;
+    let mut tr = Trainer::new(cfg);
+    let canonical = canonical_view(&data_dir, car).unwrap();
+    let source = FitSource::Image { image: canonical.clone(), pose_deg: 0.0, symmetry: true, rig: split.rig.clone() };
+    fit(&mut tr, &source, &dir.join("fit"), 1000, &mut Silent).unwrap();
+    let truth = eval_views(&data_dir, car).unwrap();
+    let per_scene = nerf::eval::evaluate(&tr.model, &truth, Some(&canonical), &[0.0, 180.0]);
+    println!(
+        "{car}: prior novel IoU {:.3} ({:.2} dB), per-scene {:.3} ({:.2} dB); widths at 90°/270° ÷ 0°: {:.2} vs {:.2} (truth {:.2})",
+        prior.novel_iou, prior.novel_psnr, per_scene.novel_iou, per_scene.novel_psnr, prior.width_ratio,
+        per_scene.width_ratio, prior.true_width_ratio
+    );
+    assert!(
+        prior.novel_iou > per_scene.novel_iou + MARGIN,
+        "prior {:.3} vs per-scene {:.3}",
+        prior.novel_iou,
+        per_scene.novel_iou
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,109 @@
+//! The priors that ship in `models/`: each loads, is at most 20 MB, has a
+//! card naming its data, turns one view of a car it never saw into a car
+//! from every angle (far above what a prior that learned nothing scores),
+//! and replaying its settings reproduces its logged losses.
+
+use nerf::dataset::cars::{dataset_scene, generate, render_view, DatasetConfig};
+use nerf::eval::evaluate_with;
+use nerf::image::Image;
+use nerf::prior::data::PriorData;
+use nerf::prior::model::InputView;
+use nerf::prior::train::{load_prior, PriorTrainer};
+use nerf::rig::{Rig, EVAL_ANGLES};
+use nerf::scene::procedural;
+use nerf::scene::render::PreparedMesh;
+use std::path::{Path, PathBuf};
+
+fn models() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
+}
+
+/// Every `models/*.safetensors`.
+fn shipped() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(models())
+        .expect("models/ ships with the repo")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "safetensors"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
+    let priors = shipped();
+    assert!(priors.iter().any(|p| p.ends_with("prior.safetensors")), "the default prior ships: {priors:?}");
+    for path in priors {
+        let bytes = std::fs::metadata(&path).unwrap().len();
+        assert!(bytes <= 20 << 20, "{}: {bytes} bytes", path.display());
+        let (model, meta) = load_prior(&path).unwrap_or_else(|e| panic!("{e}"));
+        let card = std::fs::read_to_string(path.with_extension("md")).expect("a model card beside the prior");
+        assert!(
+            card.contains(&format!("{} train cars: {}", meta.cars.len(), meta.cars.join(", "))),
+            "{}",
+            path.display()
+        );
+        assert!(card.contains("Commit:") && card.contains("Command:"), "{}", path.display());
+        // The first car after the train cars: the same seed, an index no train car has.
+        let index = meta.cars.len();
+        let mesh = procedural::car(meta.dataset_seed, index).1;
+        assert!(!meta.cars.contains(&mesh.name), "{} trained on {}", path.display(), mesh.name);
+        let scene = PreparedMesh::new(mesh).unwrap();
+        let rig = Rig::default();
+        let view = |deg: f32| render_view(&rig, &scene, deg, &dataset_scene(), String::new()).0;
+        let truth: Vec<_> = EVAL_ANGLES.iter().map(|&a| (rig.camera(a), view(a).image.unwrap())).collect();
+        let input = InputView { camera: rig.camera(0.0), image: truth[0].1.clone() };
+        let e = evaluate_with(&|cam| model.render(&input, cam).image, &truth, Some(&input.image), &[0.0, 180.0]);
+        let blank = evaluate_with(&|_| Image::new(32, 32), &truth, None, &[0.0, 180.0]);
+        println!(
+            "{}: novel {:.2} dB (blank {:.2}), IoU {:.3}",
+            path.display(),
+            e.novel_psnr,
+            blank.novel_psnr,
+            e.novel_iou
+        );
+        assert!(e.novel_iou > 0.75, "{}: novel IoU {:.3} (a blank render: 0)", path.display(), e.novel_iou);
+        assert!(
+            e.novel_psnr > blank.novel_psnr + 3.0,
+            "{}: novel {:.2} dB vs blank {:.2} dB",
+            path.display(),
+            e.novel_psnr,
+            blank.novel_psnr
+        );
+        assert!(e.canonical_psnr > 25.0, "{}: canonical {:.2} dB", path.display(), e.canonical_psnr);
+    }
+}
+
+/// `svrf prior train` with a card's settings reproduces the first 50 logged
+/// losses to 1e-4 relative: the dataset is regenerated from its settings in
+/// `scripts/train-priors.sh` (327 cars, 10 held out, 6 views, seed 0) and its
+/// train cars must be exactly the card's.
+#[test]
+fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
+    let dir = std::env::temp_dir().join(format!("svrf-replay-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    generate(
+        &dir,
+        &DatasetConfig { cars: 327, held_out: 10, views: 6, seed: 0, ..DatasetConfig::default() },
+        |_, _| {},
+    )
+    .unwrap();
+    let data = PriorData::train_cars(&dir, None).unwrap();
+    let mut replayed = 0;
+    for path in shipped() {
+        let log = path.with_extension("losses.csv");
+        let Ok(text) = std::fs::read_to_string(&log) else { continue };
+        let (_, meta) = load_prior(&path).unwrap();
+        assert_eq!(data.names(), meta.cars, "{}: the regenerated train cars are not the card's", path.display());
+        let logged: Vec<f32> =
+            text.lines().skip(1).take(50).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
+        let mut t = PriorTrainer::new(meta.config.clone(), meta.train.clone(), &data).unwrap();
+        for (k, want) in logged.iter().enumerate() {
+            let got = t.step(&data).unwrap().loss;
+            assert!(((got - want) / want).abs() < 1e-4, "{} step {}: {got} vs logged {want}", path.display(), k + 1);
+        }
+        replayed += 1;
+    }
+    assert!(replayed >= 1, "no shipped prior has a loss log");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
