@@ -92,6 +92,9 @@ pub struct Args {
     weight_steps: Option<u64>,
     #[arg(long, requires = "fine_tune")]
     lr_latent: Option<f64>,
+    /// With --fine-tune: weight of the prior's own renders at the unsupervised angles (0: none).
+    #[arg(long, requires = "fine_tune")]
+    render_pull: Option<f64>,
 }
 
 /// The preset's configuration with the given flags applied.
@@ -150,6 +153,7 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
         nerf::prior::finetune::FineTuneConfig {
             symmetry: a.adv.symmetry.unwrap_or(d.symmetry),
             pull: a.pull.unwrap_or(d.pull),
+            render_pull: a.render_pull.unwrap_or(d.render_pull),
             latent_steps: a.latent_steps.unwrap_or(d.latent_steps),
             weight_steps: a.weight_steps.unwrap_or(d.weight_steps),
             lr_latent: a.lr_latent.unwrap_or(d.lr_latent),

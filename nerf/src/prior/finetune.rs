@@ -2,16 +2,19 @@
 //! CodeNeRF's order): first the latent code alone — the condition tensor
 //! (the global latent, or the pixel conditioning's projected map) — then
 //! the field's weights with it, by the pixel loss on the input view (and its
-//! mirror at +180° with the symmetry assumption). An L2 pull to the prior's
-//! weights and code, `λ·mean((θ − θ₀)²)`, keeps the unsupervised views near
-//! the prior's (ours; without it the field is free to drift back toward the
-//! per-scene smear, which `svrf experiment compare` measures).
+//! mirror at +180° with the symmetry assumption). Two regularisers (ours)
+//! keep the unsupervised views near the prior's: a pull to the prior's
+//! *renders* — before fine-tuning, the prior renders the car at the ten
+//! ring angles pose + 30°, 60°, …, 330° other than 180°, and those renders
+//! join the loss as views of weight `render_pull` — and an L2 pull to its
+//! weights and code, `λ·mean((θ − θ₀)²)`. Without them the field drifts
+//! back toward the per-scene smear.
 
-use super::fitted::PriorFit;
+use super::fitted::{PriorFit, Render};
 use super::model::Condition;
 use super::PriorError;
 use crate::rig::Rig;
-use crate::views::{sample_batch, supervised_views};
+use crate::views::{sample_batch, supervised_views, RayBatch, TrainView};
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
 use autodiff::{Tape, Var};
@@ -34,6 +37,9 @@ pub struct FineTuneConfig {
     pub symmetry: bool,
     /// λ of the pull to the prior's weights and code (0: none).
     pub pull: f64,
+    /// Weight of the prior's own renders at the unsupervised angles (0: none).
+    #[serde(default)]
+    pub render_pull: f64,
     pub seed: u64,
 }
 
@@ -46,7 +52,8 @@ impl Default for FineTuneConfig {
             lr_weights: 1e-4,
             rays_per_view: 256,
             symmetry: true,
-            pull: 1.0,
+            pull: 0.0,
+            render_pull: 1.0,
             seed: 0,
         }
     }
@@ -81,9 +88,37 @@ fn pull_term(tape: &mut Tape<f32>, store: &ParamStore<f32>, start: &[ArrayD<f32>
     total.map(|t| tape.mul_scalar(t, (lambda / n as f64) as f32))
 }
 
+/// Two batches as one (rays in order).
+fn concat_batches(a: RayBatch, b: RayBatch) -> RayBatch {
+    let cat = |x: &Array2<f32>, y: &Array2<f32>| {
+        ndarray::concatenate(ndarray::Axis(0), &[x.view(), y.view()]).expect("same width")
+    };
+    RayBatch {
+        rays: crate::rays::Rays {
+            origins: cat(&a.rays.origins, &b.rays.origins),
+            dirs: cat(&a.rays.dirs, &b.rays.dirs),
+            near: a.rays.near,
+            far: a.rays.far,
+        },
+        target: cat(&a.target, &b.target),
+        alpha: cat(&a.alpha, &b.alpha),
+        weights: cat(&a.weights, &b.weights),
+    }
+}
+
 /// Fine-tunes `fit` in place (its weights and its condition) on its input.
 pub fn fine_tune(fit: &mut PriorFit, rig: &Rig, cfg: &FineTuneConfig) -> Result<FineTuneStats, PriorError> {
-    let views = supervised_views(rig, &fit.input.image, fit.pose_deg, cfg.symmetry, None)?;
+    let mut views = supervised_views(rig, &fit.input.image, fit.pose_deg, cfg.symmetry, None)?;
+    let supervised = views.len();
+    if cfg.render_pull > 0.0 {
+        for k in (1..12).filter(|&k| k != 6) {
+            let cam = rig.camera(fit.pose_deg + 30.0 * k as f32);
+            let img = Render::render(fit, &cam).image;
+            let mut v = TrainView::new(&cam, &img, None)?;
+            v.weights.fill(cfg.render_pull as f32);
+            views.push(v);
+        }
+    }
     let mut code = ParamStore::<f32>::new();
     let code_id = code.add("condition", fit.condition.clone().unwrap_or_else(|| fit.model.condition_value(&fit.input)));
     let start_code = vec![code.value(code_id).clone()];
@@ -95,7 +130,11 @@ pub fn fine_tune(fit: &mut PriorFit, rig: &Rig, cfg: &FineTuneConfig) -> Result<
     let (mut first, mut last) = (f32::NAN, f32::NAN);
     for step in 0..total {
         let weights_too = step >= cfg.latent_steps;
-        let batch = sample_batch(&views, cfg.rays_per_view * views.len(), &mut rng);
+        let mut batch = sample_batch(&views[..supervised], cfg.rays_per_view * supervised, &mut rng);
+        if views.len() > supervised {
+            let extra = sample_batch(&views[supervised..], cfg.rays_per_view * 2, &mut rng);
+            batch = concat_batches(batch, extra);
+        }
         tape.clear();
         let v = tape.param(&code, code_id);
         let cond = Condition::of(fit.model.cfg.conditioning, v, fit.input.camera);
@@ -104,7 +143,8 @@ pub fn fine_tune(fit: &mut PriorFit, rig: &Rig, cfg: &FineTuneConfig) -> Result<
         let target = &batch.target + &(&bg * &batch.alpha.mapv(|a| 1.0 - a));
         let c = fit.model.render_rays(&mut tape, &cond, &batch.rays, &bg, true, &mut rng);
         let tv = tape.constant(target.into_dyn());
-        let pixel = tape.mse(c.color, tv);
+        let w = batch.weights.clone().into_dyn();
+        let pixel = tape.weighted_mse(c.color, tv, &w);
         let mut loss = pixel;
         if let Some(p) = pull_term(&mut tape, &code, &start_code, cfg.pull) {
             loss = tape.add(loss, p);
