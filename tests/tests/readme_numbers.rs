@@ -139,3 +139,41 @@ fn the_adversarial_science_table_matches_its_result_file() {
     assert!(md.lines().count() >= 3, "an empty table");
     assert!(readme.contains(md), "README's adversarial-science table differs from the result file");
 }
+
+/// The prior section's comparison table against
+/// docs/results/compare-20261215/summary.json, and its training times
+/// against the shipped model cards.
+#[test]
+fn the_prior_comparison_table_matches_its_result_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let dir = root().join("docs/results/compare-20261215");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    assert!(run["command"].as_str().unwrap().starts_with("svrf experiment compare"));
+    assert_eq!(doc["cars"], 10);
+    let methods = doc["methods"].as_object().unwrap();
+    assert!(methods.len() >= 3, "{methods:?}");
+    for (name, r) in methods {
+        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+        let row = format!(
+            "| `{name}` | {:.2} | {:.2} ± {:.2} | {:.3} | {:.3} ± {:.3} | {:.2} ({:.2}) | {:.1} |",
+            f("canonical_psnr"),
+            f("novel_psnr"),
+            r["std"]["novel_psnr"].as_f64().unwrap(),
+            f("novel_ssim"),
+            f("novel_iou"),
+            r["std"]["novel_iou"].as_f64().unwrap(),
+            f("width_ratio"),
+            f("truth_width_ratio"),
+            f("seconds_per_car")
+        );
+        assert!(readme.contains(&row), "README lacks the row {row}");
+    }
+    for (card, line) in [("prior-pixel.md", "4000 steps in 1554 s"), ("prior-global.md", "8000 steps in 1127 s")] {
+        let text = std::fs::read_to_string(root().join("models").join(card)).unwrap();
+        let (steps, secs) = line.split_once(" steps in ").unwrap();
+        assert!(text.contains(&format!("Steps: {steps}; wall time {}", secs)), "{card}: {line}");
+        assert!(readme.contains(line), "README lacks {line:?}");
+    }
+}
