@@ -85,14 +85,16 @@ fn train(a: &TrainArgs) -> Result<()> {
     anyhow::ensure!(a.lr.is_finite() && a.lr > 0.0, "--lr must be a positive number");
     let mut config = PriorConfig::fast(a.conditioning);
     config.encoder.norm = a.encoder_norm;
+    let d = PriorTrainConfig::default();
     let train = PriorTrainConfig {
         steps: a.steps,
         lr_init: a.lr,
-        lr_final: a.lr * 1e-2,
+        // The default schedule's decay ratio, at the given starting rate.
+        lr_final: a.lr * d.lr_final / d.lr_init,
         cars_per_step: a.cars_per_step,
         rays_per_car: a.rays_per_car,
         seed: a.seed,
-        ..PriorTrainConfig::default()
+        ..d
     };
     if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;

@@ -1,28 +1,14 @@
 //! `svrf fit --adversarial` and `svrf experiment paper` end to end: kill -9
 //! and resume, the experiment's outputs, and its resumability.
 
+mod common;
+
+use common::{ok, s, svrf};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn svrf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_svrf")).args(args).output().expect("run svrf")
-}
-
-fn ok(out: &Output) -> String {
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success(), "{text}");
-    text
-}
+use std::process::Command;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("svrf-adv-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
+    common::tmp("adv", name)
 }
 
 /// Every `param/` tensor of a checkpoint (G and D weights and buffers).

@@ -2,35 +2,14 @@
 //! to the same weights, the fit folder opens in `render` and `eval`, and bad
 //! input is a named error.
 
+mod common;
+
+use common::{fails, ok, s, svrf};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn svrf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_svrf")).args(args).output().expect("run svrf")
-}
-
-fn ok(out: &Output) -> String {
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success(), "{text}");
-    text
-}
-
-fn fails(out: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "expected failure");
-    assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-}
+use std::process::Command;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("svrf-prior-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
+    common::tmp("prior-cli", name)
 }
 
 /// 4 cars at 16×16 (one held out), 2 random views each.

@@ -14,7 +14,7 @@ use super::report::{evaluate_run, RunResult, Target};
 use super::{create_dir, upscale, write, ExperimentError, PaperConfig, Result};
 use crate::config::AdvConfig;
 use crate::reals::real_views;
-use nerf::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
+use nerf::dataset::cars::{canonical_view, eval_views, DatasetConfig, Split};
 use nerf::image::Image;
 use nerf::prior::fitted::PriorFit;
 use nerf::prior::train::{load_prior, PriorMeta};
@@ -120,21 +120,13 @@ fn dataset(c: &CompareConfig, metas: &[(PathBuf, PriorMeta)], progress: &mut dyn
     }
     let Some((_, meta)) = metas.first() else { return super::paper::dataset(&c.paper, progress) };
     let dir = c.paper.out.join("cars");
-    if Split::load(&dir).is_err() {
-        let cfg = DatasetConfig {
-            cars: meta.cars.len() + c.paper.cars,
-            held_out: c.paper.cars,
-            seed: meta.dataset_seed,
-            ..DatasetConfig::default()
-        };
-        progress.note(&format!(
-            "rendering the priors' dataset (seed {}, {} cars) into {} …",
-            cfg.seed,
-            cfg.cars,
-            dir.display()
-        ));
-        generate(&dir, &cfg, |_, _| {})?;
-    }
+    let cfg = DatasetConfig {
+        cars: meta.cars.len() + c.paper.cars,
+        held_out: c.paper.cars,
+        seed: meta.dataset_seed,
+        ..DatasetConfig::default()
+    };
+    super::paper::generate_once(&dir, &cfg, progress)?;
     Ok(dir)
 }
 

@@ -36,24 +36,32 @@ pub(crate) fn dataset(a: &PaperConfig, progress: &mut dyn Progress) -> Result<Pa
         return Ok(d.clone());
     }
     let dir = a.out.join("cars");
-    if Split::load(&dir).is_err() {
-        let cfg = DatasetConfig {
-            cars: a.dataset_cars.max(a.cars + 1),
-            held_out: a.cars,
-            seed: a.seed,
-            ..DatasetConfig::default()
-        };
-        progress.note(&format!(
-            "rendering a dataset of {} cars ({} held out) into {} …",
-            cfg.cars,
-            a.cars,
-            dir.display()
-        ));
-        progress.start("cars", cfg.cars as u64);
-        generate(&dir, &cfg, |d, _| progress.update(d as u64, ""))?;
-        progress.finish();
-    }
+    let cfg = DatasetConfig {
+        cars: a.dataset_cars.max(a.cars + 1),
+        held_out: a.cars,
+        seed: a.seed,
+        ..DatasetConfig::default()
+    };
+    generate_once(&dir, &cfg, progress)?;
     Ok(dir)
+}
+
+/// Renders the dataset `cfg` into `dir` unless one is already there.
+pub(crate) fn generate_once(dir: &Path, cfg: &DatasetConfig, progress: &mut dyn Progress) -> Result<()> {
+    if Split::load(dir).is_ok() {
+        return Ok(());
+    }
+    progress.note(&format!(
+        "rendering a dataset of {} cars ({} held out, seed {}) into {} …",
+        cfg.cars,
+        cfg.held_out,
+        cfg.seed,
+        dir.display()
+    ));
+    progress.start("cars", cfg.cars as u64);
+    generate(dir, cfg, |d, _| progress.update(d as u64, ""))?;
+    progress.finish();
+    Ok(())
 }
 
 /// Runs the experiment (`svrf experiment paper` and `svrf demo`).

@@ -178,8 +178,7 @@ impl PriorModel {
                                 let one = tape.index_select(m, 0, &[b]);
                                 let s = tape.shape(one)[1..].to_vec();
                                 let one = tape.reshape(one, &s);
-                                let uv =
-                                    centres.mapv(|v| v) * &ndarray::arr1(&[mw as f32 / w as f32, mh as f32 / h as f32]);
+                                let uv = &centres * &ndarray::arr1(&[mw as f32 / w as f32, mh as f32 / h as f32]);
                                 tape.bilinear_sample(one, &uv)
                             })
                             .collect();
