@@ -5,6 +5,7 @@ use anyhow::{Context, Result};
 use nerf::dataset::cars::{dataset_scene, generate, DatasetConfig};
 use nerf::scene::config::SceneConfig;
 use nerf::scene::import::Front;
+use nerf::scene::procedural::CarKind;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -48,6 +49,24 @@ pub struct Args {
     /// (front-left and rear-right, symmetric only under a 180° turn). Both ours.
     #[arg(long, value_enum, default_value_t = Lights::Mirror)]
     lights: Lights,
+    /// Random views' elevation range in degrees, MIN:MAX (e.g. 0:30), drawn
+    /// per view; the canonical and evaluation views stay on the ring (ours).
+    #[arg(long, value_parser = parse_range)]
+    elevation: Option<[f32; 2]>,
+    /// Hold out a whole kind: train on the other six, and hold out the last
+    /// --held-out cars of this kind.
+    #[arg(long, value_enum)]
+    hold_out_kind: Option<CarKind>,
+    /// Render only the first N train cars (the held-out cars stay the same).
+    #[arg(long)]
+    train_cars: Option<usize>,
+}
+
+/// `MIN:MAX` as two numbers.
+fn parse_range(s: &str) -> Result<[f32; 2], String> {
+    let (lo, hi) = s.split_once(':').ok_or_else(|| format!("expected MIN:MAX, got {s:?}"))?;
+    let num = |t: &str| t.trim().parse::<f32>().map_err(|e| format!("{t:?}: {e}"));
+    Ok([num(lo)?, num(hi)?])
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -73,8 +92,11 @@ pub fn run(a: &Args) -> Result<()> {
         scene,
         meshes: a.meshes.clone(),
         front: a.front,
+        elevation_deg: a.elevation,
+        hold_out_kind: a.hold_out_kind,
+        train_cars: a.train_cars,
     };
-    let bar = crate::progress::bar((a.cars + a.meshes.len()) as u64, "cars");
+    let bar = crate::progress::bar(nerf::dataset::cars::plan(&cfg).len() as u64, "cars");
     let t0 = Instant::now();
     let summary = generate(&a.out, &cfg, |done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing the dataset to {}", a.out.display()))?;
@@ -87,7 +109,7 @@ pub fn run(a: &Args) -> Result<()> {
     println!(
         "wrote {} images of {} cars to {} in {secs:.1} s ({:.0} images/s, {:.2} M rays/s; {} primary + {} shadow rays)",
         summary.images,
-        a.cars + a.meshes.len(),
+        summary.split.as_ref().map_or(0, |s| s.train.len() + s.held_out.len()),
         a.out.display(),
         summary.images as f64 / secs,
         rays as f64 / secs / 1e6,

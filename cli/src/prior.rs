@@ -3,6 +3,7 @@
 
 use anyhow::{Context, Result};
 use gan::experiment::prior::{card_path, train_prior, PriorTrainOptions};
+use nerf::prior::data::Subset;
 use nerf::prior::{Conditioning, EncoderNorm, PriorConfig, PriorTrainConfig};
 use std::path::PathBuf;
 
@@ -43,6 +44,9 @@ struct TrainArgs {
     /// Train on the first N train cars only (default: all).
     #[arg(long)]
     cars: Option<usize>,
+    /// Use each car's first N random views only (default: all; the canonical view comes on top).
+    #[arg(long)]
+    views: Option<usize>,
     #[arg(long, default_value_t = PriorTrainConfig::default().cars_per_step)]
     cars_per_step: usize,
     #[arg(long, default_value_t = PriorTrainConfig::default().rays_per_car)]
@@ -104,7 +108,7 @@ fn train(a: &TrainArgs) -> Result<()> {
         out: a.out.clone(),
         config,
         train,
-        cars: a.cars,
+        subset: Subset { cars: a.cars, views: a.views },
         checkpoint_every: a.checkpoint_every,
         eval_cars: a.eval_cars,
         command: std::env::args().collect::<Vec<_>>().join(" "),

@@ -40,13 +40,24 @@ impl Rig {
 
     /// The uncropped ring camera at `theta_deg` (what the renderer shoots).
     pub fn render_camera(&self, theta_deg: f32) -> Camera {
-        Camera::on_ring(theta_deg, 0.0, RING_RADIUS, PAPER_FOV_DEG, self.render_size, self.render_size)
+        self.render_camera_at(theta_deg, 0.0)
     }
 
     /// The camera of the final image at `theta_deg`: the ring camera,
     /// cropped (eq. 4), then resized (same field of view).
     pub fn camera(&self, theta_deg: f32) -> Camera {
-        Camera::paper(theta_deg, self.render_size).cropped(self.crop).resized(self.out_size, self.out_size)
+        self.camera_at(theta_deg, 0.0)
+    }
+
+    /// [`Rig::render_camera`] raised `elevation_deg` above the ring (same
+    /// radius, looking at the origin).
+    pub fn render_camera_at(&self, theta_deg: f32, elevation_deg: f32) -> Camera {
+        Camera::on_ring(theta_deg, elevation_deg, RING_RADIUS, PAPER_FOV_DEG, self.render_size, self.render_size)
+    }
+
+    /// [`Rig::camera`] raised `elevation_deg` above the ring.
+    pub fn camera_at(&self, theta_deg: f32, elevation_deg: f32) -> Camera {
+        self.render_camera_at(theta_deg, elevation_deg).cropped(self.crop).resized(self.out_size, self.out_size)
     }
 }
 

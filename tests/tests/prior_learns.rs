@@ -8,7 +8,7 @@ use gan::experiment::prior::evaluate_feed_forward;
 use nerf::config::{FitConfig, Preset};
 use nerf::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
 use nerf::fit::{fit, FitSource};
-use nerf::prior::data::PriorData;
+use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::train::PriorTrainer;
 use nerf::prior::{Conditioning, PriorConfig, PriorTrainConfig};
 use nerf::run::Silent;
@@ -34,7 +34,7 @@ fn a_short_prior_beats_the_per_scene_fit_on_novel_view_iou() {
     let split = Split::load(&data_dir).unwrap();
     let car = &split.held_out[0];
     // The prior: the shipped pixel-aligned layout, STEPS steps on the 29 train cars.
-    let data = PriorData::train_cars(&data_dir, None).unwrap();
+    let data = PriorData::train_cars(&data_dir, Subset::default()).unwrap();
     let train = PriorTrainConfig { steps: STEPS, ..PriorTrainConfig::default() };
     let mut t = PriorTrainer::new(PriorConfig::fast(Conditioning::Pixel), train, &data).unwrap();
     for _ in 0..STEPS {

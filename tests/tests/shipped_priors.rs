@@ -6,7 +6,7 @@
 use nerf::dataset::cars::{dataset_scene, generate, render_view, DatasetConfig};
 use nerf::eval::evaluate_with;
 use nerf::image::Image;
-use nerf::prior::data::PriorData;
+use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::model::InputView;
 use nerf::prior::train::{load_prior, PriorTrainer};
 use nerf::rig::{Rig, EVAL_ANGLES};
@@ -95,7 +95,7 @@ fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
         |_, _| {},
     )
     .unwrap();
-    let data = PriorData::train_cars(&dir, None).unwrap();
+    let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
     let mut replayed = 0;
     for path in shipped() {
         let log = path.with_extension("losses.csv");

@@ -10,7 +10,7 @@ use nerf::camera::Camera;
 use nerf::dataset::cars::{canonical_view, eval_views, Split};
 use nerf::eval::{evaluate_with, finite_mean, Evaluation};
 use nerf::image::Image;
-use nerf::prior::data::PriorData;
+use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::model::{InputView, PriorModel};
 use nerf::prior::train::{PriorMeta, PriorRun, PriorTrainer, CHECKPOINT};
 use nerf::prior::{PriorConfig, PriorTrainConfig};
@@ -26,8 +26,8 @@ pub struct PriorTrainOptions {
     pub out: PathBuf,
     pub config: PriorConfig,
     pub train: PriorTrainConfig,
-    /// Train on the first N train cars only (None: all).
-    pub cars: Option<usize>,
+    /// Train on the first N train cars and M random views per car only (default: all).
+    pub subset: Subset,
     pub checkpoint_every: u64,
     /// Held-out cars to measure at the end (0: none).
     pub eval_cars: usize,
@@ -74,13 +74,13 @@ pub fn card_path(out: &Path) -> PathBuf {
 
 /// Trains (or resumes) the prior of `opts`.
 pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Result<PriorTrainReport> {
-    let data = PriorData::train_cars(&opts.dataset, opts.cars)?;
+    let data = PriorData::train_cars(&opts.dataset, opts.subset)?;
     let dir = run_dir(&opts.out);
     super::create_dir(&dir)?;
     let mut trainer = if dir.join(CHECKPOINT).is_file() {
         let t = PriorTrainer::resume(&dir)?;
-        let want = (&opts.config, &opts.train, &data.names());
-        if (&t.meta.config, &t.meta.train, &t.meta.cars) != want {
+        let want = (&opts.config, &opts.train, &data.names(), data.views_per_car);
+        if (&t.meta.config, &t.meta.train, &t.meta.cars, t.meta.views_per_car) != want {
             return Err(ExperimentError::Config(format!(
                 "{}: this run was started with other settings or cars; remove the folder to start afresh",
                 dir.display()
@@ -182,6 +182,8 @@ fn card(opts: &PriorTrainOptions, meta: &PriorMeta, r: &PriorTrainReport) -> Res
         opts.dataset.display(),
         meta.dataset_seed
     )?;
+    let views = meta.views_per_car.map_or("all".into(), |v| v.to_string());
+    writeln!(s, "- Views per car: the canonical view and {views} random views")?;
     writeln!(s, "- {} train cars: {}", meta.cars.len(), meta.cars.join(", "))?;
     writeln!(
         s,

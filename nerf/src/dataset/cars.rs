@@ -16,7 +16,7 @@ use super::{nerf_synthetic, DatasetError, View};
 use crate::rig::{Rig, EVAL_ANGLES};
 use crate::scene::config::SceneConfig;
 use crate::scene::import::{load_mesh, Front};
-use crate::scene::procedural;
+use crate::scene::procedural::{self, CarKind};
 use crate::scene::render::{render, PreparedMesh, RenderStats};
 use crate::scene::Mesh;
 use rand::{Rng, SeedableRng};
@@ -33,9 +33,22 @@ pub fn render_view(
     cfg: &SceneConfig,
     name: String,
 ) -> (View, RenderStats) {
-    let r = render(scene, &rig.render_camera(theta_deg), cfg);
+    render_view_at(rig, scene, theta_deg, 0.0, cfg, name)
+}
+
+/// [`render_view`] from a camera raised `elevation_deg` above the ring
+/// (same radius, still looking at the origin).
+pub fn render_view_at(
+    rig: &Rig,
+    scene: &PreparedMesh,
+    theta_deg: f32,
+    elevation_deg: f32,
+    cfg: &SceneConfig,
+    name: String,
+) -> (View, RenderStats) {
+    let r = render(scene, &rig.render_camera_at(theta_deg, elevation_deg), cfg);
     let img = r.image.crop(rig.crop).resize_area(rig.out_size, rig.out_size);
-    let c = rig.camera(theta_deg);
+    let c = rig.camera_at(theta_deg, elevation_deg);
     (View { name, c2w: c.c2w, fov_x: c.fov_x, width: c.width, height: c.height, image: Some(img) }, r.stats)
 }
 
@@ -56,6 +69,19 @@ pub struct DatasetConfig {
     /// Where the extra meshes' front points.
     #[serde(skip)]
     pub front: Front,
+    /// The random views' elevation range in degrees, drawn uniformly per
+    /// view (ours); `None` keeps them on the paper's ring (0°). The
+    /// canonical and evaluation views stay on the ring either way.
+    #[serde(default)]
+    pub elevation_deg: Option<[f32; 2]>,
+    /// Hold out a whole kind: the held-out cars are the fleet's last
+    /// `held_out` cars of this kind, and no other car of it is rendered, so
+    /// the train cars are the other six kinds.
+    #[serde(default)]
+    pub hold_out_kind: Option<CarKind>,
+    /// Render only the first N train cars (default: all).
+    #[serde(default)]
+    pub train_cars: Option<usize>,
 }
 
 /// The dataset's default scene: every effect of the paper's scene, the
@@ -93,6 +119,9 @@ impl Default for DatasetConfig {
             scene: dataset_scene(),
             meshes: Vec::new(),
             front: Front::PlusZ,
+            elevation_deg: None,
+            hold_out_kind: None,
+            train_cars: None,
         }
     }
 }
@@ -107,6 +136,12 @@ pub struct Split {
     /// The rig every view was rendered with: trainers and evaluators read it here.
     #[serde(rename = "pipeline")]
     pub rig: Rig,
+    /// The kind no train car has, when the split holds one out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held_out_kind: Option<CarKind>,
+    /// The random views' elevation range, when not on the ring.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elevation_deg: Option<[f32; 2]>,
 }
 
 impl Split {
@@ -127,15 +162,93 @@ pub struct Summary {
     pub split: Option<Split>,
 }
 
-/// Every model of the dataset: procedural cars, then imported meshes.
-fn models(cfg: &DatasetConfig, warnings: &mut Vec<String>) -> Result<Vec<Mesh>, DatasetError> {
-    let mut out: Vec<Mesh> = (0..cfg.cars).map(|i| procedural::car(cfg.seed, i).1).collect();
-    for p in &cfg.meshes {
-        let imported = load_mesh(p, cfg.front)?;
-        warnings.extend(imported.warnings);
-        out.push(imported.mesh);
+/// What a car of the fleet is rendered for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    Train,
+    HeldOut,
+}
+
+/// The fleet's cars (procedural indices `0..cars`, then the meshes) that are
+/// rendered, in fleet order, each with its role: the last `held_out` of the
+/// fleet are held out (at least one car is left to train on), or with
+/// `hold_out_kind` the last `held_out` of that kind, no other car of it
+/// being used; `train_cars` keeps only the first N of the rest. A car's
+/// views depend only on (seed, fleet index), so the same car renders the
+/// same in every dataset of a seed.
+pub fn plan(cfg: &DatasetConfig) -> Vec<(usize, Role)> {
+    let total = cfg.cars + cfg.meshes.len();
+    let of_held_kind = |k: usize| k < cfg.cars && Some(procedural::kind_of(k)) == cfg.hold_out_kind;
+    let held: Vec<usize> = match cfg.hold_out_kind {
+        Some(_) => (0..total).rev().filter(|&k| of_held_kind(k)).take(cfg.held_out).collect(),
+        None => (0..total).rev().take(cfg.held_out.min(total.saturating_sub(1))).collect(),
+    };
+    let train = (0..total).filter(|&k| !of_held_kind(k) && !held.contains(&k));
+    let mut out: Vec<(usize, Role)> = train
+        .take(cfg.train_cars.unwrap_or(usize::MAX))
+        .map(|k| (k, Role::Train))
+        .chain(held.iter().map(|&k| (k, Role::HeldOut)))
+        .collect();
+    out.sort_by_key(|&(k, _)| k);
+    out
+}
+
+/// Checks what `plan` cannot: an elevation range that is finite, ordered
+/// and short of the poles, and a held-out kind that the fleet has.
+fn validate(out: &Path, cfg: &DatasetConfig) -> Result<(), DatasetError> {
+    let bad = |msg: String| Err(DatasetError::Format { path: out.into(), msg });
+    if let Some([lo, hi]) = cfg.elevation_deg {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi && lo > -89.0 && hi < 89.0) {
+            return bad(format!("elevation range {lo}:{hi} must be ordered and inside (-89°, 89°)"));
+        }
     }
-    Ok(out)
+    if cfg.cars + cfg.meshes.len() == 0 {
+        return bad("no cars to render (--cars 0 and no --mesh)".into());
+    }
+    if let Some(kind) = cfg.hold_out_kind {
+        if !(0..cfg.cars).any(|k| procedural::kind_of(k) == kind) {
+            return bad(format!("no {} among the first {} cars to hold out", kind.name(), cfg.cars));
+        }
+    }
+    Ok(())
+}
+
+/// Renders one car's random views, its canonical view and, when held out,
+/// its ground truth at the evaluation angles, into `dir`.
+fn render_car(
+    dir: &Path,
+    cfg: &DatasetConfig,
+    fleet_index: usize,
+    scene: &PreparedMesh,
+    role: Role,
+    summary: &mut Summary,
+) -> Result<(), DatasetError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(1 + fleet_index as u64));
+    // Azimuths first, elevations after, so a raised dataset keeps the ring dataset's azimuths.
+    let thetas: Vec<f32> = (0..cfg.views).map(|_| rng.gen_range(0.0f32..360.0)).collect();
+    let mut views = Vec::with_capacity(cfg.views);
+    for (v, &theta) in thetas.iter().enumerate() {
+        let elevation = cfg.elevation_deg.map_or(0.0, |[lo, hi]| rng.gen_range(lo..=hi));
+        let (view, s) = render_view_at(&cfg.rig, scene, theta, elevation, &cfg.scene, format!("r_{v}"));
+        summary.stats = summary.stats + s;
+        views.push(view);
+    }
+    nerf_synthetic::write(dir, &views)?;
+    let (canon, s) = render_view(&cfg.rig, scene, 0.0, &cfg.scene, "canonical".into());
+    summary.stats = summary.stats + s;
+    nerf_synthetic::write(&dir.join("canonical"), &[canon])?;
+    summary.images += cfg.views + 1;
+    if role == Role::HeldOut {
+        let mut eval = Vec::new();
+        for a in EVAL_ANGLES {
+            let (view, s) = render_view(&cfg.rig, scene, a, &cfg.scene, format!("deg_{a:03.0}"));
+            summary.stats = summary.stats + s;
+            eval.push(view);
+        }
+        nerf_synthetic::write(&dir.join("eval"), &eval)?;
+        summary.images += EVAL_ANGLES.len();
+    }
+    Ok(())
 }
 
 /// Generates the dataset into `out`; `progress(done, total)` is called after
@@ -145,54 +258,37 @@ pub fn generate(
     cfg: &DatasetConfig,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Summary, DatasetError> {
+    validate(out, cfg)?;
     let mut summary = Summary::default();
-    let meshes = models(cfg, &mut summary.warnings)?;
-    if meshes.is_empty() {
-        return Err(DatasetError::Format {
-            path: out.into(),
-            msg: "no cars to render (--cars 0 and no --mesh)".into(),
-        });
+    let mut imported = Vec::with_capacity(cfg.meshes.len());
+    for p in &cfg.meshes {
+        let m = load_mesh(p, cfg.front)?;
+        summary.warnings.extend(m.warnings);
+        imported.push(Some(m.mesh));
     }
-    let total = meshes.len();
-    let held = cfg.held_out.min(total.saturating_sub(1));
+    let plan = plan(cfg);
     let mut split = Split {
         train: Vec::new(),
         held_out: Vec::new(),
         views_per_car: cfg.views,
         seed: cfg.seed,
         rig: cfg.rig.clone(),
+        held_out_kind: cfg.hold_out_kind,
+        elevation_deg: cfg.elevation_deg,
     };
-    for (k, mesh) in meshes.into_iter().enumerate() {
+    for (done, &(k, role)) in plan.iter().enumerate() {
+        let mesh: Mesh = match k.checked_sub(cfg.cars) {
+            None => procedural::car(cfg.seed, k).1,
+            Some(m) => imported[m].take().expect("each mesh is planned once"),
+        };
         let name = mesh.name.clone();
-        let dir = out.join(&name);
         let scene = PreparedMesh::new(mesh)?;
-        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(1 + k as u64));
-        let mut views = Vec::with_capacity(cfg.views);
-        for v in 0..cfg.views {
-            let theta = rng.gen_range(0.0f32..360.0);
-            let (view, s) = render_view(&cfg.rig, &scene, theta, &cfg.scene, format!("r_{v}"));
-            summary.stats = summary.stats + s;
-            views.push(view);
+        render_car(&out.join(&name), cfg, k, &scene, role, &mut summary)?;
+        match role {
+            Role::Train => split.train.push(name),
+            Role::HeldOut => split.held_out.push(name),
         }
-        nerf_synthetic::write(&dir, &views)?;
-        let (canon, s) = render_view(&cfg.rig, &scene, 0.0, &cfg.scene, "canonical".into());
-        summary.stats = summary.stats + s;
-        nerf_synthetic::write(&dir.join("canonical"), &[canon])?;
-        summary.images += cfg.views + 1;
-        if k >= total - held {
-            let mut eval = Vec::new();
-            for a in EVAL_ANGLES {
-                let (view, s) = render_view(&cfg.rig, &scene, a, &cfg.scene, format!("deg_{a:03.0}"));
-                summary.stats = summary.stats + s;
-                eval.push(view);
-            }
-            nerf_synthetic::write(&dir.join("eval"), &eval)?;
-            summary.images += EVAL_ANGLES.len();
-            split.held_out.push(name);
-        } else {
-            split.train.push(name);
-        }
-        progress(k + 1, total);
+        progress(done + 1, plan.len());
     }
     let json = serde_json::to_string_pretty(&split).expect("serialisable");
     let path = out.join("split.json");
@@ -254,5 +350,78 @@ mod symmetry_tests {
             );
             assert!(fig3 < 45.0, "car {i}: Fig. 3's lights should break the mirror: {fig3:.1} dB");
         }
+    }
+}
+
+#[cfg(test)]
+mod plan_tests {
+    use super::*;
+
+    fn cfg(cars: usize, held_out: usize) -> DatasetConfig {
+        DatasetConfig { cars, held_out, ..DatasetConfig::default() }
+    }
+
+    fn of(plan: &[(usize, Role)], role: Role) -> Vec<usize> {
+        plan.iter().filter(|p| p.1 == role).map(|p| p.0).collect()
+    }
+
+    #[test]
+    fn the_default_split_holds_out_the_last_cars_and_keeps_one_to_train() {
+        let p = plan(&cfg(10, 3));
+        assert_eq!((of(&p, Role::Train), of(&p, Role::HeldOut)), ((0..7).collect(), vec![7, 8, 9]));
+        assert_eq!(of(&plan(&cfg(2, 5)), Role::Train), vec![0]);
+    }
+
+    #[test]
+    fn a_held_out_kind_trains_on_the_other_six_and_tests_on_its_last_cars() {
+        let c = DatasetConfig { hold_out_kind: Some(CarKind::Van), ..cfg(40, 3) };
+        let p = plan(&c);
+        let (train, held) = (of(&p, Role::Train), of(&p, Role::HeldOut));
+        assert_eq!(held, vec![19, 26, 33], "the last three vans of 40 cars");
+        assert!(held.iter().all(|&k| procedural::kind_of(k) == CarKind::Van));
+        assert!(train.iter().all(|&k| procedural::kind_of(k) != CarKind::Van));
+        assert_eq!(train.len(), 40 - 5, "every non-van trains; no other van (5, 12) is rendered");
+    }
+
+    #[test]
+    fn train_cars_keeps_the_first_ones_and_the_same_held_out_cars() {
+        let c = DatasetConfig { train_cars: Some(4), ..cfg(20, 2) };
+        let p = plan(&c);
+        assert_eq!((of(&p, Role::Train), of(&p, Role::HeldOut)), (vec![0, 1, 2, 3], vec![18, 19]));
+    }
+
+    #[test]
+    fn bad_elevations_and_a_missing_kind_are_errors_naming_the_folder() {
+        let out = Path::new("/tmp/nowhere");
+        for e in [[30.0, 10.0], [0.0, 90.0], [f32::NAN, 1.0]] {
+            let err = validate(out, &DatasetConfig { elevation_deg: Some(e), ..cfg(3, 1) }).unwrap_err();
+            assert!(err.to_string().contains("/tmp/nowhere") && err.to_string().contains("elevation"), "{err}");
+        }
+        let err = validate(out, &DatasetConfig { hold_out_kind: Some(CarKind::Wagon), ..cfg(6, 1) }).unwrap_err();
+        assert!(err.to_string().contains("no wagon among the first 6 cars"), "{err}");
+    }
+
+    /// Random elevations stay in range, the canonical view stays on the
+    /// ring, and the azimuths are those of the ring-only dataset (the same
+    /// seed gives the same cars and angles).
+    #[test]
+    fn random_elevations_lie_in_range_and_keep_the_azimuths() {
+        let dir = std::env::temp_dir().join(format!("svrf-elev-{}", std::process::id()));
+        let small = Rig { render_size: 64, crop: 8, out_size: 8 };
+        let base = DatasetConfig { cars: 2, views: 4, held_out: 1, rig: small, ..DatasetConfig::default() };
+        let raised = DatasetConfig { elevation_deg: Some([10.0, 40.0]), ..base.clone() };
+        generate(&dir.join("ring"), &base, |_, _| {}).unwrap();
+        generate(&dir.join("raised"), &raised, |_, _| {}).unwrap();
+        let car = procedural::car(0, 0).1.name;
+        let read = |d: &str, sub: &str| nerf_synthetic::read(&dir.join(d).join(&car).join(sub), false).unwrap();
+        for (ring, up) in read("ring", "").iter().zip(read("raised", "")) {
+            let (p, q) = (ring.camera().position(), up.camera().position());
+            let elevation = (q.y / q.length()).asin().to_degrees();
+            assert!((10.0 - 1e-3..=40.0 + 1e-3).contains(&elevation), "elevation {elevation}");
+            assert!((p.x.atan2(p.z) - q.x.atan2(q.z)).abs() < 1e-4, "azimuth changed");
+        }
+        assert!(read("raised", "canonical")[0].camera().position().y.abs() < 1e-4);
+        assert_eq!(Split::load(&dir.join("raised")).unwrap().elevation_deg, Some([10.0, 40.0]));
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

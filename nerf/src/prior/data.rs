@@ -28,6 +28,17 @@ pub struct PriorData {
     pub rig: Rig,
     /// The dataset's seed (procedural cars are deterministic per (seed, index)).
     pub dataset_seed: u64,
+    /// The random views used per car, when limited (the canonical view comes on top).
+    pub views_per_car: Option<usize>,
+}
+
+/// Which part of a dataset's train split to use: the first `cars` cars and
+/// each car's first `views` random views (default: all), for measuring what
+/// more data buys at equal compute.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Subset {
+    pub cars: Option<usize>,
+    pub views: Option<usize>,
 }
 
 /// One step's batch: per car, the input view and the rays to render.
@@ -36,10 +47,12 @@ pub struct PriorBatch {
     pub rays: Vec<RayBatch>,
 }
 
-/// Every view of `car` in the dataset `dir`: canonical first.
-fn car_views(dir: &Path, car: &str) -> Result<CarViews, DatasetError> {
+/// The views of `car` in the dataset `dir`: canonical first, then its first
+/// `limit` random views (all by default).
+fn car_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<CarViews, DatasetError> {
     let mut views = nerf_synthetic::read(&dir.join(car).join("canonical"), true)?;
-    views.extend(nerf_synthetic::read(&dir.join(car), true)?);
+    let random = nerf_synthetic::read(&dir.join(car), true)?;
+    views.extend(random.into_iter().take(limit.unwrap_or(usize::MAX)));
     let (mut inputs, mut train) = (Vec::new(), Vec::new());
     for v in views {
         let camera = v.camera();
@@ -55,8 +68,8 @@ fn car_views(dir: &Path, car: &str) -> Result<CarViews, DatasetError> {
 }
 
 impl PriorData {
-    /// The train cars of the dataset in `dir` (all of them, or the first `limit`).
-    pub fn train_cars(dir: &Path, limit: Option<usize>) -> Result<PriorData, PriorError> {
+    /// The train cars of the dataset in `dir`, or the `subset` of them.
+    pub fn train_cars(dir: &Path, subset: Subset) -> Result<PriorData, PriorError> {
         let split = Split::load(dir)?;
         if split.train.is_empty() {
             return Err(PriorError::Config(format!(
@@ -65,9 +78,12 @@ impl PriorData {
                 split.held_out.len()
             )));
         }
-        let names: Vec<&String> = split.train.iter().take(limit.unwrap_or(usize::MAX)).collect();
-        let cars = names.iter().map(|c| car_views(dir, c)).collect::<Result<Vec<_>, _>>()?;
-        Ok(PriorData { cars, rig: split.rig, dataset_seed: split.seed })
+        if subset.views == Some(0) || subset.cars == Some(0) {
+            return Err(PriorError::Config("a subset of 0 cars or 0 views leaves nothing to train on".into()));
+        }
+        let names: Vec<&String> = split.train.iter().take(subset.cars.unwrap_or(usize::MAX)).collect();
+        let cars = names.iter().map(|c| car_views(dir, c, subset.views)).collect::<Result<Vec<_>, _>>()?;
+        Ok(PriorData { cars, rig: split.rig, dataset_seed: split.seed, views_per_car: subset.views })
     }
 
     /// The names of the cars.

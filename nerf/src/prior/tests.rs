@@ -1,7 +1,7 @@
 //! The prior's unit tests on a tiny dataset (3 cars at 16×16): files round
 //! trip, resuming continues bit for bit, and bad input names the problem.
 
-use super::data::PriorData;
+use super::data::{PriorData, Subset};
 use super::fitted::{load_renderer, PriorFit};
 use super::train::{load_prior, PriorTrainer};
 use super::{CondFieldConfig, Conditioning, EncoderConfig, EncoderNorm, PriorConfig, PriorTrainConfig};
@@ -46,7 +46,7 @@ fn params_of(t: &PriorTrainer) -> Vec<Vec<f32>> {
 #[test]
 fn resuming_continues_bit_for_bit_and_the_prior_file_round_trips() {
     let dir = tiny_dataset("resume");
-    let data = PriorData::train_cars(&dir, None).unwrap();
+    let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
     assert_eq!(data.names(), ["car0000-sedan", "car0001-hatchback"].map(String::from).to_vec());
     for c in [Conditioning::Global, Conditioning::Pixel] {
         let mut straight = PriorTrainer::new(tiny_config(c), tiny_train(), &data).unwrap();
@@ -77,7 +77,7 @@ fn resuming_continues_bit_for_bit_and_the_prior_file_round_trips() {
 #[test]
 fn a_prior_fit_is_a_checkpoint_that_render_and_eval_open() {
     let dir = tiny_dataset("fit");
-    let data = PriorData::train_cars(&dir, None).unwrap();
+    let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
     let mut t = PriorTrainer::new(tiny_config(Conditioning::Pixel), tiny_train(), &data).unwrap();
     t.step(&data).unwrap();
     let file = dir.join("p.safetensors");
@@ -116,7 +116,7 @@ fn bad_prior_files_and_datasets_are_named_errors() {
     let ckpt = dir.join(crate::checkpoint::FILE);
     assert!(error_of(&ckpt).contains("not an svrf prior"), "{}", error_of(&ckpt));
     // A prior of another configuration: its tensors do not fit.
-    let data = PriorData::train_cars(&dir, None).unwrap();
+    let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
     let t = PriorTrainer::new(tiny_config(Conditioning::Global), tiny_train(), &data).unwrap();
     let mut tampered = t.meta.clone();
     tampered.config.field.width = 32;
@@ -131,6 +131,6 @@ fn bad_prior_files_and_datasets_are_named_errors() {
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&split).unwrap()).unwrap();
     v["train"] = serde_json::json!([]);
     std::fs::write(&split, serde_json::to_string(&v).unwrap()).unwrap();
-    let e = PriorData::train_cars(&dir, None).err().unwrap().to_string();
+    let e = PriorData::train_cars(&dir, Subset::default()).err().unwrap().to_string();
     assert!(e.contains("split.json: the dataset has no train cars"), "{e}");
 }

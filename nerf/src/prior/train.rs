@@ -36,6 +36,9 @@ pub struct PriorMeta {
     /// The dataset's seed and the exact cars trained on.
     pub dataset_seed: u64,
     pub cars: Vec<String>,
+    /// The random views used per car when limited (`svrf prior train --views`).
+    #[serde(default)]
+    pub views_per_car: Option<usize>,
     pub step: u64,
 }
 
@@ -67,6 +70,7 @@ impl PriorTrainer {
             image_size,
             dataset_seed: data.dataset_seed,
             cars: data.names(),
+            views_per_car: data.views_per_car,
             step: 0,
         };
         Ok(PriorTrainer {

@@ -12,7 +12,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// The kinds of car the generator makes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
 pub enum CarKind {
     Sedan,
     Hatchback,
@@ -224,10 +226,15 @@ impl CarSpec {
     }
 }
 
+/// The kind of the `index`-th car of any fleet (kinds cycle).
+pub fn kind_of(index: usize) -> CarKind {
+    CarKind::ALL[index % CarKind::ALL.len()]
+}
+
 /// The `index`-th car of a seeded fleet: kinds cycle, everything else is random.
 pub fn car(seed: u64, index: usize) -> (CarSpec, Mesh) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let kind = CarKind::ALL[index % CarKind::ALL.len()];
+    let kind = kind_of(index);
     let spec = CarSpec::random(kind, &mut rng);
     let mesh = spec.build(&format!("car{index:04}-{}", kind.name()));
     (spec, mesh)
