@@ -60,6 +60,10 @@ pub struct Args {
     /// Render only the first N train cars (the held-out cars stay the same).
     #[arg(long)]
     train_cars: Option<usize>,
+    /// Extra input views of the held-out cars at these ring angles (e.g. 30,45),
+    /// for `svrf experiment compare --input-pose`.
+    #[arg(long, value_delimiter = ',')]
+    input_poses: Vec<f32>,
 }
 
 /// `MIN:MAX` as two numbers.
@@ -95,6 +99,7 @@ pub fn run(a: &Args) -> Result<()> {
         elevation_deg: a.elevation,
         hold_out_kind: a.hold_out_kind,
         train_cars: a.train_cars,
+        input_poses: a.input_poses.clone(),
     };
     let bar = crate::progress::bar(nerf::dataset::cars::plan(&cfg).len() as u64, "cars");
     let t0 = Instant::now();

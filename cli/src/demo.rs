@@ -1,15 +1,18 @@
-//! `svrf demo`: the main job on built-in defaults, nothing to download: the
-//! paper's experiment (`gan::experiment::paper`) on one held-out car of a
-//! 40-car dataset, 1500 pixel steps against 200 pixel + adversarial steps
-//! at the paper's batch of 16 (and the 200-step control), with the Fig. 8
-//! grid, GIF turntables, Figs. 9–11 plots and CSVs, per-angle metrics and a
-//! report. About 9 minutes on 2 cores.
+//! `svrf demo`: the main job on built-in defaults, nothing to download
+//! (`gan::experiment::demo`): the default prior, feed-forward and
+//! fine-tuned, beside the paper's experiment on the same held-out car — 1500
+//! pixel steps against 150 pixel + adversarial steps at the paper's batch of
+//! 16 (and the 150-step control; 200 before the prior joined, to stay
+//! within 10 minutes) — with the Fig. 8 grids, GIF turntables, Figs. 9–11
+//! plots and CSVs, per-angle metrics and a report that leads with the
+//! comparison.
 
 use crate::progress::Bars;
 use anyhow::Result;
 use gan::config::AdvConfig;
-use gan::experiment::paper::run_paper;
+use gan::experiment::demo::{run_demo, DemoConfig};
 use gan::experiment::PaperConfig;
+use nerf::prior::finetune::FineTuneConfig;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -17,14 +20,14 @@ pub struct Args {
     /// Output folder.
     #[arg(long, default_value = "out/demo")]
     out: PathBuf,
-    /// Procedural cars in the dataset (the last one is held out).
-    #[arg(long, default_value_t = 40)]
+    /// Train cars whose views the discriminator sees.
+    #[arg(long, default_value_t = 39)]
     cars: usize,
     /// Steps of the pixel-loss run.
     #[arg(long, default_value_t = 1500)]
     steps: u64,
     /// Steps of the pixel + adversarial run.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 150)]
     adv_steps: u64,
     /// Generated views per adversarial step [default: 16, the paper's].
     #[arg(long)]
@@ -32,7 +35,10 @@ pub struct Args {
     /// Weight λ of the adversarial generator loss, eq. (1) [default: AdvConfig's].
     #[arg(long)]
     adv_weight: Option<f64>,
-    /// A tiny run for smoke tests (4 cars, 30 + 4 steps, batch 2).
+    /// The default prior, applied feed-forward and fine-tuned to the held-out car.
+    #[arg(long, default_value = "models/prior.safetensors")]
+    prior: PathBuf,
+    /// A tiny run for smoke tests (3 train cars, 30 + 4 steps, batch 2, 4 + 4 fine-tuning steps).
     #[arg(long)]
     quick: bool,
     #[arg(long, default_value_t = 0)]
@@ -42,11 +48,10 @@ pub struct Args {
 pub fn run(a: &Args) -> Result<()> {
     let d = AdvConfig::default();
     let (cars, steps, adv_steps, batch) =
-        if a.quick { (4, 30, 4, 2) } else { (a.cars.max(2), a.steps, a.adv_steps, a.batch.unwrap_or(d.batch)) };
+        if a.quick { (3, 30, 4, 2) } else { (a.cars.max(1), a.steps, a.adv_steps, a.batch.unwrap_or(d.batch)) };
     let adv = AdvConfig { batch, adv_weight: a.adv_weight.unwrap_or(d.adv_weight), ..d };
     let p = PaperConfig {
         cars: 1,
-        dataset_cars: cars,
         pixel_steps: steps,
         adv_steps,
         adv,
@@ -55,7 +60,17 @@ pub fn run(a: &Args) -> Result<()> {
         out: a.out.clone(),
         ..PaperConfig::default()
     };
-    let s = run_paper(&p, "svrf demo", &mut Bars::default())?;
+    let f = FineTuneConfig::default();
+    let finetune = if a.quick { FineTuneConfig { latent_steps: 4, weight_steps: 4, ..f } } else { f };
+    let cfg = DemoConfig {
+        paper: p,
+        train_cars: cars,
+        held_out_index: 317,
+        prior: crate::models::resolve(&a.prior),
+        finetune,
+    };
+    let demo = run_demo(&cfg, &mut Bars::default())?;
+    let s = &demo.paper;
     let car = &s.cars[0];
     let dir = a.out.join(&car.name);
     let (pe, ae) = (&car.pixel.eval, &car.adversarial.eval);
@@ -63,6 +78,14 @@ pub fn run(a: &Args) -> Result<()> {
     println!(
         "(a) pixel loss: canonical {:.2} dB, novel views {:.2} dB; (b) + adversarial: canonical {:.2} dB, novel views {:.2} dB",
         pe.canonical_psnr, pe.novel_psnr, ae.canonical_psnr, ae.novel_psnr
+    );
+    let ft = &demo.prior["methods"]["prior-finetune"];
+    println!(
+        "the prior, fine-tuned in {:.0} s: canonical {:.2} dB, novel views {:.2} dB, IoU {:.3}",
+        ft["seconds_per_car"].as_f64().unwrap_or(f64::NAN),
+        ft["canonical_psnr"].as_f64().unwrap_or(f64::NAN),
+        ft["novel_psnr"].as_f64().unwrap_or(f64::NAN),
+        ft["novel_iou"].as_f64().unwrap_or(f64::NAN)
     );
     println!("report: {}", a.out.join("report.md").display());
     println!("Fig. 8 grid: {}", dir.join("fig8.png").display());

@@ -44,6 +44,15 @@ struct CompareArgs {
     /// The prior `prior-finetune` starts from.
     #[arg(long, default_value = "models/prior.safetensors")]
     prior_finetune: PathBuf,
+    /// Evaluate on these meshes (OBJ, glTF, GLB), rendered like our cars, instead of procedural cars [--cars: all of them].
+    #[arg(long, num_args = 1..)]
+    meshes: Vec<PathBuf>,
+    /// Where the meshes' front points: +z, -z, +x or -x.
+    #[arg(long, default_value = "+z")]
+    front: nerf::scene::import::Front,
+    /// The input view's ring angle (0: the canonical side view); other angles are for the prior methods.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    input_pose: f32,
 }
 
 /// Each flag overrides `PaperConfig::default()` only when given.
@@ -119,15 +128,21 @@ fn compare(c: &CompareArgs) -> Result<()> {
     if c.paper.out.is_none() {
         paper.out = PathBuf::from("out/compare");
     }
+    if !c.meshes.is_empty() && c.paper.cars.is_none() {
+        paper.cars = c.meshes.len();
+    }
     let methods = if c.methods.is_empty() { Method::ALL.to_vec() } else { c.methods.clone() };
     let cfg = CompareConfig {
         paper,
         seeds: c.seeds,
         methods,
-        prior_global: c.prior_global.clone(),
-        prior_pixel: c.prior_pixel.clone(),
-        prior_finetune: c.prior_finetune.clone(),
+        prior_global: crate::models::resolve(&c.prior_global),
+        prior_pixel: crate::models::resolve(&c.prior_pixel),
+        prior_finetune: crate::models::resolve(&c.prior_finetune),
         finetune: nerf::prior::finetune::FineTuneConfig::default(),
+        meshes: c.meshes.clone(),
+        front: c.front,
+        input_pose: c.input_pose,
     };
     let summary = run_compare(&cfg, &mut Bars::default())?;
     for m in &cfg.methods {

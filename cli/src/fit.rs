@@ -8,7 +8,7 @@ use crate::progress::Bars;
 use anyhow::{Context, Result};
 use nerf::config::{FitConfig, Preset};
 use nerf::fit::FitSource;
-use nerf::input::prepare_image;
+use nerf::input::{prepare_image, Framing};
 use nerf::rig::Rig;
 use std::path::PathBuf;
 
@@ -40,6 +40,11 @@ pub struct Args {
     preset: Option<Preset>,
     #[arg(long, value_enum, default_value = "black")]
     background: Background,
+    /// How --image is framed: `object` crops around the object (default for
+    /// per-scene fits); `keep` keeps the photo's framing (default with
+    /// --prior, whose training views frame a car at the ring's distance).
+    #[arg(long, value_enum)]
+    framing: Option<Framing>,
     /// Training steps (default: the preset's; on --resume, the checkpoint's).
     #[arg(long)]
     steps: Option<u64>,
@@ -120,7 +125,7 @@ fn run_adversarial(a: &Args, image: &std::path::Path, dataset: &std::path::Path)
             .with_context(|| {
                 a.resume.as_ref().map_or("starting".into(), |d| format!("resuming from {}", d.display()))
             })?;
-    let (canonical, notes) = prepare_image(image, tr.cfg.rig.out_size)?;
+    let (canonical, notes) = prepare_image(image, tr.cfg.rig.out_size, a.framing.unwrap_or(Framing::Object))?;
     notes.iter().for_each(|n| eprintln!("input: {n}"));
     let r = gan::experiment::fit::fit_adversarial(
         &mut tr,
@@ -146,7 +151,7 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
     anyhow::ensure!(a.pose.is_finite(), "--pose must be a finite angle");
     let (_, meta) =
         nerf::prior::train::load_prior(prior).with_context(|| format!("loading the prior {}", prior.display()))?;
-    let (canonical, notes) = prepare_image(image, meta.image_size as u32)?;
+    let (canonical, notes) = prepare_image(image, meta.image_size as u32, a.framing.unwrap_or(Framing::Keep))?;
     notes.iter().for_each(|n| eprintln!("input: {n}"));
     let fine = a.fine_tune.then(|| {
         let d = nerf::prior::finetune::FineTuneConfig::default();
@@ -178,7 +183,7 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
 
 pub fn run(a: &Args) -> Result<()> {
     if let (Some(prior), Some(image)) = (&a.prior, &a.image) {
-        return run_prior(a, prior, image);
+        return run_prior(a, &crate::models::resolve(prior), image);
     }
     if let (true, Some(image), Some(dataset)) = (a.adversarial, &a.image, &a.dataset) {
         return run_adversarial(a, image, dataset);
@@ -188,7 +193,7 @@ pub fn run(a: &Args) -> Result<()> {
     let source = match (&a.image, &a.views) {
         (Some(path), _) => {
             let rig = Rig::default();
-            let (image, notes) = prepare_image(path, rig.out_size)?;
+            let (image, notes) = prepare_image(path, rig.out_size, a.framing.unwrap_or(Framing::Object))?;
             notes.iter().for_each(|n| eprintln!("input: {n}"));
             FitSource::Image { image, pose_deg: a.pose, symmetry: a.adv.symmetry.unwrap_or(false), rig }
         }

@@ -9,6 +9,7 @@ mod eval;
 mod experiment;
 mod fit;
 mod gradcheck;
+mod models;
 mod prior;
 
 mod progress;

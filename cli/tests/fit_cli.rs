@@ -183,6 +183,10 @@ fn demo_quick_writes_every_artefact() {
     }
     let report = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(report.contains("| canonical PSNR dB |") && report.contains("Narrower at 90° and 270°"), "{report}");
+    // The report leads with the prior beside (a) and (b), on a car the prior never saw.
+    assert!(report.starts_with("# svrf demo: one view of car0317-suv"), "{report}");
+    assert!(report.contains("| prior, fine-tuned") && c.ends_with("car0317-suv"), "{report}");
+    assert!(d.join("prior/car0317-suv/grid.png").is_file() && d.join("prior/summary.json").is_file());
     // 4 adversarial steps: a header and one row per step.
     assert_eq!(std::fs::read_to_string(c.join("adversarial/losses.csv")).unwrap().lines().count(), 5);
     std::fs::remove_dir_all(&d).unwrap();

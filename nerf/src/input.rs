@@ -7,40 +7,33 @@
 use crate::image::{Image, ImageError};
 use std::path::Path;
 
-/// Prepares a user image: if it is not already a 32×32 render with alpha,
-/// the background is taken from the border (or the alpha channel), the
-/// object is cropped to a square with a 20 % margin, resized to 32×32 and
-/// put on black with its mask as alpha. Returns the image and what was done.
-pub fn prepare_image(path: &Path, size: u32) -> Result<(Image, Vec<String>), ImageError> {
+/// How a user's image is framed before it is resized to the rig's size.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Framing {
+    /// Crop a square around the object with a 20 % margin (per-scene fits:
+    /// the object fills the view whatever the photo's framing).
+    Object,
+    /// Keep the photo's framing, padded to a square about its centre: for a
+    /// prior, whose training views frame a car at the ring's distance, the
+    /// object's size in the frame tells its distance (ours).
+    Keep,
+}
+
+/// Prepares a user image: if it is not already a `size`×`size` render with
+/// alpha, the object is found (from the alpha channel, or against the
+/// background colour read off the border), framed by `framing`, resized to
+/// `size`×`size` and put on black with its mask as alpha. Returns the image
+/// and what was done.
+pub fn prepare_image(path: &Path, size: u32, framing: Framing) -> Result<(Image, Vec<String>), ImageError> {
     let img = Image::load(path)?;
     let has_alpha = img.data.iter().any(|p| p[3] < 0.99);
     if (img.width, img.height) == (size, size) && has_alpha {
         return Ok((img, vec![format!("used {} as is ({size}×{size} with alpha)", path.display())]));
     }
     let mut notes = Vec::new();
+    let mask = object_mask(&img, has_alpha, &mut notes);
     let (w, h) = (img.width, img.height);
-    let mask: Vec<bool> = if has_alpha {
-        notes.push("object mask from the alpha channel".into());
-        img.data.iter().map(|p| p[3] > 0.5).collect()
-    } else {
-        let mut border: Vec<[f32; 4]> = Vec::new();
-        for x in 0..w {
-            border.push(img.at(x, 0));
-            border.push(img.at(x, h - 1));
-        }
-        for y in 0..h {
-            border.push(img.at(0, y));
-            border.push(img.at(w - 1, y));
-        }
-        let median = |c: usize| {
-            let mut v: Vec<f32> = border.iter().map(|p| p[c]).collect();
-            v.sort_by(f32::total_cmp);
-            v[v.len() / 2]
-        };
-        let bg = [median(0), median(1), median(2)];
-        notes.push(format!("background colour {:.2} {:.2} {:.2} detected from the border", bg[0], bg[1], bg[2]));
-        img.data.iter().map(|p| (0..3).map(|c| (p[c] - bg[c]).abs()).fold(0.0, f32::max) > 0.08).collect()
-    };
     let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
     let mut count = 0;
     for y in 0..h {
@@ -54,11 +47,14 @@ pub fn prepare_image(path: &Path, size: u32) -> Result<(Image, Vec<String>), Ima
     if count < 16 {
         return Err(ImageError::NoObject { path: path.into() });
     }
-    // A square crop around the object with a 20 % margin, clamped to the image.
-    let side = ((x1 - x0 + 1).max(y1 - y0 + 1) as f32 * 1.2).ceil() as u32;
-    let side = side.min(w.max(h));
-    let cx = (x0 + x1) / 2;
-    let cy = (y0 + y1) / 2;
+    let (side, cx, cy) = match framing {
+        // A square crop around the object with a 20 % margin, clamped to the image.
+        Framing::Object => {
+            let side = ((x1 - x0 + 1).max(y1 - y0 + 1) as f32 * 1.2).ceil() as u32;
+            (side.min(w.max(h)), (x0 + x1) / 2, (y0 + y1) / 2)
+        }
+        Framing::Keep => (w.max(h), w / 2, h / 2),
+    };
     let mut sq = Image::new(side, side);
     for y in 0..side {
         for x in 0..side {
@@ -70,6 +66,74 @@ pub fn prepare_image(path: &Path, size: u32) -> Result<(Image, Vec<String>), Ima
             }
         }
     }
-    notes.push(format!("cropped to the object: {side}×{side} px around ({cx}, {cy}) with a 20 % margin, resized to {size}×{size}, on black"));
+    notes.push(match framing {
+        Framing::Object => format!("cropped to the object: {side}×{side} px around ({cx}, {cy}) with a 20 % margin, resized to {size}×{size}, on black"),
+        Framing::Keep => format!("kept the framing: {side}×{side} px about the centre, resized to {size}×{size}, on black"),
+    });
     Ok((sq.resize_area(size, size), notes))
+}
+
+/// The object's pixels: alpha > ½ when the image has alpha, else the pixels
+/// that differ by more than 0.08 in some channel from the border's median colour.
+fn object_mask(img: &Image, has_alpha: bool, notes: &mut Vec<String>) -> Vec<bool> {
+    if has_alpha {
+        notes.push("object mask from the alpha channel".into());
+        return img.data.iter().map(|p| p[3] > 0.5).collect();
+    }
+    let (w, h) = (img.width, img.height);
+    let mut border: Vec<[f32; 4]> = Vec::new();
+    for x in 0..w {
+        border.push(img.at(x, 0));
+        border.push(img.at(x, h - 1));
+    }
+    for y in 0..h {
+        border.push(img.at(0, y));
+        border.push(img.at(w - 1, y));
+    }
+    let median = |c: usize| {
+        let mut v: Vec<f32> = border.iter().map(|p| p[c]).collect();
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    let bg = [median(0), median(1), median(2)];
+    notes.push(format!("background colour {:.2} {:.2} {:.2} detected from the border", bg[0], bg[1], bg[2]));
+    img.data.iter().map(|p| (0..3).map(|c| (p[c] - bg[c]).abs()).fold(0.0, f32::max) > 0.08).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 64×48 white photo with a dark 20×8 box at (10, 20).
+    fn photo(dir: &Path) -> std::path::PathBuf {
+        let mut img = Image::new(64, 48);
+        for (k, p) in img.data.iter_mut().enumerate() {
+            let (x, y) = (k % 64, k / 64);
+            let inside = (10..30).contains(&x) && (20..28).contains(&y);
+            *p = if inside { [0.2, 0.1, 0.1, 1.0] } else { [1.0, 1.0, 1.0, 1.0] };
+        }
+        let path = dir.join("photo.png");
+        img.save_png(&path).unwrap();
+        path
+    }
+
+    fn coverage(img: &Image) -> f32 {
+        img.data.iter().map(|p| p[3]).sum::<f32>() / img.data.len() as f32
+    }
+
+    /// Object framing fills the view with the box; kept framing keeps its
+    /// share of the (padded) photo: 160 of 64² pixels. Both put it on black.
+    #[test]
+    fn object_framing_fills_the_view_and_kept_framing_keeps_the_scale() {
+        let dir = std::env::temp_dir().join(format!("svrf-input-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = photo(&dir);
+        let (object, _) = prepare_image(&path, 32, Framing::Object).unwrap();
+        let (kept, notes) = prepare_image(&path, 32, Framing::Keep).unwrap();
+        assert!(notes.iter().any(|n| n.contains("background colour 1.00 1.00 1.00")), "{notes:?}");
+        assert!((coverage(&kept) - 160.0 / 4096.0).abs() < 0.01, "kept: {}", coverage(&kept));
+        assert!(coverage(&object) > 0.25, "object: {}", coverage(&object));
+        assert!(kept.data.iter().all(|p| p[3] > 0.5 || p[..3] == [0.0; 3]), "background not black");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

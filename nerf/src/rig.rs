@@ -61,6 +61,14 @@ impl Rig {
     }
 }
 
+/// The ring angle whose view is the mirror image of the view at `pose_deg`
+/// under the symmetry assumption (Sec. 2.8: cars are symmetric under
+/// z → −z). Reflecting the camera at θ = atan2(x, z) through z = 0 puts it
+/// at atan2(x, −z) = 180° − θ; the input at 0° mirrors to 180°.
+pub fn mirror_pose(pose_deg: f32) -> f32 {
+    (180.0 - pose_deg).rem_euclid(360.0)
+}
+
 /// Degrees of a camera on the ring, from its position (the inverse of
 /// [`Rig::camera`]'s pose: θ = atan2(x, z), in [0°, 360°)).
 pub fn ring_angle(camera: &Camera) -> f32 {

@@ -72,7 +72,7 @@ pub fn supervised_views(
 ) -> Result<Vec<TrainView>, ViewError> {
     let mut views = vec![TrainView::new(&rig.camera(pose_deg), canonical, beta)?];
     if symmetry {
-        views.push(TrainView::new(&rig.camera(pose_deg + 180.0), &canonical.mirrored(), beta)?);
+        views.push(TrainView::new(&rig.camera(crate::rig::mirror_pose(pose_deg)), &canonical.mirrored(), beta)?);
     }
     Ok(views)
 }

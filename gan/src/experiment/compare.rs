@@ -14,12 +14,13 @@ use super::report::{evaluate_run, RunResult, Target};
 use super::{create_dir, upscale, write, ExperimentError, PaperConfig, Result};
 use crate::config::AdvConfig;
 use crate::reals::real_views;
-use nerf::dataset::cars::{canonical_view, eval_views, DatasetConfig, Split};
+use nerf::dataset::cars::{canonical_view, eval_views, input_view, DatasetConfig, Split};
 use nerf::image::Image;
 use nerf::prior::fitted::PriorFit;
 use nerf::prior::train::{load_prior, PriorMeta};
 use nerf::rig::EVAL_ANGLES;
 use nerf::run::Progress;
+use nerf::scene::import::Front;
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -69,6 +70,15 @@ pub struct CompareConfig {
     /// The prior `prior-finetune` starts from (the default prior).
     pub prior_finetune: PathBuf,
     pub finetune: nerf::prior::finetune::FineTuneConfig,
+    /// Evaluate on these meshes (OBJ/glTF/GLB), rendered and normalised like
+    /// our cars, in place of the procedural held-out cars.
+    pub meshes: Vec<PathBuf>,
+    /// Where the meshes' front points.
+    pub front: Front,
+    /// The input view's ring angle: 0° is the canonical view; other angles
+    /// (the paper's future work 2) are for the prior methods, and read the
+    /// dataset's `inputs/` views.
+    pub input_pose: f32,
 }
 
 /// The columns of `summary.json`, per method.
@@ -112,8 +122,18 @@ pub fn check_no_leak(prior: &Path, meta: &PriorMeta, split: &Split, cars: &[Stri
     }
 }
 
-/// The dataset: the given one, or one regenerated from the priors' card
-/// (same seed and car count, so its held-out cars are the ones no prior saw).
+/// The extra input poses the held-out cars need.
+fn input_poses(c: &CompareConfig) -> Vec<f32> {
+    if c.input_pose == 0.0 {
+        Vec::new()
+    } else {
+        vec![c.input_pose]
+    }
+}
+
+/// The procedural dataset: the given one, or one regenerated from the
+/// priors' card (same seed and car count, so its held-out cars are the ones
+/// no prior saw).
 fn dataset(c: &CompareConfig, metas: &[(PathBuf, PriorMeta)], progress: &mut dyn Progress) -> Result<PathBuf> {
     if let Some(d) = &c.paper.dataset {
         return Ok(d.clone());
@@ -124,6 +144,26 @@ fn dataset(c: &CompareConfig, metas: &[(PathBuf, PriorMeta)], progress: &mut dyn
         cars: meta.cars.len() + c.paper.cars,
         held_out: c.paper.cars,
         seed: meta.dataset_seed,
+        input_poses: input_poses(c),
+        ..DatasetConfig::default()
+    };
+    super::paper::generate_once(&dir, &cfg, progress)?;
+    Ok(dir)
+}
+
+/// The cars evaluated on: the `--meshes`, rendered into `OUT/meshes` (all
+/// held out), or the procedural dataset's held-out cars.
+fn eval_dataset(c: &CompareConfig, metas: &[(PathBuf, PriorMeta)], progress: &mut dyn Progress) -> Result<PathBuf> {
+    if c.meshes.is_empty() {
+        return dataset(c, metas, progress);
+    }
+    let dir = c.paper.out.join("meshes");
+    let cfg = DatasetConfig {
+        cars: 0,
+        meshes: c.meshes.clone(),
+        front: c.front,
+        held_out: c.meshes.len(),
+        input_poses: input_poses(c),
         ..DatasetConfig::default()
     };
     super::paper::generate_once(&dir, &cfg, progress)?;
@@ -151,7 +191,15 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
         .iter()
         .map(|(_, p)| Ok(((*p).clone(), load_prior(p).map_err(|e| ExperimentError::Config(e.to_string()))?.1)))
         .collect::<Result<Vec<_>>>()?;
-    let data = dataset(c, &metas, progress)?;
+    let per_scene = c.methods.iter().any(|m| matches!(m, Method::Pixel | Method::Adversarial));
+    if !c.input_pose.is_finite() || (c.input_pose != 0.0 && per_scene) {
+        return Err(ExperimentError::Config(format!(
+            "--input-pose {}: the per-scene methods (pixel, adversarial) fit the canonical view at 0°; \
+             other input poses are for the prior methods",
+            c.input_pose
+        )));
+    }
+    let data = eval_dataset(c, &metas, progress)?;
     let split = Split::load(&data)?;
     if split.held_out.len() < a.cars {
         return Err(ExperimentError::Config(format!(
@@ -166,7 +214,12 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
         check_no_leak(p, m, &split, &cars)?;
     }
     let adv_cfg = AdvConfig { rig: split.rig.clone(), ..a.adv.clone() };
-    let reals = if c.methods.contains(&Method::Adversarial) { real_views(&data)? } else { Vec::new() };
+    // The discriminator's reals are procedural train cars, also when evaluating on meshes.
+    let reals = if c.methods.contains(&Method::Adversarial) {
+        real_views(&if c.meshes.is_empty() { data.clone() } else { dataset(c, &metas, progress)? })?
+    } else {
+        Vec::new()
+    };
     let mut rows: Vec<(Method, Vec<[f64; 8]>)> = c.methods.iter().map(|m| (*m, Vec::new())).collect();
     for (k, name) in cars.iter().enumerate() {
         let t = Target {
@@ -175,13 +228,15 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
             canonical: canonical_view(&data, name)?,
             truth: eval_views(&data, name)?,
         };
+        let input = input_view(&data, name, c.input_pose)?;
         let mut tiles: Vec<Image> = t.truth.iter().map(|(_, i)| upscale(&i.over([0.0; 3]), 4)).collect();
         for (method, results) in rows.iter_mut() {
             for s in 0..c.seeds {
                 let seed = a.seed + k as u64 + 1000 * s as u64;
                 let dir = a.out.join(name).join(format!("{}-s{s}", method.name()));
                 let label = format!("car {}/{} ({name}) {}", k + 1, a.cars, method.name());
-                let r = run_method(c, *method, &t, &dir, seed, &label, &adv_cfg, &reals, progress)?;
+                let run = MethodRun { target: &t, input: &input, dir: &dir, seed, label: &label };
+                let r = run_method(c, *method, &run, &adv_cfg, &reals, progress)?;
                 if s == 0 {
                     let row = image_row(&dir)?;
                     tiles.extend(row);
@@ -214,19 +269,26 @@ fn image_row(dir: &Path) -> Result<Vec<Image>> {
         .collect())
 }
 
-#[allow(clippy::too_many_arguments)]
+/// One run of one method on one car.
+struct MethodRun<'a> {
+    target: &'a Target,
+    /// The input view, at `CompareConfig::input_pose`.
+    input: &'a Image,
+    dir: &'a Path,
+    seed: u64,
+    label: &'a str,
+}
+
 fn run_method(
     c: &CompareConfig,
     m: Method,
-    t: &Target,
-    dir: &Path,
-    seed: u64,
-    label: &str,
+    run: &MethodRun,
     adv_cfg: &AdvConfig,
     reals: &[crate::reals::RealView],
     progress: &mut dyn Progress,
 ) -> Result<RunResult> {
     let a = &c.paper;
+    let MethodRun { target: t, input, dir, seed, label } = *run;
     match m {
         Method::Pixel => Ok(pixel_run(a, a.pixel_steps, t, dir, seed, label, progress)?.1),
         Method::Adversarial => {
@@ -242,7 +304,7 @@ fn run_method(
             create_dir(dir)?;
             let t0 = Instant::now();
             let (model, meta) = load_prior(path)?;
-            let mut fit = PriorFit::new(model, meta, t.canonical.clone(), 0.0, &t.rig)?;
+            let mut fit = PriorFit::new(model, meta, input.clone(), c.input_pose, &t.rig)?;
             if m == Method::PriorFinetune {
                 if nerf::run::finished(dir) {
                     fit = PriorFit::load(dir)?;
@@ -287,12 +349,26 @@ fn summary_json(c: &CompareConfig, rows: &[(Method, Vec<[f64; 8]>)]) -> Value {
         means.insert("std".into(), Value::Object(stds));
         methods.insert(m.name().into(), Value::Object(means));
     }
-    json!({"cars": c.paper.cars, "seeds": c.seeds, "methods": methods})
+    json!({"cars": c.paper.cars, "seeds": c.seeds, "input_pose_deg": c.input_pose, "methods": methods})
 }
 
 fn report(c: &CompareConfig, cars: &[String], summary: &Value) -> Result<String> {
     let mut s = String::new();
     writeln!(s, "# One view to a car: every method on {} held-out cars × {} seeds\n", c.paper.cars, c.seeds)?;
+    if !c.meshes.is_empty() {
+        writeln!(
+            s,
+            "Cars: the meshes {}, rendered like ours.\n",
+            c.meshes.iter().map(|m| m.display().to_string()).collect::<Vec<_>>().join(", ")
+        )?;
+    }
+    if c.input_pose != 0.0 {
+        writeln!(
+            s,
+            "Input: the view at {}° (the canonical-PSNR column is still the 0° view, now unsupervised).\n",
+            c.input_pose
+        )?;
+    }
     writeln!(s, "Novel views: 45°, 90°, 225°, 270° (no loss saw them). Mean ± std over cars × seeds.\n")?;
     writeln!(s, "| method | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width ratio (truth) | colour error | s per car |")?;
     writeln!(s, "|---|---|---|---|---|---|---|---|")?;

@@ -4,6 +4,7 @@
 //! and calls these.
 
 pub mod compare;
+pub mod demo;
 pub mod fit;
 pub mod paper;
 pub mod plot;

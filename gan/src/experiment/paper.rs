@@ -48,17 +48,20 @@ pub(crate) fn dataset(a: &PaperConfig, progress: &mut dyn Progress) -> Result<Pa
 
 /// Renders the dataset `cfg` into `dir` unless one is already there.
 pub(crate) fn generate_once(dir: &Path, cfg: &DatasetConfig, progress: &mut dyn Progress) -> Result<()> {
-    if Split::load(dir).is_ok() {
-        return Ok(());
+    if let Ok(s) = Split::load(dir) {
+        if (s.seed, s.views_per_car, &s.input_poses) == (cfg.seed, cfg.views, &cfg.input_poses) {
+            return Ok(());
+        }
+        progress.note(&format!("{}: made with other settings; rendering it again", dir.display()));
     }
+    let cars = nerf::dataset::cars::plan(cfg).len();
     progress.note(&format!(
-        "rendering a dataset of {} cars ({} held out, seed {}) into {} …",
-        cfg.cars,
+        "rendering a dataset of {cars} cars ({} held out, seed {}) into {} …",
         cfg.held_out,
         cfg.seed,
         dir.display()
     ));
-    progress.start("cars", cfg.cars as u64);
+    progress.start("cars", cars as u64);
     generate(dir, cfg, |d, _| progress.update(d as u64, ""))?;
     progress.finish();
     Ok(())

@@ -82,6 +82,11 @@ pub struct DatasetConfig {
     /// Render only the first N train cars (default: all).
     #[serde(default)]
     pub train_cars: Option<usize>,
+    /// Extra input views of the held-out cars, at these ring angles
+    /// (`<car>/inputs/`), for fits from an input other than the canonical
+    /// view (the paper's future work 2).
+    #[serde(default)]
+    pub input_poses: Vec<f32>,
 }
 
 /// The dataset's default scene: every effect of the paper's scene, the
@@ -122,6 +127,7 @@ impl Default for DatasetConfig {
             elevation_deg: None,
             hold_out_kind: None,
             train_cars: None,
+            input_poses: Vec::new(),
         }
     }
 }
@@ -142,6 +148,9 @@ pub struct Split {
     /// The random views' elevation range, when not on the ring.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub elevation_deg: Option<[f32; 2]>,
+    /// The ring angles of the held-out cars' extra input views (`<car>/inputs/`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub input_poses: Vec<f32>,
 }
 
 impl Split {
@@ -171,7 +180,8 @@ pub enum Role {
 
 /// The fleet's cars (procedural indices `0..cars`, then the meshes) that are
 /// rendered, in fleet order, each with its role: the last `held_out` of the
-/// fleet are held out (at least one car is left to train on), or with
+/// fleet are held out (at least one car is left to train on, unless the
+/// fleet is meshes only: an evaluation set), or with
 /// `hold_out_kind` the last `held_out` of that kind, no other car of it
 /// being used; `train_cars` keeps only the first N of the rest. A car's
 /// views depend only on (seed, fleet index), so the same car renders the
@@ -181,7 +191,10 @@ pub fn plan(cfg: &DatasetConfig) -> Vec<(usize, Role)> {
     let of_held_kind = |k: usize| k < cfg.cars && Some(procedural::kind_of(k)) == cfg.hold_out_kind;
     let held: Vec<usize> = match cfg.hold_out_kind {
         Some(_) => (0..total).rev().filter(|&k| of_held_kind(k)).take(cfg.held_out).collect(),
-        None => (0..total).rev().take(cfg.held_out.min(total.saturating_sub(1))).collect(),
+        None => {
+            let keep = usize::from(cfg.cars > 0);
+            (0..total).rev().take(cfg.held_out.min(total.saturating_sub(keep))).collect()
+        }
     };
     let train = (0..total).filter(|&k| !of_held_kind(k) && !held.contains(&k));
     let mut out: Vec<(usize, Role)> = train
@@ -204,6 +217,9 @@ fn validate(out: &Path, cfg: &DatasetConfig) -> Result<(), DatasetError> {
     }
     if cfg.cars + cfg.meshes.len() == 0 {
         return bad("no cars to render (--cars 0 and no --mesh)".into());
+    }
+    if let Some(a) = cfg.input_poses.iter().find(|a| !a.is_finite()) {
+        return bad(format!("input pose {a} is not a finite angle"));
     }
     if let Some(kind) = cfg.hold_out_kind {
         if !(0..cfg.cars).any(|k| procedural::kind_of(k) == kind) {
@@ -247,6 +263,16 @@ fn render_car(
         }
         nerf_synthetic::write(&dir.join("eval"), &eval)?;
         summary.images += EVAL_ANGLES.len();
+        if !cfg.input_poses.is_empty() {
+            let mut inputs = Vec::new();
+            for &a in &cfg.input_poses {
+                let (view, s) = render_view(&cfg.rig, scene, a, &cfg.scene, format!("deg_{a:03.0}"));
+                summary.stats = summary.stats + s;
+                inputs.push(view);
+            }
+            nerf_synthetic::write(&dir.join("inputs"), &inputs)?;
+            summary.images += inputs.len();
+        }
     }
     Ok(())
 }
@@ -275,6 +301,7 @@ pub fn generate(
         rig: cfg.rig.clone(),
         held_out_kind: cfg.hold_out_kind,
         elevation_deg: cfg.elevation_deg,
+        input_poses: cfg.input_poses.clone(),
     };
     for (done, &(k, role)) in plan.iter().enumerate() {
         let mesh: Mesh = match k.checked_sub(cfg.cars) {
@@ -310,6 +337,31 @@ fn first_image(dir: &Path) -> Result<crate::image::Image, DatasetError> {
 /// A car's canonical view, `DIR/<car>/canonical`.
 pub fn canonical_view(dir: &Path, car: &str) -> Result<crate::image::Image, DatasetError> {
     first_image(&dir.join(car).join("canonical"))
+}
+
+/// A held-out car's input view at ring angle `pose_deg`: the canonical view
+/// at 0°, else the view at that angle in `DIR/<car>/inputs` (written by
+/// `svrf dataset --input-poses`), or an error that says how to make it.
+pub fn input_view(dir: &Path, car: &str, pose_deg: f32) -> Result<crate::image::Image, DatasetError> {
+    if pose_deg.rem_euclid(360.0).abs() < 1e-3 {
+        return canonical_view(dir, car);
+    }
+    let folder = dir.join(car).join("inputs");
+    let missing = || DatasetError::Format {
+        path: folder.join("transforms.json"),
+        msg: format!("no input view at {pose_deg}°; make the dataset with `svrf dataset --input-poses {pose_deg}`"),
+    };
+    if !folder.join("transforms.json").is_file() {
+        return Err(missing());
+    }
+    nerf_synthetic::read(&folder, true)?
+        .into_iter()
+        .find(|v| {
+            let d = (crate::rig::ring_angle(&v.camera()) - pose_deg).rem_euclid(360.0);
+            d.min(360.0 - d) < 0.5
+        })
+        .and_then(|v| v.image)
+        .ok_or_else(missing)
 }
 
 /// A held-out car's ground truth, `DIR/<car>/eval`, as (camera, image) pairs.
@@ -349,6 +401,21 @@ mod symmetry_tests {
                 "car {i}: mirrored canonical vs 180° render {mirror:.1} dB under the mirrored lights"
             );
             assert!(fig3 < 45.0, "car {i}: Fig. 3's lights should break the mirror: {fig3:.1} dB");
+        }
+    }
+
+    /// Away from 0° the mirror image is the view at 180° − θ, not θ + 180°
+    /// (`rig::mirror_pose`): checked on renders at 30° and 45°.
+    #[test]
+    fn the_mirror_of_a_view_at_theta_is_the_view_at_180_minus_theta() {
+        let rig = Rig::default();
+        let s = PreparedMesh::new(procedural::car(7, 2).1).unwrap();
+        let view = |a: f32| render_view(&rig, &s, a, &dataset_scene(), String::new()).0.image.unwrap();
+        for theta in [30.0, 45.0] {
+            let mirrored = view(theta).mirrored();
+            let right = psnr(&mirrored, &view(crate::rig::mirror_pose(theta)));
+            let wrong = psnr(&mirrored, &view(theta + 180.0));
+            assert!(right >= 60.0 && wrong < 30.0, "{theta}°: 180°−θ {right:.1} dB, θ+180° {wrong:.1} dB");
         }
     }
 }

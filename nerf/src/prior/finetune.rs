@@ -2,10 +2,11 @@
 //! CodeNeRF's order): first the latent code alone — the condition tensor
 //! (the global latent, or the pixel conditioning's projected map) — then
 //! the field's weights with it, by the pixel loss on the input view (and its
-//! mirror at +180° with the symmetry assumption). Two regularisers (ours)
-//! keep the unsupervised views near the prior's: a pull to the prior's
-//! *renders* — before fine-tuning, the prior renders the car at the ten
-//! ring angles pose + 30°, 60°, …, 330° other than 180°, and those renders
+//! mirror at 180° − pose with the symmetry assumption, `rig::mirror_pose`).
+//! Two regularisers (ours) keep the unsupervised views near the prior's: a
+//! pull to the prior's *renders* — before fine-tuning, the prior renders the
+//! car at the ring angles pose + 30°, 60°, …, 330° (with symmetry, not
+//! within 15° of the mirror: ten angles for an input at 0°), and those renders
 //! join the loss as views of weight `render_pull` — and an L2 pull to its
 //! weights and code, `λ·mean((θ − θ₀)²)`. Without them the field drifts
 //! back toward the per-scene smear.
@@ -111,8 +112,12 @@ pub fn fine_tune(fit: &mut PriorFit, rig: &Rig, cfg: &FineTuneConfig) -> Result<
     let mut views = supervised_views(rig, &fit.input.image, fit.pose_deg, cfg.symmetry, None)?;
     let supervised = views.len();
     if cfg.render_pull > 0.0 {
-        for k in (1..12).filter(|&k| k != 6) {
-            let cam = rig.camera(fit.pose_deg + 30.0 * k as f32);
+        // Every 30° from the input, but not within 15° of its supervised mirror.
+        let mirror = crate::rig::mirror_pose(fit.pose_deg);
+        let far_from_mirror = |a: f32| !cfg.symmetry || ((a - mirror + 180.0).rem_euclid(360.0) - 180.0).abs() >= 15.0;
+        let angles = (1..12).map(|k| fit.pose_deg + 30.0 * k as f32).filter(|&a| far_from_mirror(a));
+        for angle in angles {
+            let cam = rig.camera(angle);
             let img = Render::render(fit, &cam).image;
             let mut v = TrainView::new(&cam, &img, None)?;
             v.weights.fill(cfg.render_pull as f32);

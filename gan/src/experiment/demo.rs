@@ -1,0 +1,119 @@
+//! `svrf demo`, the main job: the paper's experiment (a) against (b) on one
+//! held-out car, and beside it the answer svrf gives today, the default
+//! prior feed-forward and fine-tuned on the same car. The report leads with
+//! that comparison.
+//!
+//! The held-out car is the first held-out car of the shipped priors' dataset
+//! (seed 0, car 317), so no prior in use trained on it (the comparison
+//! checks); the discriminator's reals are the first train cars of the same
+//! fleet (`DatasetConfig::train_cars`).
+
+use super::compare::{run_compare, CompareConfig, Method};
+use super::paper::{generate_once, run_paper, PaperSummary};
+use super::{write, ExperimentError, PaperConfig, Result};
+use nerf::dataset::cars::DatasetConfig;
+use nerf::prior::finetune::FineTuneConfig;
+use nerf::run::Progress;
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// The demo's settings.
+#[derive(Clone, Debug)]
+pub struct DemoConfig {
+    /// The experiment (a) vs (b); its `dataset` is made here.
+    pub paper: PaperConfig,
+    /// Train cars whose views the discriminator sees.
+    pub train_cars: usize,
+    /// The fleet index of the held-out car (the priors' first held-out car).
+    pub held_out_index: usize,
+    /// The default prior.
+    pub prior: PathBuf,
+    pub finetune: FineTuneConfig,
+}
+
+/// What the demo measured.
+pub struct DemoSummary {
+    pub paper: PaperSummary,
+    /// `summary.json` of the prior rows (`OUT/prior/`).
+    pub prior: Value,
+}
+
+/// Runs the demo into `cfg.paper.out`.
+pub fn run_demo(cfg: &DemoConfig, progress: &mut dyn Progress) -> Result<DemoSummary> {
+    if !cfg.prior.is_file() {
+        return Err(ExperimentError::Config(format!(
+            "{}: the default prior is missing; run from the repository's root, or pass --prior FILE",
+            cfg.prior.display()
+        )));
+    }
+    let out = &cfg.paper.out;
+    super::create_dir(out)?;
+    let data = out.join("cars");
+    let dataset = DatasetConfig {
+        cars: cfg.held_out_index + 1,
+        held_out: 1,
+        train_cars: Some(cfg.train_cars),
+        seed: 0,
+        ..DatasetConfig::default()
+    };
+    generate_once(&data, &dataset, progress)?;
+    let paper_cfg = PaperConfig { cars: 1, dataset: Some(data.clone()), ..cfg.paper.clone() };
+    let paper = run_paper(&paper_cfg, "svrf demo", progress)?;
+    let compare = CompareConfig {
+        paper: PaperConfig { cars: 1, dataset: Some(data), out: out.join("prior"), ..cfg.paper.clone() },
+        seeds: 1,
+        methods: vec![Method::PriorGlobalFeedforward, Method::PriorFinetune],
+        prior_global: cfg.prior.clone(),
+        prior_pixel: cfg.prior.clone(),
+        prior_finetune: cfg.prior.clone(),
+        finetune: cfg.finetune.clone(),
+        meshes: Vec::new(),
+        front: nerf::scene::import::Front::PlusZ,
+        input_pose: 0.0,
+    };
+    let prior = run_compare(&compare, progress)?;
+    lead_report(cfg, &paper, &prior)?;
+    Ok(DemoSummary { paper, prior })
+}
+
+/// Puts the four-way comparison at the top of `report.md`.
+fn lead_report(cfg: &DemoConfig, paper: &PaperSummary, prior: &Value) -> Result<()> {
+    let path = cfg.paper.out.join("report.md");
+    let rest =
+        std::fs::read_to_string(&path).map_err(|e| ExperimentError::File { path: path.clone(), msg: e.to_string() })?;
+    let car = &paper.cars[0];
+    let mut s = String::new();
+    writeln!(s, "# svrf demo: one view of {} to a car\n", car.name)?;
+    writeln!(s, "The same held-out car four ways. Novel views: 45°, 90°, 225°, 270°, which no loss saw.\n")?;
+    writeln!(s, "| method | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width 90°/270° ÷ 0° (truth {:.2}) | seconds |", car.pixel.eval.true_width_ratio)?;
+    writeln!(s, "|---|---|---|---|---|---|---|")?;
+    let per_scene =
+        [("(a) pixel loss, per scene", &car.pixel), ("(b) pixel + adversarial, per scene", &car.adversarial)];
+    for (label, r) in per_scene {
+        let e = &r.eval;
+        writeln!(
+            s,
+            "| {label} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.0} |",
+            e.canonical_psnr, e.novel_psnr, e.novel_ssim, e.novel_iou, e.width_ratio, r.seconds
+        )?;
+    }
+    let rows = [("prior, feed-forward", Method::PriorGlobalFeedforward), ("prior, fine-tuned", Method::PriorFinetune)];
+    for (label, m) in rows {
+        let r = &prior["methods"][m.name()];
+        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+        writeln!(
+            s,
+            "| {label} (`{}`) | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.1} |",
+            cfg.prior.display(),
+            f("canonical_psnr"),
+            f("novel_psnr"),
+            f("novel_ssim"),
+            f("novel_iou"),
+            f("width_ratio"),
+            f("seconds_per_car")
+        )?;
+    }
+    writeln!(s, "\n![the prior's views](prior/{0}/grid.png)\n\nRows: truth, the prior feed-forward, fine-tuned; columns 0°, 45°, 90°, 180°, 225°, 270°. The paper's runs follow.\n", car.name)?;
+    write(&path, format!("{s}\n{rest}").as_bytes())
+}
