@@ -41,6 +41,9 @@ struct CompareArgs {
     /// The pixel-aligned prior.
     #[arg(long, default_value = "models/prior-pixel.safetensors")]
     prior_pixel: PathBuf,
+    /// The CS236 variant's prior (`svrf prior train --loss cs236`).
+    #[arg(long, default_value = "models/prior-cs236.safetensors")]
+    prior_cs236: PathBuf,
     /// The prior `prior-finetune` starts from.
     #[arg(long, default_value = "models/prior.safetensors")]
     prior_finetune: PathBuf,
@@ -138,6 +141,7 @@ fn compare(c: &CompareArgs) -> Result<()> {
         methods,
         prior_global: crate::models::resolve(&c.prior_global),
         prior_pixel: crate::models::resolve(&c.prior_pixel),
+        prior_cs236: crate::models::resolve(&c.prior_cs236),
         prior_finetune: crate::models::resolve(&c.prior_finetune),
         finetune: nerf::prior::finetune::FineTuneConfig::default(),
         meshes: c.meshes.clone(),

@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use gan::experiment::prior::{card_path, train_prior, PriorTrainOptions};
 use nerf::prior::data::Subset;
-use nerf::prior::{Conditioning, EncoderNorm, PriorConfig, PriorTrainConfig};
+use nerf::prior::{AdversarialPrior, Conditioning, EncoderNorm, PriorConfig, PriorTrainConfig};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -24,6 +24,8 @@ enum Command {
 enum Loss {
     /// The multi-view pixel loss (rays of random views of random train cars).
     Pixel,
+    /// The paper's CS236 baseline (Sec. 2.10): the canonical-view pixel loss plus a conditional adversarial loss on other views.
+    Cs236,
 }
 
 #[derive(clap::Args)]
@@ -60,6 +62,12 @@ struct TrainArgs {
     seed: u64,
     #[arg(long, default_value_t = 200)]
     checkpoint_every: u64,
+    /// With --loss cs236: λ of the generator loss [default: 0.05, ours].
+    #[arg(long)]
+    adv_weight: Option<f64>,
+    /// With --loss cs236: samples per ray of the generated views [default: 16].
+    #[arg(long)]
+    fake_samples: Option<usize>,
     /// Held-out cars measured (feed-forward) for the card.
     #[arg(long, default_value_t = 10)]
     eval_cars: usize,
@@ -81,7 +89,6 @@ fn commit() -> String {
 }
 
 fn train(a: &TrainArgs) -> Result<()> {
-    anyhow::ensure!(a.loss == Loss::Pixel, "--loss {:?} is not available", a.loss);
     anyhow::ensure!(
         a.steps > 0 && a.cars_per_step > 0 && a.rays_per_car > 0,
         "--steps, --cars-per-step and --rays-per-car must be positive"
@@ -98,8 +105,25 @@ fn train(a: &TrainArgs) -> Result<()> {
         cars_per_step: a.cars_per_step,
         rays_per_car: a.rays_per_car,
         seed: a.seed,
+        adversarial: (a.loss == Loss::Cs236).then(|| {
+            let ad = AdversarialPrior::default();
+            AdversarialPrior {
+                adv_weight: a.adv_weight.unwrap_or(ad.adv_weight),
+                fake_samples: a.fake_samples.unwrap_or(ad.fake_samples),
+                ..ad
+            }
+        }),
         ..d
     };
+    if let Some(ad) = &train.adversarial {
+        anyhow::ensure!(ad.adv_weight.is_finite() && ad.adv_weight >= 0.0, "--adv-weight must be a number ≥ 0");
+        anyhow::ensure!(ad.fake_samples >= 2, "--fake-samples must be at least 2");
+    } else {
+        anyhow::ensure!(
+            a.adv_weight.is_none() && a.fake_samples.is_none(),
+            "--adv-weight and --fake-samples need --loss cs236"
+        );
+    }
     if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
     }

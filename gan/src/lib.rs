@@ -26,6 +26,7 @@ pub mod error;
 pub mod experiment;
 pub mod loss;
 pub mod pairing;
+pub mod prior_cs236;
 pub mod reals;
 pub mod train;
 pub mod workload;

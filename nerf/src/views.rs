@@ -19,6 +19,7 @@ pub enum ViewError {
 }
 
 /// One training image: its rays, target colours and eq. (6) weights.
+#[derive(Clone)]
 pub struct TrainView {
     pub rays: Rays,
     /// (R, 3) target RGB, composited over black.

@@ -3,6 +3,7 @@
 //! from every angle (far above what a prior that learned nothing scores),
 //! and replaying its settings reproduces its logged losses.
 
+use gan::prior_cs236::{Cs236, Cs236Run};
 use nerf::dataset::cars::{dataset_scene, generate, render_view, DatasetConfig};
 use nerf::eval::evaluate_with;
 use nerf::image::Image;
@@ -10,6 +11,7 @@ use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::model::InputView;
 use nerf::prior::train::{load_prior, PriorTrainer};
 use nerf::rig::{Rig, EVAL_ANGLES};
+use nerf::run::Steps;
 use nerf::scene::procedural;
 use nerf::scene::render::PreparedMesh;
 use std::path::{Path, PathBuf};
@@ -105,8 +107,14 @@ fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
         let logged: Vec<f32> =
             text.lines().skip(1).take(50).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
         let mut t = PriorTrainer::new(meta.config.clone(), meta.train.clone(), &data).unwrap();
+        // The CS236 variant steps with its discriminator, its pixel loss on the canonical views.
+        let pixel = data.canonical_only();
+        let mut cs236 = meta.train.adversarial.clone().map(|a| Cs236::new(a, &data, meta.train.seed).unwrap());
         for (k, want) in logged.iter().enumerate() {
-            let got = t.step(&data).unwrap().loss;
+            let got = match cs236.as_mut() {
+                Some(d) => Cs236Run { trainer: &mut t, cs236: d, pixel: &pixel }.step().unwrap().0.loss,
+                None => t.step(&data).unwrap().loss,
+            };
             assert!(((got - want) / want).abs() < 1e-4, "{} step {}: {got} vs logged {want}", path.display(), k + 1);
         }
         replayed += 1;

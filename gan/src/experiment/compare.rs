@@ -34,6 +34,8 @@ pub enum Method {
     Adversarial,
     PriorGlobalFeedforward,
     PriorPixelFeedforward,
+    /// The CS236 variant (canonical pixel loss + adversarial across cars), feed-forward.
+    PriorCs236,
     PriorFinetune,
 }
 
@@ -45,15 +47,17 @@ impl Method {
             Method::Adversarial => "adversarial",
             Method::PriorGlobalFeedforward => "prior-global-feedforward",
             Method::PriorPixelFeedforward => "prior-pixel-feedforward",
+            Method::PriorCs236 => "prior-cs236",
             Method::PriorFinetune => "prior-finetune",
         }
     }
     /// Every method, in report order.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Pixel,
         Method::Adversarial,
         Method::PriorGlobalFeedforward,
         Method::PriorPixelFeedforward,
+        Method::PriorCs236,
         Method::PriorFinetune,
     ];
 }
@@ -67,6 +71,8 @@ pub struct CompareConfig {
     pub methods: Vec<Method>,
     pub prior_global: PathBuf,
     pub prior_pixel: PathBuf,
+    /// The CS236 variant's prior.
+    pub prior_cs236: PathBuf,
     /// The prior `prior-finetune` starts from (the default prior).
     pub prior_finetune: PathBuf,
     pub finetune: nerf::prior::finetune::FineTuneConfig,
@@ -82,7 +88,7 @@ pub struct CompareConfig {
 }
 
 /// The columns of `summary.json`, per method.
-const COLUMNS: [&str; 8] = [
+const COLUMNS: [&str; 9] = [
     "canonical_psnr",
     "novel_psnr",
     "novel_ssim",
@@ -90,11 +96,18 @@ const COLUMNS: [&str; 8] = [
     "width_ratio",
     "truth_width_ratio",
     "colour_error",
+    "truth_colour_error",
     "seconds_per_car",
 ];
 
-fn columns(r: &RunResult) -> [f64; 8] {
+/// One run's columns. The colour error (the paper's colour signal: the
+/// novel views' mean silhouette colour against the input's) comes with the
+/// truth's own, since a front view's true colour differs from the side's.
+fn columns(r: &RunResult) -> [f64; 9] {
     let e = &r.eval;
+    let seen = |a: f32| e.supervised_angles.iter().any(|&s| (s - a).abs() < 0.5);
+    let truth_colour =
+        nerf::eval::finite_mean(e.angles.iter().filter(|m| !seen(m.angle_deg)).map(|m| m.true_colour_error));
     [
         e.canonical_psnr,
         e.novel_psnr,
@@ -103,6 +116,7 @@ fn columns(r: &RunResult) -> [f64; 8] {
         e.width_ratio,
         e.true_width_ratio,
         e.novel_colour_error,
+        truth_colour,
         r.seconds,
     ]
 }
@@ -183,6 +197,7 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
         .filter_map(|m| match m {
             Method::PriorGlobalFeedforward => Some((*m, &c.prior_global)),
             Method::PriorPixelFeedforward => Some((*m, &c.prior_pixel)),
+            Method::PriorCs236 => Some((*m, &c.prior_cs236)),
             Method::PriorFinetune => Some((*m, &c.prior_finetune)),
             _ => None,
         })
@@ -220,7 +235,7 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
     } else {
         Vec::new()
     };
-    let mut rows: Vec<(Method, Vec<[f64; 8]>)> = c.methods.iter().map(|m| (*m, Vec::new())).collect();
+    let mut rows: Vec<(Method, Vec<[f64; 9]>)> = c.methods.iter().map(|m| (*m, Vec::new())).collect();
     for (k, name) in cars.iter().enumerate() {
         let t = Target {
             name: name.clone(),
@@ -295,10 +310,11 @@ fn run_method(
             let inputs = AdvRunInputs { cfg: adv_cfg, target: t, reals, init: None, seed };
             Ok(adversarial_run(a, &inputs, dir, label, progress)?.1)
         }
-        Method::PriorGlobalFeedforward | Method::PriorPixelFeedforward | Method::PriorFinetune => {
+        Method::PriorGlobalFeedforward | Method::PriorPixelFeedforward | Method::PriorCs236 | Method::PriorFinetune => {
             let path = match m {
                 Method::PriorGlobalFeedforward => &c.prior_global,
                 Method::PriorPixelFeedforward => &c.prior_pixel,
+                Method::PriorCs236 => &c.prior_cs236,
                 _ => &c.prior_finetune,
             };
             create_dir(dir)?;
@@ -337,7 +353,7 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
 }
 
 /// `{"cars": K, "seeds": S, "methods": {name: {col: mean, ..., "std": {col: std}}}}`.
-fn summary_json(c: &CompareConfig, rows: &[(Method, Vec<[f64; 8]>)]) -> Value {
+fn summary_json(c: &CompareConfig, rows: &[(Method, Vec<[f64; 9]>)]) -> Value {
     let mut methods = Map::new();
     for (m, results) in rows {
         let (mut means, mut stds) = (Map::new(), Map::new());
@@ -370,7 +386,7 @@ fn report(c: &CompareConfig, cars: &[String], summary: &Value) -> Result<String>
         )?;
     }
     writeln!(s, "Novel views: 45°, 90°, 225°, 270° (no loss saw them). Mean ± std over cars × seeds.\n")?;
-    writeln!(s, "| method | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width ratio (truth) | colour error | s per car |")?;
+    writeln!(s, "| method | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width ratio (truth) | colour error (truth) | s per car |")?;
     writeln!(s, "|---|---|---|---|---|---|---|---|")?;
     for m in &c.methods {
         let r = &summary["methods"][m.name()];
@@ -378,7 +394,7 @@ fn report(c: &CompareConfig, cars: &[String], summary: &Value) -> Result<String>
         let sd = |k: &str| r["std"][k].as_f64().unwrap_or(f64::NAN);
         writeln!(
             s,
-            "| {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.3} | {:.3} ± {:.3} | {:.2} ({:.2}) | {:.3} | {:.1} |",
+            "| {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.3} | {:.3} ± {:.3} | {:.2} ({:.2}) | {:.3} ({:.3}) | {:.1} |",
             m.name(),
             f("canonical_psnr"),
             sd("canonical_psnr"),
@@ -390,6 +406,7 @@ fn report(c: &CompareConfig, cars: &[String], summary: &Value) -> Result<String>
             f("width_ratio"),
             f("truth_width_ratio"),
             f("colour_error"),
+            f("truth_colour_error"),
             f("seconds_per_car")
         )?;
     }

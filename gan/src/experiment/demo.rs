@@ -66,6 +66,7 @@ pub fn run_demo(cfg: &DemoConfig, progress: &mut dyn Progress) -> Result<DemoSum
         methods: vec![Method::PriorGlobalFeedforward, Method::PriorFinetune],
         prior_global: cfg.prior.clone(),
         prior_pixel: cfg.prior.clone(),
+        prior_cs236: cfg.prior.clone(),
         prior_finetune: cfg.prior.clone(),
         finetune: cfg.finetune.clone(),
         meshes: Vec::new(),

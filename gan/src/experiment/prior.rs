@@ -6,6 +6,7 @@
 
 use super::plot::{lines, Scale, Series};
 use super::{write, ExperimentError, Result};
+use crate::prior_cs236::{cs236_trainers, Cs236Run};
 use nerf::camera::Camera;
 use nerf::dataset::cars::{canonical_view, eval_views, Split};
 use nerf::eval::{evaluate_with, finite_mean, Evaluation};
@@ -77,8 +78,10 @@ pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Res
     let data = PriorData::train_cars(&opts.dataset, opts.subset)?;
     let dir = run_dir(&opts.out);
     super::create_dir(&dir)?;
-    let mut trainer = if dir.join(CHECKPOINT).is_file() {
-        let t = PriorTrainer::resume(&dir)?;
+    let mut checkpoint = None;
+    let trainer = if dir.join(CHECKPOINT).is_file() {
+        let (t, file) = PriorTrainer::resume_with(&dir)?;
+        checkpoint = Some(file);
         let want = (&opts.config, &opts.train, &data.names(), data.views_per_car);
         if (&t.meta.config, &t.meta.train, &t.meta.cars, t.meta.views_per_car) != want {
             return Err(ExperimentError::Config(format!(
@@ -96,7 +99,21 @@ pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Res
         checkpoint_every: opts.checkpoint_every,
         mark_done: false,
     };
-    let summary = run_with(&mut PriorRun { trainer: &mut trainer, data: &data }, &run_opts, "prior", progress)?;
+    let (trainer, summary) = if opts.train.adversarial.is_some() {
+        // The CS236 variant: the pixel loss on the canonical views, D on the rest.
+        let ckpt_path = dir.join(CHECKPOINT);
+        let (mut trainer, mut cs236) =
+            cs236_trainers(trainer, &data, checkpoint.as_ref().map(|f| (f, ckpt_path.as_path())))?;
+        let pixel = data.canonical_only();
+        let mut run = Cs236Run { trainer: &mut trainer, cs236: &mut cs236, pixel: &pixel };
+        let summary = run_with(&mut run, &run_opts, "prior (cs236)", progress)?;
+        (trainer, (summary.total_seconds, summary.last.map(|s| s.0.loss)))
+    } else {
+        let mut trainer = trainer;
+        let summary = run_with(&mut PriorRun { trainer: &mut trainer, data: &data }, &run_opts, "prior", progress)?;
+        (trainer, (summary.total_seconds, summary.last.map(|s| s.loss)))
+    };
+    let (total_seconds, last_loss) = summary;
     trainer.save_prior(&opts.out)?;
     let held = Split::load(&opts.dataset)?.held_out;
     let held_out = held
@@ -107,8 +124,8 @@ pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Res
     let mean = |f: fn(&CarMetrics) -> f64| finite_mean(held_out.iter().map(f));
     let report = PriorTrainReport {
         steps: trainer.meta.step,
-        seconds: summary.total_seconds,
-        last_loss: summary.last.map(|s| s.loss),
+        seconds: total_seconds,
+        last_loss,
         novel_psnr: mean(|m| m.novel_psnr),
         novel_iou: mean(|m| m.novel_iou),
         canonical_psnr: mean(|m| m.canonical_psnr),

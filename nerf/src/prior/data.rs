@@ -43,6 +43,8 @@ pub struct Subset {
 
 /// One step's batch: per car, the input view and the rays to render.
 pub struct PriorBatch {
+    /// The cars drawn (indices into `PriorData::cars`).
+    pub cars: Vec<usize>,
     pub inputs: Vec<InputView>,
     pub rays: Vec<RayBatch>,
 }
@@ -96,9 +98,11 @@ impl PriorData {
     /// `canonical_input`, else one of its other views; `rays_per_car` rays
     /// from all its views.
     pub fn batch(&self, cfg: &PriorTrainConfig, rng: &mut impl Rng) -> PriorBatch {
-        let chosen: Vec<&CarViews> = self.cars.choose_multiple(rng, cfg.cars_per_step).collect();
+        let indices: Vec<usize> = (0..self.cars.len()).collect();
+        let chosen: Vec<usize> = indices.choose_multiple(rng, cfg.cars_per_step).copied().collect();
         let (mut inputs, mut rays) = (Vec::new(), Vec::new());
-        for car in chosen {
+        for &i in &chosen {
+            let car = &self.cars[i];
             let k = if car.inputs.len() == 1 || rng.gen_bool(cfg.canonical_input.clamp(0.0, 1.0)) {
                 0
             } else {
@@ -107,6 +111,17 @@ impl PriorData {
             inputs.push(car.inputs[k].clone());
             rays.push(sample_batch(&car.views, cfg.rays_per_car, rng));
         }
-        PriorBatch { inputs, rays }
+        PriorBatch { cars: chosen, inputs, rays }
+    }
+
+    /// The same cars with only their canonical views (input and rays): the
+    /// CS236 variant's pixel loss.
+    pub fn canonical_only(&self) -> PriorData {
+        let cars = self
+            .cars
+            .iter()
+            .map(|c| CarViews { name: c.name.clone(), inputs: c.inputs[..1].to_vec(), views: c.views[..1].to_vec() })
+            .collect();
+        PriorData { cars, rig: self.rig.clone(), dataset_seed: self.dataset_seed, views_per_car: self.views_per_car }
     }
 }

@@ -139,6 +139,33 @@ pub struct PriorTrainConfig {
     /// density died in its first 8 steps; priors written before read 0).
     #[serde(default)]
     pub warmup_steps: u64,
+    /// The CS236 variant (Sec. 2.10): when set, the pixel loss sees only the
+    /// canonical views and a conditional adversarial loss judges generated
+    /// views at other poses (trained by `gan::prior_cs236`).
+    #[serde(default)]
+    pub adversarial: Option<AdversarialPrior>,
+}
+
+/// The CS236 variant's adversarial term (all values ours; the paper gives none).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AdversarialPrior {
+    /// λ: the weight of eq. (1)'s generator loss beside the pixel loss.
+    pub adv_weight: f64,
+    /// Samples per ray of the generated views (the pixel loss keeps `PriorConfig::samples`).
+    pub fake_samples: usize,
+    /// The discriminator's Adam rate (β₁ 0.5).
+    pub d_lr: f64,
+    /// Exact R1 weight γ on the real pairs.
+    pub r1_gamma: f64,
+    /// Generated poses keep at least this many degrees from 0° and 180°.
+    pub pose_margin_deg: f32,
+}
+
+impl Default for AdversarialPrior {
+    /// 4 generated views a step (one per car) at 16 samples per ray, λ 0.05.
+    fn default() -> Self {
+        AdversarialPrior { adv_weight: 0.05, fake_samples: 16, d_lr: 2e-4, r1_gamma: 1.0, pose_margin_deg: 20.0 }
+    }
 }
 
 impl Default for PriorTrainConfig {
@@ -154,6 +181,7 @@ impl Default for PriorTrainConfig {
             random_background: true,
             seed: 0,
             warmup_steps: 200,
+            adversarial: None,
         }
     }
 }

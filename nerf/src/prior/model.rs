@@ -228,7 +228,22 @@ impl PriorModel {
         train: bool,
         rng: &mut ChaCha8Rng,
     ) -> Composite {
-        let s = self.cfg.samples;
+        self.render_rays_with(tape, cond, rays, bg, train, rng, self.cfg.samples)
+    }
+
+    /// [`PriorModel::render_rays`] at `s` samples per ray (the CS236
+    /// variant's generated views use fewer).
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_rays_with(
+        &self,
+        tape: &mut Tape<f32>,
+        cond: &Condition,
+        rays: &Rays,
+        bg: &Array2<f32>,
+        train: bool,
+        rng: &mut ChaCha8Rng,
+        s: usize,
+    ) -> Composite {
         let t = stratified(rays.len(), s, rays.near, rays.far, train, rng);
         let (pts, _) = sample_points::<f32>(rays, &t);
         let (x_in, conditions) = self.condition_at(tape, cond, &pts);

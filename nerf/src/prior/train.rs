@@ -8,13 +8,13 @@
 //! moments, the random stream's position); the shipped prior is a
 //! weights-only safetensors file with the same metadata ([`PriorFile`]).
 
-use super::data::PriorData;
-use super::model::PriorModel;
+use super::data::{PriorBatch, PriorData};
+use super::model::{Condition, PriorModel};
 use super::{PriorConfig, PriorError, PriorTrainConfig};
 use crate::run::{BoxError, Steps};
 use autodiff::io::TensorFile;
 use autodiff::optim::Adam;
-use autodiff::Tape;
+use autodiff::{Tape, Var};
 use ndarray::{concatenate, Array2, Axis};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -40,6 +40,21 @@ pub struct PriorMeta {
     #[serde(default)]
     pub views_per_car: Option<usize>,
     pub step: u64,
+}
+
+/// A term added to the pixel loss each step, on the step's tape (the CS236
+/// variant's adversarial loss, `gan::prior_cs236`). It sees the model, the
+/// batch's encoded conditions and the batch, and returns its weighted term;
+/// gradients reach the model's parameters through it.
+pub trait ExtraLoss {
+    fn term(
+        &mut self,
+        tape: &mut Tape<f32>,
+        model: &PriorModel,
+        conds: &[Condition],
+        batch: &PriorBatch,
+        step: u64,
+    ) -> Result<Var, PriorError>;
 }
 
 /// Loss and PSNR of one step.
@@ -84,6 +99,11 @@ impl PriorTrainer {
 
     /// One Adam step on a batch of `data`.
     pub fn step(&mut self, data: &PriorData) -> Result<PriorStats, PriorError> {
+        self.step_with(data, None)
+    }
+
+    /// [`PriorTrainer::step`] with `extra`'s term added to the pixel loss.
+    pub fn step_with(&mut self, data: &PriorData, extra: Option<&mut dyn ExtraLoss>) -> Result<PriorStats, PriorError> {
         let cfg = &self.meta.train;
         let batch = data.batch(cfg, &mut self.rng);
         let lr = cfg.schedule().at(self.meta.step);
@@ -106,8 +126,15 @@ impl PriorTrainer {
         let pred = self.tape.concat(&colours, 0);
         let views: Vec<_> = targets.iter().map(|t| t.view()).collect();
         let target = self.tape.constant(concatenate(Axis(0), &views).expect("(R, 3) targets").into_dyn());
-        let loss = self.tape.mse(pred, target);
-        let value = self.tape.value(loss)[[]];
+        let pixel = self.tape.mse(pred, target);
+        let value = self.tape.value(pixel)[[]];
+        let loss = match extra {
+            Some(e) => {
+                let term = e.term(&mut self.tape, &self.model, &conds, &batch, self.meta.step)?;
+                self.tape.add(pixel, term)
+            }
+            None => pixel,
+        };
         let grads = self.tape.backward(loss);
         if !value.is_finite() || !grads.all_finite() {
             return Err(PriorError::NonFinite { step: self.meta.step });
@@ -116,6 +143,17 @@ impl PriorTrainer {
         self.adam.step(&mut self.model.params, &grads);
         self.meta.step += 1;
         Ok(PriorStats { loss: value, psnr: -10.0 * value.max(1e-10).log10(), lr })
+    }
+
+    /// [`PriorTrainer::save_checkpoint`] with more tensors and metadata (a
+    /// discriminator's), in the same file so that both land together.
+    pub fn save_checkpoint_with(&self, dir: &Path, extra: TensorFile<f32>) -> Result<PathBuf, PriorError> {
+        let path = dir.join(CHECKPOINT);
+        let mut file = self.file(true);
+        file.tensors.extend(extra.tensors);
+        file.metadata.extend(extra.metadata);
+        file.save(&path)?;
+        Ok(path)
     }
 
     fn file(&self, with_state: bool) -> TensorFile<f32> {
@@ -145,6 +183,12 @@ impl PriorTrainer {
 
     /// Resumes from `dir/checkpoint.safetensors`.
     pub fn resume(dir: &Path) -> Result<PriorTrainer, PriorError> {
+        Ok(Self::resume_with(dir)?.0)
+    }
+
+    /// [`PriorTrainer::resume`], also returning the checkpoint file (for the
+    /// tensors [`PriorTrainer::save_checkpoint_with`] added).
+    pub fn resume_with(dir: &Path) -> Result<(PriorTrainer, TensorFile<f32>), PriorError> {
         let path = dir.join(CHECKPOINT);
         let (file, meta) = open(&path)?;
         let num = |k: &str| -> Result<u128, PriorError> {
@@ -160,7 +204,7 @@ impl PriorTrainer {
         adam.load_tensors(&model.params, &file, "adam/", adam_t, &path)?;
         let mut rng = ChaCha8Rng::seed_from_u64(meta.train.seed ^ 0x7072_696f);
         rng.set_word_pos(word_pos);
-        Ok(PriorTrainer { model, meta, adam, rng, tape: Tape::new() })
+        Ok((PriorTrainer { model, meta, adam, rng, tape: Tape::new() }, file))
     }
 }
 
