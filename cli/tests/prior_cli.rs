@@ -191,3 +191,53 @@ fn fit_with_a_prior_renders_evaluates_and_refuses_bad_input() {
     fails(&svrf(&train_args(&data, &d.join("none/p.safetensors"))), "no train cars");
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// The CS236 variant trains through the CLI (its loss log has the
+/// adversarial columns, its card the settings), and the options issue 12
+/// added refuse bad values by name.
+#[test]
+fn the_cs236_variant_trains_and_new_options_refuse_bad_values() {
+    let d = tmp("cs236");
+    let data = small_dataset(&d);
+    let prior = d.join("c.safetensors");
+    let mut args = train_args(&data, &prior);
+    args[5] = "global";
+    args[7] = "4";
+    args.extend(["--loss", "cs236", "--fake-samples", "4"]);
+    ok(&svrf(&args));
+    let log = std::fs::read_to_string(d.join("c.losses.csv")).unwrap();
+    assert!(log.starts_with("step,pixel_loss,lr,d_loss,r1,g_loss,d_real,d_fake"), "{log}");
+    assert_eq!(log.lines().count(), 5, "a header and 4 steps");
+    assert!(std::fs::read_to_string(d.join("c.md")).unwrap().contains("\"adv_weight\": 0.05"));
+    let other = d.join("x.safetensors");
+    let mut pixel_only = train_args(&data, &other);
+    pixel_only.extend(["--adv-weight", "0.1"]);
+    fails(&svrf(&pixel_only), "--adv-weight and --fake-samples need --loss cs236");
+    let out = d.join("bad");
+    fails(&svrf(&["dataset", "--cars", "2", "--elevation", "30:10", "--out", s(&out)]), "elevation range 30:10");
+    fails(
+        &svrf(&["dataset", "--cars", "3", "--hold-out-kind", "wagon", "--out", s(&out)]),
+        "no wagon among the first 3",
+    );
+    let compare = |methods: &str| {
+        svrf(&[
+            "experiment",
+            "compare",
+            "--dataset",
+            s(&data),
+            "--cars",
+            "1",
+            "--methods",
+            methods,
+            "--prior-global",
+            s(&prior),
+            "--input-pose",
+            "30",
+            "--out",
+            s(&out),
+        ])
+    };
+    fails(&compare("pixel"), "the per-scene methods (pixel, adversarial) fit the canonical view");
+    fails(&compare("prior-global-feedforward"), "svrf dataset --input-poses 30");
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -22,7 +22,7 @@
 
 use crate::discriminator::{DiscConfig, Discriminator};
 use crate::loss::{gan_cls_loss, generator_loss, r1_exact};
-use crate::train::to_nchw;
+use crate::train::{mean_sigmoid, to_nchw};
 use autodiff::io::TensorFile;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
@@ -67,10 +67,6 @@ pub struct Cs236Stats {
     pub g_loss: f32,
     pub d_real: f32,
     pub d_fake: f32,
-}
-
-fn mean_sigmoid(z: &ArrayD<f32>) -> f32 {
-    z.iter().map(|&v| 1.0 / (1.0 + (-v).exp())).sum::<f32>() / z.len().max(1) as f32
 }
 
 fn stack(parts: &[ArrayD<f32>]) -> ArrayD<f32> {

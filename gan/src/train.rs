@@ -111,7 +111,7 @@ pub fn to_nchw(img: &Image) -> ArrayD<f32> {
     ArrayD::from_shape_fn(vec![1, 3, h, w], |ix| 2.0 * img.data[ix[2] * w + ix[3]][ix[1]] - 1.0)
 }
 
-fn mean_sigmoid(z: &ArrayD<f32>) -> f32 {
+pub(crate) fn mean_sigmoid(z: &ArrayD<f32>) -> f32 {
     z.iter().map(|&v| 1.0 / (1.0 + (-v).exp())).sum::<f32>() / z.len().max(1) as f32
 }
 

@@ -1,0 +1,152 @@
+//! The README's prior section (issue 12) comes from files: every table row
+//! below is rebuilt from the committed result file it cites.
+
+use serde_json::Value;
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+}
+
+fn readme() -> String {
+    std::fs::read_to_string(root().join("README.md")).unwrap()
+}
+
+fn json(rel: &str) -> Value {
+    let path = root().join(rel);
+    serde_json::from_str(&std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+fn f(r: &Value, k: &str) -> f64 {
+    r[k].as_f64().unwrap_or(f64::NAN)
+}
+
+fn sd(r: &Value, k: &str) -> f64 {
+    r["std"][k].as_f64().unwrap_or(f64::NAN)
+}
+
+/// A `svrf experiment compare` row, as the README's comparison tables print it.
+fn compare_row(name: &str, r: &Value) -> String {
+    format!(
+        "| `{name}` | {:.2} | {:.2} ± {:.2} | {:.3} | {:.3} ± {:.3} | {:.2} ({:.2}) | {:.3} ({:.3}) | {:.1} |",
+        f(r, "canonical_psnr"),
+        f(r, "novel_psnr"),
+        sd(r, "novel_psnr"),
+        f(r, "novel_ssim"),
+        f(r, "novel_iou"),
+        sd(r, "novel_iou"),
+        f(r, "width_ratio"),
+        f(r, "truth_width_ratio"),
+        f(r, "colour_error"),
+        f(r, "truth_colour_error"),
+        f(r, "seconds_per_car")
+    )
+}
+
+fn assert_compare_rows(dir: &str, cars: u64) {
+    let doc = json(&format!("{dir}/summary.json"));
+    let run = json(&format!("{dir}/run.json"));
+    assert!(run["command"].as_str().unwrap().starts_with("svrf experiment compare"), "{dir}");
+    assert_eq!(doc["cars"], cars, "{dir}");
+    let text = readme();
+    let methods = doc["methods"].as_object().unwrap();
+    assert!(methods.len() >= 3, "{dir}: {methods:?}");
+    for (name, r) in methods {
+        let row = compare_row(name, r);
+        assert!(text.contains(&row), "README lacks the {dir} row {row}");
+    }
+}
+
+/// The comparison on the priors' 10 held-out cars, and the training times
+/// against the shipped model cards.
+#[test]
+fn the_prior_comparison_table_matches_its_result_files() {
+    assert_compare_rows("docs/results/compare-20261215", 10);
+    let text = readme();
+    for (card, line) in [("prior-pixel.md", "4000 steps in 1554 s"), ("prior-global.md", "8000 steps in 1127 s")] {
+        let card_text = std::fs::read_to_string(root().join("models").join(card)).unwrap();
+        let (steps, secs) = line.split_once(" steps in ").unwrap();
+        assert!(card_text.contains(&format!("Steps: {steps}; wall time {secs}")), "{card}: {line}");
+        assert!(text.contains(line), "README lacks {line:?}");
+    }
+}
+
+/// The four Kenney GLB cars (out of distribution).
+#[test]
+fn the_kenney_table_matches_its_result_file() {
+    assert_compare_rows("docs/results/compare-kenney-20261215", 4);
+}
+
+/// The input-pose study (future work 2): 30° and 45° beside the 0° rows.
+#[test]
+fn the_input_pose_table_matches_its_result_files() {
+    let text = readme();
+    let zero = json("docs/results/compare-20261215/summary.json");
+    let mut rows = 0;
+    for (pose, doc) in [
+        (0, zero),
+        (30, json("docs/results/input-pose-20261215/deg30.json")),
+        (45, json("docs/results/input-pose-20261215/deg45.json")),
+    ] {
+        for m in ["prior-global-feedforward", "prior-pixel-feedforward", "prior-finetune"] {
+            let r = &doc["methods"][m];
+            let row = format!(
+                "| {pose}° | `{m}` | {:.2} | {:.2} | {:.3} | {:.2} ({:.2}) |",
+                f(r, "canonical_psnr"),
+                f(r, "novel_psnr"),
+                f(r, "novel_iou"),
+                f(r, "width_ratio"),
+                f(r, "truth_width_ratio")
+            );
+            assert!(text.contains(&row), "README lacks the input-pose row {row}");
+            rows += 1;
+        }
+    }
+    assert_eq!(rows, 9);
+}
+
+/// What more data buys at equal compute (future work 1), and the held-out kind.
+#[test]
+fn the_data_scaling_table_matches_its_result_files() {
+    let text = readme();
+    let dir = "docs/results/prior-data-20261215";
+    for (name, cars, views, on) in [
+        ("g317x6", 317, 6, "cars1010"),
+        ("g1000x6", 1000, 6, "cars1010"),
+        ("g317x24", 317, 24, "cars1010"),
+        ("g317x6", 317, 6, "vans"),
+        ("novan317x6", 317, 6, "vans"),
+    ] {
+        let r = &json(&format!("{dir}/{name}-on-{on}.json"))["methods"]["prior-global-feedforward"];
+        let row = format!(
+            "| `{name}` | {cars} | {views} | {on} | {:.2} | {:.2} ± {:.2} | {:.3} ± {:.3} | {:.2} ({:.2}) |",
+            f(r, "canonical_psnr"),
+            f(r, "novel_psnr"),
+            sd(r, "novel_psnr"),
+            f(r, "novel_iou"),
+            sd(r, "novel_iou"),
+            f(r, "width_ratio"),
+            f(r, "truth_width_ratio")
+        );
+        assert!(text.contains(&row), "README lacks the data row {row}");
+        let card = std::fs::read_to_string(root().join(dir).join(format!("{name}.md"))).unwrap();
+        assert!(card.contains(&format!("{cars} train cars")) && card.contains("Steps: 4000;"), "{name}'s card");
+    }
+}
+
+/// The photo stand-ins (white-background renders of the GLB cars).
+#[test]
+fn the_photo_stand_in_line_matches_its_result_file() {
+    let doc = json("docs/results/photo-standins-20261215/summary.json");
+    let m = &doc["mean"];
+    let line = format!(
+        "feed-forward {:.2} dB / IoU {:.3}, fine-tuned {:.2} dB / IoU {:.3} ({:.0} s each)",
+        f(&m["feedforward"], "novel_psnr"),
+        f(&m["feedforward"], "novel_iou"),
+        f(&m["finetune"], "novel_psnr"),
+        f(&m["finetune"], "novel_iou"),
+        f(&m["finetune"], "seconds")
+    );
+    assert_eq!(doc["photos"], 8);
+    assert!(readme().contains(&line), "README lacks {line:?}");
+}
