@@ -185,7 +185,16 @@ fn card(opts: &PriorTrainOptions, meta: &PriorMeta, r: &PriorTrainReport) -> Res
     let mut s = String::new();
     let name = opts.out.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     writeln!(s, "# Model card: `{name}`\n")?;
-    writeln!(s, "A car prior for svrf: a radiance field conditioned on one input view ({} conditioning), trained with the multi-view pixel loss.\n", meta.config.conditioning.name())?;
+    let loss = if meta.train.adversarial.is_some() {
+        "as the paper's CS236 baseline (Sec. 2.10): the canonical-view pixel loss plus a conditional adversarial loss on generated views at other poses"
+    } else {
+        "with the multi-view pixel loss"
+    };
+    writeln!(
+        s,
+        "A car prior for svrf: a radiance field conditioned on one input view ({} conditioning), trained {loss}.\n",
+        meta.config.conditioning.name()
+    )?;
     writeln!(s, "- Command: `{}`", opts.command)?;
     writeln!(s, "- Commit: {}", opts.commit)?;
     writeln!(s, "- Seed: {} (weights and training stream)", meta.train.seed)?;
