@@ -166,7 +166,17 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
             ..d
         }
     });
-    let r = gan::experiment::prior::fit_with_prior(prior, canonical, a.pose, fine.as_ref(), &a.out)
+    // `--adversarial --dataset DIR` with --fine-tune: prior-finetune-adversarial, against DIR's train-car views.
+    let reals = match (a.adversarial, &a.dataset) {
+        (false, _) => None,
+        (true, Some(d)) if a.fine_tune => {
+            Some(gan::reals::real_views(d).with_context(|| format!("reading the real views of {}", d.display()))?)
+        }
+        (true, _) => anyhow::bail!(
+            "--adversarial with --prior needs --fine-tune and --dataset DIR (the discriminator's real views)"
+        ),
+    };
+    let r = gan::experiment::prior::fit_with_prior(prior, canonical, a.pose, fine.as_ref(), reals.as_deref(), &a.out)
         .with_context(|| format!("applying the prior {}", prior.display()))?;
     println!(
         "{} in {:.2} s: input view re-rendered at PSNR {:.2} dB, IoU {:.3}; views {}, turntable {}, checkpoint in {}",

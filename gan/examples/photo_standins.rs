@@ -63,7 +63,7 @@ fn fit_and_score(
     out: &Path,
 ) -> Result<(serde_json::Value, Vec<Image>), Error> {
     let (input, _) = prepare_image(photo, 32, Framing::Keep)?;
-    let report = fit_with_prior(prior, input, pose, fine, out)?;
+    let report = fit_with_prior(prior, input, pose, fine, None, out)?;
     let fit = PriorFit::load(out)?;
     let near: Vec<f32> =
         EVAL_ANGLES.iter().copied().filter(|&a| gap(a, pose) < 20.0 || gap(a, mirror_pose(pose)) < 20.0).collect();

@@ -24,6 +24,7 @@ pub mod config;
 pub mod discriminator;
 pub mod error;
 pub mod experiment;
+pub mod finetune_adversarial;
 pub mod loss;
 pub mod pairing;
 pub mod prior_cs236;

@@ -73,6 +73,28 @@ fn stack(parts: &[ArrayD<f32>]) -> ArrayD<f32> {
     crate::pairing::stack(parts)
 }
 
+/// The prior's view of `cond` at ring angle `theta` on `rig`, rendered on
+/// `tape` at `samples` per ray over black: `(1, 3, H, W)` in [−1, 1], as D
+/// sees images.
+pub fn generate_view(
+    tape: &mut Tape<f32>,
+    model: &PriorModel,
+    cond: &Condition,
+    rig: &Rig,
+    theta: f32,
+    samples: usize,
+    rng: &mut ChaCha8Rng,
+) -> Var {
+    let s = rig.out_size as usize;
+    let rays = camera_rays(&rig.camera(theta));
+    let black = Array2::zeros((1, 3));
+    let c = model.render_rays_with(tape, cond, &rays, &black, true, rng, samples).color;
+    let img = tape.reshape(c, &[1, s, s, 3]);
+    let img = tape.permute(img, &[0, 3, 1, 2]);
+    let img = tape.mul_scalar(img, 2.0);
+    tape.add_scalar(img, -1.0)
+}
+
 impl Cs236 {
     /// A fresh D for the cars of `data` (every view of every car; the first
     /// is the canonical one), seeded by `seed`.
@@ -115,14 +137,7 @@ impl Cs236 {
 
     /// The view of `cond` at `theta`, `(1, 3, H, W)` in [−1, 1], on `tape`.
     fn generate(&mut self, tape: &mut Tape<f32>, model: &PriorModel, cond: &Condition, theta: f32) -> Var {
-        let s = self.rig.out_size as usize;
-        let rays = camera_rays(&self.rig.camera(theta));
-        let black = Array2::zeros((1, 3));
-        let c = model.render_rays_with(tape, cond, &rays, &black, true, &mut self.rng, self.cfg.fake_samples).color;
-        let img = tape.reshape(c, &[1, s, s, 3]);
-        let img = tape.permute(img, &[0, 3, 1, 2]);
-        let img = tape.mul_scalar(img, 2.0);
-        tape.add_scalar(img, -1.0)
+        generate_view(tape, model, cond, &self.rig, theta, self.cfg.fake_samples, &mut self.rng)
     }
 
     /// One D step (GAN-CLS + exact R1, one joint batch) on the batch's cars

@@ -13,6 +13,7 @@ use super::paper::{adversarial_run, pixel_run, AdvRunInputs};
 use super::report::{evaluate_run, RunResult, Target};
 use super::{create_dir, upscale, write, ExperimentError, PaperConfig, Result};
 use crate::config::AdvConfig;
+use crate::finetune_adversarial::AdversarialFineTune;
 use crate::reals::real_views;
 use nerf::dataset::cars::{canonical_view, eval_views, input_view, DatasetConfig, Split};
 use nerf::image::Image;
@@ -37,6 +38,8 @@ pub enum Method {
     /// The CS236 variant (canonical pixel loss + adversarial across cars), feed-forward.
     PriorCs236,
     PriorFinetune,
+    /// `prior-finetune` with the conditional adversarial loss (`crate::finetune_adversarial`).
+    PriorFinetuneAdversarial,
 }
 
 impl Method {
@@ -49,16 +52,18 @@ impl Method {
             Method::PriorPixelFeedforward => "prior-pixel-feedforward",
             Method::PriorCs236 => "prior-cs236",
             Method::PriorFinetune => "prior-finetune",
+            Method::PriorFinetuneAdversarial => "prior-finetune-adversarial",
         }
     }
     /// Every method, in report order.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Pixel,
         Method::Adversarial,
         Method::PriorGlobalFeedforward,
         Method::PriorPixelFeedforward,
         Method::PriorCs236,
         Method::PriorFinetune,
+        Method::PriorFinetuneAdversarial,
     ];
 }
 
@@ -198,7 +203,7 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
             Method::PriorGlobalFeedforward => Some((*m, &c.prior_global)),
             Method::PriorPixelFeedforward => Some((*m, &c.prior_pixel)),
             Method::PriorCs236 => Some((*m, &c.prior_cs236)),
-            Method::PriorFinetune => Some((*m, &c.prior_finetune)),
+            Method::PriorFinetune | Method::PriorFinetuneAdversarial => Some((*m, &c.prior_finetune)),
             _ => None,
         })
         .collect();
@@ -230,7 +235,8 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
     }
     let adv_cfg = AdvConfig { rig: split.rig.clone(), ..a.adv.clone() };
     // The discriminator's reals are procedural train cars, also when evaluating on meshes.
-    let reals = if c.methods.contains(&Method::Adversarial) {
+    let adversarial = [Method::Adversarial, Method::PriorFinetuneAdversarial];
+    let reals = if c.methods.iter().any(|m| adversarial.contains(m)) {
         real_views(&if c.meshes.is_empty() { data.clone() } else { dataset(c, &metas, progress)? })?
     } else {
         Vec::new()
@@ -310,7 +316,11 @@ fn run_method(
             let inputs = AdvRunInputs { cfg: adv_cfg, target: t, reals, init: None, seed };
             Ok(adversarial_run(a, &inputs, dir, label, progress)?.1)
         }
-        Method::PriorGlobalFeedforward | Method::PriorPixelFeedforward | Method::PriorCs236 | Method::PriorFinetune => {
+        Method::PriorGlobalFeedforward
+        | Method::PriorPixelFeedforward
+        | Method::PriorCs236
+        | Method::PriorFinetune
+        | Method::PriorFinetuneAdversarial => {
             let path = match m {
                 Method::PriorGlobalFeedforward => &c.prior_global,
                 Method::PriorPixelFeedforward => &c.prior_pixel,
@@ -321,18 +331,26 @@ fn run_method(
             let t0 = Instant::now();
             let (model, meta) = load_prior(path)?;
             let mut fit = PriorFit::new(model, meta, input.clone(), c.input_pose, &t.rig)?;
-            if m == Method::PriorFinetune {
+            let fine = [Method::PriorFinetune, Method::PriorFinetuneAdversarial];
+            if fine.contains(&m) {
                 if nerf::run::finished(dir) {
                     fit = PriorFit::load(dir)?;
                 } else {
                     progress.note(&format!("{label}: fine-tuning {} on the input", path.display()));
                     let ft = nerf::prior::finetune::FineTuneConfig { seed, ..c.finetune.clone() };
-                    nerf::prior::finetune::fine_tune(&mut fit, &t.rig, &ft)?;
+                    let mut adv = (m == Method::PriorFinetuneAdversarial)
+                        .then(|| {
+                            let cfg = nerf::prior::AdversarialPrior::default();
+                            AdversarialFineTune::new(cfg, 4, reals, input, c.input_pose, &t.rig, seed)
+                        })
+                        .transpose()?;
+                    let extra = adv.as_mut().map(|a| a as &mut dyn nerf::prior::finetune::FineTuneTerm);
+                    nerf::prior::finetune::fine_tune_with(&mut fit, &t.rig, &ft, extra)?;
                 }
             }
             fit.save(dir)?;
             let seconds = match std::fs::read_to_string(dir.join("seconds.txt")) {
-                Ok(s) if m == Method::PriorFinetune => s.trim().parse().unwrap_or(f64::NAN),
+                Ok(s) if fine.contains(&m) => s.trim().parse().unwrap_or(f64::NAN),
                 _ => t0.elapsed().as_secs_f64(),
             };
             write(&dir.join("seconds.txt"), seconds.to_string().as_bytes())?;

@@ -260,6 +260,7 @@ pub fn fit_with_prior(
     image: Image,
     pose_deg: f32,
     fine_tune: Option<&nerf::prior::finetune::FineTuneConfig>,
+    reals: Option<&[crate::reals::RealView]>,
     out: &Path,
 ) -> Result<PriorFitReport> {
     let t0 = std::time::Instant::now();
@@ -267,7 +268,23 @@ pub fn fit_with_prior(
     let rig = nerf::rig::Rig::with_out_size(meta.image_size as u32);
     let mut fit = nerf::prior::fitted::PriorFit::new(model, meta, image, pose_deg, &rig)?;
     if let Some(cfg) = fine_tune {
-        nerf::prior::finetune::fine_tune(&mut fit, &rig, cfg)?;
+        // With reals: `prior-finetune-adversarial`, the conditional adversarial loss beside the pixel loss.
+        let mut adv = reals
+            .map(|r| {
+                let a = nerf::prior::AdversarialPrior::default();
+                crate::finetune_adversarial::AdversarialFineTune::new(
+                    a,
+                    4,
+                    r,
+                    &fit.input.image,
+                    pose_deg,
+                    &rig,
+                    cfg.seed,
+                )
+            })
+            .transpose()?;
+        let extra = adv.as_mut().map(|a| a as &mut dyn nerf::prior::finetune::FineTuneTerm);
+        nerf::prior::finetune::fine_tune_with(&mut fit, &rig, cfg, extra)?;
     }
     super::create_dir(out)?;
     fit.save(out)?;
@@ -275,7 +292,11 @@ pub fn fit_with_prior(
     let back = nerf::prior::fitted::Render::render(&fit, &fit.input.camera).image;
     let truth = fit.input.image.over(fit.model.cfg.background);
     let report = PriorFitReport {
-        mode: if fine_tune.is_some() { "fine-tuned" } else { "feed-forward" },
+        mode: match (fine_tune.is_some(), reals.is_some()) {
+            (true, true) => "fine-tuned with the adversarial loss",
+            (true, false) => "fine-tuned",
+            _ => "feed-forward",
+        },
         prior: prior.into(),
         pose_deg,
         seconds,

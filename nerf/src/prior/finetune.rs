@@ -12,7 +12,7 @@
 //! back toward the per-scene smear.
 
 use super::fitted::{PriorFit, Render};
-use super::model::Condition;
+use super::model::{Condition, PriorModel};
 use super::PriorError;
 use crate::rig::Rig;
 use crate::views::{sample_batch, supervised_views, RayBatch, TrainView};
@@ -107,8 +107,31 @@ fn concat_batches(a: RayBatch, b: RayBatch) -> RayBatch {
     }
 }
 
+/// A term added to the fine-tuning loss each step (the adversarial loss of
+/// `prior-finetune-adversarial`, in `gan::finetune_adversarial`), rendered
+/// on the step's tape from the fit's condition `cond`.
+pub trait FineTuneTerm {
+    fn term(
+        &mut self,
+        tape: &mut Tape<f32>,
+        model: &PriorModel,
+        cond: &Condition,
+        step: u64,
+    ) -> Result<Var, PriorError>;
+}
+
 /// Fine-tunes `fit` in place (its weights and its condition) on its input.
 pub fn fine_tune(fit: &mut PriorFit, rig: &Rig, cfg: &FineTuneConfig) -> Result<FineTuneStats, PriorError> {
+    fine_tune_with(fit, rig, cfg, None)
+}
+
+/// [`fine_tune`] with `extra`'s term added to the loss.
+pub fn fine_tune_with(
+    fit: &mut PriorFit,
+    rig: &Rig,
+    cfg: &FineTuneConfig,
+    mut extra: Option<&mut dyn FineTuneTerm>,
+) -> Result<FineTuneStats, PriorError> {
     let mut views = supervised_views(rig, &fit.input.image, fit.pose_deg, cfg.symmetry, None)?;
     let supervised = views.len();
     if cfg.render_pull > 0.0 {
@@ -158,6 +181,10 @@ pub fn fine_tune(fit: &mut PriorFit, rig: &Rig, cfg: &FineTuneConfig) -> Result<
             if let Some(p) = pull_term(&mut tape, &fit.model.params, &start_weights, cfg.pull) {
                 loss = tape.add(loss, p);
             }
+        }
+        if let Some(e) = extra.as_deref_mut() {
+            let t = e.term(&mut tape, &fit.model, &cond, step)?;
+            loss = tape.add(loss, t);
         }
         let value = tape.value(pixel)[[]];
         let grads = tape.backward(loss);
