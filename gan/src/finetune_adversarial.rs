@@ -13,11 +13,11 @@
 
 use crate::config::Pairing;
 use crate::discriminator::{DiscConfig, Discriminator};
-use crate::loss::{gan_cls_loss, generator_loss, r1_exact};
+use crate::loss::generator_loss;
 use crate::pairing::{draw, stack};
-use crate::prior_cs236::{generate_view, Cs236Stats};
+use crate::prior_cs236::{generate_view, Cs236Stats, JointD};
 use crate::reals::RealView;
-use crate::train::{mean_sigmoid, to_nchw};
+use crate::train::to_nchw;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
 use autodiff::{Tape, Var};
@@ -116,26 +116,8 @@ impl<'a> AdversarialFineTune<'a> {
         let conds =
             [t.constant(real.conditions.clone()), t.constant(fake_conds), t.constant(mismatched.conditions.clone())];
         let thetas_all: Vec<f32> = [&real.thetas[..], thetas, &mismatched.thetas[..]].concat();
-        let (v, c) = (t.concat(&views, 0), t.concat(&conds, 0));
-        let z = self.disc.forward_posed(&mut t, &mut self.d_params, v, c, Some(&thetas_all), true)?;
-        let (nr, nf) = (real.len(), b);
-        let zr = t.slice(z, 0, 0, nr);
-        let zf = t.slice(z, 0, nr, nr + nf);
-        let zm = t.slice(z, 0, nr + nf, nr + nf + mismatched.len());
-        let loss = gan_cls_loss(&mut t, zr, zf, zm);
-        let r1 = r1_exact(&mut t, zr, rv, self.cfg.r1_gamma)?;
-        let total = t.add(loss, r1);
-        self.last.d_loss = t.value(loss)[[]];
-        self.last.r1 = t.value(r1)[[]];
-        self.last.d_real = mean_sigmoid(t.value(zr));
-        self.last.d_fake = mean_sigmoid(t.value(zf));
-        let value = t.value(total)[[]];
-        let g = t.backward(total);
-        if !value.is_finite() || !g.all_finite() {
-            return Err(PriorError::Config(format!("non-finite discriminator loss {value}")));
-        }
-        self.d_adam.step(&mut self.d_params, &g);
-        Ok(())
+        let d = JointD { disc: &self.disc, params: &mut self.d_params, adam: &mut self.d_adam };
+        d.step(t, rv, views, conds, &thetas_all, [real.len(), b, mismatched.len()], self.cfg.r1_gamma, &mut self.last)
     }
 }
 

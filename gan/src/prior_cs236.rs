@@ -95,6 +95,51 @@ pub fn generate_view(
     tape.add_scalar(img, -1.0)
 }
 
+/// A discriminator with its weights and optimiser, for one joint D step.
+pub(crate) struct JointD<'a> {
+    pub disc: &'a Discriminator,
+    pub params: &'a mut ParamStore<f32>,
+    pub adam: &'a mut Adam<f32>,
+}
+
+impl JointD<'_> {
+    /// One D step on one joint batch: `views`/`conds` are the real, generated
+    /// and mismatched groups (`sizes` of each, in that order) on `t`, `real`
+    /// the real views' leaf. GAN-CLS plus exact R1 on the reals; records the
+    /// step's D loss, R1, D(real) and D(fake) in `stats`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        self,
+        mut t: Tape<f32>,
+        real: Var,
+        views: [Var; 3],
+        conds: [Var; 3],
+        thetas: &[f32],
+        sizes: [usize; 3],
+        r1_gamma: f64,
+        stats: &mut Cs236Stats,
+    ) -> Result<(), PriorError> {
+        let [nr, nf, nm] = sizes;
+        let (v, c) = (t.concat(&views, 0), t.concat(&conds, 0));
+        let z = self.disc.forward_posed(&mut t, self.params, v, c, Some(thetas), true)?;
+        let (zr, zf, zm) = (t.slice(z, 0, 0, nr), t.slice(z, 0, nr, nr + nf), t.slice(z, 0, nr + nf, nr + nf + nm));
+        let loss = gan_cls_loss(&mut t, zr, zf, zm);
+        let r1 = r1_exact(&mut t, zr, real, r1_gamma)?;
+        let total = t.add(loss, r1);
+        stats.d_loss = t.value(loss)[[]];
+        stats.r1 = t.value(r1)[[]];
+        stats.d_real = mean_sigmoid(t.value(zr));
+        stats.d_fake = mean_sigmoid(t.value(zf));
+        let value = t.value(total)[[]];
+        let g = t.backward(total);
+        if !value.is_finite() || !g.all_finite() {
+            return Err(PriorError::Config(format!("non-finite discriminator loss {value}")));
+        }
+        self.adam.step(self.params, &g);
+        Ok(())
+    }
+}
+
 impl Cs236 {
     /// A fresh D for the cars of `data` (every view of every car; the first
     /// is the canonical one), seeded by `seed`.
@@ -160,23 +205,8 @@ impl Cs236 {
         let views = [real, t.constant(fakes.clone()), t.constant(stack(&rv))];
         let conds = [t.constant(stack(&rc)), t.constant(stack(&fake_conds)), t.constant(stack(&mc))];
         let all_thetas: Vec<f32> = [&rt[..], thetas, &rt[..]].concat();
-        let (v, c) = (t.concat(&views, 0), t.concat(&conds, 0));
-        let z = self.disc.forward_posed(&mut t, &mut self.d_params, v, c, Some(&all_thetas), true)?;
-        let (zr, zf, zm) = (t.slice(z, 0, 0, n), t.slice(z, 0, n, 2 * n), t.slice(z, 0, 2 * n, 3 * n));
-        let loss = gan_cls_loss(&mut t, zr, zf, zm);
-        let r1 = r1_exact(&mut t, zr, real, self.cfg.r1_gamma)?;
-        let total = t.add(loss, r1);
-        self.last.d_loss = t.value(loss)[[]];
-        self.last.r1 = t.value(r1)[[]];
-        self.last.d_real = mean_sigmoid(t.value(zr));
-        self.last.d_fake = mean_sigmoid(t.value(zf));
-        let value = t.value(total)[[]];
-        let g = t.backward(total);
-        if !value.is_finite() || !g.all_finite() {
-            return Err(PriorError::Config(format!("non-finite discriminator loss {value}")));
-        }
-        self.d_adam.step(&mut self.d_params, &g);
-        Ok(())
+        let d = JointD { disc: &self.disc, params: &mut self.d_params, adam: &mut self.d_adam };
+        d.step(t, real, views, conds, &all_thetas, [n, n, n], self.cfg.r1_gamma, &mut self.last)
     }
 
     /// D's weights, Adam's moments and the stream, for the run's checkpoint.
