@@ -6,7 +6,7 @@ use gan::discriminator::Norm;
 
 #[derive(clap::Args, Clone, Default)]
 pub struct AdvArgs {
-    /// Generated views per step for the discriminator [default: 16, the paper's].
+    /// Generated views per step for the discriminator [default: 16, the paper's; compare: 8].
     #[arg(long)]
     pub batch: Option<usize>,
     /// Weight λ of the adversarial generator loss, eq. (1) [default: 0.01].
@@ -57,7 +57,12 @@ pub struct AdvArgs {
 impl AdvArgs {
     /// The library's defaults with the given flags applied, validated.
     pub fn config(&self) -> anyhow::Result<AdvConfig> {
-        let mut c = AdvConfig::default();
+        self.config_over(AdvConfig::default())
+    }
+
+    /// `base` with the given flags applied, validated.
+    pub fn config_over(&self, base: AdvConfig) -> anyhow::Result<AdvConfig> {
+        let mut c = base;
         macro_rules! set {
             ($($arg:ident => $field:ident),*) => { $(if let Some(v) = self.$arg { c.$field = v; })* };
         }

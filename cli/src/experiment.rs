@@ -73,10 +73,10 @@ struct PaperArgs {
     /// Generator preset [default: fast].
     #[arg(long, value_enum)]
     preset: Option<Preset>,
-    /// Steps of run (a), pixel loss only [default: 2000].
+    /// Steps of run (a), pixel loss only [default: 2000; compare: 500].
     #[arg(long)]
     pixel_steps: Option<u64>,
-    /// Steps of run (b), pixel + adversarial loss [default: 400].
+    /// Steps of run (b), pixel + adversarial loss [default: 400; compare: 150].
     #[arg(long)]
     adv_steps: Option<u64>,
     /// Where run (b) starts [default: scratch, the paper's].
@@ -90,14 +90,18 @@ struct PaperArgs {
     /// Random seed (car k uses seed + k) [default: 0].
     #[arg(long)]
     seed: Option<u64>,
-    /// Output folder [default: out/experiment].
+    /// Output folder [default: out/experiment; compare: out/compare].
     #[arg(long)]
     out: Option<PathBuf>,
 }
 
 impl PaperArgs {
     fn config(&self) -> Result<PaperConfig> {
-        let d = PaperConfig::default();
+        self.config_over(PaperConfig::default())
+    }
+
+    /// `d` with the given flags applied.
+    fn config_over(&self, d: PaperConfig) -> Result<PaperConfig> {
         Ok(PaperConfig {
             cars: self.cars.unwrap_or(d.cars),
             dataset: self.dataset.clone(),
@@ -106,7 +110,7 @@ impl PaperArgs {
             pixel_steps: self.pixel_steps.unwrap_or(d.pixel_steps),
             adv_steps: self.adv_steps.unwrap_or(d.adv_steps),
             adv_init: self.adv_init.unwrap_or(d.adv_init),
-            adv: self.adv.config()?,
+            adv: self.adv.config_over(d.adv.clone())?,
             checkpoint_every: self.checkpoint_every.unwrap_or(d.checkpoint_every),
             seed: self.seed.unwrap_or(d.seed),
             out: self.out.clone().unwrap_or(d.out),
@@ -127,10 +131,7 @@ pub fn run(a: &Args) -> Result<()> {
 }
 
 fn compare(c: &CompareArgs) -> Result<()> {
-    let mut paper = c.paper.config()?;
-    if c.paper.out.is_none() {
-        paper.out = PathBuf::from("out/compare");
-    }
+    let mut paper = c.paper.config_over(gan::experiment::compare::paper_defaults())?;
     if !c.meshes.is_empty() && c.paper.cars.is_none() {
         paper.cars = c.meshes.len();
     }

@@ -92,6 +92,17 @@ pub struct CompareConfig {
     pub input_pose: f32,
 }
 
+/// The per-scene rows' settings in the comparison (ours; the CLI's flags
+/// override them): the fast preset, (a) 500 pixel steps, (b) 150 steps at a
+/// batch of 8. Per-scene novel views stop improving within a few hundred
+/// steps (issue 11's (a′) at 200 steps is within 0.2 dB of (a) at 2000,
+/// `docs/results/adversarial-science`), and these settings keep `--cars 10`
+/// with every row inside the 75-minute budget on 2 cores.
+pub fn paper_defaults() -> PaperConfig {
+    let adv = AdvConfig { batch: 8, ..AdvConfig::default() };
+    PaperConfig { pixel_steps: 500, adv_steps: 150, adv, out: PathBuf::from("out/compare"), ..PaperConfig::default() }
+}
+
 /// The columns of `summary.json`, per method.
 const COLUMNS: [&str; 9] = [
     "canonical_psnr",
