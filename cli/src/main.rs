@@ -7,6 +7,7 @@ mod dataset;
 mod demo;
 mod eval;
 mod experiment;
+mod export;
 mod fit;
 mod gradcheck;
 mod models;
@@ -53,6 +54,8 @@ enum Command {
     Eval(eval::Args),
     /// A learned car prior: a field conditioned on one view, trained across cars.
     Prior(prior::Args),
+    /// A fitted field's surface as a mesh (GLB, PLY, OBJ) or a coloured point cloud, in the field's frame.
+    Export(export::Args),
 }
 
 fn main() -> ExitCode {
@@ -71,6 +74,7 @@ fn main() -> ExitCode {
         Command::Render(args) => render::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Eval(args) => eval::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Prior(args) => prior::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Export(args) => export::run(&args).map(|()| ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,

@@ -1,9 +1,13 @@
 //! Progress bars (indicatif) for the libraries' long work. When stderr is
 //! not a terminal (a log file, CI, `nohup`) the bar hides itself, and plain
-//! lines take its place: one at every tenth of a phase, with the elapsed
+//! lines take its place: one at every tenth of a phase and at least one
+//! every 10 s, with the step, the message (the loss), the rate, the elapsed
 //! time and an estimate of what is left.
 
 use indicatif::{ProgressBar, ProgressStyle};
+
+/// Seconds between plain progress lines at most.
+const LINE_EVERY_S: f64 = 10.0;
 
 /// A bar over `len` items called `unit`.
 pub fn bar(len: u64, unit: &str) -> ProgressBar {
@@ -33,6 +37,8 @@ struct Phase {
     /// Steps already done when this process first reported (a resumed run).
     first: Option<u64>,
     last_tenth: u64,
+    /// When the last line was printed.
+    last_line: std::time::Instant,
 }
 
 impl nerf::run::Progress for Bars {
@@ -45,6 +51,7 @@ impl nerf::run::Progress for Bars {
             start: std::time::Instant::now(),
             first: None,
             last_tenth: 0,
+            last_line: std::time::Instant::now(),
         });
         self.bar = Some(b);
     }
@@ -56,13 +63,18 @@ impl nerf::run::Progress for Bars {
         if let Some(p) = &mut self.phase {
             let first = *p.first.get_or_insert(done);
             let tenth = (done * 10).checked_div(p.total).unwrap_or(10);
-            if tenth > p.last_tenth {
-                p.last_tenth = tenth;
+            if tenth > p.last_tenth || p.last_line.elapsed().as_secs_f64() >= LINE_EVERY_S {
+                p.last_tenth = p.last_tenth.max(tenth);
+                p.last_line = std::time::Instant::now();
                 let secs = p.start.elapsed().as_secs_f64();
                 // The rate of this process's steps (a resumed run's earlier steps took no time here).
                 let rate = (done - first) as f64 / secs.max(1e-9);
                 let left = p.total.saturating_sub(done) as f64 / rate;
-                eprintln!("{}: {done}/{} ({tenth}0 %), {secs:.0} s, ~{left:.0} s left — {message}", p.label, p.total);
+                let pct = (done * 100).checked_div(p.total).unwrap_or(100);
+                eprintln!(
+                    "{}: {done}/{} ({pct} %), {rate:.2}/s, {secs:.0} s, ~{left:.0} s left — {message}",
+                    p.label, p.total
+                );
             }
         }
     }

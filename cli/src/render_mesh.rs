@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use nerf::camera::Camera;
 use nerf::image::Image;
 use nerf::scene::config::SceneConfig;
-use nerf::scene::import::{load_mesh, Front};
+use nerf::scene::import::{load_mesh, load_mesh_as_is, Front};
 use nerf::scene::procedural;
 use nerf::scene::render::{render, PreparedMesh};
 use std::path::PathBuf;
@@ -35,6 +35,15 @@ pub struct Args {
     /// Seed of the procedural fleet.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Render the file as it is (no turn to front +x, no normalisation), with
+    /// the cameras `svrf render` uses: for files in a field's frame, such as
+    /// `svrf export`'s, so the two compare like with like.
+    #[arg(long, conflicts_with = "front")]
+    no_normalize: bool,
+    /// No lights, full ambient: each surface shows its own colour (for
+    /// `svrf export`'s files, whose colours carry the field's lighting).
+    #[arg(long, conflicts_with = "scene")]
+    unlit: bool,
 }
 
 pub fn run(a: &Args) -> Result<()> {
@@ -42,13 +51,15 @@ pub fn run(a: &Args) -> Result<()> {
     anyhow::ensure!((1..=4096).contains(&a.size), "--size must be 1..=4096");
     let scene_cfg = match &a.scene {
         Some(p) => SceneConfig::load(p)?,
+        None if a.unlit => SceneConfig::unlit(),
         None => SceneConfig::default(),
     };
     let mesh = if let Some(n) = a.mesh.strip_prefix("procedural:") {
         let n: usize = n.parse().with_context(|| format!("procedural:N needs a number, got {n:?}"))?;
         procedural::car(a.seed, n).1
     } else {
-        let imported = load_mesh(std::path::Path::new(&a.mesh), a.front)?;
+        let path = std::path::Path::new(&a.mesh);
+        let imported = if a.no_normalize { load_mesh_as_is(path)? } else { load_mesh(path, a.front)? };
         for w in &imported.warnings {
             eprintln!("warning: {w}");
         }
@@ -59,7 +70,14 @@ pub fn run(a: &Args) -> Result<()> {
     let views: Vec<Image> = a
         .angles
         .iter()
-        .map(|&deg| render(&scene, &Camera::on_ring(deg, a.elevation, 3.0, 22.0, a.size, a.size), &scene_cfg).image)
+        .map(|&deg| {
+            let camera = if a.no_normalize {
+                nerf::rig::Rig::with_out_size(a.size).camera_at(deg, a.elevation)
+            } else {
+                Camera::on_ring(deg, a.elevation, 3.0, 22.0, a.size, a.size)
+            };
+            render(&scene, &camera, &scene_cfg).image
+        })
         .collect();
     Image::grid(&views, views.len()).save_png(&a.out)?;
     println!("{name}: {} views at {:?}° → {}", views.len(), a.angles, a.out.display());

@@ -50,6 +50,24 @@ pub fn config(file: &TensorFile<f32>, path: &Path) -> Result<FitConfig, FitError
         .map_err(|e| FitError::Checkpoint { path: path.into(), msg: format!("bad config: {e}") })
 }
 
+/// How to evaluate the checkpoint's networks (`field::layout` of each), and
+/// how the renders integrate them: the metadata key `layout`.
+pub fn layout(m: &crate::config::ModelConfig) -> serde_json::Value {
+    let mut networks = serde_json::Map::new();
+    networks.insert("coarse".into(), crate::field::layout(&m.field, "coarse"));
+    if m.fine_samples > 0 {
+        networks.insert("fine".into(), crate::field::layout(&m.field, "fine"));
+    }
+    serde_json::json!({
+        "format": FORMAT,
+        "networks": networks,
+        "renders_with": if m.fine_samples > 0 { "fine" } else { "coarse" },
+        "coarse_samples": m.coarse_samples,
+        "fine_samples": m.fine_samples,
+        "frame": "y up, the car's front +x, ring cameras at radius 3 looking at the origin; rays sampled within ±0.6 of the camera's distance",
+    })
+}
+
 /// What a checkpoint of `model` holds, for callers that add their own
 /// state (the adversarial trainer adds the discriminator).
 pub fn contents(
@@ -69,6 +87,7 @@ pub fn contents(
     metadata.insert("adam_t".into(), adam.map(|a| a.t).unwrap_or(0).to_string());
     metadata.insert("rng_word_pos".into(), rng_word_pos.to_string());
     metadata.insert("config".into(), serde_json::to_string(cfg).expect("serialisable"));
+    metadata.insert("layout".into(), layout(&cfg.model).to_string());
     TensorFile { tensors, metadata }
 }
 
@@ -106,4 +125,43 @@ pub fn load_model(dir: &Path, preset: Option<Preset>) -> Result<Model, FitError>
     let mut model = Model::new(cfg.model, cfg.seed);
     model.params.load_tensors(&file, "param/", &path)?;
     Ok(model)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every "w"/"b" string in a JSON value.
+    fn names(v: &serde_json::Value, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Object(m) => m.iter().for_each(|(k, x)| {
+                if let (true, Some(s)) = (k == "w" || k == "b", x.as_str()) {
+                    out.push(s.to_string());
+                }
+                names(x, out);
+            }),
+            serde_json::Value::Array(a) => a.iter().for_each(|x| names(x, out)),
+            _ => {}
+        }
+    }
+
+    /// The `layout` metadata names exactly the weights the file holds, so
+    /// that docs/checkpoint.md and `scripts/load_field.py` stay true.
+    #[test]
+    fn the_layout_names_every_weight_of_the_file_and_no_other() {
+        for preset in [Preset::Fast, Preset::Paper] {
+            let cfg = FitConfig::preset(preset);
+            let model = Model::new(cfg.model.clone(), 0);
+            let file = contents(&cfg, &model, None, 0, 0);
+            let layout: serde_json::Value = serde_json::from_str(&file.metadata["layout"]).unwrap();
+            let mut named = Vec::new();
+            names(&layout, &mut named);
+            named.sort();
+            let mut held: Vec<String> =
+                file.tensors.iter().map(|(k, _)| k.clone()).filter(|k| k.starts_with("param/")).collect();
+            held.sort();
+            assert_eq!(named, held, "{preset:?}");
+            assert_eq!(layout["renders_with"], if cfg.model.fine_samples > 0 { "fine" } else { "coarse" });
+        }
+    }
 }

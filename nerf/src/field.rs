@@ -82,6 +82,41 @@ impl FieldConfig {
     }
 }
 
+/// The forward pass of the network `name` in words and tensor names, as
+/// stored in each checkpoint's metadata (`layout`), so that other tools
+/// (numpy and `safetensors`: `scripts/load_field.py`) can evaluate a field.
+/// Every `*.w` is `(in, out)` and a layer is `y = act(x · W + b)`.
+pub fn layout(cfg: &FieldConfig, name: &str) -> serde_json::Value {
+    let p = |t: &str| format!("param/{name}.{t}");
+    let trunk: Vec<_> = (0..cfg.depth)
+        .map(|i| serde_json::json!({"w": p(&format!("trunk.{i}.w")), "b": p(&format!("trunk.{i}.b")), "act": "relu"}))
+        .collect();
+    let density = match cfg.density {
+        DensityActivation::Relu => "relu",
+        DensityActivation::Softplus => "softplus",
+    };
+    let rgb = if cfg.use_viewdirs {
+        serde_json::json!({
+            "bottleneck": {"w": p("bottleneck.w"), "b": p("bottleneck.b"), "act": "identity", "input": "h"},
+            "view": {"w": p("view.w"), "b": p("view.b"), "act": "relu", "input": "concat(bottleneck, gamma(d, l_dir))"},
+            "out": {"w": p("rgb.w"), "b": p("rgb.b"), "act": "sigmoid", "input": "view"},
+        })
+    } else {
+        serde_json::json!({"out": {"w": p("rgb.w"), "b": p("rgb.b"), "act": "sigmoid", "input": "h"}})
+    };
+    serde_json::json!({
+        "input": "gamma(x, l_xyz), x a world point (N, 3)",
+        "encoding": "gamma(p, L) = concat(p, sin(2^k p) for k < L, cos(2^k p) for k < L): k-major, coordinate-minor, all sines before all cosines",
+        "l_xyz": cfg.l_xyz,
+        "l_dir": cfg.l_dir,
+        "trunk": trunk,
+        "skip_before": cfg.skip,
+        "skip": "before trunk layer skip_before, h = concat(h, gamma(x))",
+        "sigma": {"w": p("sigma.w"), "b": p("sigma.b"), "act": density, "input": "h"},
+        "rgb": rgb,
+    })
+}
+
 /// One radiance-field network's layers (its weights live in a `ParamStore`).
 #[derive(Clone, Debug)]
 pub struct Field {

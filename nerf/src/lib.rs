@@ -28,6 +28,7 @@ pub mod composite;
 pub mod config;
 pub mod dataset;
 pub mod eval;
+pub mod export;
 pub mod field;
 pub mod fit;
 pub mod image;

@@ -124,6 +124,27 @@ impl<F: Float> Model<F> {
         Rendered { image: Image { width: camera.width, height: camera.height, data }, depth }
     }
 
+    /// Density σ and colour of the field the renders end with (the fine
+    /// network when there is one) at points `(P, 3)` seen along unit
+    /// directions `(P, 3)`, without noise or gradients, in chunks.
+    pub fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
+        let field = self.fine.as_ref().unwrap_or(&self.coarse);
+        let (mut sigma, mut rgb) = (Vec::with_capacity(points.nrows()), Vec::with_capacity(points.nrows()));
+        for start in (0..points.nrows()).step_by(8192) {
+            let end = (start + 8192).min(points.nrows());
+            let p = points.slice(ndarray::s![start..end, ..]).mapv(|v| F::from(v).unwrap_or(F::nan()));
+            let d = dirs.slice(ndarray::s![start..end, ..]).mapv(|v| F::from(v).unwrap_or(F::nan()));
+            let mut tape = Tape::new();
+            tape.no_grad(|t| {
+                let out = field.forward(t, &self.params, &p, &d, None);
+                sigma.extend(t.value(out.sigma).iter().map(|&v| to_f32(v)));
+                let c: Vec<f32> = t.value(out.rgb).iter().map(|&v| to_f32(v)).collect();
+                rgb.extend(c.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
+            });
+        }
+        (sigma, rgb)
+    }
+
     /// Copies every weight of `other` (the same layout) into this model,
     /// e.g. a pixel-loss fit to fine-tune.
     pub fn copy_weights_from(&mut self, other: &Model<F>) -> Result<(), String> {

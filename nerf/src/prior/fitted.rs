@@ -15,7 +15,7 @@ use crate::model::{Model, Rendered};
 use crate::rig::Rig;
 use autodiff::io::TensorFile;
 use autodiff::Tape;
-use ndarray::{Array3, ArrayD};
+use ndarray::{Array2, Array3, ArrayD};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -24,11 +24,18 @@ const FORMAT: &str = "svrf-prior-fit-1";
 /// Anything that renders a camera's image: a fitted field or a conditioned prior.
 pub trait Render {
     fn render(&self, camera: &Camera) -> Rendered;
+    /// Density σ and colour at world points `(P, 3)`, seen along unit
+    /// directions `(P, 3)` (ignored by fields without a view branch): the
+    /// field the renders integrate (the fine network, when there is one).
+    fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>);
 }
 
 impl Render for Model<f32> {
     fn render(&self, camera: &Camera) -> Rendered {
         Model::render(self, camera)
+    }
+    fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
+        Model::query(self, points, dirs)
     }
 }
 
@@ -52,6 +59,19 @@ impl Render for PriorFit {
             let v = t.constant(c.clone());
             let cond = Condition::of(self.model.cfg.conditioning, v, self.input.camera);
             self.model.render_condition(t, &cond, camera)
+        })
+    }
+    fn query(&self, points: &Array2<f32>, _dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
+        let mut tape = Tape::new();
+        tape.no_grad(|t| {
+            let cond = match &self.condition {
+                Some(c) => {
+                    let v = t.constant(c.clone());
+                    Condition::of(self.model.cfg.conditioning, v, self.input.camera)
+                }
+                None => self.model.encode(t, std::slice::from_ref(&self.input)).remove(0),
+            };
+            self.model.query(t, &cond, points)
         })
     }
 }

@@ -253,6 +253,19 @@ impl PriorModel {
         composite_over(tape, sigma, rgb, &t, rays, bg, last)
     }
 
+    /// Density and colour at world points `(P, 3)` under `cond`, on `tape`
+    /// (whose gradients should be off): the field the renders integrate,
+    /// for export.
+    pub fn query(&self, tape: &mut Tape<f32>, cond: &Condition, world: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
+        let mark = tape.len();
+        let (x_in, conditions) = self.condition_at(tape, cond, world);
+        let (sigma, rgb) = self.field.forward(tape, &self.params, &x_in, &conditions);
+        let s = tape.value(sigma).iter().copied().collect();
+        let c = tape.value(rgb).as_slice().expect("contiguous").chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        tape.truncate(mark);
+        (s, c)
+    }
+
     /// The condition tensor of `input` (no gradients): the latent code to
     /// fine-tune, or to store with a fit.
     pub fn condition_value(&self, input: &InputView) -> ndarray::ArrayD<f32> {

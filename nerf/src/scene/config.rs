@@ -90,6 +90,19 @@ impl Default for SceneConfig {
 }
 
 impl SceneConfig {
+    /// No lights, a full ambient term: each surface shows its own colour,
+    /// for meshes whose colours already carry their lighting (a field's
+    /// export, whose colours are the radiance the field learned).
+    pub fn unlit() -> Self {
+        SceneConfig {
+            shadows: false,
+            specular: false,
+            ambient: Some(1.0),
+            lights: Vec::new(),
+            ..SceneConfig::default()
+        }
+    }
+
     /// The paper's effects with two spotlights mirrored under z → −z (ours):
     /// one above each side of the car (x = 0, as far from the y axis as
     /// Fig. 3's, 3.11), aimed at the origin, so both sides are lit alike and

@@ -13,6 +13,7 @@
 //! falls back to its base colour and a warning says so.
 
 use super::{Material, Mesh, SceneError, Texture};
+use crate::export::write::srgb_to_linear;
 use crate::scene::render::to_linear;
 use glam::{Mat4, Vec2, Vec3};
 use std::path::Path;
@@ -62,6 +63,18 @@ pub struct Imported {
 
 /// Loads `.obj`, `.gltf` or `.glb` by extension, validates and normalises it.
 pub fn load_mesh(path: &Path, front: Front) -> Result<Imported, SceneError> {
+    let mut imported = load_mesh_as_is(path)?;
+    let rot = front.to_plus_z();
+    imported.mesh.positions.iter_mut().for_each(|p| *p = rot.transform_point3(*p));
+    imported.mesh.front_z_to_x();
+    imported.mesh.normalize();
+    Ok(imported)
+}
+
+/// Loads `.obj`, `.gltf` or `.glb` and validates it, as it is: no turn to
+/// front +x and no normalisation (for files already in a field's frame,
+/// such as `svrf export`'s).
+pub fn load_mesh_as_is(path: &Path) -> Result<Imported, SceneError> {
     let fail = |msg: String| SceneError::Format { path: path.into(), msg };
     let meta = std::fs::metadata(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
     if meta.len() == 0 {
@@ -73,12 +86,8 @@ pub fn load_mesh(path: &Path, front: Front) -> Result<Imported, SceneError> {
         Some("gltf") | Some("glb") => load_gltf(path)?,
         other => return Err(fail(format!("unsupported mesh format {other:?}: use .obj, .gltf or .glb"))),
     };
-    let rot = front.to_plus_z();
-    imported.mesh.positions.iter_mut().for_each(|p| *p = rot.transform_point3(*p));
-    imported.mesh.front_z_to_x();
     imported.mesh.name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     imported.mesh.validate().map_err(|e| fail(e.to_string()))?;
-    imported.mesh.normalize();
     Ok(imported)
 }
 
@@ -139,7 +148,8 @@ fn load_obj(path: &Path) -> Result<Imported, SceneError> {
         mesh.positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
         if any_colors {
             if m.vertex_color.len() == 3 * nv {
-                colors.extend(m.vertex_color.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
+                // Display (sRGB) values, as MeshLab and Blender write them.
+                colors.extend(m.vertex_color.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2]).map(srgb_to_linear)));
             } else {
                 colors.extend(std::iter::repeat_n(Vec3::ONE, nv));
             }
@@ -193,6 +203,9 @@ fn load_gltf(path: &Path) -> Result<Imported, SceneError> {
         stack.extend(node.children().map(|c| (c, world)));
     }
     mesh.uvs = Some(uvs);
+    if let Some(c) = &mut mesh.colors {
+        c.resize(mesh.positions.len(), Vec3::ONE);
+    }
     Ok(Imported { mesh, warnings })
 }
 
@@ -278,6 +291,16 @@ fn gltf_primitive(
         out.uvs.extend(prim_uvs);
     } else {
         out.uvs.extend(std::iter::repeat_n(Vec2::ZERO, pos.len()));
+    }
+    // COLOR_0 (linear, by the spec) multiplies the material colour, as OBJ vertex colours do.
+    if let Some(colors) = reader.read_colors(0) {
+        let colors: Vec<Vec3> = colors.into_rgb_f32().map(Vec3::from).collect();
+        if colors.len() == pos.len() {
+            let before = out.mesh.positions.len() - pos.len();
+            let all = out.mesh.colors.get_or_insert_with(Vec::new);
+            all.resize(before, Vec3::ONE);
+            all.extend(colors);
+        }
     }
     let idx: Vec<u32> = match reader.read_indices() {
         Some(i) => i.into_u32().collect(),

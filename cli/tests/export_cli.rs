@@ -1,0 +1,57 @@
+//! `svrf export` end to end: a plain fit and a prior fit out as GLB, PLY
+//! (mesh and points) and OBJ, previewed by `svrf render-mesh --no-normalize`,
+//! and its errors.
+
+mod common;
+
+use common::{fails, ok, s, svrf};
+use std::path::Path;
+
+fn models() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../models"))
+}
+
+#[test]
+fn fits_export_to_every_format_and_the_file_previews_as_it_is() {
+    let d = common::tmp("export", "flow");
+    let data = d.join("cars");
+    ok(&svrf(&["dataset", "--cars", "2", "--views", "2", "--out", s(&data)]));
+    let split: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("split.json")).unwrap()).unwrap();
+    let held = split["held_out"][0].as_str().unwrap().to_string();
+    let canon = data.join(&held).join("canonical/canonical.png");
+    let prior_fit = d.join("prior-fit");
+    let prior = models().join("prior.safetensors");
+    ok(&svrf(&["fit", "--prior", s(&prior), "--image", s(&canon), "--out", s(&prior_fit)]));
+    let glb = d.join("car.glb");
+    let text = ok(&svrf(&["export", "--checkpoint", s(&prior_fit), "--resolution", "48", "--out", s(&glb)]));
+    assert!(text.contains("auto, silhouette IoU") && text.contains("triangles"), "{text}");
+    assert_eq!(&std::fs::read(&glb).unwrap()[..4], b"glTF");
+    let ply = d.join("points.ply");
+    let text =
+        ok(&svrf(&["export", "--checkpoint", s(&prior_fit), "--resolution", "32", "--points", "--out", s(&ply)]));
+    assert!(text.contains("points"), "{text}");
+    assert!(std::fs::read(&ply).unwrap().starts_with(b"ply\nformat binary_little_endian 1.0\n"));
+    let preview = d.join("preview.png");
+    ok(&svrf(&["render-mesh", s(&glb), "--no-normalize", "--unlit", "--size", "32", "--out", s(&preview)]));
+    let img = nerf::image::Image::load(&preview).unwrap();
+    assert_eq!((img.width, img.height), (6 * 32, 32));
+    assert!(img.data.iter().filter(|p| p[0] + p[1] + p[2] > 0.1).count() > 6 * 50, "the preview is empty");
+
+    // A plain per-scene fit exports too (the density its renders integrate), as OBJ.
+    let fit = d.join("fit");
+    ok(&svrf(&["fit", "--image", s(&canon), "--steps", "60", "--symmetry", "--out", s(&fit)]));
+    let obj = d.join("fit.obj");
+    ok(&svrf(&["export", "--checkpoint", s(&fit), "--resolution", "32", "--out", s(&obj)]));
+    let text = std::fs::read_to_string(&obj).unwrap();
+    assert!(text.starts_with("# svrf export") && text.contains("\nf "), "{}", &text[..200.min(text.len())]);
+
+    // Errors: no surface at the threshold, a point cloud in a mesh format, no checkpoint.
+    let out = d.join("x.glb");
+    fails(&svrf(&["export", "--checkpoint", s(&prior_fit), "--threshold", "1e9", "--out", s(&out)]), "no surface at σ");
+    fails(&svrf(&["export", "--checkpoint", s(&prior_fit), "--points", "--out", s(&out)]), "--points writes a PLY");
+    fails(&svrf(&["export", "--checkpoint", s(&d.join("nothing")), "--out", s(&out)]), "nothing");
+    fails(&svrf(&["export", "--checkpoint", s(&prior_fit), "--resolution", "4", "--out", s(&out)]), "--resolution");
+    assert!(!out.exists(), "a failed export wrote a file");
+    std::fs::remove_dir_all(&d).unwrap();
+}
