@@ -157,6 +157,8 @@ fn experiment_paper_writes_figures_metrics_and_resumes() {
     }
     let report = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(report.contains("Mean ± standard deviation over cars") && report.contains("Colour matches"), "{report}");
+    // The page: every run's turntable strip (2 cars × (a), (a′), (b)), every image present.
+    assert!(common::check_report_html(&d) >= 4);
     // Again: nothing is retrained, the numbers are the same.
     let text = ok(&svrf(&args));
     assert!(!text.contains("pixel loss, 40 steps") && !text.contains("adversarial loss, 3 steps"), "{text}");

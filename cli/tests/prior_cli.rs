@@ -149,6 +149,7 @@ fn fit_with_a_prior_renders_evaluates_and_refuses_bad_input() {
     }
     assert_eq!((summary["cars"].as_u64(), summary["seeds"].as_u64()), (Some(1), Some(1)));
     assert!(cmp.join("report.md").is_file() && cmp.join(&held).join("grid.png").is_file());
+    assert_eq!(common::check_report_html(&cmp), 1, "one run's turntable strip");
     let mut leaky = split.clone();
     leaky["held_out"] = serde_json::json!(["car0000-sedan"]);
     std::fs::write(data.join("split.json"), leaky.to_string()).unwrap();

@@ -37,3 +37,29 @@ pub fn tmp(suite: &str, name: &str) -> PathBuf {
 pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
+
+/// Parses `dir/report.html` with an HTML parser and checks that it is
+/// self-contained (no script or stylesheet from elsewhere, nothing over the
+/// network) and that every image it references, `<img>` or a slider strip's
+/// background, exists beside it. Returns how many turntable strips it has.
+pub fn check_report_html(dir: &Path) -> usize {
+    let html = std::fs::read_to_string(dir.join("report.html")).expect("report.html");
+    let doc = scraper::Html::parse_document(&html);
+    let sel = |s: &str| scraper::Selector::parse(s).unwrap();
+    assert!(doc.select(&sel("script[src], link[href]")).next().is_none(), "an external script or stylesheet");
+    assert!(!html.contains("http://") && !html.contains("https://"), "a network reference");
+    let mut refs: Vec<String> =
+        doc.select(&sel("img")).filter_map(|e| e.value().attr("src")).map(String::from).collect();
+    let strips: Vec<_> = doc.select(&sel("div.strip")).collect();
+    for s in &strips {
+        let style = s.value().attr("style").unwrap_or_default();
+        let url = style.split("url('").nth(1).and_then(|r| r.split("')").next()).expect("a strip names its image");
+        refs.push(url.to_string());
+    }
+    assert!(!refs.is_empty(), "no images in report.html");
+    for r in &refs {
+        assert!(dir.join(r).is_file(), "report.html references {r}, which is missing");
+    }
+    assert_eq!(doc.select(&sel("input.angle")).count() > 0, !strips.is_empty(), "a slider per car with strips");
+    strips.len()
+}

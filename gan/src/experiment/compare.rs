@@ -281,6 +281,7 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
     let summary = summary_json(c, &rows);
     write(&a.out.join("summary.json"), serde_json::to_string_pretty(&summary).expect("serialisable").as_bytes())?;
     write(&a.out.join("report.md"), report(c, &cars, &summary)?.as_bytes())?;
+    super::html::write_report_html(&a.out, "svrf experiment compare")?;
     Ok(summary)
 }
 

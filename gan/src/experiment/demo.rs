@@ -116,5 +116,6 @@ fn lead_report(cfg: &DemoConfig, paper: &PaperSummary, prior: &Value) -> Result<
         )?;
     }
     writeln!(s, "\n![the prior's views](prior/{0}/grid.png)\n\nRows: truth, the prior feed-forward, fine-tuned; columns 0°, 45°, 90°, 180°, 225°, 270°. The paper's runs follow.\n", car.name)?;
-    write(&path, format!("{s}\n{rest}").as_bytes())
+    write(&path, format!("{s}\n{rest}").as_bytes())?;
+    super::html::write_report_html(&cfg.paper.out, "svrf demo")
 }

@@ -6,6 +6,7 @@
 pub mod compare;
 pub mod demo;
 pub mod fit;
+pub mod html;
 pub mod paper;
 pub mod plot;
 pub mod prior;
@@ -112,7 +113,8 @@ pub fn upscale(img: &nerf::image::Image, k: u32) -> nerf::image::Image {
 }
 
 /// Writes the Fig. 8 row of `model` at `angles` through `rig` (with depth
-/// and opacity rows when `depth`) to `out`, and a 36-frame turntable to `gif`.
+/// and opacity rows when `depth`) to `out`, and a 36-frame turntable to `gif`
+/// (with its frames in one row beside it, `gif` as `.png`, for `report.html`).
 pub fn write_views(
     model: &dyn nerf::prior::fitted::Render,
     rig: &nerf::rig::Rig,
@@ -136,6 +138,8 @@ pub fn write_views(
         let frames: Vec<_> =
             (0..36).map(|k| upscale(&model.render(&rig.camera(k as f32 * 10.0)).image, scale)).collect();
         nerf::image::Image::save_gif(&frames, g)?;
+        // The same frames side by side, for report.html's slider.
+        nerf::image::Image::grid(&frames, frames.len()).save_png(&g.with_extension("png"))?;
     }
     Ok(())
 }

@@ -276,6 +276,7 @@ pub fn write_summary(
         writeln!(md, "Per-angle metrics: `{0}/pixel/metrics.md`, `{0}/adversarial/metrics.md`; turntables `{0}/*/turntable.gif`; loss curves `{0}/*/losses.csv`.\n", c.name)?;
     }
     write(&a.out.join("report.md"), md.as_bytes())?;
+    super::html::write_report_html(&a.out, "svrf experiment paper")?;
     let doc = serde_json::json!({"cars": cars, "means": json_means, "verdict": verdict, "seconds": seconds,
         "preset": a.preset, "pixel_steps": a.pixel_steps, "adv_steps": a.adv_steps});
     write(&a.out.join("summary.json"), serde_json::to_string_pretty(&doc).expect("serialisable").as_bytes())?;
