@@ -61,8 +61,37 @@ fn assert_compare_rows(dir: &str, cars: u64) {
 /// against the shipped model cards.
 #[test]
 fn the_prior_comparison_table_matches_its_result_files() {
-    assert_compare_rows("docs/results/compare-20261215", 10);
+    assert_compare_rows("docs/results/compare-full-20261215", 10);
     let text = readme();
+    // The whole run, every row from a fresh dataset, against the 75-min budget.
+    let run = json("docs/results/compare-full-20261215/run.json");
+    let wall = run["wall_clock_s"].as_f64().unwrap();
+    assert!(wall <= 75.0 * 60.0, "{wall} s");
+    assert!(
+        text.contains(&format!("It took {wall:.0} s ({:.0} min) on 2 cores", wall / 60.0)),
+        "README lacks the wall clock"
+    );
+    assert_eq!(json("docs/results/compare-full-20261215/summary.json")["methods"].as_object().unwrap().len(), 7);
+    // The paper-length per-scene fit on the same cars, quoted beside it.
+    let long = &json("docs/results/compare-20261215/summary.json")["methods"]["pixel"];
+    let quote = format!(
+        "give novel {:.2} dB\nand IoU {:.3}, with canonical {:.2} dB in {:.1} s per car",
+        f(long, "novel_psnr"),
+        f(long, "novel_iou"),
+        f(long, "canonical_psnr"),
+        f(long, "seconds_per_car")
+    );
+    assert!(text.contains(&quote), "README lacks {quote:?}");
+    // The CS236 prior's cost alone on the machine, against the 30-min budget.
+    let speed = json("docs/results/cs236-speed-20261215.json");
+    let (steps, secs) = (speed["steps"].as_f64().unwrap(), speed["trainer_wall_s"].as_f64().unwrap());
+    let per_step = secs / steps;
+    let line = format!(
+        "{per_step:.3} s a step ({steps} steps in {secs} s), so 3000 steps take about {:.0} s",
+        3000.0 * per_step
+    );
+    assert!(text.contains(&line), "README lacks {line:?}");
+    assert!(3000.0 * per_step <= 1800.0);
     for (card, line) in [("prior-pixel.md", "4000 steps in 1554 s"), ("prior-global.md", "8000 steps in 1127 s")] {
         let card_text = std::fs::read_to_string(root().join("models").join(card)).unwrap();
         let (steps, secs) = line.split_once(" steps in ").unwrap();

@@ -73,7 +73,7 @@ fn turntable_section(dir: &Path) -> Result<String> {
     if cars.is_empty() {
         return Ok(s);
     }
-    writeln!(s, "<h2>Turntables</h2>\n<p>Each run from 36 angles, 10° apart: the slider turns a car's runs together; the GIFs turn by themselves.</p>")?;
+    writeln!(s, "<h2 id=\"turntables\">Turntables</h2>\n<p>Each run from 36 angles, 10° apart: the slider turns a car's runs together; the GIFs turn by themselves.</p>")?;
     for (k, (car, runs)) in cars.iter().enumerate() {
         let id = format!("angle{k}");
         let car_attr = escape(car);
