@@ -8,7 +8,7 @@ use crate::progress::Bars;
 use anyhow::{Context, Result};
 use nerf::config::{FitConfig, Preset};
 use nerf::fit::FitSource;
-use nerf::input::{prepare_image, Framing};
+use nerf::input::{prepare_image_with, Framing, Hint};
 use nerf::rig::Rig;
 use std::path::PathBuf;
 
@@ -23,7 +23,7 @@ pub enum Background {
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// One image of the object (its canonical view): one of our renders or a photo/drawing on a plain background.
+    /// One image of the object (its canonical view): one of our renders, or a photo on any background (the object is found from alpha, --mask, --box or automatically).
     #[arg(long, conflicts_with = "views")]
     image: Option<PathBuf>,
     /// The image's pose on the ring, degrees (0: the canonical side view).
@@ -45,6 +45,12 @@ pub struct Args {
     /// --prior, whose training views frame a car at the ring's distance).
     #[arg(long, value_enum)]
     framing: Option<Framing>,
+    /// The object lies in this box of --image, in pixels: x0,y0,x1,y1 (GrabCut starts from it).
+    #[arg(long, value_delimiter = ',', conflicts_with = "mask")]
+    r#box: Option<Vec<u32>>,
+    /// A mask of --image's size: the object is where it is bright (or opaque).
+    #[arg(long)]
+    mask: Option<PathBuf>,
     /// Training steps (default: the preset's; on --resume, the checkpoint's).
     #[arg(long)]
     steps: Option<u64>,
@@ -119,14 +125,36 @@ fn config(a: &Args) -> FitConfig {
     c
 }
 
+/// `image` made into a `size`-px view (framing `--framing`, else
+/// `default`), the object found as `--box`/`--mask` say; the mask used is
+/// written to `OUT/input_mask.png` at the photo's resolution.
+fn prepare(a: &Args, image: &std::path::Path, size: u32, default: Framing) -> Result<nerf::image::Image> {
+    let hint = match (&a.r#box, &a.mask) {
+        (Some(b), _) => {
+            anyhow::ensure!(b.len() == 4, "--box needs four numbers x0,y0,x1,y1, not {}", b.len());
+            Hint::Box([b[0], b[1], b[2], b[3]])
+        }
+        (None, Some(m)) => Hint::Mask(m.clone()),
+        (None, None) => Hint::None,
+    };
+    let p = prepare_image_with(image, size, a.framing.unwrap_or(default), &hint)?;
+    p.notes.iter().for_each(|n| eprintln!("input: {n}"));
+    if let Some(mask) = &p.mask {
+        std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+        let path = a.out.join("input_mask.png");
+        mask.save_png(&path)?;
+        eprintln!("input: the mask used → {}", path.display());
+    }
+    Ok(p.image)
+}
+
 fn run_adversarial(a: &Args, image: &std::path::Path, dataset: &std::path::Path) -> Result<()> {
     let mut tr =
         gan::experiment::fit::adversarial_trainer(config(a), a.adv.config()?, dataset, a.resume.as_deref(), a.steps)
             .with_context(|| {
                 a.resume.as_ref().map_or("starting".into(), |d| format!("resuming from {}", d.display()))
             })?;
-    let (canonical, notes) = prepare_image(image, tr.cfg.rig.out_size, a.framing.unwrap_or(Framing::Object))?;
-    notes.iter().for_each(|n| eprintln!("input: {n}"));
+    let canonical = prepare(a, image, tr.cfg.rig.out_size, Framing::Object)?;
     let r = gan::experiment::fit::fit_adversarial(
         &mut tr,
         &canonical,
@@ -151,8 +179,7 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
     anyhow::ensure!(a.pose.is_finite(), "--pose must be a finite angle");
     let (_, meta) =
         nerf::prior::train::load_prior(prior).with_context(|| format!("loading the prior {}", prior.display()))?;
-    let (canonical, notes) = prepare_image(image, meta.image_size as u32, a.framing.unwrap_or(Framing::Keep))?;
-    notes.iter().for_each(|n| eprintln!("input: {n}"));
+    let canonical = prepare(a, image, meta.image_size as u32, Framing::Keep)?;
     let fine = a.fine_tune.then(|| {
         let d = nerf::prior::finetune::FineTuneConfig::default();
         nerf::prior::finetune::FineTuneConfig {
@@ -203,8 +230,7 @@ pub fn run(a: &Args) -> Result<()> {
     let source = match (&a.image, &a.views) {
         (Some(path), _) => {
             let rig = Rig::default();
-            let (image, notes) = prepare_image(path, rig.out_size, a.framing.unwrap_or(Framing::Object))?;
-            notes.iter().for_each(|n| eprintln!("input: {n}"));
+            let image = prepare(a, path, rig.out_size, Framing::Object)?;
             FitSource::Image { image, pose_deg: a.pose, symmetry: a.adv.symmetry.unwrap_or(false), rig }
         }
         (None, Some(dir)) => FitSource::Views { dir: dir.clone(), hold_out: a.hold_out },

@@ -18,6 +18,8 @@ pub enum ImageError {
     WrongSize { path: PathBuf, got_w: u32, got_h: u32, want_w: u32, want_h: u32 },
     #[error("{path}: no object found (it looks like a plain background)")]
     NoObject { path: PathBuf },
+    #[error("{path}: {msg}")]
+    Object { path: PathBuf, msg: String },
     #[error("{path}: could not encode image ({msg})")]
     Encode { path: PathBuf, msg: String },
 }

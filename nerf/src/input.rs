@@ -1,11 +1,24 @@
 //! A user's image made into a training view: an image already at the rig's
 //! size with alpha is used as is; otherwise the object is found (from the
-//! alpha channel, or against the background colour read off the border),
-//! cropped to a square with a 20 % margin, resized and put on black with
-//! its mask as alpha.
+//! alpha channel, the user's mask, a plain background's colour read off the
+//! border, or GrabCut on any other background: `segment`), framed, resized
+//! and put on black with its mask as alpha.
 
 use crate::image::{Image, ImageError};
-use std::path::Path;
+use crate::segment::{segment, Seed, SegmentConfig};
+use std::path::{Path, PathBuf};
+
+/// What the user says about where the object is.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Hint {
+    /// Nothing: alpha if the image has it, else found automatically.
+    #[default]
+    None,
+    /// The object lies in `[x0, x1) × [y0, y1)` (GrabCut's box).
+    Box([u32; 4]),
+    /// A mask image of the photo's size: the object is where it is bright (or opaque).
+    Mask(PathBuf),
+}
 
 /// How a user's image is framed before it is resized to the rig's size.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -21,18 +34,31 @@ pub enum Framing {
 }
 
 /// Prepares a user image: if it is not already a `size`×`size` render with
-/// alpha, the object is found (from the alpha channel, or against the
-/// background colour read off the border), framed by `framing`, resized to
-/// `size`×`size` and put on black with its mask as alpha. Returns the image
-/// and what was done.
+/// alpha, the object is found (from the alpha channel, or automatically),
+/// framed by `framing`, resized to `size`×`size` and put on black with its
+/// mask as alpha. Returns the image and what was done.
 pub fn prepare_image(path: &Path, size: u32, framing: Framing) -> Result<(Image, Vec<String>), ImageError> {
+    prepare_image_with(path, size, framing, &Hint::None).map(|p| (p.image, p.notes))
+}
+
+/// A prepared input: the view, what was done, and the mask used at the
+/// photo's resolution (None when the image was used as is).
+pub struct Prepared {
+    pub image: Image,
+    pub notes: Vec<String>,
+    pub mask: Option<Image>,
+}
+
+/// [`prepare_image`] with the user's `hint` of where the object is.
+pub fn prepare_image_with(path: &Path, size: u32, framing: Framing, hint: &Hint) -> Result<Prepared, ImageError> {
     let img = Image::load(path)?;
     let has_alpha = img.data.iter().any(|p| p[3] < 0.99);
-    if (img.width, img.height) == (size, size) && has_alpha {
-        return Ok((img, vec![format!("used {} as is ({size}×{size} with alpha)", path.display())]));
+    if (img.width, img.height) == (size, size) && has_alpha && *hint == Hint::None {
+        let notes = vec![format!("used {} as is ({size}×{size} with alpha)", path.display())];
+        return Ok(Prepared { image: img, notes, mask: None });
     }
     let mut notes = Vec::new();
-    let mask = object_mask(&img, has_alpha, &mut notes);
+    let mask = object_mask(path, &img, has_alpha, hint, &mut notes)?;
     let (w, h) = (img.width, img.height);
     let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
     let mut count = 0;
@@ -47,6 +73,8 @@ pub fn prepare_image(path: &Path, size: u32, framing: Framing) -> Result<(Image,
     if count < 16 {
         return Err(ImageError::NoObject { path: path.into() });
     }
+    let mut mask_image = Image::new(w, h);
+    mask_image.data.iter_mut().zip(&mask).for_each(|(p, &m)| *p = if m { [1.0; 4] } else { [0.0, 0.0, 0.0, 1.0] });
     let (side, cx, cy) = match framing {
         // A square crop around the object with a 20 % margin, clamped to the image.
         Framing::Object => {
@@ -70,17 +98,62 @@ pub fn prepare_image(path: &Path, size: u32, framing: Framing) -> Result<(Image,
         Framing::Object => format!("cropped to the object: {side}×{side} px around ({cx}, {cy}) with a 20 % margin, resized to {size}×{size}, on black"),
         Framing::Keep => format!("kept the framing: {side}×{side} px about the centre, resized to {size}×{size}, on black"),
     });
-    Ok((sq.resize_area(size, size), notes))
+    Ok(Prepared { image: sq.resize_area(size, size), notes, mask: Some(mask_image) })
 }
 
-/// The object's pixels: alpha > ½ when the image has alpha, else the pixels
-/// that differ by more than 0.08 in some channel from the border's median colour.
-fn object_mask(img: &Image, has_alpha: bool, notes: &mut Vec<String>) -> Vec<bool> {
-    if has_alpha {
-        notes.push("object mask from the alpha channel".into());
-        return img.data.iter().map(|p| p[3] > 0.5).collect();
-    }
+/// Border pixels may differ from their median by this much in each channel
+/// for the background to count as plain (and be keyed out by colour).
+const PLAIN: f32 = 0.08;
+
+/// The object's pixels: the user's mask, else alpha > ½ when the image has
+/// alpha; else, on a plain background (95 % of the border within 0.08 of
+/// its median colour in every channel), the pixels that differ from that
+/// colour by more than 0.08; on any other background (or with a box),
+/// GrabCut (`segment`).
+fn object_mask(
+    path: &Path,
+    img: &Image,
+    has_alpha: bool,
+    hint: &Hint,
+    notes: &mut Vec<String>,
+) -> Result<Vec<bool>, ImageError> {
     let (w, h) = (img.width, img.height);
+    let fail = |msg: String| ImageError::Object { path: path.into(), msg };
+    match hint {
+        Hint::Mask(m) => {
+            let mask = Image::load(m)?;
+            if (mask.width, mask.height) != (w, h) {
+                return Err(ImageError::WrongSize {
+                    path: m.clone(),
+                    got_w: mask.width,
+                    got_h: mask.height,
+                    want_w: w,
+                    want_h: h,
+                });
+            }
+            let opaque = mask.data.iter().any(|p| p[3] < 0.99);
+            let on: Vec<bool> =
+                mask.data.iter().map(|p| if opaque { p[3] > 0.5 } else { (p[0] + p[1] + p[2]) / 3.0 > 0.5 }).collect();
+            if !on.iter().any(|&b| b) {
+                return Err(ImageError::Object {
+                    path: m.clone(),
+                    msg: "the mask is empty (no pixel is bright or opaque)".into(),
+                });
+            }
+            notes.push(format!("object mask from {}", m.display()));
+            return Ok(on);
+        }
+        Hint::Box([x0, y0, x1, y1]) => {
+            let seed = Seed::Box { x0: *x0, y0: *y0, x1: *x1, y1: *y1 };
+            notes.push(format!("object found by GrabCut inside the box ({x0}, {y0})–({x1}, {y1})"));
+            return segment(img, seed, &SegmentConfig::default()).map_err(|e| fail(e.to_string()));
+        }
+        Hint::None if has_alpha => {
+            notes.push("object mask from the alpha channel".into());
+            return Ok(img.data.iter().map(|p| p[3] > 0.5).collect());
+        }
+        Hint::None => {}
+    }
     let mut border: Vec<[f32; 4]> = Vec::new();
     for x in 0..w {
         border.push(img.at(x, 0));
@@ -96,8 +169,14 @@ fn object_mask(img: &Image, has_alpha: bool, notes: &mut Vec<String>) -> Vec<boo
         v[v.len() / 2]
     };
     let bg = [median(0), median(1), median(2)];
-    notes.push(format!("background colour {:.2} {:.2} {:.2} detected from the border", bg[0], bg[1], bg[2]));
-    img.data.iter().map(|p| (0..3).map(|c| (p[c] - bg[c]).abs()).fold(0.0, f32::max) > 0.08).collect()
+    let differs = |p: &[f32; 4]| (0..3).map(|c| (p[c] - bg[c]).abs()).fold(0.0, f32::max) > PLAIN;
+    let plain = border.iter().filter(|p| !differs(p)).count() as f32 >= 0.95 * border.len() as f32;
+    if plain {
+        notes.push(format!("plain background colour {:.2} {:.2} {:.2} detected from the border", bg[0], bg[1], bg[2]));
+        return Ok(img.data.iter().map(differs).collect());
+    }
+    notes.push("background not plain: object found by GrabCut from the border".into());
+    segment(img, Seed::Border, &SegmentConfig::default()).map_err(|e| fail(e.to_string()))
 }
 
 #[cfg(test)]
@@ -130,7 +209,7 @@ mod tests {
         let path = photo(&dir);
         let (object, _) = prepare_image(&path, 32, Framing::Object).unwrap();
         let (kept, notes) = prepare_image(&path, 32, Framing::Keep).unwrap();
-        assert!(notes.iter().any(|n| n.contains("background colour 1.00 1.00 1.00")), "{notes:?}");
+        assert!(notes.iter().any(|n| n.contains("plain background colour 1.00 1.00 1.00")), "{notes:?}");
         assert!((coverage(&kept) - 160.0 / 4096.0).abs() < 0.01, "kept: {}", coverage(&kept));
         assert!(coverage(&object) > 0.25, "object: {}", coverage(&object));
         assert!(kept.data.iter().all(|p| p[3] > 0.5 || p[..3] == [0.0; 3]), "background not black");

@@ -42,6 +42,7 @@ pub mod rig;
 pub mod run;
 pub mod sampling;
 pub mod scene;
+pub mod segment;
 pub mod train;
 pub mod views;
 pub mod workload;
