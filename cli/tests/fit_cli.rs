@@ -183,6 +183,8 @@ fn demo_quick_writes_every_artefact() {
     }
     let report = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(report.contains("| canonical PSNR dB |") && report.contains("Narrower at 90° and 270°"), "{report}");
+    // The page beside it: at least (a)'s and (b)'s turntables, every image present.
+    assert!(common::check_report_html(&d) >= 2);
     // The report leads with the prior beside (a) and (b), on a car the prior never saw.
     assert!(report.starts_with("# svrf demo: one view of car0317-suv"), "{report}");
     assert!(report.contains("| prior, fine-tuned") && c.ends_with("car0317-suv"), "{report}");
