@@ -71,10 +71,15 @@ impl nerf::run::Progress for Bars {
                 let rate = (done - first) as f64 / secs.max(1e-9);
                 let left = p.total.saturating_sub(done) as f64 / rate;
                 let pct = (done * 100).checked_div(p.total).unwrap_or(100);
-                eprintln!(
-                    "{}: {done}/{} ({pct} %), {rate:.2}/s, {secs:.0} s, ~{left:.0} s left — {message}",
-                    p.label, p.total
-                );
+                if done == first {
+                    // Nothing done by this process yet (a resumed run): no rate to tell.
+                    eprintln!("{}: {done}/{} ({pct} %), resumed — {message}", p.label, p.total);
+                } else {
+                    eprintln!(
+                        "{}: {done}/{} ({pct} %), {rate:.2}/s, {secs:.0} s, ~{left:.0} s left — {message}",
+                        p.label, p.total
+                    );
+                }
             }
         }
     }
