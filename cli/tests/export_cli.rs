@@ -14,12 +14,7 @@ fn models() -> &'static Path {
 #[test]
 fn fits_export_to_every_format_and_the_file_previews_as_it_is() {
     let d = common::tmp("export", "flow");
-    let data = d.join("cars");
-    ok(&svrf(&["dataset", "--cars", "2", "--views", "2", "--out", s(&data)]));
-    let split: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(data.join("split.json")).unwrap()).unwrap();
-    let held = split["held_out"][0].as_str().unwrap().to_string();
-    let canon = data.join(&held).join("canonical/canonical.png");
+    let (_, _, canon) = common::two_car_dataset(&d);
     let prior_fit = d.join("prior-fit");
     let prior = models().join("prior.safetensors");
     ok(&svrf(&["fit", "--prior", s(&prior), "--image", s(&canon), "--out", s(&prior_fit)]));

@@ -13,12 +13,7 @@ fn tmp(name: &str) -> PathBuf {
 #[test]
 fn dataset_fit_resume_render_eval() {
     let d = tmp("flow");
-    let data = d.join("cars");
-    ok(&svrf(&["dataset", "--cars", "2", "--views", "2", "--out", s(&data)]));
-    let split: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(data.join("split.json")).unwrap()).unwrap();
-    let held = split["held_out"][0].as_str().unwrap().to_string();
-    let canon = data.join(&held).join("canonical/canonical.png");
+    let (data, held, canon) = common::two_car_dataset(&d);
     let fit = d.join("fit");
     let text = ok(&svrf(&["fit", "--image", s(&canon), "--steps", "20", "--symmetry", "--out", s(&fit)]));
     assert!(text.contains("input view: PSNR"), "{text}");

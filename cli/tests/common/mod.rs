@@ -63,3 +63,15 @@ pub fn check_report_html(dir: &Path) -> usize {
     assert_eq!(doc.select(&sel("input.angle")).count() > 0, !strips.is_empty(), "a slider per car with strips");
     strips.len()
 }
+
+/// `svrf dataset --cars 2 --views 2` into `d/cars`: the folder, its
+/// held-out car and that car's canonical view.
+pub fn two_car_dataset(d: &Path) -> (PathBuf, String, PathBuf) {
+    let data = d.join("cars");
+    ok(&svrf(&["dataset", "--cars", "2", "--views", "2", "--out", s(&data)]));
+    let split: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("split.json")).unwrap()).unwrap();
+    let held = split["held_out"][0].as_str().unwrap().to_string();
+    let canon = data.join(&held).join("canonical/canonical.png");
+    (data, held, canon)
+}
