@@ -35,6 +35,9 @@ pub struct Args {
     /// With --views: leave out this frame (by index) and report its PSNR.
     #[arg(long)]
     hold_out: Option<usize>,
+    /// With --views: area-resize every view (and its camera) to 1/N of its size.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
+    downscale: u32,
     /// The generator preset [default: fast].
     #[arg(long, value_enum)]
     preset: Option<Preset>,
@@ -219,6 +222,7 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
 }
 
 pub fn run(a: &Args) -> Result<()> {
+    anyhow::ensure!(a.downscale == 1 || a.views.is_some(), "--downscale resizes the views of --views DIR");
     if let (Some(prior), Some(image)) = (&a.prior, &a.image) {
         return run_prior(a, &crate::models::resolve(prior), image);
     }
@@ -233,7 +237,7 @@ pub fn run(a: &Args) -> Result<()> {
             let image = prepare(a, path, rig.out_size, Framing::Object)?;
             FitSource::Image { image, pose_deg: a.pose, symmetry: a.adv.symmetry.unwrap_or(false), rig }
         }
-        (None, Some(dir)) => FitSource::Views { dir: dir.clone(), hold_out: a.hold_out },
+        (None, Some(dir)) => FitSource::Views { dir: dir.clone(), hold_out: a.hold_out, downscale: a.downscale },
         (None, None) => anyhow::bail!("give --image IMG or --views DIR"),
     };
     let start = trainer.step;

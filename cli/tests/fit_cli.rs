@@ -71,6 +71,24 @@ fn dataset_fit_resume_render_eval() {
     let mv = d.join("mv");
     let text = ok(&svrf(&["fit", "--views", s(&data.join(&held)), "--hold-out", "1", "--steps", "5", "--out", s(&mv)]));
     assert!(text.contains("held-out view: PSNR"), "{text}");
+    // --downscale 2: the 32-px views (and their cameras) at 16 px; the check view shows truth and render.
+    let small = d.join("mv2");
+    ok(&svrf(&[
+        "fit",
+        "--views",
+        s(&data.join(&held)),
+        "--hold-out",
+        "1",
+        "--downscale",
+        "2",
+        "--steps",
+        "3",
+        "--out",
+        s(&small),
+    ]));
+    let check = nerf::image::Image::load(&small.join("check_view.png")).unwrap();
+    assert_eq!((check.width, check.height), (2 * 16, 16));
+    fails(&svrf(&["fit", "--image", s(&canon), "--downscale", "2", "--out", s(&small)]), "--views");
     std::fs::remove_dir_all(&d).unwrap();
 }
 

@@ -18,8 +18,10 @@ use std::path::{Path, PathBuf};
 pub enum FitSource {
     /// One prepared image at `pose_deg` on the rig (see `input::prepare_image`).
     Image { image: Image, pose_deg: f32, symmetry: bool, rig: Rig },
-    /// A NeRF-synthetic folder of posed views, optionally holding one frame out.
-    Views { dir: PathBuf, hold_out: Option<usize> },
+    /// A NeRF-synthetic folder of posed views, optionally holding one frame
+    /// out, each view area-resized by `1/downscale` (its camera with it: the
+    /// field of view stays, so the intrinsics scale).
+    Views { dir: PathBuf, hold_out: Option<usize>, downscale: u32 },
 }
 
 /// What a finished fit reports (also written to `fit.json`).
@@ -49,7 +51,10 @@ fn views_of(source: &FitSource, beta: Option<f32>) -> Result<FitViews, FitError>
             let views = supervised_views(rig, image, *pose_deg, *symmetry, beta)?;
             Ok((views, Some((rig.camera(*pose_deg), image.clone()))))
         }
-        FitSource::Views { dir, hold_out } => {
+        FitSource::Views { dir, hold_out, downscale } => {
+            if *downscale == 0 {
+                return Err(FitError::Config("--downscale must be at least 1".into()));
+            }
             let all = nerf_synthetic::read(dir, true).map_err(|e| FitError::Config(e.to_string()))?;
             if let Some(k) = hold_out.filter(|&k| k >= all.len()) {
                 return Err(FitError::Config(format!(
@@ -61,10 +66,15 @@ fn views_of(source: &FitSource, beta: Option<f32>) -> Result<FitViews, FitError>
             let (mut train, mut held) = (Vec::new(), None);
             for (k, v) in all.iter().enumerate() {
                 let Some(img) = v.image.as_ref() else { continue };
+                let (w, h) = ((img.width / downscale).max(1), (img.height / downscale).max(1));
+                let (camera, img) = match *downscale {
+                    1 => (v.camera(), img.clone()),
+                    _ => (v.camera().resized(w, h), img.resize_area(w, h)),
+                };
                 if Some(k) == *hold_out {
-                    held = Some((v.camera(), img.clone()));
+                    held = Some((camera, img));
                 } else {
-                    train.push(TrainView::new(&v.camera(), img, beta)?);
+                    train.push(TrainView::new(&camera, &img, beta)?);
                 }
             }
             if train.is_empty() {
