@@ -138,4 +138,10 @@ fn the_adversarial_science_table_matches_its_result_file() {
     let md = doc["markdown"].as_str().unwrap();
     assert!(md.lines().count() >= 3, "an empty table");
     assert!(readme.contains(md), "README's adversarial-science table differs from the result file");
+    // The experiment on the current dataset, as far as it has run.
+    let raw = std::fs::read_to_string(root().join("docs/results/adversarial-science.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
+    let md = doc["markdown"].as_str().unwrap().trim_end();
+    assert!(md.lines().count() >= 4, "an empty table");
+    assert!(readme.contains(md), "README's current adversarial-science table differs from its result file");
 }
