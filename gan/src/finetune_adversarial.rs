@@ -153,7 +153,7 @@ mod tests {
     use nerf::prior::finetune::{fine_tune_with, FineTuneConfig};
     use nerf::prior::fitted::PriorFit;
     use nerf::prior::train::PriorTrainer;
-    use nerf::prior::{CondFieldConfig, Conditioning, EncoderConfig, EncoderNorm, PriorConfig, PriorTrainConfig};
+    use nerf::prior::PriorTrainConfig;
 
     /// On a tiny dataset (3 cars at 16×16): the adversarial term changes
     /// what fine-tuning learns (the same seed without it ends elsewhere),
@@ -166,14 +166,7 @@ mod tests {
         let cfg = DatasetConfig { cars: 3, views: 2, held_out: 1, rig: rig.clone(), ..DatasetConfig::default() };
         generate(&dir, &cfg, |_, _| {}).unwrap();
         let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
-        let config = PriorConfig {
-            conditioning: Conditioning::Global,
-            encoder: EncoderConfig { widths: vec![8, 8], norm: EncoderNorm::None, latent: 8 },
-            field: CondFieldConfig { depth: 2, width: 16, l_xyz: 4 },
-            samples: 8,
-            background: [0.0; 3],
-            zero_init_head: true,
-        };
+        let config = crate::prior_cs236::tests::tiny_config();
         let held = &Split::load(&dir).unwrap().held_out[0];
         let input = canonical_view(&dir, held).unwrap();
         let reals = real_views(&dir).unwrap();

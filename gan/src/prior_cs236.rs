@@ -316,4 +316,4 @@ pub fn cs236_trainers(
 
 #[cfg(test)]
 #[path = "prior_cs236_tests.rs"]
-mod tests;
+pub(crate) mod tests;

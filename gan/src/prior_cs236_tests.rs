@@ -22,15 +22,20 @@ fn tiny_dataset(tag: &str) -> PathBuf {
     dir
 }
 
-fn trainer(data: &PriorData, adv_weight: f64) -> (PriorTrainer, Cs236) {
-    let config = PriorConfig {
+/// A prior small enough for a test to train in seconds (global conditioning).
+pub(crate) fn tiny_config() -> PriorConfig {
+    PriorConfig {
         conditioning: Conditioning::Global,
         encoder: EncoderConfig { widths: vec![8, 8], norm: EncoderNorm::None, latent: 8 },
         field: CondFieldConfig { depth: 2, width: 16, l_xyz: 4 },
         samples: 8,
         background: [0.0; 3],
         zero_init_head: true,
-    };
+    }
+}
+
+fn trainer(data: &PriorData, adv_weight: f64) -> (PriorTrainer, Cs236) {
+    let config = tiny_config();
     let adversarial = AdversarialPrior { adv_weight, fake_samples: 4, ..AdversarialPrior::default() };
     let train = PriorTrainConfig {
         steps: 6,
