@@ -38,6 +38,11 @@ pub struct Args {
     /// With --views: area-resize every view (and its camera) to 1/N of its size.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
     downscale: u32,
+    /// With --views: the radius of the sphere around the scene, in the poses'
+    /// units; each camera samples its distance to the centre ± this
+    /// [default: from the poses, the sphere through the image corners].
+    #[arg(long)]
+    bound: Option<f32>,
     /// The generator preset [default: fast].
     #[arg(long, value_enum)]
     preset: Option<Preset>,
@@ -54,7 +59,7 @@ pub struct Args {
     /// A mask of --image's size: the object is where it is bright (or opaque).
     #[arg(long)]
     mask: Option<PathBuf>,
-    /// Training steps (default: the preset's; on --resume, the checkpoint's).
+    /// Training steps (default: the preset's, twice that with --views; on --resume, the checkpoint's).
     #[arg(long)]
     steps: Option<u64>,
     /// Weighted L2 of eqs. (5)–(6) with this β (the paper tried 9).
@@ -113,7 +118,8 @@ pub struct Args {
 
 /// The preset's configuration with the given flags applied.
 fn config(a: &Args) -> FitConfig {
-    let mut c = FitConfig::preset(a.preset.unwrap_or_default());
+    let preset = a.preset.unwrap_or_default();
+    let mut c = if a.views.is_some() { FitConfig::preset_for_views(preset) } else { FitConfig::preset(preset) };
     c.seed = a.seed.unwrap_or(c.seed);
     c.model.background = match a.background {
         Background::Black => [0.0; 3],
@@ -223,6 +229,10 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
 
 pub fn run(a: &Args) -> Result<()> {
     anyhow::ensure!(a.downscale == 1 || a.views.is_some(), "--downscale resizes the views of --views DIR");
+    anyhow::ensure!(
+        a.bound.is_none() || a.views.is_some(),
+        "--bound is the scene bound of --views DIR (an image is framed as our normalised object)"
+    );
     if let (Some(prior), Some(image)) = (&a.prior, &a.image) {
         return run_prior(a, &crate::models::resolve(prior), image);
     }
@@ -237,7 +247,9 @@ pub fn run(a: &Args) -> Result<()> {
             let image = prepare(a, path, rig.out_size, Framing::Object)?;
             FitSource::Image { image, pose_deg: a.pose, symmetry: a.adv.symmetry.unwrap_or(false), rig }
         }
-        (None, Some(dir)) => FitSource::Views { dir: dir.clone(), hold_out: a.hold_out, downscale: a.downscale },
+        (None, Some(dir)) => {
+            FitSource::Views { dir: dir.clone(), hold_out: a.hold_out, downscale: a.downscale, bound: a.bound }
+        }
         (None, None) => anyhow::bail!("give --image IMG or --views DIR"),
     };
     let start = trainer.step;
@@ -245,6 +257,10 @@ pub fn run(a: &Args) -> Result<()> {
     if let (Some(p), Some(iou), Some(png)) = (r.check_view_psnr, r.check_view_iou, &r.check_view_png) {
         let what = if a.image.is_some() { "input view" } else { "held-out view" };
         println!("{what}: PSNR {p:.2} dB, IoU {iou:.3} (truth | render in {})", png.display());
+    }
+    if a.views.is_some() {
+        let c = r.bound.centre;
+        println!("scene bound: radius {:.3} around ({:.3}, {:.3}, {:.3})", r.bound.radius, c[0], c[1], c[2]);
     }
     println!("fitted {} steps in {:.1} s; checkpoint {}", r.steps - start, r.seconds, r.checkpoint.display());
     Ok(())

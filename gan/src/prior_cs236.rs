@@ -86,7 +86,7 @@ pub fn generate_view(
     rng: &mut ChaCha8Rng,
 ) -> Var {
     let s = rig.out_size as usize;
-    let rays = camera_rays(&rig.camera(theta));
+    let rays = camera_rays(&rig.camera(theta), &nerf::bound::SceneBound::OBJECT);
     let black = Array2::zeros((1, 3));
     let c = model.render_rays_with(tape, cond, &rays, &black, true, rng, samples).color;
     let img = tape.reshape(c, &[1, s, s, 3]);

@@ -411,7 +411,8 @@ impl AdversarialTrainer {
         let s = self.cfg.rig.out_size as usize;
         let n = self.cfg.fake_supersample.max(1) as usize;
         let camera = self.cfg.rig.camera(theta);
-        let rays = camera_rays(&if n > 1 { camera.resized((s * n) as u32, (s * n) as u32) } else { camera });
+        let camera = if n > 1 { camera.resized((s * n) as u32, (s * n) as u32) } else { camera };
+        let rays = camera_rays(&camera, &self.model.cfg.bound);
         let black = Array2::zeros((1, 3));
         let c = self.model.render_rays(tape, &rays, &black, true, rng).last;
         let img = if n > 1 {

@@ -34,7 +34,7 @@ pub fn composite<F: Float>(
     background: [f32; 3],
 ) -> Composite {
     let bg = Array2::from_shape_fn((1, 3), |(_, c)| background[c]);
-    composite_over(tape, sigma, rgb, t, rays, &bg, LAST_DELTA)
+    composite_over(tape, sigma, rgb, t, rays, &bg, LastDelta::Infinite)
 }
 
 /// The core of volume rendering: σ `(R·S, 1)` and rgb `(R·S, 3)` with
@@ -60,12 +60,39 @@ pub fn weighted_colour<F: Float>(
 /// JaxNeRF's last δ: the ray continues to infinity behind its last sample.
 pub const LAST_DELTA: f32 = 1e10;
 
+/// How far the last sample's interval reaches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LastDelta {
+    /// JaxNeRF: [`LAST_DELTA`], to infinity.
+    Infinite,
+    /// To the ray's own far bound: `far − t_last` plus half a bin.
+    ToFar,
+    /// [`LastDelta::ToFar`] of ray 0, for every ray: how the shipped priors
+    /// were trained (all their rays share near/far; only the jitter of the
+    /// last sample differs), kept so that their logged losses replay.
+    ToFarOfRayZero,
+}
+
+impl LastDelta {
+    /// The last δ (in depth units) of ray `ray` with depths `t`.
+    fn of(self, rays: &Rays, t: &Array2<f32>, ray: usize) -> f32 {
+        match self {
+            LastDelta::Infinite => LAST_DELTA,
+            LastDelta::ToFar => {
+                let (near, far, s) = (rays.near[ray], rays.far[ray], t.ncols());
+                (far - t[[ray, s - 1]]).max(0.0) + 0.5 * (far - near) / s as f32
+            }
+            LastDelta::ToFarOfRayZero => LastDelta::ToFar.of(rays, t, 0),
+        }
+    }
+}
+
 /// Like [`composite`], over a background colour per ray `(R, 3)` (or one
 /// colour, `(1, 3)`): `C = Σ wᵢcᵢ + (1 − Σ wᵢ)·bg`, with the last sample's
-/// δ = `last_delta` (×‖d‖). With [`LAST_DELTA`] any density at the last
+/// δ = `last_delta` (×‖d‖). With [`LastDelta::Infinite`] any density at the last
 /// sample makes the ray opaque and the gradient that could make it
-/// transparent, δ·e^{−σδ}, vanishes; `far − t_last` instead ends the ray at
-/// the far bound, so the background shows through empty space.
+/// transparent, δ·e^{−σδ}, vanishes; [`LastDelta::ToFar`] instead ends the
+/// ray at its far bound, so the background shows through empty space.
 pub fn composite_over<F: Float>(
     tape: &mut Tape<F>,
     sigma: Var,
@@ -73,13 +100,14 @@ pub fn composite_over<F: Float>(
     t: &Array2<f32>,
     rays: &Rays,
     background: &Array2<f32>,
-    last_delta: f32,
+    last_delta: LastDelta,
 ) -> Composite {
     let (r, s) = t.dim();
     let mut delta = ArrayD::<F>::zeros(vec![r, s]);
     for ray in 0..r {
         let d = rays.dirs.row(ray);
         let norm = d.dot(&d).sqrt();
+        let last_delta = last_delta.of(rays, t, ray);
         for k in 0..s {
             let dt = if k + 1 < s { t[[ray, k + 1]] - t[[ray, k]] } else { last_delta };
             delta[[ray, k]] = F::c((dt * norm) as f64);
@@ -112,9 +140,13 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn one_ray(s: usize) -> (Rays, Array2<f32>) {
-        let rays =
-            Rays { origins: Array2::zeros((1, 3)), dirs: ndarray::arr2(&[[0.0, 0.0, -1.0]]), near: 2.0, far: 4.0 };
-        let t = stratified(1, s, 2.0, 4.0, false, &mut ChaCha8Rng::seed_from_u64(0));
+        let rays = Rays {
+            origins: Array2::zeros((1, 3)),
+            dirs: ndarray::arr2(&[[0.0, 0.0, -1.0]]),
+            near: ndarray::arr1(&[2.0]),
+            far: ndarray::arr1(&[4.0]),
+        };
+        let t = stratified(&rays, s, false, &mut ChaCha8Rng::seed_from_u64(0));
         (rays, t)
     }
 

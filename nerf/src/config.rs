@@ -6,6 +6,7 @@
 //! On disk (a checkpoint's `config` metadata) a [`FitConfig`] is JSON; the
 //! flat form written before the split still reads ([`FitConfig::from_json`]).
 
+use crate::bound::SceneBound;
 use crate::field::FieldConfig;
 use autodiff::optim::LrSchedule;
 use serde::{Deserialize, Serialize};
@@ -67,6 +68,10 @@ pub struct ModelConfig {
     /// last sample (see `composite::composite_over`): with one view, nothing
     /// else teaches the field that the space behind the object is empty.
     pub open_far: bool,
+    /// The sphere the scene lies in: rays' near/far and the field's frame
+    /// (`bound`). Our scenes' [`SceneBound::OBJECT`] when a checkpoint has none.
+    #[serde(default)]
+    pub bound: SceneBound,
 }
 
 /// How a model is trained with the pixel loss.
@@ -115,7 +120,22 @@ impl Default for FitConfig {
     }
 }
 
+/// How many times a preset's steps a fit of posed views takes (ours). Its
+/// views hold far more pixels than a single-view fit's two: on the
+/// hemisphere scene (`dataset::hemisphere`, 20 views at 100×100) the `fast`
+/// preset's 1000 steps reach 24.2 dB on the held-out view, 2000 steps 26.0 dB
+/// (README, "Any posed dataset").
+pub const VIEWS_STEPS_FACTOR: u64 = 2;
+
 impl FitConfig {
+    /// The configuration of `preset` for a fit of posed views (`svrf fit
+    /// --views`): the preset with [`VIEWS_STEPS_FACTOR`] times its steps.
+    pub fn preset_for_views(preset: Preset) -> FitConfig {
+        let mut c = FitConfig::preset(preset);
+        c.train.steps *= VIEWS_STEPS_FACTOR;
+        c
+    }
+
     /// The configuration of `preset` (documented on [`Preset`]).
     pub fn preset(preset: Preset) -> FitConfig {
         let fast = FitConfig {
@@ -126,6 +146,7 @@ impl FitConfig {
                 fine_samples: 0,
                 background: [0.0; 3],
                 open_far: true,
+                bound: SceneBound::OBJECT,
             },
             train: TrainConfig {
                 steps: 1000,
@@ -197,6 +218,7 @@ impl From<FlatFitConfig> for FitConfig {
                 fine_samples: f.fine_samples,
                 background: f.background,
                 open_far: f.open_far,
+                bound: SceneBound::OBJECT,
             },
             train: TrainConfig {
                 steps: f.steps,

@@ -3,6 +3,7 @@
 //! through the one run loop, with a check view (the input, or a held-out
 //! frame) measured at the end and `fit.json` written beside the checkpoint.
 
+use crate::bound::SceneBound;
 use crate::camera::Camera;
 use crate::config::FitConfig;
 use crate::dataset::nerf_synthetic;
@@ -20,8 +21,10 @@ pub enum FitSource {
     Image { image: Image, pose_deg: f32, symmetry: bool, rig: Rig },
     /// A NeRF-synthetic folder of posed views, optionally holding one frame
     /// out, each view area-resized by `1/downscale` (its camera with it: the
-    /// field of view stays, so the intrinsics scale).
-    Views { dir: PathBuf, hold_out: Option<usize>, downscale: u32 },
+    /// field of view stays, so the intrinsics scale). The scene bound's
+    /// radius is `bound`, or derived from the poses
+    /// ([`SceneBound::from_cameras`]); a resumed fit keeps its own.
+    Views { dir: PathBuf, hold_out: Option<usize>, downscale: u32, bound: Option<f32> },
 }
 
 /// What a finished fit reports (also written to `fit.json`).
@@ -35,6 +38,8 @@ pub struct FitReport {
     /// PSNR and IoU of the check view (the input image, or the held-out frame).
     pub check_view_psnr: Option<f64>,
     pub check_view_iou: Option<f64>,
+    /// The scene bound the rays and the field used.
+    pub bound: SceneBound,
     #[serde(skip)]
     pub checkpoint: PathBuf,
     #[serde(skip)]
@@ -44,14 +49,28 @@ pub struct FitReport {
 /// The training views of a fit and its check view (the input, or the held-out frame).
 type FitViews = (Vec<TrainView>, Option<(Camera, Image)>);
 
-/// Training views and the check view of `source`.
-fn views_of(source: &FitSource, beta: Option<f32>) -> Result<FitViews, FitError> {
+/// The scene bound of a fit of posed `cameras`: a resumed fit's own
+/// (`resumed`), else `radius` or the poses' default.
+fn bound_of(cameras: &[Camera], radius: Option<f32>, resumed: Option<SceneBound>) -> Result<SceneBound, FitError> {
+    match (resumed, radius) {
+        (Some(b), Some(r)) if (b.radius - r).abs() > 1e-6 * r.abs() => Err(FitError::Config(format!(
+            "--bound {r}: the checkpoint was fitted with a scene bound of radius {}; resume without --bound",
+            b.radius
+        ))),
+        (Some(b), _) => Ok(b),
+        (None, r) => SceneBound::of_cameras(cameras, r).map_err(|e| FitError::Config(e.to_string())),
+    }
+}
+
+/// Training views and the check view of `source`; a fit of posed views
+/// sets the model's scene bound (`bound`, when the fit is fresh).
+fn views_of(source: &FitSource, beta: Option<f32>, bound: &mut SceneBound, fresh: bool) -> Result<FitViews, FitError> {
     match source {
         FitSource::Image { image, pose_deg, symmetry, rig } => {
             let views = supervised_views(rig, image, *pose_deg, *symmetry, beta)?;
             Ok((views, Some((rig.camera(*pose_deg), image.clone()))))
         }
-        FitSource::Views { dir, hold_out, downscale } => {
+        FitSource::Views { dir, hold_out, downscale, bound: radius } => {
             if *downscale == 0 {
                 return Err(FitError::Config("--downscale must be at least 1".into()));
             }
@@ -63,6 +82,8 @@ fn views_of(source: &FitSource, beta: Option<f32>) -> Result<FitViews, FitError>
                     all.len()
                 )));
             }
+            let cameras: Vec<Camera> = all.iter().map(|v| v.camera()).collect();
+            *bound = bound_of(&cameras, *radius, (!fresh).then_some(*bound))?;
             let (mut train, mut held) = (Vec::new(), None);
             for (k, v) in all.iter().enumerate() {
                 let Some(img) = v.image.as_ref() else { continue };
@@ -74,7 +95,7 @@ fn views_of(source: &FitSource, beta: Option<f32>) -> Result<FitViews, FitError>
                 if Some(k) == *hold_out {
                     held = Some((camera, img));
                 } else {
-                    train.push(TrainView::new(&camera, &img, beta)?);
+                    train.push(TrainView::within(&camera, &img, beta, bound)?);
                 }
             }
             if train.is_empty() {
@@ -93,7 +114,8 @@ pub fn fit(
     checkpoint_every: u64,
     progress: &mut dyn Progress,
 ) -> Result<FitReport, FitError> {
-    let (views, check) = views_of(source, trainer.cfg.weighted_beta)?;
+    let fresh = trainer.step == 0;
+    let (views, check) = views_of(source, trainer.cfg.weighted_beta, &mut trainer.model.cfg.bound, fresh)?;
     std::fs::create_dir_all(out).map_err(|e| FitError::Config(format!("{}: {e}", out.display())))?;
     let opts = RunOptions { dir: Some(out.into()), steps: trainer.cfg.steps, checkpoint_every, mark_done: false };
     let summary = run_with(&mut PixelRun { trainer, views: &views }, &opts, "steps", progress)
@@ -107,6 +129,7 @@ pub fn fit(
         train_psnr: summary.last.map(|s| s.psnr),
         check_view_psnr: None,
         check_view_iou: None,
+        bound: trainer.model.cfg.bound,
         checkpoint,
         check_view_png: None,
     };

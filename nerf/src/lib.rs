@@ -4,7 +4,8 @@
 //!
 //! * [`camera`] — the paper's pinhole camera (eqs. 1–2, 4) and conventions.
 //! * [`rig`] — the ring of cameras, the crop and resize, pose ↔ ring angle.
-//! * [`rays`] — one ray per pixel, with near/far bounds.
+//! * [`bound`] — the scene's bounding sphere: near/far and the field's frame.
+//! * [`rays`] — one ray per pixel, with its camera's near/far.
 //! * [`sampling`] — stratified and hierarchical depths along rays.
 //! * [`field`] — the radiance field (JaxNeRF's MLP and a CPU preset).
 //! * [`composite`] — volume rendering: colour, opacity, depth.
@@ -22,6 +23,7 @@
 //! the car dataset), [`image`] (RGBA images, PNG/GIF) and [`input`] (a
 //! user's photo made into a training view).
 
+pub mod bound;
 pub mod camera;
 pub mod checkpoint;
 pub mod composite;

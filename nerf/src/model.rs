@@ -4,7 +4,7 @@
 //! and whole images, with their depth and opacity.
 
 use crate::camera::Camera;
-use crate::composite::{composite_over, Composite, LAST_DELTA};
+use crate::composite::{composite_over, Composite, LastDelta};
 use crate::config::ModelConfig;
 use crate::field::Field;
 use crate::image::Image;
@@ -64,13 +64,13 @@ impl<F: Float> Model<F> {
         Model { cfg, params, coarse, fine }
     }
 
-    /// The last δ: JaxNeRF's 1e10, or (with `open_far`) the distance from the
-    /// last sample to the far bound (the sample's own bin).
-    fn last_delta(&self, rays: &Rays, t: &Array2<f32>) -> f32 {
+    /// The last δ: JaxNeRF's 1e10, or (with `open_far`) the distance from
+    /// each ray's last sample to its far bound (plus half the sample's bin).
+    fn last_delta(&self) -> LastDelta {
         if self.cfg.open_far {
-            (rays.far - t[[0, t.ncols() - 1]]).max(0.0) + 0.5 * (rays.far - rays.near) / t.ncols() as f32
+            LastDelta::ToFar
         } else {
-            LAST_DELTA
+            LastDelta::Infinite
         }
     }
 
@@ -85,10 +85,10 @@ impl<F: Float> Model<F> {
         train: bool,
         rng: &mut ChaCha8Rng,
     ) -> RayColours {
-        let t = stratified(rays.len(), self.cfg.coarse_samples, rays.near, rays.far, train, rng);
-        let (pts, dirs) = sample_points::<F>(rays, &t);
+        let t = stratified(rays, self.cfg.coarse_samples, train, rng);
+        let (pts, dirs) = sample_points::<F>(rays, &t, &self.cfg.bound);
         let out = self.coarse.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
-        let c = composite_over(tape, out.sigma, out.rgb, &t, rays, bg, self.last_delta(rays, &t));
+        let c = composite_over(tape, out.sigma, out.rgb, &t, rays, bg, self.last_delta());
         let Some(fine) = &self.fine else { return RayColours { coarse: c.color, fine: None, last: c } };
         // Hierarchical sampling from the coarse weights (positions carry no gradient).
         let w = tape.value(c.weights).view().into_dimensionality::<ndarray::Ix2>().expect("2-D").mapv(to_f32);
@@ -96,15 +96,15 @@ impl<F: Float> Model<F> {
         let mids = Array2::from_shape_fn((t.nrows(), s - 1), |(r, k)| 0.5 * (t[[r, k]] + t[[r, k + 1]]));
         let inner = w.slice(ndarray::s![.., 1..s - 1]).to_owned();
         let tf = merge_sorted(&t, &sample_pdf(&mids, &inner, self.cfg.fine_samples, train, rng));
-        let (pts, dirs) = sample_points::<F>(rays, &tf);
+        let (pts, dirs) = sample_points::<F>(rays, &tf, &self.cfg.bound);
         let out = fine.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
-        let f = composite_over(tape, out.sigma, out.rgb, &tf, rays, bg, self.last_delta(rays, &tf));
+        let f = composite_over(tape, out.sigma, out.rgb, &tf, rays, bg, self.last_delta());
         RayColours { coarse: c.color, fine: Some(f.color), last: f }
     }
 
     /// Renders a whole image without recording gradients, in chunks of rays.
     pub fn render(&self, camera: &Camera) -> Rendered {
-        let rays = camera_rays(camera);
+        let rays = camera_rays(camera, &self.cfg.bound);
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let bg = Array2::from_shape_fn((1, 3), |(_, c)| self.cfg.background[c]);
         let (mut rgb, mut acc, mut depth) = (Vec::new(), Vec::new(), Vec::new());
@@ -125,10 +125,12 @@ impl<F: Float> Model<F> {
     }
 
     /// Density σ and colour of the field the renders end with (the fine
-    /// network when there is one) at points `(P, 3)` seen along unit
+    /// network when there is one) at world points `(P, 3)` seen along unit
     /// directions `(P, 3)`, without noise or gradients, in chunks.
     pub fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
         let field = self.fine.as_ref().unwrap_or(&self.coarse);
+        let (centre, scale) = (self.cfg.bound.centre, self.cfg.bound.scale());
+        let points = Array2::from_shape_fn(points.dim(), |(p, c)| (points[[p, c]] - centre[c]) * scale);
         let (mut sigma, mut rgb) = (Vec::with_capacity(points.nrows()), Vec::with_capacity(points.nrows()));
         for start in (0..points.nrows()).step_by(8192) {
             let end = (start + 8192).min(points.nrows());

@@ -1,14 +1,15 @@
-//! Rays: one per pixel centre of a camera, as arrays, with the near and far
-//! bounds of the normalised object (the first stage after the pose).
+//! Rays: one per pixel centre of a camera, as arrays, each with the near and
+//! far depths of its own camera around the scene bound (the first stage
+//! after the pose).
 //!
 //! Rays carry JaxNeRF's un-normalised direction (camera-space z = −1), so a
-//! sample at t lies at depth t. Every mesh is normalised to a unit
-//! bounding-box diagonal, so it lies inside a sphere of radius 0.5 around
-//! the origin; a camera at distance R sees it between depths `R − 0.5` and
-//! `R + 0.5` along its axis. [`bounds_for`] adds a margin.
+//! sample at t lies at depth t; a camera at distance d from the bound's
+//! centre sees it between depths `d − r` and `d + r`
+//! ([`SceneBound::near_far`]).
 
+use crate::bound::SceneBound;
 use crate::camera::Camera;
-use ndarray::{Array2, Axis};
+use ndarray::{Array1, Array2, Axis};
 
 /// Rays of one image (or any set), as arrays.
 #[derive(Clone, Debug)]
@@ -16,8 +17,9 @@ pub struct Rays {
     pub origins: Array2<f32>,
     /// Un-normalised directions (camera z = −1).
     pub dirs: Array2<f32>,
-    pub near: f32,
-    pub far: f32,
+    /// (R) near and far depths, each ray its own camera's.
+    pub near: Array1<f32>,
+    pub far: Array1<f32>,
 }
 
 impl Rays {
@@ -34,20 +36,27 @@ impl Rays {
         Rays {
             origins: self.origins.select(Axis(0), idx),
             dirs: self.dirs.select(Axis(0), idx),
-            near: self.near,
-            far: self.far,
+            near: self.near.select(Axis(0), idx),
+            far: self.far.select(Axis(0), idx),
+        }
+    }
+
+    /// These rays followed by `other`'s.
+    pub fn concat(&self, other: &Rays) -> Rays {
+        let cat2 = |a: &Array2<f32>, b: &Array2<f32>| ndarray::concatenate(Axis(0), &[a.view(), b.view()]);
+        let cat1 = |a: &Array1<f32>, b: &Array1<f32>| ndarray::concatenate(Axis(0), &[a.view(), b.view()]);
+        Rays {
+            origins: cat2(&self.origins, &other.origins).expect("3 columns"),
+            dirs: cat2(&self.dirs, &other.dirs).expect("3 columns"),
+            near: cat1(&self.near, &other.near).expect("1-D"),
+            far: cat1(&self.far, &other.far).expect("1-D"),
         }
     }
 }
 
-/// Near and far depths for a camera looking at the normalised object.
-pub fn bounds_for(camera: &Camera) -> (f32, f32) {
-    let r = camera.position().length();
-    ((r - 0.6).max(camera.near), r + 0.6)
-}
-
-/// One ray per pixel centre, row-major (pixel (i, j) at index j·W + i).
-pub fn camera_rays(camera: &Camera) -> Rays {
+/// One ray per pixel centre, row-major (pixel (i, j) at index j·W + i),
+/// between the near and far depths of `bound` seen from `camera`.
+pub fn camera_rays(camera: &Camera, bound: &SceneBound) -> Rays {
     let (w, h) = (camera.width as usize, camera.height as usize);
     let mut origins = Array2::zeros((w * h, 3));
     let mut dirs = Array2::zeros((w * h, 3));
@@ -62,8 +71,8 @@ pub fn camera_rays(camera: &Camera) -> Rays {
             }
         }
     }
-    let (near, far) = bounds_for(camera);
-    Rays { origins, dirs, near, far }
+    let (near, far) = bound.near_far(camera);
+    Rays { origins, dirs, near: Array1::from_elem(w * h, near), far: Array1::from_elem(w * h, far) }
 }
 
 #[cfg(test)]
@@ -73,9 +82,9 @@ mod tests {
     #[test]
     fn camera_rays_and_bounds() {
         let cam = Camera::paper(0.0, 8);
-        let rays = camera_rays(&cam);
+        let rays = camera_rays(&cam, &SceneBound::OBJECT);
         assert_eq!(rays.len(), 64);
-        assert!((rays.near - 2.4).abs() < 1e-5 && (rays.far - 3.6).abs() < 1e-5);
+        assert!(rays.near.iter().all(|n| (n - 2.4).abs() < 1e-5) && rays.far.iter().all(|f| (f - 3.6).abs() < 1e-5));
         // The centre pixels point down −z with z = −1 exactly.
         assert!((rays.dirs[[27, 2]] + 1.0).abs() < 1e-6);
     }

@@ -2,17 +2,19 @@
 //! sampling from coarse weights, and the sample points themselves
 //! (JaxNeRF's `sample_along_rays` and `sample_pdf`).
 
+use crate::bound::SceneBound;
 use crate::rays::Rays;
 use autodiff::Float;
 use ndarray::{Array1, Array2, Axis};
 use rand::Rng;
 
-/// Stratified depths: S bins between near and far, one sample per bin,
-/// jittered uniformly when `perturb` (else bin midpoints... JaxNeRF takes
-/// `linspace` ends; we use the bin centres so no sample sits on `near`).
-pub fn stratified(n_rays: usize, s: usize, near: f32, far: f32, perturb: bool, rng: &mut impl Rng) -> Array2<f32> {
-    let step = (far - near) / s as f32;
-    Array2::from_shape_fn((n_rays, s), |(_, k)| {
+/// Stratified depths: S bins between each ray's near and far, one sample
+/// per bin, jittered uniformly when `perturb` (else bin midpoints... JaxNeRF
+/// takes `linspace` ends; we use the bin centres so no sample sits on `near`).
+pub fn stratified(rays: &Rays, s: usize, perturb: bool, rng: &mut impl Rng) -> Array2<f32> {
+    Array2::from_shape_fn((rays.len(), s), |(r, k)| {
+        let (near, far) = (rays.near[r], rays.far[r]);
+        let step = (far - near) / s as f32;
         let u = if perturb { rng.gen_range(0.0..1.0) } else { 0.5 };
         near + (k as f32 + u) * step
     })
@@ -71,9 +73,11 @@ pub fn merge_sorted(a: &Array2<f32>, b: &Array2<f32>) -> Array2<f32> {
     out
 }
 
-/// Sample points `o + t·d` `(R·S, 3)` and their unit directions `(R·S, 3)`.
-pub fn sample_points<F: Float>(rays: &Rays, t: &Array2<f32>) -> (Array2<F>, Array2<F>) {
+/// Sample points `o + t·d` `(R·S, 3)` in the field frame of `bound`
+/// ([`SceneBound::to_field`]) and their unit directions `(R·S, 3)`.
+pub fn sample_points<F: Float>(rays: &Rays, t: &Array2<f32>, bound: &SceneBound) -> (Array2<F>, Array2<F>) {
     let (r, s) = t.dim();
+    let (centre, scale) = (bound.centre, bound.scale());
     let mut pts = Array2::zeros((r * s, 3));
     let mut dirs = Array2::zeros((r * s, 3));
     for ray in 0..r {
@@ -81,7 +85,8 @@ pub fn sample_points<F: Float>(rays: &Rays, t: &Array2<f32>) -> (Array2<F>, Arra
         let norm = d.dot(&d).sqrt().max(1e-12);
         for k in 0..s {
             for c in 0..3 {
-                pts[[ray * s + k, c]] = F::c((rays.origins[[ray, c]] + t[[ray, k]] * d[c]) as f64);
+                let world = rays.origins[[ray, c]] + t[[ray, k]] * d[c];
+                pts[[ray * s + k, c]] = F::c(((world - centre[c]) * scale) as f64);
                 dirs[[ray * s + k, c]] = F::c((d[c] / norm) as f64);
             }
         }

@@ -3,6 +3,7 @@
 //! (the canonical view and, with the symmetry assumption, its mirror at
 //! 180°, Sec. 2.8), and batches of rays drawn from them by index.
 
+use crate::bound::SceneBound;
 use crate::camera::Camera;
 use crate::image::Image;
 use crate::rays::{camera_rays, Rays};
@@ -43,9 +44,20 @@ pub fn pixel_weights(image: &Image, beta: Option<f32>) -> Array2<f32> {
 }
 
 impl TrainView {
-    /// The view of `image` seen by `camera`, weighted by eq. (6) with `beta`.
+    /// The view of our normalised object ([`SceneBound::OBJECT`]) in
+    /// `image`, seen by `camera`, weighted by eq. (6) with `beta`.
     /// An image whose size differs from the camera's is an error.
     pub fn new(camera: &Camera, image: &Image, beta: Option<f32>) -> Result<TrainView, ViewError> {
+        TrainView::within(camera, image, beta, &SceneBound::OBJECT)
+    }
+
+    /// [`TrainView::new`] for a scene inside `bound`: its rays' near and far.
+    pub fn within(
+        camera: &Camera,
+        image: &Image,
+        beta: Option<f32>,
+        bound: &SceneBound,
+    ) -> Result<TrainView, ViewError> {
         if (image.width, image.height) != (camera.width, camera.height) {
             return Err(ViewError::SizeMismatch {
                 image_w: image.width,
@@ -57,7 +69,7 @@ impl TrainView {
         let n = image.data.len();
         let target = Array2::from_shape_fn((n, 3), |(k, c)| image.data[k][c]);
         let alpha = Array2::from_shape_fn((n, 1), |(k, _)| image.data[k][3]);
-        Ok(TrainView { rays: camera_rays(camera), target, alpha, weights: pixel_weights(image, beta) })
+        Ok(TrainView { rays: camera_rays(camera, bound), target, alpha, weights: pixel_weights(image, beta) })
     }
 }
 
@@ -90,7 +102,7 @@ pub struct RayBatch {
 /// `n` rays drawn without replacement from all pixels of all `views` (all
 /// of them when `n` is 0 or too large). The draw is a shuffle of the global
 /// pixel indices; rows are copied straight from each view by index, so no
-/// step copies every view. Near/far are the first view's.
+/// step copies every view. Each ray keeps its own view's near and far.
 pub fn sample_batch(views: &[TrainView], n: usize, rng: &mut impl Rng) -> RayBatch {
     let offsets: Vec<usize> =
         views.iter().scan(0, |acc, v| Some(std::mem::replace(acc, *acc + v.rays.len()))).collect();
@@ -108,8 +120,8 @@ pub fn sample_batch(views: &[TrainView], n: usize, rng: &mut impl Rng) -> RayBat
         rays: Rays {
             origins: Array2::zeros((m, 3)),
             dirs: Array2::zeros((m, 3)),
-            near: views[0].rays.near,
-            far: views[0].rays.far,
+            near: ndarray::Array1::zeros(m),
+            far: ndarray::Array1::zeros(m),
         },
         target: Array2::zeros((m, 3)),
         alpha: Array2::zeros((m, 1)),
@@ -120,6 +132,7 @@ pub fn sample_batch(views: &[TrainView], n: usize, rng: &mut impl Rng) -> RayBat
         let (view, k) = (&views[v], g - offsets[v]);
         b.rays.origins.row_mut(row).assign(&view.rays.origins.row(k));
         b.rays.dirs.row_mut(row).assign(&view.rays.dirs.row(k));
+        (b.rays.near[row], b.rays.far[row]) = (view.rays.near[k], view.rays.far[k]);
         b.target.row_mut(row).assign(&view.target.row(k));
         b.alpha.row_mut(row).assign(&view.alpha.row(k));
         b.weights.row_mut(row).assign(&view.weights.row(k));
@@ -181,5 +194,21 @@ mod tests {
         // The second half of "all" is the mirrored view, seen from the other side.
         assert!((all.rays.origins[[0, 2]] + all.rays.origins[[16, 2]]).abs() < 1e-5);
         assert_eq!(all.target[[3, 0]], 0.5);
+    }
+
+    #[test]
+    fn each_ray_keeps_its_own_views_near_and_far() {
+        let bound = SceneBound::new(glam::Vec3::ZERO, 1.0).unwrap();
+        let cams = [3.0, 5.0].map(|r| Camera::on_ring(0.0, 0.0, r, 22.0, 4, 4));
+        let views: Vec<TrainView> =
+            cams.iter().map(|c| TrainView::within(c, &image(4, &[]), None, &bound).unwrap()).collect();
+        let b = sample_batch(&views, 20, &mut ChaCha8Rng::seed_from_u64(3));
+        for r in 0..b.rays.len() {
+            // The camera at z = 5 sees the unit sphere between 4 and 6, the one at 3 between 2 and 4.
+            let far_cam = b.rays.origins[[r, 2]] > 4.0;
+            let (near, far) = if far_cam { (4.0, 6.0) } else { (2.0, 4.0) };
+            assert!((b.rays.near[r] - near).abs() < 1e-5 && (b.rays.far[r] - far).abs() < 1e-5, "ray {r}");
+        }
+        assert!(b.rays.origins.column(2).iter().any(|&z| z > 4.0) && b.rays.origins.column(2).iter().any(|&z| z < 4.0));
     }
 }

@@ -2,6 +2,7 @@
 //! against an exact reference.
 
 use ndarray::Array2;
+use nerf::bound::SceneBound;
 use nerf::config::{FitConfig, Preset};
 use nerf::image::Image;
 use nerf::rays::Rays;
@@ -16,12 +17,12 @@ fn normalising_a_zero_view_direction_gives_zero_not_nan() {
     let rays = Rays {
         origins: Array2::zeros((2, 3)),
         dirs: Array2::from_shape_vec((2, 3), vec![0.0, 0.0, 0.0, 0.0, 0.0, -2.0]).unwrap(),
-        near: 1.0,
-        far: 2.0,
+        near: ndarray::arr1(&[1.0, 1.0]),
+        far: ndarray::arr1(&[2.0, 2.0]),
     };
     let t = Array2::from_elem((2, 3), 1.5f32);
-    let (p64, d64) = sample_points::<f64>(&rays, &t);
-    let (_, d32) = sample_points::<f32>(&rays, &t);
+    let (p64, d64) = sample_points::<f64>(&rays, &t, &SceneBound::OBJECT);
+    let (_, d32) = sample_points::<f32>(&rays, &t, &SceneBound::OBJECT);
     assert!(p64.iter().chain(d64.iter()).all(|v| v.is_finite()) && d32.iter().all(|v| v.is_finite()));
     assert!(d64.row(0).iter().all(|&v| v == 0.0), "zero stays zero");
     assert_eq!(d64.row(3).to_vec(), vec![0.0, 0.0, -1.0], "the other ray is unit length");

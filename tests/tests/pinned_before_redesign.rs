@@ -170,29 +170,34 @@ fn five_adversarial_steps_match_the_pinned_run() {
     check("adversarial", checkpoint_fingerprint(&dir), &losses, PINNED_ADV, &PINNED_ADV_LOSSES);
 }
 
-// Taken at commit 64a4b0a (before the redesign), kernel avx512f, 2 threads.
-const PINNED_PIXEL: (u64, f64, f64) = (0x71fc_f5d4_f76f_1a1a, -1.1126141457132984e1, 1.7465643692134315e3);
+// Taken at commit 64a4b0a (before the redesign), kernel avx512f, 2 threads;
+// re-pinned on 2026-12-15 (issue 14, per-ray near/far): the last sample's δ
+// of a `open_far` fit now runs from *each ray's* last sample to its own far
+// bound, where before every ray used ray 0's. With ray 0's δ put back, the
+// per-ray code reproduced the 64a4b0a pins bit for bit (checked by hand),
+// so this is the only change. Renders (unjittered) are unchanged.
+const PINNED_PIXEL: (u64, f64, f64) = (0x44d2_2e44_b26b_add4, -1.1471171697054437e1, 1.7464790514273923e3);
 const PINNED_PIXEL_LOSSES: [u32; 20] = [
-    0x3d15c63c, 0x3ce5300b, 0x3cdce1fd, 0x3ccf5535, 0x3cbbd854, 0x3cb715bf, 0x3ca90da1, 0x3ca710a7, 0x3cb400ec,
-    0x3c97105b, 0x3ca40dd6, 0x3ca1e4c4, 0x3ca26ef0, 0x3c965ca1, 0x3ca33b2d, 0x3ca2f12f, 0x3c93a8bd, 0x3c8d8567,
-    0x3c9a9966, 0x3ca094d7,
+    0x3d15b78f, 0x3ce531b8, 0x3cde2e34, 0x3cd00154, 0x3cbc8c80, 0x3cb7a96c, 0x3caa3395, 0x3ca7fac1, 0x3cb57d0f,
+    0x3c980478, 0x3ca4e616, 0x3ca2b6af, 0x3ca35b78, 0x3c9743bf, 0x3ca44011, 0x3ca3e191, 0x3c9499c4, 0x3c8e5ec1,
+    0x3c9b9707, 0x3ca188bf,
 ];
 /// (pixel, generator, discriminator, R1) per iteration; the first has no D step (NaN).
-const PINNED_ADV: (u64, f64, f64) = (0x308e_8aea_ad15_82da, 2.797636209677029e3, 2.1857894238960126e5);
+const PINNED_ADV: (u64, f64, f64) = (0xaaa6_8b39_396b_a3f7, 2.3262934225605513e3, 2.3686116178963342e5);
 const PINNED_ADV_LOSSES: [u32; 20] = [
-    0x3d116734, 0x3e6cf5fc, 0x7fc00000, 0x7fc00000, 0x3ce0da62, 0x3ea35c78, 0x4003fc75, 0x40ff1e82, 0x3cd79232,
-    0x3ee61536, 0x3fe011a5, 0x405682bb, 0x3cda6126, 0x3f1e0ae3, 0x3fe77564, 0x3e9808df, 0x3cd6c62e, 0x3f69eaca,
-    0x3fa380dc, 0x3fab3f63,
+    0x3d11614a, 0x3e6d1590, 0x7fc00000, 0x7fc00000, 0x3ce0d986, 0x3ea37430, 0x4003f4d9, 0x40ff1e82, 0x3cd7a42e,
+    0x3ee5aec9, 0x3fe00130, 0x40568495, 0x3cda57fd, 0x3f20ddbc, 0x3fe7f808, 0x3e822d65, 0x3cd6c7d0, 0x3f6c6972,
+    0x3fa2c90e, 0x3fa8d0b6,
 ];
 
 /// The 20-step checkpoint above, written by the code before the redesign
 /// (`SVRF_KEEP_PINNED_CHECKPOINT`), still loads, renders and resumes.
 const PRE_REDESIGN_CHECKPOINT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/pre-redesign-fit");
-/// Σ colour+alpha and Σ depth of its 45° render, and the losses and Σw of 5
-/// resumed steps, all from the old code.
+/// Σ colour+alpha and Σ depth of its 45° render (from the old code), and
+/// the losses and Σw of 5 resumed steps (re-pinned with the per-ray last δ).
 const PINNED_RENDER_45: (f64, f64) = (7.290176475411281e2, 9.327288111709058e2);
-const PINNED_RESUME_LOSSES: [u32; 5] = [0x3c9ee66d, 0x3ca46275, 0x3c9060e3, 0x3c96ee3c, 0x3c992649];
-const PINNED_RESUME_PARAM_SUM: f64 = -1.0493658613060688e1;
+const PINNED_RESUME_LOSSES: [u32; 5] = [0x3c9ecec6, 0x3ca474b4, 0x3c904dd3, 0x3c96cf21, 0x3c990d81];
+const PINNED_RESUME_PARAM_SUM: f64 = -1.0494522987359233e1;
 
 #[test]
 fn the_pre_redesign_checkpoint_loads_renders_and_resumes() {
@@ -216,6 +221,10 @@ fn the_pre_redesign_checkpoint_loads_renders_and_resumes() {
     }
     let sum: f64 =
         tr.model.params.ids().map(|id| tr.model.params.value(id).iter().map(|&v| v as f64).sum::<f64>()).sum();
+    if std::env::var_os("SVRF_PRINT_PINS").is_some() {
+        let bits: Vec<String> = losses.iter().map(|l| format!("0x{:08x}", l.to_bits())).collect();
+        println!("resume: losses [{}] sum {sum:e}", bits.join(", "));
+    }
     if gemm_kernel() == PINNED_KERNEL {
         assert_eq!(losses.iter().map(|l| l.to_bits()).collect::<Vec<_>>(), PINNED_RESUME_LOSSES);
         assert_eq!(sum, PINNED_RESUME_PARAM_SUM);

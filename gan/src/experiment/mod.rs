@@ -128,7 +128,7 @@ pub fn write_views(
     let renders: Vec<_> = angles.iter().map(|&deg| model.render(&rig.camera(deg))).collect();
     let mut tiles: Vec<nerf::image::Image> = renders.iter().map(|r| r.image.clone()).collect();
     if depth {
-        let (near, far) = nerf::rays::bounds_for(&rig.camera(0.0));
+        let (near, far) = model.bound().near_far(&rig.camera(0.0));
         tiles.extend(renders.iter().map(|r| depth_image(r, near, far)));
         tiles.extend(renders.iter().map(opacity_image));
     }

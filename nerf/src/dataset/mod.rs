@@ -2,6 +2,7 @@
 //! layout, pose conventions, and the procedural car dataset generator.
 
 pub mod cars;
+pub mod hemisphere;
 pub mod nerf_synthetic;
 pub mod pose;
 pub mod srn;

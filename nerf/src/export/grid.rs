@@ -78,12 +78,13 @@ impl DensityGrid {
     /// σ = τ exactly when its maximum reaches τ.
     pub fn max_along(&self, rays: &Rays) -> Vec<f32> {
         let step = 0.5 * self.spacing();
-        let count = ((rays.far - rays.near) / step).ceil().max(1.0) as usize;
         (0..rays.len())
             .map(|r| {
+                let (near, far) = (rays.near[r], rays.far[r]);
+                let count = ((far - near) / step).ceil().max(1.0) as usize;
                 let o = Vec3::new(rays.origins[[r, 0]], rays.origins[[r, 1]], rays.origins[[r, 2]]);
                 let d = Vec3::new(rays.dirs[[r, 0]], rays.dirs[[r, 1]], rays.dirs[[r, 2]]);
-                (0..=count).map(|s| self.trilinear(o + d * (rays.near + s as f32 * step))).fold(0.0, f32::max)
+                (0..=count).map(|s| self.trilinear(o + d * (near + s as f32 * step))).fold(0.0, f32::max)
             })
             .collect()
     }

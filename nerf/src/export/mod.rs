@@ -3,7 +3,12 @@
 //! level set σ = τ is extracted by marching tetrahedra ([`march`]), each
 //! vertex is coloured by the field, and the result is written as GLB, PLY
 //! or OBJ ([`write`]), in the field's own frame (y up, the car's front +x,
-//! the ring cameras at radius 3).
+//! the ring cameras at radius 3; for a posed dataset, the dataset's world
+//! frame).
+//!
+//! The grid and the calibration work in the frame the field sees (see
+//! `bound`), where every scene's bound has radius 0.6; the mesh's vertices
+//! are mapped back to the world before they are coloured and written.
 //!
 //! **The default threshold (ours).** A density has no natural surface
 //! value: τ = 50 suits one field and misses another by an order of
@@ -18,6 +23,9 @@ pub mod grid;
 pub mod march;
 pub mod write;
 
+use crate::bound::{SceneBound, OBJECT_RADIUS};
+use crate::camera::Camera;
+use crate::model::Rendered;
 use crate::prior::fitted::Render;
 use crate::rays::camera_rays;
 use crate::rig::{Rig, EVAL_ANGLES};
@@ -52,8 +60,8 @@ pub struct ExportConfig {
     /// Grid points per axis (default 128).
     pub resolution: usize,
     pub threshold: Threshold,
-    /// Half the side of the box sampled (default 0.6, the rays' bound
-    /// around a normalised object: `rays::bounds_for`).
+    /// Half the side of the box sampled, in the field frame (where the
+    /// scene bound has radius 0.6; default 0.6, the box around that sphere).
     pub bound: f32,
     /// Size of the calibration renders (default 64).
     pub calibration_size: u32,
@@ -61,7 +69,34 @@ pub struct ExportConfig {
 
 impl Default for ExportConfig {
     fn default() -> Self {
-        ExportConfig { resolution: 128, threshold: Threshold::Auto, bound: 0.6, calibration_size: 64 }
+        ExportConfig { resolution: 128, threshold: Threshold::Auto, bound: OBJECT_RADIUS, calibration_size: 64 }
+    }
+}
+
+/// A field seen in its own frame: points and cameras of the frame map to
+/// the world through the field's bound (σ stays per world unit).
+struct FieldFrame<'a> {
+    field: &'a dyn Render,
+    bound: SceneBound,
+}
+
+impl FieldFrame<'_> {
+    fn to_world(&self, p: Vec3) -> Vec3 {
+        self.bound.centre() + p / self.bound.scale()
+    }
+}
+
+impl Render for FieldFrame<'_> {
+    fn render(&self, camera: &Camera) -> Rendered {
+        let mut world = *camera;
+        world.c2w.w_axis = self.to_world(camera.position()).extend(1.0);
+        world.near = camera.near / self.bound.scale();
+        self.field.render(&world)
+    }
+    fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
+        let world =
+            Array2::from_shape_fn(points.dim(), |(p, c)| self.bound.centre[c] + points[[p, c]] / self.bound.scale());
+        self.field.query(&world, dirs)
     }
 }
 
@@ -111,7 +146,7 @@ pub fn calibrate(field: &dyn Render, grid: &DensityGrid, size: u32) -> Result<Ca
     for deg in EVAL_ANGLES {
         let camera = rig.camera(deg);
         solid.extend(field.render(&camera).image.data.iter().map(|p| p[3] >= 0.5));
-        maxima.extend(grid.max_along(&camera_rays(&camera)));
+        maxima.extend(grid.max_along(&camera_rays(&camera, &SceneBound::OBJECT)));
     }
     let total_solid = solid.iter().filter(|&&s| s).count();
     if total_solid == 0 {
@@ -200,13 +235,14 @@ pub fn extract(field: &dyn Render, cfg: &ExportConfig, name: &str) -> Result<Fie
     if !(cfg.bound.is_finite() && cfg.bound > 0.0) {
         return Err(ExportError::Config(format!("the box bound must be finite and > 0, not {}", cfg.bound)));
     }
-    let grid = DensityGrid::sample(field, cfg.resolution, cfg.bound);
+    let framed = FieldFrame { field, bound: field.bound() };
+    let grid = DensityGrid::sample(&framed, cfg.resolution, cfg.bound);
     let max_sigma = grid.sigma.iter().copied().fold(0.0, f32::max);
     let (threshold, iou) = match cfg.threshold {
         Threshold::Sigma(t) if t.is_finite() && t > 0.0 => (t, None),
         Threshold::Sigma(t) => return Err(ExportError::Config(format!("--threshold must be finite and > 0, not {t}"))),
         Threshold::Auto => {
-            let c = calibrate(field, &grid, cfg.calibration_size)?;
+            let c = calibrate(&framed, &grid, cfg.calibration_size)?;
             (c.threshold, Some(c.iou))
         }
     };
@@ -214,22 +250,17 @@ pub fn extract(field: &dyn Render, cfg: &ExportConfig, name: &str) -> Result<Fie
     if surface.triangles.is_empty() {
         return Err(ExportError::NoSurface { threshold, max_sigma });
     }
-    let normals = vertex_normals(&surface.positions, &surface.triangles);
-    let colours = vertex_colours(field, &surface.positions, &normals, grid.spacing());
+    let positions: Vec<Vec3> = surface.positions.iter().map(|&p| framed.to_world(p)).collect();
+    let normals = vertex_normals(&positions, &surface.triangles);
+    let colours = vertex_colours(field, &positions, &normals, grid.spacing() / framed.bound.scale());
     let extras = serde_json::json!({
         "threshold_sigma": threshold,
         "threshold_choice": if iou.is_some() { "auto: the level set whose silhouettes best match the renders' opacity ≥ 0.5 at 0,45,90,180,225,270°" } else { "given" },
         "calibration_iou": iou,
         "resolution": cfg.resolution,
-        "bound": cfg.bound,
-        "frame": "the field's: y up, front +x, ring cameras at radius 3 looking at the origin",
+        "box_half_side_field_frame": cfg.bound,
+        "scene_bound": framed.bound,
+        "frame": "the field's world frame: y up, front +x, ring cameras at radius 3 looking at the origin (a posed dataset's own frame)",
     });
-    Ok(FieldMesh {
-        name: name.to_string(),
-        positions: surface.positions,
-        normals,
-        colours,
-        triangles: surface.triangles,
-        extras,
-    })
+    Ok(FieldMesh { name: name.to_string(), positions, normals, colours, triangles: surface.triangles, extras })
 }

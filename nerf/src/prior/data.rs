@@ -66,6 +66,15 @@ fn car_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<CarViews, Da
         train.push(tv);
         inputs.push(InputView { camera, image });
     }
+    // A car's views all lie on the ring, so their near/far agree but for the
+    // rounding of each camera's distance; the shipped priors were trained
+    // with the canonical view's for every ray, kept so their losses replay.
+    if let Some((near, far)) = train.first().map(|v| (v.rays.near[0], v.rays.far[0])) {
+        for v in &mut train {
+            v.rays.near.fill(near);
+            v.rays.far.fill(far);
+        }
+    }
     Ok(CarViews { name: car.into(), inputs, views: train })
 }
 

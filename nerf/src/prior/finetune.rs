@@ -95,12 +95,7 @@ fn concat_batches(a: RayBatch, b: RayBatch) -> RayBatch {
         ndarray::concatenate(ndarray::Axis(0), &[x.view(), y.view()]).expect("same width")
     };
     RayBatch {
-        rays: crate::rays::Rays {
-            origins: cat(&a.rays.origins, &b.rays.origins),
-            dirs: cat(&a.rays.dirs, &b.rays.dirs),
-            near: a.rays.near,
-            far: a.rays.far,
-        },
+        rays: a.rays.concat(&b.rays),
         target: cat(&a.target, &b.target),
         alpha: cat(&a.alpha, &b.alpha),
         weights: cat(&a.weights, &b.weights),

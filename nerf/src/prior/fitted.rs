@@ -8,6 +8,7 @@
 use super::model::{Condition, InputView, PriorModel};
 use super::train::PriorMeta;
 use super::PriorError;
+use crate::bound::SceneBound;
 use crate::camera::Camera;
 use crate::checkpoint::FILE;
 use crate::image::Image;
@@ -28,6 +29,11 @@ pub trait Render {
     /// directions `(P, 3)` (ignored by fields without a view branch): the
     /// field the renders integrate (the fine network, when there is one).
     fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>);
+    /// The sphere the scene lies in (ours, [`SceneBound::OBJECT`], unless the
+    /// field was fitted to another scene).
+    fn bound(&self) -> SceneBound {
+        SceneBound::OBJECT
+    }
 }
 
 impl Render for Model<f32> {
@@ -36,6 +42,9 @@ impl Render for Model<f32> {
     }
     fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
         Model::query(self, points, dirs)
+    }
+    fn bound(&self) -> SceneBound {
+        self.cfg.bound
     }
 }
 

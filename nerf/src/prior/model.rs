@@ -7,8 +7,9 @@
 use super::encoder::{image_batch, Encoder};
 use super::field::CondField;
 use super::{Conditioning, PriorConfig};
+use crate::bound::SceneBound;
 use crate::camera::Camera;
-use crate::composite::{composite_over, Composite};
+use crate::composite::{composite_over, Composite, LastDelta};
 use crate::image::Image;
 use crate::model::Rendered;
 use crate::rays::{camera_rays, Rays};
@@ -244,13 +245,13 @@ impl PriorModel {
         rng: &mut ChaCha8Rng,
         s: usize,
     ) -> Composite {
-        let t = stratified(rays.len(), s, rays.near, rays.far, train, rng);
-        let (pts, _) = sample_points::<f32>(rays, &t);
+        let t = stratified(rays, s, train, rng);
+        // The prior conditions on world points (their projections into the input view).
+        let (pts, _) = sample_points::<f32>(rays, &t, &SceneBound::OBJECT);
         let (x_in, conditions) = self.condition_at(tape, cond, &pts);
         let (sigma, rgb) = self.field.forward(tape, &self.params, &x_in, &conditions);
         // The ray ends at the far bound (`ModelConfig::open_far`), so empty space shows the background.
-        let last = (rays.far - t[[0, s - 1]]).max(0.0) + 0.5 * (rays.far - rays.near) / s as f32;
-        composite_over(tape, sigma, rgb, &t, rays, bg, last)
+        composite_over(tape, sigma, rgb, &t, rays, bg, LastDelta::ToFarOfRayZero)
     }
 
     /// Density and colour at world points `(P, 3)` under `cond`, on `tape`
@@ -290,7 +291,7 @@ impl PriorModel {
     /// Renders `camera`'s image under an existing condition (on `tape`, whose
     /// gradients should be off), in chunks of rays.
     pub fn render_condition(&self, tape: &mut Tape<f32>, cond: &Condition, camera: &Camera) -> Rendered {
-        let rays = camera_rays(camera);
+        let rays = camera_rays(camera, &SceneBound::OBJECT);
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let bg = Array2::from_shape_fn((1, 3), |(_, c)| self.cfg.background[c]);
         let (mut rgb, mut acc, mut depth) = (Vec::new(), Vec::new(), Vec::new());
