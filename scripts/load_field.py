@@ -60,7 +60,10 @@ def main():
     layout = json.loads(meta["layout"])
     net = layout["networks"][layout["renders_with"]]
     dirs = np.tile(np.array([[0.0, 0.0, -1.0]], dtype=np.float32), (len(POINTS), 1))
-    sigma, rgb = field(tensors, net, POINTS, dirs)
+    # World points into the field's frame, (x - centre) * 0.6 / radius (the identity for our scenes).
+    bound = json.loads(meta["config"]).get("model", {}).get("bound", {"centre": [0.0, 0.0, 0.0], "radius": 0.6})
+    x = (POINTS - np.array(bound["centre"], dtype=np.float32)) * np.float32(0.6 / bound["radius"])
+    sigma, rgb = field(tensors, net, x, dirs)
     for p, s, c in zip(POINTS, sigma, rgb):
         print(f"x = {[round(float(v), 4) for v in p]}: sigma {s:.6f}, rgb [{c[0]:.6f}, {c[1]:.6f}, {c[2]:.6f}]")
 

@@ -56,7 +56,7 @@ fn a_nerf_synthetic_scene_fits_and_its_held_out_view_matches() {
     // The bound is the user's to set, and is checked.
     let e = svrf(&["fit", "--views", s(&data), "--bound", "5", "--steps", "1", "--out", s(&tmp("inside"))]);
     fails(&e, "lies inside the scene bound");
-    fails(&svrf(&["fit", "--views", s(&data), "--bound", "-1", "--steps", "1", "--out", s(&tmp("neg"))]), "> 0");
+    fails(&svrf(&["fit", "--views", s(&data), "--bound=-1", "--steps", "1", "--out", s(&tmp("neg"))]), "> 0");
     // A resumed fit keeps its bound.
     fails(
         &svrf(&["fit", "--views", s(&data), "--resume", s(&out), "--bound", "1.0", "--out", s(&out)]),
@@ -66,7 +66,7 @@ fn a_nerf_synthetic_scene_fits_and_its_held_out_view_matches() {
 
 #[test]
 fn bound_belongs_to_posed_views() {
-    let img = tmp("lone.png");
+    let img = tmp("lone").join("lone.png");
     Image::new(8, 8).save_png(&img).unwrap();
     fails(&svrf(&["fit", "--image", s(&img), "--bound", "1", "--out", s(&tmp("lone"))]), "--bound is the scene bound");
 }

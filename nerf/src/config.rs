@@ -123,7 +123,7 @@ impl Default for FitConfig {
 /// How many times a preset's steps a fit of posed views takes (ours). Its
 /// views hold far more pixels than a single-view fit's two: on the
 /// hemisphere scene (`dataset::hemisphere`, 20 views at 100×100) the `fast`
-/// preset's 1000 steps reach 24.2 dB on the held-out view, 2000 steps 26.0 dB
+/// preset's 1000 steps reach 24.0 dB on the held-out view, 2000 steps 26.2 dB
 /// (README, "Any posed dataset").
 pub const VIEWS_STEPS_FACTOR: u64 = 2;
 

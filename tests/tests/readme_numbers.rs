@@ -145,3 +145,28 @@ fn the_adversarial_science_table_matches_its_result_file() {
     assert!(md.lines().count() >= 4, "an empty table");
     assert!(readme.contains(md), "README's current adversarial-science table differs from its result file");
 }
+
+/// "Any posed dataset": the hemisphere scene's default fit (time, held-out
+/// PSNR and IoU, bound) and its 1000-step run, against their result files.
+#[test]
+fn the_posed_views_fit_matches_its_result_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let load = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(root().join("docs/results").join(f)).unwrap()).unwrap()
+    };
+    let full = load("views-fit-20261215.json");
+    let short = load("views-fit-1000-steps-20261215.json");
+    let (wall, psnr) = (full["wall_clock_s"].as_f64().unwrap(), full["fit"]["check_view_psnr"].as_f64().unwrap());
+    assert_eq!(full["fit"]["steps"], 2000, "the default --views fit: twice the fast preset's steps");
+    assert!(wall <= 300.0 && psnr >= 24.0, "the issue's goal: ≥ 24 dB in ≤ 5 min ({psnr:.2} dB, {wall:.0} s)");
+    for quote in [
+        format!("**20 views in {wall:.0} s**"),
+        format!("**{psnr:.2} dB**"),
+        format!("IoU {:.3}", full["fit"]["check_view_iou"].as_f64().unwrap()),
+        format!("radius {:.3}", full["fit"]["bound"]["radius"].as_f64().unwrap()),
+        format!("1000 steps reach {:.2} dB", short["check_view_psnr"].as_f64().unwrap()),
+    ] {
+        assert!(readme.contains(&quote), "README lacks {quote:?}");
+    }
+    assert_eq!(short["steps"], 1000);
+}
