@@ -64,6 +64,16 @@ pub struct Args {
     /// for `svrf experiment compare --input-pose`.
     #[arg(long, value_delimiter = ',')]
     input_poses: Vec<f32>,
+    /// Also draw each car's canonical view as a sketch (`<car>/canonical-sketch/`):
+    /// outline, creases and part edges on white.
+    #[arg(long)]
+    sketch: bool,
+    /// With --sketch: line width in final pixels.
+    #[arg(long, default_value_t = 1.0)]
+    sketch_stroke: f32,
+    /// With --sketch: the lines' hand-drawn waver in final pixels (0: straight).
+    #[arg(long, default_value_t = 0.3)]
+    sketch_wobble: f32,
 }
 
 /// `MIN:MAX` as two numbers.
@@ -100,7 +110,16 @@ pub fn run(a: &Args) -> Result<()> {
         hold_out_kind: a.hold_out_kind,
         train_cars: a.train_cars,
         input_poses: a.input_poses.clone(),
+        sketch: a.sketch.then(|| nerf::scene::sketch::SketchStyle {
+            stroke_px: a.sketch_stroke,
+            wobble_px: a.sketch_wobble,
+            seed: a.seed,
+            ..Default::default()
+        }),
     };
+    if let Some(style) = &cfg.sketch {
+        style.validate().map_err(|e| anyhow::anyhow!("--sketch: {e}"))?;
+    }
     let bar = crate::progress::bar(nerf::dataset::cars::plan(&cfg).len() as u64, "cars");
     let t0 = Instant::now();
     let summary = generate(&a.out, &cfg, |done, _| bar.set_position(done as u64))

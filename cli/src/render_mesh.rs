@@ -44,6 +44,19 @@ pub struct Args {
     /// `svrf export`'s files, whose colours carry the field's lighting).
     #[arg(long, conflicts_with = "scene")]
     unlit: bool,
+    /// Draw a line drawing on white instead (`[sketch]` in a scene file sets
+    /// every option): silhouette, creases and part edges.
+    #[arg(long)]
+    sketch: bool,
+    /// With --sketch: line width, output pixels.
+    #[arg(long, requires = "sketch")]
+    stroke: Option<f32>,
+    /// With --sketch: hand-drawn waver, output pixels.
+    #[arg(long, requires = "sketch")]
+    wobble: Option<f32>,
+    /// With --sketch: flat material colours inside the lines.
+    #[arg(long, requires = "sketch")]
+    fills: bool,
 }
 
 pub fn run(a: &Args) -> Result<()> {
@@ -54,6 +67,19 @@ pub fn run(a: &Args) -> Result<()> {
         None if a.unlit => SceneConfig::unlit(),
         None => SceneConfig::default(),
     };
+    let mut scene_cfg = scene_cfg;
+    if a.sketch {
+        let d = scene_cfg.sketch.take().unwrap_or_default();
+        let style = nerf::scene::sketch::SketchStyle {
+            stroke_px: a.stroke.unwrap_or(d.stroke_px),
+            wobble_px: a.wobble.unwrap_or(d.wobble_px),
+            fills: a.fills || d.fills,
+            ..d
+        };
+        style.validate().map_err(|e| anyhow::anyhow!("--sketch: {e}"))?;
+        scene_cfg.sketch = Some(style);
+        scene_cfg.supersample = scene_cfg.supersample.max(2);
+    }
     let mesh = if let Some(n) = a.mesh.strip_prefix("procedural:") {
         let n: usize = n.parse().with_context(|| format!("procedural:N needs a number, got {n:?}"))?;
         procedural::car(a.seed, n).1

@@ -18,6 +18,7 @@ use crate::scene::config::SceneConfig;
 use crate::scene::import::{load_mesh, Front};
 use crate::scene::procedural::{self, CarKind};
 use crate::scene::render::{render, PreparedMesh, RenderStats};
+use crate::scene::sketch::SketchStyle;
 use crate::scene::Mesh;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -87,6 +88,11 @@ pub struct DatasetConfig {
     /// view (the paper's future work 2).
     #[serde(default)]
     pub input_poses: Vec<f32>,
+    /// Also draw each car's canonical view as a sketch (`<car>/canonical-sketch/`,
+    /// `scene::sketch`), its stroke width and waver in final pixels; the other
+    /// views stay renders (what a sketch prior learns to produce).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sketch: Option<crate::scene::sketch::SketchStyle>,
 }
 
 /// The dataset's default scene: every effect of the paper's scene, the
@@ -128,6 +134,7 @@ impl Default for DatasetConfig {
             hold_out_kind: None,
             train_cars: None,
             input_poses: Vec::new(),
+            sketch: None,
         }
     }
 }
@@ -254,6 +261,16 @@ fn render_car(
     summary.stats = summary.stats + s;
     nerf_synthetic::write(&dir.join("canonical"), &[canon])?;
     summary.images += cfg.views + 1;
+    if let Some(style) = &cfg.sketch {
+        // The rig renders at 256 px and shrinks to the final size: strokes are drawn at the render's scale.
+        let k = (cfg.rig.render_size - 2 * cfg.rig.crop) as f32 / cfg.rig.out_size as f32;
+        let style = SketchStyle { stroke_px: style.stroke_px * k, wobble_px: style.wobble_px * k, ..style.clone() };
+        let look = SceneConfig { supersample: 2, sketch: Some(style), ..cfg.scene.clone() };
+        let (sketch, s) = render_view(&cfg.rig, scene, 0.0, &look, "canonical".into());
+        summary.stats = summary.stats + s;
+        nerf_synthetic::write(&dir.join("canonical-sketch"), &[sketch])?;
+        summary.images += 1;
+    }
     if role == Role::HeldOut {
         let mut eval = Vec::new();
         for a in EVAL_ANGLES {
@@ -337,6 +354,12 @@ fn first_image(dir: &Path) -> Result<crate::image::Image, DatasetError> {
 /// A car's canonical view, `DIR/<car>/canonical`.
 pub fn canonical_view(dir: &Path, car: &str) -> Result<crate::image::Image, DatasetError> {
     first_image(&dir.join(car).join("canonical"))
+}
+
+/// A car's canonical view drawn as a sketch, `DIR/<car>/canonical-sketch`
+/// (`svrf dataset --sketch`).
+pub fn canonical_sketch(dir: &Path, car: &str) -> Result<crate::image::Image, DatasetError> {
+    first_image(&dir.join(car).join("canonical-sketch"))
 }
 
 /// A held-out car's input view at ring angle `pose_deg`: the canonical view
@@ -489,6 +512,34 @@ mod plan_tests {
         }
         assert!(read("raised", "canonical")[0].camera().position().y.abs() < 1e-4);
         assert_eq!(Split::load(&dir.join("raised")).unwrap().elevation_deg, Some([10.0, 40.0]));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// `--sketch` adds an opaque line drawing of the canonical view beside
+    /// the render: the same pose, ink where the render's silhouette edge is,
+    /// paper where the render is empty.
+    #[test]
+    fn a_sketch_dataset_draws_the_canonical_view_beside_its_render() {
+        let dir = std::env::temp_dir().join(format!("svrf-sketchset-{}", std::process::id()));
+        let cfg = DatasetConfig {
+            cars: 1,
+            views: 1,
+            held_out: 0,
+            rig: Rig { render_size: 128, crop: 15, out_size: 32 },
+            sketch: Some(SketchStyle::default()),
+            ..DatasetConfig::default()
+        };
+        let s = generate(&dir, &cfg, |_, _| {}).unwrap();
+        assert_eq!(s.images, 3, "one view, the canonical render and its sketch");
+        let car = procedural::car(0, 0).1.name;
+        let (render, sketch) = (canonical_view(&dir, &car).unwrap(), canonical_sketch(&dir, &car).unwrap());
+        assert_eq!((sketch.width, sketch.height), (32, 32));
+        assert!(sketch.data.iter().all(|p| p[3] == 1.0), "a drawing is an opaque page");
+        let ink = |p: &[f32; 4]| p[0] < 0.6;
+        let empty: Vec<usize> = (0..render.data.len()).filter(|&k| render.data[k][3] == 0.0).collect();
+        let on_paper = empty.iter().filter(|&&k| !ink(&sketch.data[k])).count() as f64 / empty.len() as f64;
+        assert!(on_paper > 0.9, "{on_paper:.2} of the empty render is bare paper");
+        assert!(sketch.data.iter().filter(|p| ink(p)).count() > 20, "the car is drawn");
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -15,6 +15,10 @@
 //! intensity = 9.0
 //! cone_deg = 30.0
 //! falloff_deg = 10.0
+//! [sketch]                 # optional: a line drawing on white instead (scene::sketch)
+//! stroke_px = 1.5
+//! wobble_px = 0.8
+//! fills = false
 //! ```
 
 use super::SceneError;
@@ -62,7 +66,11 @@ pub struct SceneConfig {
     pub specular: bool,
     #[serde(default)]
     pub ambient: Option<f32>,
+    #[serde(default)]
     pub lights: Vec<SpotLight>,
+    /// Draw the view as a line drawing instead of shading it (`scene::sketch`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sketch: Option<super::sketch::SketchStyle>,
 }
 
 impl Default for SceneConfig {
@@ -85,6 +93,7 @@ impl Default for SceneConfig {
             specular: true,
             ambient: Some(0.04),
             lights: vec![light(-2.2, 2.2), light(2.2, -2.2)],
+            sketch: None,
         }
     }
 }
@@ -139,6 +148,11 @@ impl SceneConfig {
         }
         if self.ambient.is_some_and(|a| !(a.is_finite() && a >= 0.0)) {
             return Err("ambient must be a finite non-negative number".into());
+        }
+        if let Some(style) = &self.sketch {
+            style.validate()?;
+        } else if self.lights.is_empty() && self.ambient.is_none() {
+            return Err("the scene has no lights, no ambient term and no [sketch]: it would render black".into());
         }
         for (i, l) in self.lights.iter().enumerate() {
             let finite = l.position.iter().chain(&l.target).chain(&l.color).all(|v| v.is_finite());

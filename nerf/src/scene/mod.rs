@@ -7,6 +7,7 @@ pub mod config;
 pub mod import;
 pub mod procedural;
 pub mod render;
+pub mod sketch;
 pub mod tradeoffs;
 
 use glam::{Vec2, Vec3};

@@ -38,6 +38,16 @@ impl PreparedMesh {
             .collect();
         Ok(PreparedMesh { mesh, bvh, normals })
     }
+
+    /// The nearest hit of `ray` beyond `near`.
+    pub(crate) fn intersect(&self, ray: &Ray, near: f32) -> Option<super::bvh::Hit> {
+        self.bvh.intersect(ray, near, f32::INFINITY)
+    }
+
+    /// The unit normal of triangle `t` (by its winding).
+    pub(crate) fn face_normal(&self, t: u32) -> Vec3 {
+        self.normals[t as usize]
+    }
 }
 
 /// What a render did.
@@ -79,8 +89,12 @@ struct Light {
     cos_start: f32,
 }
 
-/// Renders `scene` seen by `camera` under `cfg`.
+/// Renders `scene` seen by `camera` under `cfg` (as a line drawing when
+/// the scene declares `[sketch]`, `scene::sketch`).
 pub fn render(scene: &PreparedMesh, camera: &Camera, cfg: &SceneConfig) -> Render {
+    if let Some(style) = &cfg.sketch {
+        return super::sketch::render(scene, camera, cfg.supersample, style);
+    }
     let lights: Vec<Light> = cfg
         .lights
         .iter()
