@@ -1,14 +1,21 @@
 //! What each renderer effect costs in time and what it changes in the
 //! image (see `nerf::scene::tradeoffs`); `svrf sweep` gathers the same table.
 //!
-//!     cargo run --release -p nerf --example render_tradeoffs
+//!     cargo run --release -p nerf --example render_tradeoffs [-- --styles]
+//!
+//! `--styles` measures the drawing styles against the plain render instead.
 
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
-use nerf::scene::tradeoffs::{markdown, measure, settings};
+use nerf::scene::tradeoffs::{markdown, measure, settings, style_settings, styles_markdown};
 
 fn main() {
     autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2));
     let scenes: Vec<PreparedMesh> = (0..7).map(|i| PreparedMesh::new(car(0, i).1).unwrap()).collect();
-    print!("{}", markdown(&measure(&scenes, &[0.0, 60.0, 135.0, 250.0], &settings())));
+    let angles = [0.0, 60.0, 135.0, 250.0];
+    if std::env::args().any(|a| a == "--styles") {
+        print!("{}", styles_markdown(&measure(&scenes, &angles, &style_settings())));
+    } else {
+        print!("{}", markdown(&measure(&scenes, &angles, &settings())));
+    }
 }

@@ -170,3 +170,23 @@ fn the_posed_views_fit_matches_its_result_files() {
     }
     assert_eq!(short["steps"], 1000);
 }
+
+/// The drawing styles' cost table: each cell the median of the three passes
+/// in docs/results/render-styles-20261215.md.
+#[test]
+fn the_sketch_cost_table_matches_its_result_file() {
+    let raw = std::fs::read_to_string(root().join("docs/results/render-styles-20261215.md")).unwrap();
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let rows: Vec<Vec<String>> = raw
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| style"))
+        .map(|l| l.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect())
+        .collect();
+    let styles: Vec<String> = rows.iter().map(|r| r[0].clone()).take(4).collect();
+    assert_eq!(rows.len(), 3 * styles.len(), "three passes");
+    for style in &styles {
+        let of = |col: usize| median(rows.iter().filter(|r| &r[0] == style).map(|r| r[col].parse().unwrap()).collect());
+        let line = format!("| {style} | {:.2} | {:.2} | {} |", of(1), of(2), of(3));
+        assert!(readme.contains(&line), "README lacks {line:?}");
+    }
+}

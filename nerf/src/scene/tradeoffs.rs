@@ -41,6 +41,32 @@ pub fn settings() -> Vec<(String, SceneConfig)> {
     ]
 }
 
+/// The drawing styles against the plain render (issue 15): a sketch pays
+/// one primary ray per sample and no shading, at its 2×2 minimum.
+pub fn style_settings() -> Vec<(String, SceneConfig)> {
+    use crate::scene::sketch::SketchStyle;
+    let plain = settings().remove(0).1;
+    let sketch = |style: SketchStyle| SceneConfig { supersample: 2, sketch: Some(style), ..plain.clone() };
+    let k = 196.0 / 32.0; // strokes in final (32 px) pixels, drawn at the 256 px render
+    let lines = SketchStyle { stroke_px: k, ..SketchStyle::default() };
+    vec![
+        ("plain (diffuse, 1×1)".into(), plain.clone()),
+        ("sketch (lines, 2×2)".into(), sketch(lines.clone())),
+        ("sketch + waver".into(), sketch(SketchStyle { wobble_px: 0.3 * k, ..lines.clone() })),
+        ("sketch + fills".into(), sketch(SketchStyle { fills: true, ..lines })),
+    ]
+}
+
+/// Style rows as a markdown table (no difference column: a drawing is not
+/// an approximation of the shaded reference).
+pub fn styles_markdown(rows: &[TradeoffRow]) -> String {
+    let mut md = String::from("| style | median ms / image | × plain | rays / image |\n|---|---|---|---|\n");
+    for r in rows {
+        md += &format!("| {} | {:.2} | {:.2} | {} |\n", r.setting, r.median_ms, r.ratio_to_plain, r.rays_per_image);
+    }
+    md
+}
+
 /// Every effect on, 4×4 supersampling.
 pub fn reference() -> SceneConfig {
     SceneConfig { supersample: 4, ..SceneConfig::default() }
