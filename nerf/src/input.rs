@@ -121,16 +121,7 @@ fn object_mask(
     let fail = |msg: String| ImageError::Object { path: path.into(), msg };
     match hint {
         Hint::Mask(m) => {
-            let mask = Image::load(m)?;
-            if (mask.width, mask.height) != (w, h) {
-                return Err(ImageError::WrongSize {
-                    path: m.clone(),
-                    got_w: mask.width,
-                    got_h: mask.height,
-                    want_w: w,
-                    want_h: h,
-                });
-            }
+            let mask = Image::load_sized(m, w, h)?;
             let opaque = mask.data.iter().any(|p| p[3] < 0.99);
             let on: Vec<bool> =
                 mask.data.iter().map(|p| if opaque { p[3] > 0.5 } else { (p[0] + p[1] + p[2]) / 3.0 > 0.5 }).collect();
