@@ -14,7 +14,6 @@ use crate::camera::Camera;
 use crate::dataset::cars::dataset_scene;
 use crate::scene::procedural::car;
 use crate::scene::render::{render, PreparedMesh};
-use glam::Vec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
@@ -72,12 +71,4 @@ pub fn write(dir: &Path, cfg: &HemisphereConfig) -> Result<Vec<View>, DatasetErr
     }
     nerf_synthetic::write(dir, &views)?;
     Ok(views)
-}
-
-/// The world-space extent of the object [`write`] renders (for tests).
-pub fn object_half_extent(cfg: &HemisphereConfig) -> Vec3 {
-    let (_, mut mesh) = car(cfg.seed, 0);
-    mesh.normalize();
-    let scale = cfg.half_extent / (0.5 * mesh.bounds().extent().max_element());
-    0.5 * mesh.bounds().extent() * scale
 }

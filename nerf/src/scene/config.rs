@@ -198,6 +198,14 @@ mod tests {
         std::fs::write(&t, "shadowz = true\nlights = []\n").unwrap();
         assert!(SceneConfig::load(&t).unwrap_err().to_string().contains("unknown field"));
         assert!(SceneConfig::load(&dir.join("missing.toml")).is_err());
+        // A sketch scene needs no lights; a bad stroke or a scene that would render black is an error.
+        std::fs::write(&t, "[sketch]\nstroke_px = 2\nfills = true\n").unwrap();
+        assert!(SceneConfig::load(&t).unwrap().sketch.is_some_and(|s| s.fills && s.stroke_px == 2.0));
+        std::fs::write(&t, "[sketch]\nstroke_px = 0\n").unwrap();
+        let e = SceneConfig::load(&t).unwrap_err().to_string();
+        assert!(e.contains("s.toml") && e.contains("stroke_px"), "{e}");
+        std::fs::write(&t, "shadows = true\n").unwrap();
+        assert!(SceneConfig::load(&t).unwrap_err().to_string().contains("render black"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
