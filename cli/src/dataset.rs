@@ -74,6 +74,9 @@ pub struct Args {
     /// With --sketch: the lines' hand-drawn waver in final pixels (0: straight).
     #[arg(long, default_value_t = 0.3)]
     sketch_wobble: f32,
+    /// With --sketch: fill each part with its flat colour (a coloured drawing).
+    #[arg(long)]
+    sketch_fills: bool,
 }
 
 /// `MIN:MAX` as two numbers.
@@ -113,6 +116,7 @@ pub fn run(a: &Args) -> Result<()> {
         sketch: a.sketch.then(|| nerf::scene::sketch::SketchStyle {
             stroke_px: a.sketch_stroke,
             wobble_px: a.sketch_wobble,
+            fills: a.sketch_fills,
             seed: a.seed,
             ..Default::default()
         }),

@@ -38,6 +38,9 @@ pub struct Args {
     /// The default prior, applied feed-forward and fine-tuned to the held-out car.
     #[arg(long, default_value = "models/prior.safetensors")]
     prior: PathBuf,
+    /// The sketch prior the demo applies to one quick drawing.
+    #[arg(long, default_value = "models/prior-sketch.safetensors")]
+    sketch_prior: PathBuf,
     /// A tiny run for smoke tests (3 train cars, 30 + 4 steps, batch 2, 4 + 4 fine-tuning steps).
     #[arg(long)]
     quick: bool,
@@ -68,6 +71,8 @@ pub fn run(a: &Args) -> Result<()> {
         held_out_index: 317,
         prior: crate::models::resolve(&a.prior),
         finetune,
+        sketch_prior: Some(crate::models::resolve(&a.sketch_prior)),
+        drawing_seed: 0,
     };
     let demo = run_demo(&cfg, &mut Bars::default())?;
     let s = &demo.paper;
@@ -87,6 +92,15 @@ pub fn run(a: &Args) -> Result<()> {
         ft["novel_psnr"].as_f64().unwrap_or(f64::NAN),
         ft["novel_iou"].as_f64().unwrap_or(f64::NAN)
     );
+    if let Some(d) = &demo.drawing {
+        println!(
+            "a drawing to a car in {:.1} s: side IoU {:.3}, front/side width {:.2}; {}",
+            d.seconds,
+            d.silhouette_iou,
+            d.width_ratio,
+            a.out.join("drawing/turntable.gif").display()
+        );
+    }
     println!("report: {}", a.out.join("report.md").display());
     println!("Fig. 8 grid: {}", dir.join("fig8.png").display());
     println!(

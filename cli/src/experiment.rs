@@ -9,6 +9,7 @@ use gan::experiment::compare::{run_compare, CompareConfig, Method};
 use gan::experiment::paper::run_paper;
 use gan::experiment::PaperConfig;
 use nerf::config::Preset;
+use nerf::prior::sketch::InputStyle;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -56,6 +57,12 @@ struct CompareArgs {
     /// The input view's ring angle (0: the canonical side view); other angles are for the prior methods.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     input_pose: f32,
+    /// The prior rows' input: the canonical render (photo), or the car's canonical sketch (sketch: the sketch prior's rows).
+    #[arg(long, value_enum, default_value_t = InputStyle::Photo)]
+    input: InputStyle,
+    /// The sketch prior (`svrf prior train --input sketch`), for --input sketch.
+    #[arg(long, default_value = "models/prior-sketch.safetensors")]
+    prior_sketch: PathBuf,
 }
 
 /// Each flag overrides `PaperConfig::default()` only when given.
@@ -135,7 +142,11 @@ fn compare(c: &CompareArgs) -> Result<()> {
     if !c.meshes.is_empty() && c.paper.cars.is_none() {
         paper.cars = c.meshes.len();
     }
-    let methods = if c.methods.is_empty() { Method::ALL.to_vec() } else { c.methods.clone() };
+    let methods = match (c.methods.is_empty(), c.input) {
+        (false, _) => c.methods.clone(),
+        (true, InputStyle::Photo) => Method::ALL.to_vec(),
+        (true, InputStyle::Sketch) => vec![Method::PriorPixelFeedforward, Method::PriorFinetune],
+    };
     let cfg = CompareConfig {
         paper,
         seeds: c.seeds,
@@ -148,6 +159,8 @@ fn compare(c: &CompareArgs) -> Result<()> {
         meshes: c.meshes.clone(),
         front: c.front,
         input_pose: c.input_pose,
+        input: c.input,
+        prior_sketch: crate::models::resolve(&c.prior_sketch),
     };
     let summary = run_compare(&cfg, &mut Bars::default())?;
     for m in &cfg.methods {

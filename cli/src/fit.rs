@@ -188,7 +188,6 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
     anyhow::ensure!(a.pose.is_finite(), "--pose must be a finite angle");
     let (_, meta) =
         nerf::prior::train::load_prior(prior).with_context(|| format!("loading the prior {}", prior.display()))?;
-    let canonical = prepare(a, image, meta.image_size as u32, Framing::Keep)?;
     let fine = a.fine_tune.then(|| {
         let d = nerf::prior::finetune::FineTuneConfig::default();
         nerf::prior::finetune::FineTuneConfig {
@@ -202,6 +201,10 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
             ..d
         }
     });
+    if meta.config.input == nerf::prior::sketch::InputStyle::Sketch {
+        return run_drawing(a, prior, image, fine.as_ref());
+    }
+    let canonical = prepare(a, image, meta.image_size as u32, Framing::Keep)?;
     // `--adversarial --dataset DIR` with --fine-tune: prior-finetune-adversarial, against DIR's train-car views.
     let reals = match (a.adversarial, &a.dataset) {
         (false, _) => None,
@@ -220,6 +223,35 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
         r.seconds,
         r.input_psnr,
         r.input_iou,
+        a.out.join("views.png").display(),
+        a.out.join("turntable.gif").display(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// A sketch prior on a drawing: the car is found from the strokes, so the
+/// photo options (--box, --mask, --framing, --adversarial) do not apply.
+fn run_drawing(
+    a: &Args,
+    prior: &std::path::Path,
+    image: &std::path::Path,
+    fine: Option<&nerf::prior::finetune::FineTuneConfig>,
+) -> Result<()> {
+    anyhow::ensure!(
+        a.r#box.is_none() && a.mask.is_none() && a.framing.is_none() && !a.adversarial,
+        "{} is a sketch prior: a drawing's car is found from its strokes (no --box, --mask, --framing or --adversarial)",
+        prior.display()
+    );
+    let r = gan::experiment::drawing::fit_drawing(prior, image, a.pose, fine, &a.out)
+        .with_context(|| format!("applying the sketch prior {} to {}", prior.display(), image.display()))?;
+    println!(
+        "{} in {:.2} s ({} colours): silhouette IoU {:.3}, width 90°/270° ÷ 0° {:.2}; views {}, turntable {}, checkpoint in {}",
+        r.mode,
+        r.seconds,
+        r.colours,
+        r.silhouette_iou,
+        r.width_ratio,
         a.out.join("views.png").display(),
         a.out.join("turntable.gif").display(),
         a.out.display()

@@ -4,6 +4,7 @@
 use anyhow::{Context, Result};
 use gan::experiment::prior::{card_path, train_prior, PriorTrainOptions};
 use nerf::prior::data::Subset;
+use nerf::prior::sketch::InputStyle;
 use nerf::prior::{AdversarialPrior, Conditioning, EncoderNorm, PriorConfig, PriorTrainConfig};
 use std::path::PathBuf;
 
@@ -38,6 +39,10 @@ struct TrainArgs {
     conditioning: Conditioning,
     #[arg(long, value_enum, default_value_t = Loss::Pixel)]
     loss: Loss,
+    /// What the prior takes: renders or photos, or drawings (`sketch`: the
+    /// dataset's canonical sketches, from `svrf dataset --sketch --sketch-fills`).
+    #[arg(long, value_enum, default_value_t = InputStyle::Photo)]
+    input: InputStyle,
     /// The prior file to write (safetensors); the card (.md), loss plot and run folder (.run/) go beside it.
     #[arg(long)]
     out: PathBuf,
@@ -96,6 +101,7 @@ fn train(a: &TrainArgs) -> Result<()> {
     anyhow::ensure!(a.lr.is_finite() && a.lr > 0.0, "--lr must be a positive number");
     let mut config = PriorConfig::fast(a.conditioning);
     config.encoder.norm = a.encoder_norm;
+    config.input = a.input;
     let d = PriorTrainConfig::default();
     let train = PriorTrainConfig {
         steps: a.steps,

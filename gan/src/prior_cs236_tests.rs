@@ -31,6 +31,7 @@ pub(crate) fn tiny_config() -> PriorConfig {
         samples: 8,
         background: [0.0; 3],
         zero_init_head: true,
+        input: nerf::prior::sketch::InputStyle::Photo,
     }
 }
 

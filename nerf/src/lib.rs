@@ -20,8 +20,9 @@
 //!
 //! And the data: [`scene`] (procedural cars, mesh import, the ray tracer
 //! standing in for ShapeNet + pbrt), [`dataset`] (NeRF-synthetic/SRN formats,
-//! the car dataset), [`image`] (RGBA images, PNG/GIF) and [`input`] (a
-//! user's photo made into a training view).
+//! the car dataset), [`image`] (RGBA images, PNG/GIF), [`input`] (a
+//! user's photo made into a training view) and [`drawing`] (a drawing read
+//! as a car's strokes, fills and silhouette).
 
 pub mod bound;
 pub mod camera;
@@ -29,6 +30,7 @@ pub mod checkpoint;
 pub mod composite;
 pub mod config;
 pub mod dataset;
+pub mod drawing;
 pub mod eval;
 pub mod export;
 pub mod field;

@@ -4,11 +4,13 @@
 //! and replaying its settings reproduces its logged losses.
 
 use gan::prior_cs236::{Cs236, Cs236Run};
-use nerf::dataset::cars::{dataset_scene, generate, render_view, DatasetConfig};
+use nerf::dataset::cars::{dataset_scene, dataset_sketch, draw_canonical_sketch, generate, render_view, DatasetConfig};
+use nerf::drawing::Drawing;
 use nerf::eval::evaluate_with;
 use nerf::image::Image;
 use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::model::InputView;
+use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{load_prior, PriorTrainer};
 use nerf::rig::{Rig, EVAL_ANGLES};
 use nerf::run::Steps;
@@ -54,7 +56,16 @@ fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
         let rig = Rig::default();
         let view = |deg: f32| render_view(&rig, &scene, deg, &dataset_scene(), String::new()).0;
         let truth: Vec<_> = EVAL_ANGLES.iter().map(|&a| (rig.camera(a), view(a).image.unwrap())).collect();
-        let input = InputView { camera: rig.camera(0.0), image: truth[0].1.clone() };
+        // A sketch prior sees the car's canonical sketch, read as a drawing, as `svrf dataset --sketch` draws it.
+        let image = match meta.config.input {
+            InputStyle::Photo => truth[0].1.clone(),
+            InputStyle::Sketch => {
+                let sketch = draw_canonical_sketch(&rig, &scene, &dataset_sketch(meta.dataset_seed), &dataset_scene());
+                let drawing = Drawing::of(&sketch.0.image.unwrap(), Path::new("canonical-sketch")).unwrap();
+                DrawingInput::new(&drawing, rig.out_size, None).image
+            }
+        };
+        let input = InputView { camera: rig.camera(0.0), image };
         let e = evaluate_with(&|cam| model.render(&input, cam).image, &truth, Some(&input.image), &[0.0, 180.0]);
         let blank = evaluate_with(&|_| Image::new(32, 32), &truth, None, &[0.0, 180.0]);
         println!(
@@ -97,27 +108,41 @@ fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
     let _ = std::fs::remove_dir_all(&dir);
     generate(
         &dir,
-        &DatasetConfig { cars: 327, held_out: 10, views: 6, seed: 0, ..DatasetConfig::default() },
+        &DatasetConfig {
+            cars: 327,
+            held_out: 10,
+            views: 6,
+            seed: 0,
+            sketch: Some(dataset_sketch(0)),
+            ..DatasetConfig::default()
+        },
         |_, _| {},
     )
     .unwrap();
-    let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
+    // The sketch prior's data: the same cars and renders, its inputs the canonical sketches
+    // (`scripts/train-sketch-prior.sh`).
+    let photo = PriorData::train_cars(&dir, Subset::default()).unwrap();
+    let sketch = PriorData::train_cars_as(&dir, Subset::default(), InputStyle::Sketch).unwrap();
     let mut replayed = 0;
     for path in shipped() {
         let log = path.with_extension("losses.csv");
         let Ok(text) = std::fs::read_to_string(&log) else { continue };
         let (_, meta) = load_prior(&path).unwrap();
+        let data = match meta.config.input {
+            InputStyle::Photo => &photo,
+            InputStyle::Sketch => &sketch,
+        };
         assert_eq!(data.names(), meta.cars, "{}: the regenerated train cars are not the card's", path.display());
         let logged: Vec<f32> =
             text.lines().skip(1).take(50).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
-        let mut t = PriorTrainer::new(meta.config.clone(), meta.train.clone(), &data).unwrap();
+        let mut t = PriorTrainer::new(meta.config.clone(), meta.train.clone(), data).unwrap();
         // The CS236 variant steps with its discriminator, its pixel loss on the canonical views.
         let pixel = data.canonical_only();
-        let mut cs236 = meta.train.adversarial.clone().map(|a| Cs236::new(a, &data, meta.train.seed).unwrap());
+        let mut cs236 = meta.train.adversarial.clone().map(|a| Cs236::new(a, data, meta.train.seed).unwrap());
         for (k, want) in logged.iter().enumerate() {
             let got = match cs236.as_mut() {
                 Some(d) => Cs236Run { trainer: &mut t, cs236: d, pixel: &pixel }.step().unwrap().0.loss,
-                None => t.step(&data).unwrap().loss,
+                None => t.step(data).unwrap().loss,
             };
             assert!(((got - want) / want).abs() < 1e-4, "{} step {}: {got} vs logged {want}", path.display(), k + 1);
         }

@@ -15,9 +15,12 @@ use super::{create_dir, upscale, write, ExperimentError, PaperConfig, Result};
 use crate::config::AdvConfig;
 use crate::finetune_adversarial::AdversarialFineTune;
 use crate::reals::real_views;
-use nerf::dataset::cars::{canonical_view, eval_views, input_view, DatasetConfig, Split};
+use nerf::dataset::cars::{canonical_sketch, canonical_view, eval_views, input_view, DatasetConfig, Split};
+use nerf::drawing::Drawing;
 use nerf::image::Image;
 use nerf::prior::fitted::PriorFit;
+use nerf::prior::fitted::Render as _;
+use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{load_prior, PriorMeta};
 use nerf::rig::EVAL_ANGLES;
 use nerf::run::Progress;
@@ -90,6 +93,11 @@ pub struct CompareConfig {
     /// (the paper's future work 2) are for the prior methods, and read the
     /// dataset's `inputs/` views.
     pub input_pose: f32,
+    /// Photo-style inputs (the canonical render), or each car's canonical
+    /// sketch (`svrf dataset --sketch`), read as drawn, for the prior rows;
+    /// every prior row then uses `prior_sketch`.
+    pub input: InputStyle,
+    pub prior_sketch: PathBuf,
 }
 
 /// The per-scene rows' settings in the comparison (ours; the CLI's flags
@@ -175,6 +183,7 @@ fn dataset(c: &CompareConfig, metas: &[(PathBuf, PriorMeta)], progress: &mut dyn
         held_out: c.paper.cars,
         seed: meta.dataset_seed,
         input_poses: input_poses(c),
+        sketch: (c.input == InputStyle::Sketch).then(|| nerf::dataset::cars::dataset_sketch(meta.dataset_seed)),
         ..DatasetConfig::default()
     };
     super::paper::generate_once(&dir, &cfg, progress)?;
@@ -200,6 +209,16 @@ fn eval_dataset(c: &CompareConfig, metas: &[(PathBuf, PriorMeta)], progress: &mu
     Ok(dir)
 }
 
+/// A held-out car's canonical sketch read as drawn, as a sketch prior's input.
+fn sketch_input(data: &Path, car: &str, rig: &nerf::rig::Rig) -> Result<DrawingInput> {
+    let path = data.join(car).join("canonical-sketch").join("canonical.png");
+    let page = canonical_sketch(data, car).map_err(|e| {
+        ExperimentError::Config(format!("{e} (--input sketch needs a dataset made with `svrf dataset --sketch`)"))
+    })?;
+    let drawing = Drawing::of(&page, &path)?;
+    Ok(DrawingInput::new(&drawing, rig.out_size, None))
+}
+
 /// Runs the comparison.
 pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Value> {
     let a = &c.paper;
@@ -207,10 +226,17 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
         return Err(ExperimentError::Config("--cars, --seeds and --methods must not be empty".into()));
     }
     create_dir(&a.out)?;
+    let sketch = c.input == InputStyle::Sketch;
+    if sketch && c.methods.iter().any(|m| !matches!(m, Method::PriorPixelFeedforward | Method::PriorFinetune)) {
+        return Err(ExperimentError::Config(
+            "--input sketch runs the sketch prior's rows only: --methods prior-pixel-feedforward,prior-finetune".into(),
+        ));
+    }
     let priors: Vec<(Method, &PathBuf)> = c
         .methods
         .iter()
         .filter_map(|m| match m {
+            _ if sketch => Some((*m, &c.prior_sketch)),
             Method::PriorGlobalFeedforward => Some((*m, &c.prior_global)),
             Method::PriorPixelFeedforward => Some((*m, &c.prior_pixel)),
             Method::PriorCs236 => Some((*m, &c.prior_cs236)),
@@ -260,14 +286,19 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
             canonical: canonical_view(&data, name)?,
             truth: eval_views(&data, name)?,
         };
-        let input = input_view(&data, name, c.input_pose)?;
+        let drawing = if sketch { Some(sketch_input(&data, name, &split.rig)?) } else { None };
+        let input = match &drawing {
+            Some(d) => d.image.clone(),
+            None => input_view(&data, name, c.input_pose)?,
+        };
         let mut tiles: Vec<Image> = t.truth.iter().map(|(_, i)| upscale(&i.over([0.0; 3]), 4)).collect();
         for (method, results) in rows.iter_mut() {
             for s in 0..c.seeds {
                 let seed = a.seed + k as u64 + 1000 * s as u64;
                 let dir = a.out.join(name).join(format!("{}-s{s}", method.name()));
                 let label = format!("car {}/{} ({name}) {}", k + 1, a.cars, method.name());
-                let run = MethodRun { target: &t, input: &input, dir: &dir, seed, label: &label };
+                let run =
+                    MethodRun { target: &t, input: &input, drawing: drawing.as_ref(), dir: &dir, seed, label: &label };
                 let r = run_method(c, *method, &run, &adv_cfg, &reals, progress)?;
                 if s == 0 {
                     let row = image_row(&dir)?;
@@ -307,6 +338,8 @@ struct MethodRun<'a> {
     target: &'a Target,
     /// The input view, at `CompareConfig::input_pose`.
     input: &'a Image,
+    /// With sketch inputs: the drawing (its silhouette is what fine-tuning fits).
+    drawing: Option<&'a DrawingInput>,
     dir: &'a Path,
     seed: u64,
     label: &'a str,
@@ -321,7 +354,7 @@ fn run_method(
     progress: &mut dyn Progress,
 ) -> Result<RunResult> {
     let a = &c.paper;
-    let MethodRun { target: t, input, dir, seed, label } = *run;
+    let MethodRun { target: t, input, drawing, dir, seed, label } = *run;
     match m {
         Method::Pixel => Ok(pixel_run(a, a.pixel_steps, t, dir, seed, label, progress)?.1),
         Method::Adversarial => {
@@ -334,6 +367,7 @@ fn run_method(
         | Method::PriorFinetune
         | Method::PriorFinetuneAdversarial => {
             let path = match m {
+                _ if c.input == InputStyle::Sketch => &c.prior_sketch,
                 Method::PriorGlobalFeedforward => &c.prior_global,
                 Method::PriorPixelFeedforward => &c.prior_pixel,
                 Method::PriorCs236 => &c.prior_cs236,
@@ -356,6 +390,9 @@ fn run_method(
                             AdversarialFineTune::new(cfg, 4, reals, input, c.input_pose, &t.rig, seed)
                         })
                         .transpose()?;
+                    if let Some(d) = drawing {
+                        fit.target = Some(d.fine_tune_target(&fit.render(&fit.input.camera).image));
+                    }
                     let extra = adv.as_mut().map(|a| a as &mut dyn nerf::prior::finetune::FineTuneTerm);
                     nerf::prior::finetune::fine_tune_with(&mut fit, &t.rig, &ft, extra)?;
                 }
@@ -395,7 +432,7 @@ fn summary_json(c: &CompareConfig, rows: &[(Method, Vec<[f64; 9]>)]) -> Value {
         means.insert("std".into(), Value::Object(stds));
         methods.insert(m.name().into(), Value::Object(means));
     }
-    json!({"cars": c.paper.cars, "seeds": c.seeds, "input_pose_deg": c.input_pose, "methods": methods})
+    json!({"cars": c.paper.cars, "seeds": c.seeds, "input_pose_deg": c.input_pose, "input": c.input.name(), "methods": methods})
 }
 
 fn report(c: &CompareConfig, cars: &[String], summary: &Value) -> Result<String> {

@@ -9,9 +9,11 @@
 //! fleet (`DatasetConfig::train_cars`).
 
 use super::compare::{run_compare, CompareConfig, Method};
+use super::drawing::{fit_drawing, DrawingFitReport};
 use super::paper::{generate_once, run_paper, PaperSummary};
 use super::{write, ExperimentError, PaperConfig, Result};
 use nerf::dataset::cars::DatasetConfig;
+use nerf::drawing::doodle::Doodle;
 use nerf::prior::finetune::FineTuneConfig;
 use nerf::run::Progress;
 use serde_json::Value;
@@ -30,6 +32,10 @@ pub struct DemoConfig {
     /// The default prior.
     pub prior: PathBuf,
     pub finetune: FineTuneConfig,
+    /// The sketch prior, applied to one quick drawing (`drawing::doodle`, seed
+    /// `drawing_seed`) and fine-tuned on its silhouette; None: no drawing.
+    pub sketch_prior: Option<PathBuf>,
+    pub drawing_seed: u64,
 }
 
 /// What the demo measured.
@@ -37,6 +43,8 @@ pub struct DemoSummary {
     pub paper: PaperSummary,
     /// `summary.json` of the prior rows (`OUT/prior/`).
     pub prior: Value,
+    /// The drawing's fit (`OUT/drawing/`).
+    pub drawing: Option<DrawingFitReport>,
 }
 
 /// Runs the demo into `cfg.paper.out`.
@@ -72,14 +80,41 @@ pub fn run_demo(cfg: &DemoConfig, progress: &mut dyn Progress) -> Result<DemoSum
         meshes: Vec::new(),
         front: nerf::scene::import::Front::PlusZ,
         input_pose: 0.0,
+        input: nerf::prior::sketch::InputStyle::Photo,
+        prior_sketch: cfg.prior.clone(),
     };
     let prior = run_compare(&compare, progress)?;
-    lead_report(cfg, &paper, &prior)?;
-    Ok(DemoSummary { paper, prior })
+    let drawing = match &cfg.sketch_prior {
+        Some(p) => Some(draw_a_car(cfg, p, progress)?),
+        None => None,
+    };
+    lead_report(cfg, &paper, &prior, drawing.as_ref())?;
+    Ok(DemoSummary { paper, prior, drawing })
+}
+
+/// One quick drawing (`OUT/drawing/drawing.png`) to a car with the sketch prior.
+fn draw_a_car(cfg: &DemoConfig, prior: &std::path::Path, progress: &mut dyn Progress) -> Result<DrawingFitReport> {
+    if !prior.is_file() {
+        return Err(ExperimentError::Config(format!(
+            "{}: the sketch prior is missing; run from the repository's root, or pass --sketch-prior FILE",
+            prior.display()
+        )));
+    }
+    let dir = cfg.paper.out.join("drawing");
+    super::create_dir(&dir)?;
+    let page = Doodle::random(cfg.drawing_seed).draw(cfg.drawing_seed);
+    page.save_png(&dir.join("drawing.png"))?;
+    progress.note(&format!("a drawing to a car: fine-tuning {} on its silhouette", prior.display()));
+    fit_drawing(prior, &dir.join("drawing.png"), 0.0, Some(&cfg.finetune), &dir)
 }
 
 /// Puts the four-way comparison at the top of `report.md`.
-fn lead_report(cfg: &DemoConfig, paper: &PaperSummary, prior: &Value) -> Result<()> {
+fn lead_report(
+    cfg: &DemoConfig,
+    paper: &PaperSummary,
+    prior: &Value,
+    drawing: Option<&DrawingFitReport>,
+) -> Result<()> {
     let path = cfg.paper.out.join("report.md");
     let rest =
         std::fs::read_to_string(&path).map_err(|e| ExperimentError::File { path: path.clone(), msg: e.to_string() })?;
@@ -115,7 +150,24 @@ fn lead_report(cfg: &DemoConfig, paper: &PaperSummary, prior: &Value) -> Result<
             f("seconds_per_car")
         )?;
     }
-    writeln!(s, "\n![the prior's views](prior/{0}/grid.png)\n\nRows: truth, the prior feed-forward, fine-tuned; columns 0°, 45°, 90°, 180°, 225°, 270°. The paper's runs follow.\n", car.name)?;
+    writeln!(s, "\n![the prior's views](prior/{0}/grid.png)\n\nRows: truth, the prior feed-forward, fine-tuned; columns 0°, 45°, 90°, 180°, 225°, 270°.\n", car.name)?;
+    if let (Some(d), Some(p)) = (drawing, &cfg.sketch_prior) {
+        writeln!(s, "## A quick drawing to a car (the paper's Fig. 1 goal)\n")?;
+        writeln!(
+            s,
+            "`{}`, {} in {:.1} s ({} colours): the side view follows the drawing's silhouette (IoU {:.3}); \
+             from the front the car is {:.2} of its side width.\n",
+            p.display(),
+            d.mode,
+            d.seconds,
+            d.colours,
+            d.silhouette_iou,
+            d.width_ratio
+        )?;
+        writeln!(s, "![the drawing](drawing/drawing.png) ![turntable](drawing/turntable.gif)\n")?;
+        writeln!(s, "![its views](drawing/views.png)\n\nColumns 0°, 45°, 90°, 180°, 225°, 270°; rows: colour, depth, opacity.\n")?;
+    }
+    writeln!(s, "The paper's runs follow.\n")?;
     write(&path, format!("{s}\n{rest}").as_bytes())?;
     super::html::write_report_html(&cfg.paper.out, "svrf demo")
 }

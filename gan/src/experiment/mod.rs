@@ -5,6 +5,7 @@
 
 pub mod compare;
 pub mod demo;
+pub mod drawing;
 pub mod fit;
 pub mod html;
 pub mod paper;
@@ -86,6 +87,8 @@ pub enum ExperimentError {
     Autodiff(#[from] autodiff::Error),
     #[error(transparent)]
     Prior(#[from] nerf::prior::PriorError),
+    #[error(transparent)]
+    Drawing(#[from] nerf::drawing::DrawingError),
 }
 
 /// An experiment's result.

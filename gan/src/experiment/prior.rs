@@ -8,13 +8,16 @@ use super::plot::{lines, Scale, Series};
 use super::{write, ExperimentError, Result};
 use crate::prior_cs236::{cs236_trainers, Cs236Run};
 use nerf::camera::Camera;
-use nerf::dataset::cars::{canonical_view, eval_views, Split};
+use nerf::dataset::cars::{canonical_sketch, canonical_view, eval_views, Split};
+use nerf::drawing::Drawing;
 use nerf::eval::{evaluate_with, finite_mean, Evaluation};
 use nerf::image::Image;
 use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::model::{InputView, PriorModel};
+use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{PriorMeta, PriorRun, PriorTrainer, CHECKPOINT};
 use nerf::prior::{PriorConfig, PriorTrainConfig};
+use nerf::rig::Rig;
 use nerf::run::{run_with, Progress, RunOptions, CSV};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -75,7 +78,10 @@ pub fn card_path(out: &Path) -> PathBuf {
 
 /// Trains (or resumes) the prior of `opts`.
 pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Result<PriorTrainReport> {
-    let data = PriorData::train_cars(&opts.dataset, opts.subset)?;
+    if opts.train.adversarial.is_some() && opts.config.input == InputStyle::Sketch {
+        return Err(ExperimentError::Config("the CS236 variant takes photo-style inputs only".into()));
+    }
+    let data = PriorData::train_cars_as(&opts.dataset, opts.subset, opts.config.input)?;
     let dir = run_dir(&opts.out);
     super::create_dir(&dir)?;
     let mut checkpoint = None;
@@ -154,15 +160,34 @@ pub fn car_metrics(car: &str, e: &Evaluation) -> CarMetrics {
 }
 
 /// Feed-forward on a held-out car of `dataset`: its canonical view (0°) is
-/// the input; every truth angle is rendered from it; 0° is the supervised angle.
+/// the input — for a sketch prior, the car's canonical sketch, as drawn —;
+/// every truth angle is rendered from it; 0° is the supervised angle.
 pub fn evaluate_feed_forward(model: &PriorModel, dataset: &Path, car: &str) -> Result<Evaluation> {
     let rig = Split::load(dataset)?.rig;
-    let input = InputView { camera: rig.camera(0.0), image: canonical_view(dataset, car)? };
+    let input = feed_forward_input(model, &rig, dataset, car)?;
     let truth = eval_views(dataset, car)?;
     let render = |cam: &Camera| -> Image { model.render(&input, cam).image };
+    // The canonical metrics compare with the render (a sketch is not a picture of the car).
+    let canonical = canonical_view(dataset, car)?;
     // 180° is left out of the novel means as well, as for every method the comparison
     // reports (the symmetric fits supervise it): novel = 45°, 90°, 225°, 270°.
-    Ok(evaluate_with(&render, &truth, Some(&input.image), &[0.0, 180.0]))
+    Ok(evaluate_with(&render, &truth, Some(&canonical), &[0.0, 180.0]))
+}
+
+/// A held-out car's input at 0° for `model`: its canonical render, or for a
+/// sketch prior its canonical sketch read as a drawing (as drawn, in its own colours).
+pub fn feed_forward_input(model: &PriorModel, rig: &Rig, dataset: &Path, car: &str) -> Result<InputView> {
+    let camera = rig.camera(0.0);
+    let image = match model.cfg.input {
+        InputStyle::Photo => canonical_view(dataset, car)?,
+        InputStyle::Sketch => {
+            let path = dataset.join(car).join("canonical-sketch").join("canonical.png");
+            let drawing = Drawing::of(&canonical_sketch(dataset, car)?, &path)
+                .map_err(|e| ExperimentError::Config(e.to_string()))?;
+            DrawingInput::new(&drawing, camera.width, None).image
+        }
+    };
+    Ok(InputView { camera, image })
 }
 
 fn plot_losses(csv: &Path, png: &Path) -> Result<()> {

@@ -262,11 +262,7 @@ fn render_car(
     nerf_synthetic::write(&dir.join("canonical"), &[canon])?;
     summary.images += cfg.views + 1;
     if let Some(style) = &cfg.sketch {
-        // The rig renders at 256 px and shrinks to the final size: strokes are drawn at the render's scale.
-        let k = (cfg.rig.render_size - 2 * cfg.rig.crop) as f32 / cfg.rig.out_size as f32;
-        let style = SketchStyle { stroke_px: style.stroke_px * k, wobble_px: style.wobble_px * k, ..style.clone() };
-        let look = SceneConfig { supersample: 2, sketch: Some(style), ..cfg.scene.clone() };
-        let (sketch, s) = render_view(&cfg.rig, scene, 0.0, &look, "canonical".into());
+        let (sketch, s) = draw_canonical_sketch(&cfg.rig, scene, style, &cfg.scene);
         summary.stats = summary.stats + s;
         nerf_synthetic::write(&dir.join("canonical-sketch"), &[sketch])?;
         summary.images += 1;
@@ -354,6 +350,40 @@ fn first_image(dir: &Path) -> Result<crate::image::Image, DatasetError> {
 /// A car's canonical view, `DIR/<car>/canonical`.
 pub fn canonical_view(dir: &Path, car: &str) -> Result<crate::image::Image, DatasetError> {
     first_image(&dir.join(car).join("canonical"))
+}
+
+/// The sketch style of the shipped sketch prior's dataset (`svrf dataset
+/// --sketch --sketch-fills`: 1-px lines with a 0.3-px waver, flat fills).
+pub fn dataset_sketch(seed: u64) -> SketchStyle {
+    SketchStyle { stroke_px: 1.0, wobble_px: 0.3, fills: true, seed, ..SketchStyle::default() }
+}
+
+/// Sketches are written at this many times the dataset's size (ours): a
+/// line drawing at 32 px is mostly anti-aliasing, and `drawing` reads any
+/// size down to the prior's.
+pub const SKETCH_SCALE: u32 = 4;
+
+/// The rig of the canonical sketch: the dataset's camera at
+/// [`SKETCH_SCALE`] times its size (at most the cropped render's).
+pub fn sketch_rig(rig: &Rig) -> Rig {
+    Rig { out_size: (rig.out_size * SKETCH_SCALE).min(rig.render_size - 2 * rig.crop), ..rig.clone() }
+}
+
+/// The canonical view of `scene` drawn as a sketch in `style` (stroke and
+/// waver in the dataset's pixels), at [`sketch_rig`]'s size: what `svrf
+/// dataset --sketch` writes.
+pub fn draw_canonical_sketch(
+    rig: &Rig,
+    scene: &PreparedMesh,
+    style: &SketchStyle,
+    look: &SceneConfig,
+) -> (View, RenderStats) {
+    // The rig renders at 256 px and shrinks to the final size: strokes are
+    // drawn at the render's scale, their width given in the dataset's pixels.
+    let k = (rig.render_size - 2 * rig.crop) as f32 / rig.out_size as f32;
+    let style = SketchStyle { stroke_px: style.stroke_px * k, wobble_px: style.wobble_px * k, ..style.clone() };
+    let look = SceneConfig { supersample: 2, sketch: Some(style), ..look.clone() };
+    render_view(&sketch_rig(rig), scene, 0.0, &look, "canonical".into())
 }
 
 /// A car's canonical view drawn as a sketch, `DIR/<car>/canonical-sketch`
@@ -525,7 +555,7 @@ mod plan_tests {
             cars: 1,
             views: 1,
             held_out: 0,
-            rig: Rig { render_size: 128, crop: 15, out_size: 32 },
+            rig: Rig { render_size: 160, crop: 10, out_size: 32 },
             sketch: Some(SketchStyle::default()),
             ..DatasetConfig::default()
         };
@@ -533,8 +563,9 @@ mod plan_tests {
         assert_eq!(s.images, 3, "one view, the canonical render and its sketch");
         let car = procedural::car(0, 0).1.name;
         let (render, sketch) = (canonical_view(&dir, &car).unwrap(), canonical_sketch(&dir, &car).unwrap());
-        assert_eq!((sketch.width, sketch.height), (32, 32));
+        assert_eq!((sketch.width, sketch.height), (128, 128), "drawn at SKETCH_SCALE × 32 px");
         assert!(sketch.data.iter().all(|p| p[3] == 1.0), "a drawing is an opaque page");
+        let sketch = sketch.resize_area(32, 32);
         let ink = |p: &[f32; 4]| p[0] < 0.6;
         let empty: Vec<usize> = (0..render.data.len()).filter(|&k| render.data[k][3] == 0.0).collect();
         let on_paper = empty.iter().filter(|&&k| !ink(&sketch.data[k])).count() as f64 / empty.len() as f64;

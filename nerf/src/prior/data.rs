@@ -4,9 +4,11 @@
 //! views (`views::sample_batch`), so no step copies a whole view.
 
 use super::model::InputView;
+use super::sketch::{grey, mean_frame, training_inputs, InputStyle};
 use super::{PriorError, PriorTrainConfig};
 use crate::dataset::cars::Split;
 use crate::dataset::{nerf_synthetic, DatasetError};
+use crate::drawing::{Drawing, Frame};
 use crate::rig::Rig;
 use crate::views::{sample_batch, RayBatch, TrainView};
 use rand::seq::SliceRandom;
@@ -30,6 +32,11 @@ pub struct PriorData {
     pub dataset_seed: u64,
     /// The random views used per car, when limited (the canonical view comes on top).
     pub views_per_car: Option<usize>,
+    /// What the inputs are (renders, or the cars' sketches).
+    pub input: InputStyle,
+    /// With sketches: where the training cars' silhouettes sit in the frame
+    /// (`sketch::mean_frame`), for placing a user's drawing.
+    pub drawing_frame: Option<Frame>,
 }
 
 /// Which part of a dataset's train split to use: the first `cars` cars and
@@ -51,7 +58,7 @@ pub struct PriorBatch {
 
 /// The views of `car` in the dataset `dir`: canonical first, then its first
 /// `limit` random views (all by default).
-fn car_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<CarViews, DatasetError> {
+fn car_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<CarViews, PriorError> {
     let mut views = nerf_synthetic::read(&dir.join(car).join("canonical"), true)?;
     let random = nerf_synthetic::read(&dir.join(car), true)?;
     views.extend(random.into_iter().take(limit.unwrap_or(usize::MAX)));
@@ -78,9 +85,29 @@ fn car_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<CarViews, Da
     Ok(CarViews { name: car.into(), inputs, views: train })
 }
 
+/// [`car_views`] with the car's canonical sketch as its inputs (with fills,
+/// then neutral: `sketch::training_inputs`), and its drawing.
+fn car_sketch_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<(CarViews, Drawing), PriorError> {
+    let mut views = car_views(dir, car, limit)?;
+    let path = dir.join(car).join("canonical-sketch");
+    let page = crate::dataset::cars::canonical_sketch(dir, car).map_err(|e| PriorError::File {
+        path: path.clone(),
+        msg: format!("{e} (a sketch prior needs `svrf dataset --sketch`)"),
+    })?;
+    let drawing = Drawing::of(&page, &path.join("canonical.png")).map_err(|e| PriorError::Config(e.to_string()))?;
+    let size = views.inputs[0].image.width;
+    views.inputs = training_inputs(&drawing, views.inputs[0].camera, size).to_vec();
+    Ok((views, drawing))
+}
+
 impl PriorData {
     /// The train cars of the dataset in `dir`, or the `subset` of them.
     pub fn train_cars(dir: &Path, subset: Subset) -> Result<PriorData, PriorError> {
+        PriorData::train_cars_as(dir, subset, InputStyle::Photo)
+    }
+
+    /// [`PriorData::train_cars`] with inputs of the given style.
+    pub fn train_cars_as(dir: &Path, subset: Subset, input: InputStyle) -> Result<PriorData, PriorError> {
         let split = Split::load(dir)?;
         if split.train.is_empty() {
             return Err(PriorError::Config(format!(
@@ -93,8 +120,25 @@ impl PriorData {
             return Err(PriorError::Config("a subset of 0 cars or 0 views leaves nothing to train on".into()));
         }
         let names: Vec<&String> = split.train.iter().take(subset.cars.unwrap_or(usize::MAX)).collect();
-        let cars = names.iter().map(|c| car_views(dir, c, subset.views)).collect::<Result<Vec<_>, _>>()?;
-        Ok(PriorData { cars, rig: split.rig, dataset_seed: split.seed, views_per_car: subset.views })
+        let (cars, drawing_frame) = match input {
+            InputStyle::Photo => {
+                (names.iter().map(|c| car_views(dir, c, subset.views)).collect::<Result<_, _>>()?, None)
+            }
+            InputStyle::Sketch => {
+                let both: Vec<(CarViews, Drawing)> =
+                    names.iter().map(|c| car_sketch_views(dir, c, subset.views)).collect::<Result<_, _>>()?;
+                let (cars, drawings): (Vec<_>, Vec<_>) = both.into_iter().unzip();
+                (cars, mean_frame(&drawings))
+            }
+        };
+        Ok(PriorData {
+            cars,
+            rig: split.rig,
+            dataset_seed: split.seed,
+            views_per_car: subset.views,
+            input,
+            drawing_frame,
+        })
     }
 
     /// The names of the cars.
@@ -105,7 +149,8 @@ impl PriorData {
     /// Draws a batch: `cars_per_step` distinct cars (all of them if fewer);
     /// each car's input is its canonical view with probability
     /// `canonical_input`, else one of its other views; `rays_per_car` rays
-    /// from all its views.
+    /// from all its views. With sketches, the "other view" is the neutral
+    /// sketch, and the car's targets are then grey.
     pub fn batch(&self, cfg: &PriorTrainConfig, rng: &mut impl Rng) -> PriorBatch {
         let indices: Vec<usize> = (0..self.cars.len()).collect();
         let chosen: Vec<usize> = indices.choose_multiple(rng, cfg.cars_per_step).copied().collect();
@@ -118,7 +163,11 @@ impl PriorData {
                 rng.gen_range(1..car.inputs.len())
             };
             inputs.push(car.inputs[k].clone());
-            rays.push(sample_batch(&car.views, cfg.rays_per_car, rng));
+            let mut batch = sample_batch(&car.views, cfg.rays_per_car, rng);
+            if self.input == InputStyle::Sketch && k == 1 {
+                batch.target = grey(&batch.target);
+            }
+            rays.push(batch);
         }
         PriorBatch { cars: chosen, inputs, rays }
     }
@@ -131,6 +180,13 @@ impl PriorData {
             .iter()
             .map(|c| CarViews { name: c.name.clone(), inputs: c.inputs[..1].to_vec(), views: c.views[..1].to_vec() })
             .collect();
-        PriorData { cars, rig: self.rig.clone(), dataset_seed: self.dataset_seed, views_per_car: self.views_per_car }
+        PriorData {
+            cars,
+            rig: self.rig.clone(),
+            dataset_seed: self.dataset_seed,
+            views_per_car: self.views_per_car,
+            input: self.input,
+            drawing_frame: self.drawing_frame,
+        }
     }
 }

@@ -1,7 +1,8 @@
 //! Fine-tuning a prior on its one input (the paper's future work 4, in
 //! CodeNeRF's order): first the latent code alone — the condition tensor
 //! (the global latent, or the pixel conditioning's projected map) — then
-//! the field's weights with it, by the pixel loss on the input view (and its
+//! the field's weights with it, by the pixel loss on the input view — or on
+//! the fit's `target`, a drawing's silhouette and fills — (and its
 //! mirror at 180° − pose with the symmetry assumption, `rig::mirror_pose`).
 //! Two regularisers (ours) keep the unsupervised views near the prior's: a
 //! pull to the prior's *renders* — before fine-tuning, the prior renders the
@@ -127,7 +128,8 @@ pub fn fine_tune_with(
     cfg: &FineTuneConfig,
     mut extra: Option<&mut dyn FineTuneTerm>,
 ) -> Result<FineTuneStats, PriorError> {
-    let mut views = supervised_views(rig, &fit.input.image, fit.pose_deg, cfg.symmetry, None)?;
+    let target = fit.target.as_ref().unwrap_or(&fit.input.image);
+    let mut views = supervised_views(rig, target, fit.pose_deg, cfg.symmetry, None)?;
     let supervised = views.len();
     if cfg.render_pull > 0.0 {
         // Every 30° from the input, but not within 15° of its supervised mirror.

@@ -58,6 +58,9 @@ pub struct PriorFit {
     pub pose_deg: f32,
     /// A fine-tuned condition (latent code or projected map), used instead of encoding the input.
     pub condition: Option<ArrayD<f32>>,
+    /// What fine-tuning fits at the input pose, when not the input itself
+    /// (a drawing's silhouette and fills: `prior::sketch::DrawingInput`); not saved.
+    pub target: Option<Image>,
 }
 
 impl Render for PriorFit {
@@ -101,7 +104,7 @@ impl PriorFit {
             )));
         }
         let camera = rig.camera(pose_deg);
-        Ok(PriorFit { model, meta, input: InputView { camera, image }, pose_deg, condition: None })
+        Ok(PriorFit { model, meta, input: InputView { camera, image }, pose_deg, condition: None, target: None })
     }
 
     /// Writes `dir/checkpoint.safetensors`.
@@ -163,7 +166,7 @@ impl PriorFit {
                 return Err(bad("the fine-tuned condition has the wrong shape or non-finite values"));
             }
         }
-        Ok(PriorFit { model, meta, input: InputView { camera, image }, pose_deg, condition })
+        Ok(PriorFit { model, meta, input: InputView { camera, image }, pose_deg, condition, target: None })
     }
 }
 

@@ -26,7 +26,8 @@
 //!
 //! Files: [`encoder`] (the conv net), [`field`] (the conditioned MLP),
 //! [`model`] (encoder + field + rendering), [`data`] (train cars and their
-//! ray batches), [`train`] (the multi-view pixel loss, resumable).
+//! ray batches), [`train`] (the multi-view pixel loss, resumable),
+//! [`sketch`] (drawings as inputs).
 
 pub mod data;
 pub mod encoder;
@@ -34,6 +35,7 @@ pub mod field;
 pub mod finetune;
 pub mod fitted;
 pub mod model;
+pub mod sketch;
 pub mod train;
 
 use serde::{Deserialize, Serialize};
@@ -101,6 +103,9 @@ pub struct PriorConfig {
     /// this option read as `false`, their original initialisation).
     #[serde(default)]
     pub zero_init_head: bool,
+    /// What the input view is: a render or photo, or a drawing (`sketch`).
+    #[serde(default)]
+    pub input: sketch::InputStyle,
 }
 
 impl PriorConfig {
@@ -114,6 +119,7 @@ impl PriorConfig {
             samples: 32,
             background: [0.0; 3],
             zero_init_head: true,
+            input: sketch::InputStyle::Photo,
         }
     }
 }

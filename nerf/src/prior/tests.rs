@@ -32,6 +32,7 @@ fn tiny_config(c: Conditioning) -> PriorConfig {
         samples: 8,
         background: [0.0; 3],
         zero_init_head: true,
+        input: super::sketch::InputStyle::Photo,
     }
 }
 

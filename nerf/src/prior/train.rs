@@ -40,6 +40,10 @@ pub struct PriorMeta {
     #[serde(default)]
     pub views_per_car: Option<usize>,
     pub step: u64,
+    /// A sketch prior's mean silhouette placement (`prior::sketch::mean_frame`),
+    /// where a user's drawing is put.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drawing_frame: Option<crate::drawing::Frame>,
 }
 
 /// A term added to the pixel loss each step, on the step's tape (the CS236
@@ -87,7 +91,15 @@ impl PriorTrainer {
             cars: data.names(),
             views_per_car: data.views_per_car,
             step: 0,
+            drawing_frame: data.drawing_frame,
         };
+        if config.input != data.input {
+            return Err(PriorError::Config(format!(
+                "the prior takes {} inputs but the data has {}",
+                config.input.name(),
+                data.input.name()
+            )));
+        }
         Ok(PriorTrainer {
             model: PriorModel::new(config, image_size, train.seed),
             rng: ChaCha8Rng::seed_from_u64(train.seed ^ 0x7072_696f),
