@@ -49,10 +49,10 @@ fn the_redesign_benchmark_table_matches_its_raw_lines() {
 }
 
 /// The demo table (canonical and novel-view PSNR / SSIM / IoU per run)
-/// against docs/results/demo-20261215b.json.
+/// against docs/results/demo-20261215c.json.
 #[test]
 fn the_demo_table_matches_its_result_file() {
-    let raw = std::fs::read_to_string(root().join("docs/results/demo-20261215b.json")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/results/demo-20261215c.json")).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
     assert_eq!(doc["command"], "cargo run --release -p svrf-cli -- demo");

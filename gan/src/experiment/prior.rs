@@ -241,7 +241,11 @@ fn card(opts: &PriorTrainOptions, meta: &PriorMeta, r: &PriorTrainReport) -> Res
         "\n## Settings\n\n```json\n{}\n```",
         serde_json::to_string_pretty(&(&meta.config, &meta.train)).expect("serialisable")
     )?;
-    writeln!(s, "\n## Feed-forward on held-out cars (input: the canonical view at 0°)\n")?;
+    let input = match meta.config.input {
+        InputStyle::Photo => "the canonical view at 0°",
+        InputStyle::Sketch => "the canonical sketch at 0°, as drawn; canonical PSNR against the render",
+    };
+    writeln!(s, "\n## Feed-forward on held-out cars (input: {input})\n")?;
     writeln!(s, "Novel angles: 45°, 90°, 225°, 270° (no loss saw any view of these cars; 180° is left out as in every comparison, where the symmetric fits supervise it).\n")?;
     writeln!(s, "| car | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width 90°/270° ÷ 0° (truth) |")?;
     writeln!(s, "|---|---|---|---|---|---|")?;
