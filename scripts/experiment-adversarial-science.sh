@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The adversarial-science experiment (issue 11, item 7), resumable: run it
-# again after an interruption and every finished run is only re-evaluated.
+# again after an interruption and every finished run is only re-evaluated;
+# a car whose result file has landed in docs/results/ is not run again.
 #   (a) pixel, (a') pixel with (b)'s steps, (b) pixel + adversarial (unposed D,
 #   the paper's method), (b+pose) pose-aware D: K=5 held-out cars x 2 seeds;
 #   (b) with the old own-car pairing and with eq. (3) read literally: 2 cars x 1 seed.
@@ -29,19 +30,20 @@ collect() {
     done
   done
 }
-run() { # variant seed k [flags...]
+run() { # variant seed k [flags...]: the k-th held-out car alone (it keeps seed + k - 1)
   local v=$1 seed=$2 k=$3; shift 3
-  local dir="$OUT/$v-s$seed"
+  local dir="$OUT/$v-s$seed" car
+  car=$(cars | sed -n "${k}p")
+  # Landed already (docs/results/ holds its file): nothing to run on this machine.
+  [ -f "$RESULTS/$v-s$seed/$car/adversarial.json" ] && return 0
   # The pixel runs are the same in every variant: share (a) and (a') with the base run.
   if [ "$v" != b ]; then
-    for car in $(cars | head -n "$k"); do
-      for r in pixel pixel_same_steps; do
-        src="$OUT/b-s$seed/$car/$r"
-        if [ -f "$src/done" ] && [ ! -d "$dir/$car/$r" ]; then mkdir -p "$dir/$car"; cp -r "$src" "$dir/$car/$r"; fi
-      done
+    for r in pixel pixel_same_steps; do
+      src="$OUT/b-s$seed/$car/$r"
+      if [ -f "$src/done" ] && [ ! -d "$dir/$car/$r" ]; then mkdir -p "$dir/$car"; cp -r "$src" "$dir/$car/$r"; fi
     done
   fi
-  "$SVRF" experiment paper --dataset "$OUT/cars" --cars "$k" --seed "$seed" --threads "$THREADS" --out "$dir" "${STEPS[@]}" "$@"
+  "$SVRF" experiment paper --dataset "$OUT/cars" --skip-cars $((k - 1)) --cars 1 --seed "$seed" --threads "$THREADS" --out "$dir" "${STEPS[@]}" "$@"
   collect
 }
 for k in 1 2 3 4 5; do

@@ -71,6 +71,9 @@ struct PaperArgs {
     /// Held-out cars to fit (the paper: 1) [default: 3].
     #[arg(long)]
     cars: Option<usize>,
+    /// Held-out cars to pass over first (car k keeps seed + k): run a larger experiment one car at a time [default: 0].
+    #[arg(long)]
+    skip_cars: Option<usize>,
     /// A dataset from `svrf dataset` (default: generate one into OUT/cars).
     #[arg(long)]
     dataset: Option<PathBuf>,
@@ -111,6 +114,7 @@ impl PaperArgs {
     fn config_over(&self, d: PaperConfig) -> Result<PaperConfig> {
         Ok(PaperConfig {
             cars: self.cars.unwrap_or(d.cars),
+            skip_cars: self.skip_cars.unwrap_or(d.skip_cars),
             dataset: self.dataset.clone(),
             dataset_cars: self.dataset_cars.unwrap_or(d.dataset_cars),
             preset: self.preset.unwrap_or(d.preset),
@@ -138,6 +142,7 @@ pub fn run(a: &Args) -> Result<()> {
 }
 
 fn compare(c: &CompareArgs) -> Result<()> {
+    anyhow::ensure!(c.paper.skip_cars.is_none(), "--skip-cars is an option of `svrf experiment paper`");
     let mut paper = c.paper.config_over(gan::experiment::compare::paper_defaults())?;
     if !c.meshes.is_empty() && c.paper.cars.is_none() {
         paper.cars = c.meshes.len();

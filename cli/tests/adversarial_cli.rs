@@ -165,5 +165,26 @@ fn experiment_paper_writes_figures_metrics_and_resumes() {
     let again: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
     assert_eq!(again["means"], summary["means"]);
+    // One car of the experiment at a time: --skip-cars 1 --cars 1 fits (here: re-evaluates) the
+    // second car alone, with its own seed, to the same numbers; past the last held-out car is an error.
+    let with_cars = |skip: &str, cars: &str| -> Vec<String> {
+        let mut v: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+        v[3] = cars.into();
+        v.extend(["--skip-cars".to_string(), skip.to_string()]);
+        v
+    };
+    let one = with_cars("1", "1");
+    let text = ok(&svrf(&one.iter().map(String::as_str).collect::<Vec<_>>()));
+    assert!(!text.contains("pixel loss, 40 steps"), "nothing retrained: {text}");
+    let alone: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(alone["cars"].as_array().unwrap().len(), 1);
+    assert_eq!(alone["cars"][0]["name"], cars[1]["name"]);
+    assert_eq!(alone["cars"][0]["pixel"]["novel_psnr"], cars[1]["pixel"]["novel_psnr"]);
+    let past = with_cars("2", "1");
+    common::fails(
+        &svrf(&past.iter().map(String::as_str).collect::<Vec<_>>()),
+        "only 2 held-out cars, --skip-cars 2 and --cars 1",
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }

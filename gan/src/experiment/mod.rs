@@ -23,6 +23,9 @@ use std::path::PathBuf;
 pub struct PaperConfig {
     /// Held-out cars to fit (the paper: 1); metrics are averaged over them.
     pub cars: usize,
+    /// Held-out cars passed over before the `cars` that are fitted (car k
+    /// still uses seed + k): one car of a larger experiment at a time.
+    pub skip_cars: usize,
     /// A dataset from `svrf dataset` (None: generate one into OUT/cars).
     pub dataset: Option<PathBuf>,
     /// Cars to generate when no dataset is given (train + held out; the paper: 317).
@@ -44,6 +47,7 @@ impl Default for PaperConfig {
     fn default() -> Self {
         PaperConfig {
             cars: 3,
+            skip_cars: 0,
             dataset: None,
             dataset_cars: 60,
             preset: Preset::Fast,

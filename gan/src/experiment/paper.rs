@@ -77,19 +77,21 @@ pub fn run_paper(a: &PaperConfig, title: &str, progress: &mut dyn Progress) -> R
     create_dir(&a.out)?;
     let data = dataset(a, progress)?;
     let split = Split::load(&data)?;
-    if split.held_out.len() < a.cars {
+    if split.held_out.len() < a.skip_cars + a.cars {
         return Err(ExperimentError::Config(format!(
-            "{}: only {} held-out cars, --cars asks for {}",
+            "{}: only {} held-out cars, --skip-cars {} and --cars {} ask for {}",
             data.display(),
             split.held_out.len(),
-            a.cars
+            a.skip_cars,
+            a.cars,
+            a.skip_cars + a.cars
         )));
     }
     let adv_cfg = AdvConfig { rig: split.rig.clone(), ..a.adv.clone() };
     let reals = real_views(&data)?;
     progress.note(&format!("discriminator reals: {} views of {} train cars", reals.len(), split.train.len()));
     let mut results = Vec::new();
-    for (k, name) in split.held_out.iter().take(a.cars).enumerate() {
+    for (k, name) in split.held_out.iter().enumerate().skip(a.skip_cars).take(a.cars) {
         let t = Target {
             name: name.clone(),
             rig: split.rig.clone(),
@@ -97,7 +99,7 @@ pub fn run_paper(a: &PaperConfig, title: &str, progress: &mut dyn Progress) -> R
             truth: eval_views(&data, name)?,
         };
         let dir = a.out.join(name);
-        let label = format!("car {}/{} ({name})", k + 1, a.cars);
+        let label = format!("car {}/{} ({name})", k + 1, a.skip_cars + a.cars);
         let seed = a.seed + k as u64;
         let (pixel_model, pixel) = pixel_run(a, a.pixel_steps, &t, &dir.join("pixel"), seed, &label, progress)?;
         // The control: pixel loss alone for as many steps as (b), so that (b)
