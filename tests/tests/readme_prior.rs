@@ -189,7 +189,7 @@ fn the_drawings_section_matches_its_result_files() {
     let rows = doc["drawings"].as_array().unwrap();
     assert_eq!(rows.len(), 12);
     let mut table = String::from(
-        "| drawing | size | stroke px | colours | width ratio, feed-forward | IoU | width ratio, fine-tuned | IoU | s |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| drawing | size | stroke px | colours | width ratio, feed-forward | side IoU | width ratio, fine-tuned | side IoU | s |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let (ff, ft) = (&r["feedforward"], &r["finetuned"]);
