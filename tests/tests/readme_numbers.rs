@@ -144,6 +144,8 @@ fn the_adversarial_science_table_matches_its_result_file() {
     let md = doc["markdown"].as_str().unwrap().trim_end();
     assert!(md.lines().count() >= 4, "an empty table");
     assert!(readme.contains(md), "README's current adversarial-science table differs from its result file");
+    let paper = std::fs::read_to_string(root().join("docs/paper.md")).unwrap();
+    assert!(paper.contains(md), "docs/paper.md's adversarial-science table differs from its result file");
 }
 
 /// "Any posed dataset": the hemisphere scene's default fit (time, held-out
