@@ -218,14 +218,12 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
     let r = gan::experiment::prior::fit_with_prior(prior, canonical, a.pose, fine.as_ref(), reals.as_deref(), &a.out)
         .with_context(|| format!("applying the prior {}", prior.display()))?;
     println!(
-        "{} in {:.2} s: input view re-rendered at PSNR {:.2} dB, IoU {:.3}; views {}, turntable {}, checkpoint in {}",
+        "{} in {:.2} s: input view re-rendered at PSNR {:.2} dB, IoU {:.3}; {}",
         r.mode,
         r.seconds,
         r.input_psnr,
         r.input_iou,
-        a.out.join("views.png").display(),
-        a.out.join("turntable.gif").display(),
-        a.out.display()
+        written(&a.out)
     );
     Ok(())
 }
@@ -246,17 +244,25 @@ fn run_drawing(
     let r = gan::experiment::drawing::fit_drawing(prior, image, a.pose, fine, &a.out)
         .with_context(|| format!("applying the sketch prior {} to {}", prior.display(), image.display()))?;
     println!(
-        "{} in {:.2} s ({} colours): silhouette IoU {:.3}, width 90°/270° ÷ 0° {:.2}; views {}, turntable {}, checkpoint in {}",
+        "{} in {:.2} s ({} colours): silhouette IoU {:.3}, width 90°/270° ÷ 0° {:.2}; {}",
         r.mode,
         r.seconds,
         r.colours,
         r.silhouette_iou,
         r.width_ratio,
-        a.out.join("views.png").display(),
-        a.out.join("turntable.gif").display(),
-        a.out.display()
+        written(&a.out)
     );
     Ok(())
+}
+
+/// What a prior fit wrote into `out`, for its closing line.
+fn written(out: &std::path::Path) -> String {
+    format!(
+        "views {}, turntable {}, checkpoint in {}",
+        out.join("views.png").display(),
+        out.join("turntable.gif").display(),
+        out.display()
+    )
 }
 
 pub fn run(a: &Args) -> Result<()> {
