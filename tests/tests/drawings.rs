@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 
 /// The bar: width at 90°/270° over width at 0° below this.
 const NARROW: f64 = 0.8;
+/// ...and above this: a flat card with the drawing painted on (a billboard, which learned no
+/// depth) is a line from the front, ratio ≈ 0.05; our cars' truth is 0.44–0.50.
+const BODY: f64 = 0.3;
 const DRAWINGS: u64 = 12;
 
 fn prior() -> PathBuf {
@@ -35,6 +38,6 @@ fn every_quick_drawing_gives_a_car_narrower_from_the_front() {
         assert!(side > 0.7, "{name}: the side view should follow the drawing's silhouette (IoU {side:.3})");
         ratios.push(r);
     }
-    let narrow = ratios.iter().filter(|&&r| r < NARROW).count();
+    let narrow = ratios.iter().filter(|&&r| r > BODY && r < NARROW).count();
     assert_eq!(narrow, ratios.len(), "width ratios {ratios:.2?}");
 }
