@@ -67,6 +67,9 @@ pub struct Cs236Stats {
     pub g_loss: f32,
     pub d_real: f32,
     pub d_fake: f32,
+    /// How many real pairs D judged real (logit > 0), and generated views it judged fake (logit < 0).
+    pub reals_judged_real: usize,
+    pub fakes_judged_fake: usize,
 }
 
 fn stack(parts: &[ArrayD<f32>]) -> ArrayD<f32> {
@@ -130,6 +133,8 @@ impl JointD<'_> {
         stats.r1 = t.value(r1)[[]];
         stats.d_real = mean_sigmoid(t.value(zr));
         stats.d_fake = mean_sigmoid(t.value(zf));
+        stats.reals_judged_real = t.value(zr).iter().filter(|&&z| z > 0.0).count();
+        stats.fakes_judged_fake = t.value(zf).iter().filter(|&&z| z < 0.0).count();
         let value = t.value(total)[[]];
         let g = t.backward(total);
         if !value.is_finite() || !g.all_finite() {
@@ -188,6 +193,20 @@ impl Cs236 {
     /// One D step (GAN-CLS + exact R1, one joint batch) on the batch's cars
     /// against the generated views' values.
     fn d_step(&mut self, cars: &[usize], fakes: &ArrayD<f32>, thetas: &[f32]) -> Result<(), PriorError> {
+        let fake_conds: Vec<ArrayD<f32>> = cars.iter().map(|&i| self.cars[i].canonical.clone()).collect();
+        self.d_step_with(cars, fakes, &fake_conds, thetas)
+    }
+
+    /// [`Cs236::d_step`] with the generated views conditioned on `fake_conds`:
+    /// their own cars' canonical views in training; the shortcut test also
+    /// pairs them the old way, with a canonical view no real pair carries.
+    fn d_step_with(
+        &mut self,
+        cars: &[usize],
+        fakes: &ArrayD<f32>,
+        fake_conds: &[ArrayD<f32>],
+        thetas: &[f32],
+    ) -> Result<(), PriorError> {
         let n = cars.len();
         let (mut rv, mut rc, mut rt, mut mc) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (k, &i) in cars.iter().enumerate() {
@@ -199,11 +218,10 @@ impl Cs236 {
             // A mismatched pair: this real view with the next drawn car's canonical view.
             mc.push(self.cars[cars[(k + 1) % n]].canonical.clone());
         }
-        let fake_conds: Vec<ArrayD<f32>> = cars.iter().map(|&i| self.cars[i].canonical.clone()).collect();
         let mut t = Tape::new();
         let real = t.leaf(stack(&rv));
         let views = [real, t.constant(fakes.clone()), t.constant(stack(&rv))];
-        let conds = [t.constant(stack(&rc)), t.constant(stack(&fake_conds)), t.constant(stack(&mc))];
+        let conds = [t.constant(stack(&rc)), t.constant(stack(fake_conds)), t.constant(stack(&mc))];
         let all_thetas: Vec<f32> = [&rt[..], thetas, &rt[..]].concat();
         let d = JointD { disc: &self.disc, params: &mut self.d_params, adam: &mut self.d_adam };
         d.step(t, real, views, conds, &all_thetas, [n, n, n], self.cfg.r1_gamma, &mut self.last)
@@ -317,3 +335,7 @@ pub fn cs236_trainers(
 #[cfg(test)]
 #[path = "prior_cs236_tests.rs"]
 pub(crate) mod tests;
+
+#[cfg(test)]
+#[path = "prior_cs236_shortcut_tests.rs"]
+mod shortcut_tests;

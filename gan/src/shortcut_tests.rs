@@ -76,7 +76,8 @@ fn accuracy_on_perfect_fakes(pairing: Pairing, norm: Norm, joint: bool, steps: u
 /// alone), matching-aware pairing in one batch-norm batch, instance norm,
 /// and eq. (3) read literally (where the condition carries nothing, by the
 /// car's look). Removing the condition shortcut does not remove the
-/// single-car one; a fake side with many cars (the prior) does. This test
+/// single-car one; a fake side with many cars (the prior) does, as
+/// `prior_cs236_shortcut_tests.rs` shows on the CS236 D step. This test
 /// fails the day a D setting stays near chance here.
 #[test]
 fn every_pairing_separates_perfect_fakes_of_a_single_car() {

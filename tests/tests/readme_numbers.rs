@@ -93,6 +93,13 @@ fn the_discriminator_findings_match_their_result_files() {
     for row in shortcut["rows"].as_array().unwrap() {
         has(format!("**{:.3}**", row["accuracy_on_perfect_fakes"].as_f64().unwrap()));
     }
+    for row in load("shortcut-many-cars-20261215.json")["rows"].as_array().unwrap() {
+        has(format!("**{:.3}**", row["share_of_perfect_fakes_judged_fake"].as_f64().unwrap()));
+        let balanced = row["balanced_accuracy"].as_f64().unwrap();
+        if row["rays_per_pixel_side"].as_u64() == Some(1) {
+            has(format!("**{balanced:.3}**"));
+        }
+    }
     let r1 = load("r1-bias-20261214.json");
     let exact = r1["exact"].as_f64().unwrap();
     has(format!("R1 is {exact:.3}"));
