@@ -29,6 +29,30 @@ fn benches(c: &mut Criterion) {
         g.bench_function(preset.name(), |b| b.iter(|| tr.step(&views).unwrap()));
     }
     g.finish();
+    views_of_any_size(c);
+}
+
+/// `svrf fit --views`: 1024 rays a step from 5 views, at 32×32 and at
+/// 800×800 (synthetic colours; only their number matters here). The step
+/// should not grow with the views' size.
+fn views_of_any_size(c: &mut Criterion) {
+    let mut g = c.benchmark_group("fit step, 1024 rays from 5 views");
+    g.sampling_mode(SamplingMode::Flat).sample_size(10).measurement_time(Duration::from_secs(5));
+    for size in [32u32, 800] {
+        let rig = Rig { render_size: 256, crop: 30, out_size: size };
+        let mut img = nerf::image::Image::new(size, size);
+        for (k, p) in img.data.iter_mut().enumerate() {
+            let (x, y) = ((k as u32 % size) as f32 / size as f32, (k as u32 / size) as f32 / size as f32);
+            *p = [x, y, 0.5, 1.0];
+        }
+        let views: Vec<TrainView> =
+            (0..5).map(|v| TrainView::new(&rig.camera(72.0 * v as f32), &img, None).unwrap()).collect();
+        let mut cfg = FitConfig::preset(Preset::Fast);
+        cfg.train.rays_per_step = 1024;
+        let mut tr = Trainer::new(cfg);
+        g.bench_function(format!("{size}x{size}"), |b| b.iter(|| tr.step(&views).unwrap()));
+    }
+    g.finish();
 }
 
 criterion_group!(fit, benches);

@@ -99,22 +99,37 @@ pub struct RayBatch {
     pub weights: Array2<f32>,
 }
 
-/// `n` rays drawn without replacement from all pixels of all `views` (all
-/// of them when `n` is 0 or too large). The draw is a shuffle of the global
-/// pixel indices; rows are copied straight from each view by index, so no
-/// step copies every view. Each ray keeps its own view's near and far.
+/// `n` rays drawn uniformly without replacement from all pixels of all
+/// `views` (all of them, in order, when `n` is 0 or too large). Only the
+/// `n` indices are drawn (`rand::seq::index::sample`: O(n), whatever the
+/// views' size), and rows are copied straight from each view by index, so a
+/// step costs the same for 32×32 and 800×800 views.
 pub fn sample_batch(views: &[TrainView], n: usize, rng: &mut impl Rng) -> RayBatch {
-    let offsets: Vec<usize> =
-        views.iter().scan(0, |acc, v| Some(std::mem::replace(acc, *acc + v.rays.len()))).collect();
     let total: usize = views.iter().map(|v| v.rays.len()).sum();
-    let idx: Vec<usize> = if n == 0 || n >= total {
-        (0..total).collect()
-    } else {
-        let mut idx: Vec<usize> = (0..total).collect();
+    let idx: Vec<usize> =
+        if n == 0 || n >= total { (0..total).collect() } else { rand::seq::index::sample(rng, total, n).into_vec() };
+    gather(views, &idx)
+}
+
+/// [`sample_batch`] by a full shuffle of every pixel index, truncated to
+/// `n`: O(all pixels) a step. The priors keep it, so that the shipped
+/// priors' loss logs replay (`tests/tests/shipped_priors.rs`); their views
+/// are 32 px, where the shuffle costs little.
+pub fn shuffled_batch(views: &[TrainView], n: usize, rng: &mut impl Rng) -> RayBatch {
+    let total: usize = views.iter().map(|v| v.rays.len()).sum();
+    let mut idx: Vec<usize> = (0..total).collect();
+    if n != 0 && n < total {
         idx.shuffle(rng);
         idx.truncate(n);
-        idx
-    };
+    }
+    gather(views, &idx)
+}
+
+/// The rays at global pixel indices `idx` (views in order, pixels in row
+/// order within each), each with its own view's near and far.
+fn gather(views: &[TrainView], idx: &[usize]) -> RayBatch {
+    let offsets: Vec<usize> =
+        views.iter().scan(0, |acc, v| Some(std::mem::replace(acc, *acc + v.rays.len()))).collect();
     let m = idx.len();
     let mut b = RayBatch {
         rays: Rays {

@@ -176,11 +176,16 @@ fn five_adversarial_steps_match_the_pinned_run() {
 // bound, where before every ray used ray 0's. With ray 0's δ put back, the
 // per-ray code reproduced the 64a4b0a pins bit for bit (checked by hand),
 // so this is the only change. Renders (unjittered) are unchanged.
-const PINNED_PIXEL: (u64, f64, f64) = (0x44d2_2e44_b26b_add4, -1.1471171697054437e1, 1.7464790514273923e3);
+// Re-pinned again on 2026-12-15 (issue 13): a fit step now draws only its
+// rays' indices (`rand::seq::index::sample`) instead of shuffling every
+// pixel index, so the draws' stream changed. With the old full shuffle
+// (`views::shuffled_batch`) in its place, the previous pins held bit for
+// bit (checked), so this is the only change.
+const PINNED_PIXEL: (u64, f64, f64) = (0x5e32_78db_dbf0_a436, -9.299543226402175e0, 1.7468481874105464e3);
 const PINNED_PIXEL_LOSSES: [u32; 20] = [
-    0x3d15b78f, 0x3ce531b8, 0x3cde2e34, 0x3cd00154, 0x3cbc8c80, 0x3cb7a96c, 0x3caa3395, 0x3ca7fac1, 0x3cb57d0f,
-    0x3c980478, 0x3ca4e616, 0x3ca2b6af, 0x3ca35b78, 0x3c9743bf, 0x3ca44011, 0x3ca3e191, 0x3c9499c4, 0x3c8e5ec1,
-    0x3c9b9707, 0x3ca188bf,
+    0x3d12f033, 0x3cd585ec, 0x3ce4e2bf, 0x3cd04625, 0x3cbd7071, 0x3cb32e10, 0x3cb092cd, 0x3ca7b891, 0x3c9bc9a5,
+    0x3cac6278, 0x3ca60b83, 0x3c8dd7ad, 0x3ca79359, 0x3c982b53, 0x3c968904, 0x3c991526, 0x3c9a85b0, 0x3c9a0b08,
+    0x3c98505b, 0x3c9b7026,
 ];
 /// (pixel, generator, discriminator, R1) per iteration; the first has no D step (NaN).
 const PINNED_ADV: (u64, f64, f64) = (0xaaa6_8b39_396b_a3f7, 2.3262934225605513e3, 2.3686116178963342e5);
@@ -196,8 +201,9 @@ const PRE_REDESIGN_CHECKPOINT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data
 /// Σ colour+alpha and Σ depth of its 45° render (from the old code), and
 /// the losses and Σw of 5 resumed steps (re-pinned with the per-ray last δ).
 const PINNED_RENDER_45: (f64, f64) = (7.290176475411281e2, 9.327288111709058e2);
-const PINNED_RESUME_LOSSES: [u32; 5] = [0x3c9ecec6, 0x3ca474b4, 0x3c904dd3, 0x3c96cf21, 0x3c990d81];
-const PINNED_RESUME_PARAM_SUM: f64 = -1.0494522987359233e1;
+/// Re-pinned with the index draw (issue 13), like the pixel pins above.
+const PINNED_RESUME_LOSSES: [u32; 5] = [0x3c969226, 0x3c91913d, 0x3ca46ad0, 0x3c94bd94, 0x3c976589];
+const PINNED_RESUME_PARAM_SUM: f64 = -1.0504481282116103e1;
 
 #[test]
 fn the_pre_redesign_checkpoint_loads_renders_and_resumes() {

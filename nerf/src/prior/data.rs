@@ -1,7 +1,7 @@
 //! The prior's data: every view of a set of cars (canonical first, then the
 //! random ones), kept once as training views, and each step's batch — a few
 //! cars, each with one input view and rays drawn by index from all its
-//! views (`views::sample_batch`), so no step copies a whole view.
+//! views (`views::shuffled_batch`), so no step copies a whole view.
 
 use super::model::InputView;
 use super::sketch::{grey, mean_frame, training_inputs, InputStyle};
@@ -10,7 +10,7 @@ use crate::dataset::cars::Split;
 use crate::dataset::{nerf_synthetic, DatasetError};
 use crate::drawing::{Drawing, Frame};
 use crate::rig::Rig;
-use crate::views::{sample_batch, RayBatch, TrainView};
+use crate::views::{shuffled_batch, RayBatch, TrainView};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use std::path::Path;
@@ -163,7 +163,7 @@ impl PriorData {
                 rng.gen_range(1..car.inputs.len())
             };
             inputs.push(car.inputs[k].clone());
-            let mut batch = sample_batch(&car.views, cfg.rays_per_car, rng);
+            let mut batch = shuffled_batch(&car.views, cfg.rays_per_car, rng);
             if self.input == InputStyle::Sketch && k == 1 {
                 batch.target = grey(&batch.target);
             }
