@@ -90,6 +90,9 @@ impl Float for f32 {
         rsc: isize,
         csc: isize,
     ) {
+        if crate::gemm_thin::eligible(n, k, alpha, csb, csc) {
+            return crate::gemm_thin::sgemm_thin(m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
+        }
         matrixmultiply::sgemm(m, k, n, alpha, a, rsa, csa, b, rsb, csb, beta, c, rsc, csc)
     }
     fn from_le_bytes(bytes: &[u8]) -> f32 {

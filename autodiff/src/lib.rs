@@ -28,6 +28,7 @@
 
 pub mod check;
 pub mod float;
+pub mod gemm_thin;
 pub mod higher;
 pub mod io;
 pub mod nn;

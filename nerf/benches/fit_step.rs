@@ -27,6 +27,14 @@ fn benches(c: &mut Criterion) {
         let mut tr = Trainer::new(cfg);
         g.measurement_time(Duration::from_secs(if preset == Preset::Paper { 60 } else { 5 }));
         g.bench_function(preset.name(), |b| b.iter(|| tr.step(&views).unwrap()));
+        if preset == Preset::Fast {
+            // The same step with every product through matrixmultiply (issue 13's before).
+            g.bench_function("fast, matrixmultiply only", |b| {
+                autodiff::gemm_thin::set_enabled(false);
+                b.iter(|| tr.step(&views).unwrap());
+                autodiff::gemm_thin::set_enabled(true);
+            });
+        }
     }
     g.finish();
     views_of_any_size(c);

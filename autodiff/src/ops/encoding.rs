@@ -11,24 +11,53 @@ use crate::ops::matmul::as2;
 use crate::{Float, Tape, Var};
 use ndarray::{Array2, Zip};
 
-/// γ(p) computed directly (no tape).
+/// γ(p) computed directly (no tape). In f32, each coordinate's sines and
+/// cosines come from one f64 `sin_cos` and the double-angle recurrence
+/// ([`doubling`]); in f64 (the gradient checks) from `sin` and `cos` of
+/// every `2ᵏp` ([`direct`], the oracle).
 pub fn encode<F: Float>(p: ndarray::ArrayView2<F>, l: usize) -> Array2<F> {
     let (n, d) = p.dim();
     let mut out = Array2::zeros((n, d + 2 * d * l));
+    let f32_path = F::NAME == "f32";
     Zip::from(out.rows_mut()).and(p.rows()).par_for_each(|mut o, x| {
         for c in 0..d {
             o[c] = x[c];
-        }
-        for k in 0..l {
-            let f = F::c((1u64 << k) as f64);
-            for c in 0..d {
-                let v = f * x[c];
-                o[d + k * d + c] = v.sin();
-                o[d + d * l + k * d + c] = v.cos();
+            if f32_path {
+                doubling(x[c].f64(), l, |k, s, co| {
+                    o[d + k * d + c] = F::c(s);
+                    o[d + d * l + k * d + c] = F::c(co);
+                });
+            } else {
+                direct(x[c], l, |k, s, co| {
+                    o[d + k * d + c] = s;
+                    o[d + d * l + k * d + c] = co;
+                });
             }
         }
     });
     out
+}
+
+/// `(sin 2ᵏx, cos 2ᵏx)` for k < l, from `sin` and `cos` of each `2ᵏx`
+/// (exact in floating point: a power of two only moves the exponent).
+fn direct<F: Float>(x: F, l: usize, mut put: impl FnMut(usize, F, F)) {
+    for k in 0..l {
+        let v = F::c((1u64 << k) as f64) * x;
+        put(k, v.sin(), v.cos());
+    }
+}
+
+/// The same from one `sin_cos` of x in f64 and the double-angle identities
+/// `sin 2u = 2 sin u cos u`, `cos 2u = 1 − 2 sin²u`. Each doubling at most
+/// doubles the error, so after 2⁹ it is ~1e-13, far below half an f32 ulp:
+/// rounded to f32 the values agree with f32 `sin`/`cos` of 2ᵏx to an ulp
+/// (tested), at one transcendental pair per coordinate instead of L.
+fn doubling(x: f64, l: usize, mut put: impl FnMut(usize, f64, f64)) {
+    let (mut s, mut c) = x.sin_cos();
+    for k in 0..l {
+        put(k, s, c);
+        (s, c) = (2.0 * s * c, 1.0 - 2.0 * s * s);
+    }
 }
 
 impl<F: Float> Tape<F> {
@@ -37,17 +66,18 @@ impl<F: Float> Tape<F> {
     pub fn positional_encoding(&mut self, p: Var, l: usize) -> Var {
         let y = encode(as2("positional_encoding", self.value(p)), l).into_dyn();
         self.push("positional_encoding", y, &[p], move |c| {
-            let p = as2("positional_encoding", c.inputs[0]);
+            // sin and cos of every 2ᵏp are the forward's own outputs.
+            let y = as2("positional_encoding", c.output);
             let g = as2("positional_encoding", &c.grad);
-            let (n, d) = p.dim();
+            let (n, d) = (y.nrows(), as2("positional_encoding", c.inputs[0]).ncols());
             let mut dp = Array2::<F>::zeros((n, d));
-            Zip::from(dp.rows_mut()).and(p.rows()).and(g.rows()).par_for_each(|mut o, x, g| {
+            Zip::from(dp.rows_mut()).and(y.rows()).and(g.rows()).par_for_each(|mut o, y, g| {
                 for ch in 0..d {
                     let mut acc = g[ch];
                     for k in 0..l {
                         let f = F::c((1u64 << k) as f64);
-                        let v = f * x[ch];
-                        acc += f * (g[d + k * d + ch] * v.cos() - g[d + d * l + k * d + ch] * v.sin());
+                        let (sin, cos) = (y[d + k * d + ch], y[d + d * l + k * d + ch]);
+                        acc += f * (g[d + k * d + ch] * cos - g[d + d * l + k * d + ch] * sin);
                     }
                     o[ch] = acc;
                 }
@@ -67,6 +97,25 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
 #[cfg(test)]
 mod tests {
     use crate::check::{gradcheck, uniform, GradcheckOptions};
+
+    /// The f32 path (one f64 `sin_cos` and doublings) against its oracle,
+    /// f32 `sin`/`cos` of every 2ᵏx, over the scene's range and beyond
+    /// (|2⁹x| up to ~5000 rad): within an ulp or two of the values' size.
+    #[test]
+    fn the_doubling_recurrence_matches_direct_sines_and_cosines() {
+        let mut worst = 0.0f32;
+        for i in 0..20_000 {
+            let x = -10.0f32 + 20.0 * (i as f32 / 20_000.0) + 1e-4 * (i % 7) as f32;
+            let mut fast = Vec::new();
+            super::doubling(x as f64, 10, |_, s, c| fast.extend([s as f32, c as f32]));
+            let mut slow = Vec::new();
+            super::direct(x, 10, |_, s, c| slow.extend([s, c]));
+            for (a, b) in fast.iter().zip(&slow) {
+                worst = worst.max((a - b).abs());
+            }
+        }
+        assert!(worst <= 2.5e-7, "largest difference {worst:e}");
+    }
 
     #[test]
     fn gradcheck_positional_encoding() {
