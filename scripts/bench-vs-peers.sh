@@ -7,6 +7,7 @@
 # target/bench/<stamp>.jsonl.
 #
 #   scripts/bench-vs-peers.sh [PASSES]        (default 2)
+#   WORKLOADS="nerf-tiny disc" scripts/bench-vs-peers.sh 3   (a subset)
 #
 # The peers' virtualenv is ../shared/peers/run_all.sh's ($PEERS_HOME/.venv);
 # create it first with `PEERS_REQS=requirements-jax.txt ../shared/peers/run_all.sh --passes 0`
@@ -24,7 +25,7 @@ cargo build --release -q -p gan --example workload
 mkdir -p "$root/target/bench"
 out="$root/target/bench/$(date +%Y%m%d-%H%M%S).jsonl"
 for pass in $(seq 1 "$passes"); do
-  for w in nerf-coarse nerf-tiny disc sgemm; do
+  for w in ${WORKLOADS:-nerf-coarse nerf-tiny disc sgemm}; do
     for t in 1 2; do
       cpus=$([ "$t" = 1 ] && echo 0 || echo 0,1)
       steps=$([ "$w" = nerf-coarse ] && echo 10 || echo 30)

@@ -13,9 +13,13 @@
 //! so the slices of A and B that a block reads stay in L2 while every
 //! block of C's rows reuses them.
 //!
-//! Each element of C is one chain of fused multiply-adds over p = 0..k in
-//! order, whatever the split into row blocks, so results do not depend on
-//! the number of threads. The oracle is matrixmultiply itself: the tests
+//! Sums run in three levels, so that long inner dimensions (∂W over 65,536
+//! rows) keep f32 accuracy: a chain of fused multiply-adds over each block
+//! of [`KC`] rows of B in registers, added onto C block after block within
+//! a span of [`SPAN`] rows, and the spans' partial products summed last
+//! (`hard_cases.rs::long_f32_sums_over_65536_terms`). The order is fixed
+//! by k alone, whatever the split into row blocks, so results do not
+//! depend on the number of threads. The oracle is matrixmultiply itself: the tests
 //! compare the two on every path (row tails, column tiles, strided A and
 //! B, β = 0 and 1).
 
@@ -23,6 +27,8 @@
 const MR: usize = 4;
 /// The inner dimension's block.
 const KC: usize = 64;
+/// Rows of B summed onto C before a new partial product starts.
+const SPAN: usize = 1024;
 /// The widest B this path takes (columns).
 pub const MAX_N: usize = 128;
 /// Largest B (k × n elements) worth packing when its rows are strided.
@@ -78,6 +84,20 @@ pub unsafe fn sgemm_thin(
     c: *mut f32,
     rsc: isize,
 ) {
+    if k > SPAN {
+        // The first span takes β; every later one is summed in a scratch C and added.
+        sgemm_thin(m, SPAN, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
+        let mut part = vec![0.0f32; m * n];
+        for p0 in (SPAN..k).step_by(SPAN) {
+            let (a, b) = (a.offset(p0 as isize * csa), b.offset(p0 as isize * rsb));
+            sgemm_thin(m, SPAN.min(k - p0), n, a, rsa, csa, b, rsb, csb, 0.0, part.as_mut_ptr(), n as isize);
+            for (i, row) in part.chunks_exact(n).enumerate() {
+                let out = std::slice::from_raw_parts_mut(c.offset(i as isize * rsc), n);
+                out.iter_mut().zip(row).for_each(|(o, &p)| *o += p);
+            }
+        }
+        return;
+    }
     // β = 0: the first k block starts its sums at zero instead of reading C
     // (which may be uninitialised), so C is never zero-filled first; other
     // β scale C once, and every k block then accumulates onto it.
@@ -129,7 +149,7 @@ pub unsafe fn sgemm_thin(
 mod avx512 {
     use std::arch::x86_64::*;
 
-    /// One tile's settings: accumulate onto C (`load`) or overwrite it, the
+    /// One tile's settings: add onto C (`load`) or overwrite it, the
     /// k block's length, and the lanes of the last column vector in use.
     pub(super) struct Tile {
         pub load: bool,
@@ -193,9 +213,9 @@ mod avx512 {
         }
     }
 
-    /// `C[0..R, 0..16·V] (+)= A[0..R, 0..kc] · B[0..kc, 0..16·V]`, onto C
-    /// when `t.load`, else overwriting it: R × V accumulators of 16 lanes,
-    /// one fused multiply-add chain per element. The last vector reads and
+    /// `C[0..R, 0..16·V] (+)= A[0..R, 0..kc] · B[0..kc, 0..16·V]`: R × V
+    /// accumulators of 16 lanes from zero, one fused multiply-add chain per
+    /// element, then added onto C when `t.load`, else overwriting it. The last vector reads and
     /// writes only the lanes of `t.mask`.
     #[target_feature(enable = "avx512f")]
     #[allow(clippy::too_many_arguments)]
@@ -213,11 +233,6 @@ mod avx512 {
         let load =
             |p: *const f32, v: usize| if masked(v) { _mm512_maskz_loadu_ps(t.mask, p) } else { _mm512_loadu_ps(p) };
         let mut acc = [[_mm512_setzero_ps(); V]; R];
-        for (r, row) in acc.iter_mut().enumerate().filter(|_| t.load) {
-            for (v, x) in row.iter_mut().enumerate() {
-                *x = load(c.offset(r as isize * rsc).add(16 * v), v);
-            }
-        }
         for p in 0..t.kc as isize {
             let bp = b.offset(p * rsb);
             let mut bv = [_mm512_setzero_ps(); V];
@@ -234,10 +249,11 @@ mod avx512 {
         for (r, row) in acc.iter().enumerate() {
             for (v, x) in row.iter().enumerate() {
                 let to = c.offset(r as isize * rsc).add(16 * v);
+                let sum = if t.load { _mm512_add_ps(load(to, v), *x) } else { *x };
                 if masked(v) {
-                    _mm512_mask_storeu_ps(to, t.mask, *x)
+                    _mm512_mask_storeu_ps(to, t.mask, sum)
                 } else {
-                    _mm512_storeu_ps(to, *x)
+                    _mm512_storeu_ps(to, sum)
                 }
             }
         }
