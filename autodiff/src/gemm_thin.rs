@@ -34,17 +34,9 @@ pub const MAX_N: usize = 128;
 /// Largest B (k × n elements) worth packing when its rows are strided.
 const MAX_PACK: usize = 1 << 16;
 
-static ENABLED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
-
-/// Turns the thin path on or off for the whole process (on by default), so
-/// that a benchmark can time matrixmultiply alone beside it.
-pub fn set_enabled(on: bool) {
-    ENABLED.store(on, std::sync::atomic::Ordering::Relaxed);
-}
-
 /// Whether [`sgemm_thin`] takes this product on this CPU.
 pub fn eligible(n: usize, k: usize, alpha: f32, csb: isize, csc: isize) -> bool {
-    ENABLED.load(std::sync::atomic::Ordering::Relaxed)
+    !crate::kernels::reference()
         && alpha == 1.0
         && csc == 1
         && n > 0

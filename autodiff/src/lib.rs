@@ -31,6 +31,7 @@ pub mod float;
 pub mod gemm_thin;
 pub mod higher;
 pub mod io;
+pub mod kernels;
 pub mod nn;
 pub mod ops;
 pub mod optim;

@@ -35,20 +35,20 @@ fn benches(c: &mut Criterion) {
     let mut disc = DiscWorkload::<f32>::from_seed(0);
     g.throughput(Throughput::Elements(DiscWorkload::<f32>::step_flops() as u64));
     g.bench_function("W3 disc 16x6x32x32", |b| b.iter(|| disc.step().expect("step")));
-    g.bench_function("W3 disc 16x6x32x32, matrixmultiply only", |b| {
-        autodiff::gemm_thin::set_enabled(false);
+    g.bench_function("W3 disc 16x6x32x32, reference kernels", |b| {
+        autodiff::kernels::set_reference(true);
         b.iter(|| disc.step().expect("step"));
-        autodiff::gemm_thin::set_enabled(true);
+        autodiff::kernels::set_reference(false);
     });
 
     let mut tiny = NerfWorkload::from_seed(NerfShape::tiny(), 0);
     g.throughput(Throughput::Elements(NerfShape::tiny().step_flops() as u64));
     g.bench_function("W2 nerf-tiny", |b| b.iter(|| tiny.step()));
-    // Issue 13's before: every product through matrixmultiply (`autodiff::gemm_thin`).
-    g.bench_function("W2 nerf-tiny, matrixmultiply only", |b| {
-        autodiff::gemm_thin::set_enabled(false);
+    // Issue 13's before: the reference kernels (`autodiff::kernels`).
+    g.bench_function("W2 nerf-tiny, reference kernels", |b| {
+        autodiff::kernels::set_reference(true);
         b.iter(|| tiny.step());
-        autodiff::gemm_thin::set_enabled(true);
+        autodiff::kernels::set_reference(false);
     });
 
     let mut coarse = NerfWorkload::from_seed(NerfShape::coarse(), 0);

@@ -28,11 +28,11 @@ fn benches(c: &mut Criterion) {
         g.measurement_time(Duration::from_secs(if preset == Preset::Paper { 60 } else { 5 }));
         g.bench_function(preset.name(), |b| b.iter(|| tr.step(&views).unwrap()));
         if preset == Preset::Fast {
-            // The same step with every product through matrixmultiply (issue 13's before).
-            g.bench_function("fast, matrixmultiply only", |b| {
-                autodiff::gemm_thin::set_enabled(false);
+            // The same step on the reference kernels (`autodiff::kernels`: issue 13's before).
+            g.bench_function("fast, reference kernels", |b| {
+                autodiff::kernels::set_reference(true);
                 b.iter(|| tr.step(&views).unwrap());
-                autodiff::gemm_thin::set_enabled(true);
+                autodiff::kernels::set_reference(false);
             });
         }
     }

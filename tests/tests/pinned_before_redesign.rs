@@ -184,22 +184,24 @@ fn five_adversarial_steps_match_the_pinned_run() {
 // And once more the same day (issue 13, rounding only): products with at
 // most 128 columns go through `autodiff::gemm_thin` (A never packed), and
 // the f32 positional encoding takes one f64 `sin_cos` per coordinate and
-// the double-angle recurrence. The pixel losses move by at most 8e-7
-// (relative); the adversarial ones by at most 0.17 % (a generator loss,
-// where five D steps amplify the rounding).
-const PINNED_PIXEL: (u64, f64, f64) = (0x592a_9f37_e6ce_4269, -9.299627060163377e0, 1.7468482116966288e3);
+// the double-angle recurrence (`autodiff::kernels`). The pixel losses move
+// by at most 1.3e-6 (relative) from the pins of the index draw; the
+// adversarial ones by at most 0.19 % (a generator loss, where five D steps
+// amplify the rounding). Under `kernels::set_reference(true)` the
+// arithmetic is the old one (the shipped priors' replay shows it exactly).
+const PINNED_PIXEL: (u64, f64, f64) = (0x19f3_ed4f_8496_76d9, -9.299398971839823e0, 1.7468483004185932e3);
 const PINNED_PIXEL_LOSSES: [u32; 20] = [
-    0x3d12f033, 0x3cd585ec, 0x3ce4e2bf, 0x3cd04624, 0x3cbd7074, 0x3cb32e0f, 0x3cb092cc, 0x3ca7b891, 0x3c9bc9a5,
-    0x3cac6278, 0x3ca60b87, 0x3c8dd7aa, 0x3ca79360, 0x3c982b4b, 0x3c968903, 0x3c991520, 0x3c9a85a9, 0x3c9a0b09,
-    0x3c985055, 0x3c9b701f,
+    0x3d12f033, 0x3cd585ec, 0x3ce4e2bd, 0x3cd04624, 0x3cbd7074, 0x3cb32e0f, 0x3cb092cd, 0x3ca7b891, 0x3c9bc9a4,
+    0x3cac6277, 0x3ca60b84, 0x3c8dd7a3, 0x3ca7935d, 0x3c982b46, 0x3c9688ff, 0x3c99151f, 0x3c9a85a7, 0x3c9a0b06,
+    0x3c985059, 0x3c9b701d,
 ];
 /// (pixel, generator, discriminator, R1) per iteration; the first has no D step (NaN).
 /// Re-pinned with issue 13's rounding (above).
-const PINNED_ADV: (u64, f64, f64) = (0x099b_f118_5bae_b4c7, 1.9747628907437506e3, 2.3623697273598638e5);
+const PINNED_ADV: (u64, f64, f64) = (0xbf4f_913e_fa62_9828, 1.9726593839494392e3, 2.3618725458294802e5);
 const PINNED_ADV_LOSSES: [u32; 20] = [
-    0x3d11614a, 0x3e6d15ac, 0x7fc00000, 0x7fc00000, 0x3ce0d988, 0x3ea37770, 0x4003f4d6, 0x40ff273c, 0x3cd7a430,
-    0x3ee5b362, 0x3fdfffc4, 0x40567bf6, 0x3cda57fd, 0x3f20dffb, 0x3fe7f6ba, 0x3e826731, 0x3cd6c7d1, 0x3f6c9fde,
-    0x3fa2c876, 0x3fa88d6f,
+    0x3d11614a, 0x3e6d15a0, 0x7fc00000, 0x7fc00000, 0x3ce0d987, 0x3ea37338, 0x4003f4d7, 0x40ff1dac, 0x3cd7a430,
+    0x3ee5b11a, 0x3fe00094, 0x40567a30, 0x3cda57fd, 0x3f20e27f, 0x3fe7f3e6, 0x3e822e26, 0x3cd6c7cd, 0x3f6ca5f4,
+    0x3fa2c595, 0x3fa87e54,
 ];
 
 /// The 20-step checkpoint above, written by the code before the redesign
@@ -209,8 +211,8 @@ const PRE_REDESIGN_CHECKPOINT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data
 /// the losses and Σw of 5 resumed steps (re-pinned with the per-ray last δ).
 const PINNED_RENDER_45: (f64, f64) = (7.290176475411281e2, 9.327288111709058e2);
 /// Re-pinned with the index draw (issue 13), like the pixel pins above.
-const PINNED_RESUME_LOSSES: [u32; 5] = [0x3c969225, 0x3c91913e, 0x3ca46acf, 0x3c94bd93, 0x3c976589];
-const PINNED_RESUME_PARAM_SUM: f64 = -1.0504481297090024e1;
+const PINNED_RESUME_LOSSES: [u32; 5] = [0x3c969225, 0x3c91913e, 0x3ca46acf, 0x3c94bd93, 0x3c976587];
+const PINNED_RESUME_PARAM_SUM: f64 = -1.0504481308931645e1;
 
 #[test]
 fn the_pre_redesign_checkpoint_loads_renders_and_resumes() {

@@ -98,10 +98,31 @@ fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
     }
 }
 
+/// The first `steps` pixel losses of training the prior `meta` describes on `data`.
+fn replay(meta: &nerf::prior::train::PriorMeta, data: &PriorData, steps: usize) -> Vec<f32> {
+    let mut t = PriorTrainer::new(meta.config.clone(), meta.train.clone(), data).unwrap();
+    // The CS236 variant steps with its discriminator, its pixel loss on the canonical views.
+    let pixel = data.canonical_only();
+    let mut cs236 = meta.train.adversarial.clone().map(|a| Cs236::new(a, data, meta.train.seed).unwrap());
+    (0..steps)
+        .map(|_| match cs236.as_mut() {
+            Some(d) => Cs236Run { trainer: &mut t, cs236: d, pixel: &pixel }.step().unwrap().0.loss,
+            None => t.step(data).unwrap().loss,
+        })
+        .collect()
+}
+
 /// `svrf prior train` with a card's settings reproduces the first 50 logged
 /// losses to 1e-4 relative: the dataset is regenerated from its settings in
 /// `scripts/train-priors.sh` (327 cars, 10 held out, 6 views, seed 0) and its
 /// train cars must be exactly the card's.
+///
+/// The logs were written by the reference kernels (`autodiff::kernels`),
+/// so the replay selects them. The fast kernels change rounding, which 50
+/// steps amplify (to 2e-4 for the global prior, 5 % for the adversarial
+/// CS236 prior), so under them only the first step, before any update, is
+/// compared (to 1e-5). The switch is process-wide; this file's other test
+/// only checks thresholds, so it does not mind which kernels it gets.
 #[test]
 fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
     let dir = std::env::temp_dir().join(format!("svrf-replay-{}", std::process::id()));
@@ -135,17 +156,23 @@ fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
         assert_eq!(data.names(), meta.cars, "{}: the regenerated train cars are not the card's", path.display());
         let logged: Vec<f32> =
             text.lines().skip(1).take(50).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
-        let mut t = PriorTrainer::new(meta.config.clone(), meta.train.clone(), data).unwrap();
-        // The CS236 variant steps with its discriminator, its pixel loss on the canonical views.
-        let pixel = data.canonical_only();
-        let mut cs236 = meta.train.adversarial.clone().map(|a| Cs236::new(a, data, meta.train.seed).unwrap());
-        for (k, want) in logged.iter().enumerate() {
-            let got = match cs236.as_mut() {
-                Some(d) => Cs236Run { trainer: &mut t, cs236: d, pixel: &pixel }.step().unwrap().0.loss,
-                None => t.step(data).unwrap().loss,
-            };
+        autodiff::kernels::set_reference(false);
+        let first = replay(&meta, data, 1)[0];
+        assert!(
+            ((first - logged[0]) / logged[0]).abs() < 1e-5,
+            "{}: first step {first} vs {}",
+            path.display(),
+            logged[0]
+        );
+        autodiff::kernels::set_reference(true);
+        let losses = replay(&meta, data, logged.len());
+        autodiff::kernels::set_reference(false);
+        let mut worst = 0.0f32;
+        for (k, (got, want)) in losses.iter().zip(&logged).enumerate() {
+            worst = worst.max(((got - want) / want).abs());
             assert!(((got - want) / want).abs() < 1e-4, "{} step {}: {got} vs logged {want}", path.display(), k + 1);
         }
+        eprintln!("{}: largest relative difference from the log over 50 steps {worst:e}", path.display());
         replayed += 1;
     }
     assert!(replayed >= 1, "no shipped prior has a loss log");

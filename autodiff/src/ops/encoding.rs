@@ -14,11 +14,12 @@ use ndarray::{Array2, Zip};
 /// γ(p) computed directly (no tape). In f32, each coordinate's sines and
 /// cosines come from one f64 `sin_cos` and the double-angle recurrence
 /// ([`doubling`]); in f64 (the gradient checks) from `sin` and `cos` of
-/// every `2ᵏp` ([`direct`], the oracle).
+/// every `2ᵏp` ([`direct`], the oracle, also used in f32 under
+/// [`crate::kernels::set_reference`]).
 pub fn encode<F: Float>(p: ndarray::ArrayView2<F>, l: usize) -> Array2<F> {
     let (n, d) = p.dim();
     let mut out = Array2::zeros((n, d + 2 * d * l));
-    let f32_path = F::NAME == "f32";
+    let f32_path = F::NAME == "f32" && !crate::kernels::reference();
     Zip::from(out.rows_mut()).and(p.rows()).par_for_each(|mut o, x| {
         for c in 0..d {
             o[c] = x[c];
