@@ -199,3 +199,42 @@ fn the_sketch_cost_table_matches_its_result_file() {
         assert!(readme.contains(&line), "README lacks {line:?}");
     }
 }
+
+/// Issue 13's before → after table against the raw runs of
+/// docs/results/bench-issue13-20261215.json: each cell is recomputed as the
+/// median over passes of each pass's criterion median.
+#[test]
+fn the_issue_13_speed_table_matches_its_raw_runs() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let text = std::fs::read_to_string(root().join("docs/results/bench-issue13-20261215.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let runs = doc["runs"].as_array().unwrap();
+    let cell = |bench: &str, build: &str| -> f64 {
+        let v: Vec<f64> = runs
+            .iter()
+            .filter(|r| r["bench"] == bench && r["build"] == build)
+            .map(|r| r["median_ms"].as_f64().unwrap())
+            .collect();
+        assert!(v.len() >= 3, "{bench} {build}: {} passes", v.len());
+        median(v)
+    };
+    for (label, bench, reference) in [
+        ("`fast` fit step, 1024 rays × 64 samples", "fit step 32x32, 1024 rays/fast", true),
+        ("1024 rays from 5 views of 32×32", "fit step, 1024 rays from 5 views/32x32", false),
+        ("1024 rays from 5 views of 800×800", "fit step, 1024 rays from 5 views/800x800", false),
+        ("W2 nerf-tiny (", "workloads/2t/W2 nerf-tiny", true),
+        ("| W3 disc |", "workloads/2t/W3 disc 16x6x32x32", true),
+    ] {
+        let section = &readme[readme.find("### Issue 13 so far").expect("the issue 13 section")..];
+        let line = section
+            .lines()
+            .find(|l| l.starts_with('|') && l.contains(label) && l.contains(" ms |"))
+            .unwrap_or_else(|| panic!("README has no row for {label}"));
+        let (before, after) = (cell(bench, "before"), cell(bench, "after"));
+        let mut want = format!("| {before:.1} ms | {after:.1} ms | {:.2} |", after / before);
+        if reference {
+            want += &format!(" {:.1} ms |", cell(&format!("{bench}, reference kernels"), "after"));
+        }
+        assert!(line.contains(&want), "{label}: README row {line:?} lacks {want:?}");
+    }
+}
