@@ -238,3 +238,40 @@ fn the_issue_13_speed_table_matches_its_raw_runs() {
         assert!(line.contains(&want), "{label}: README row {line:?} lacks {want:?}");
     }
 }
+
+/// Issue 13's peer rows against docs/bench/peers-w2-w3-20261215.jsonl: the
+/// median over passes of svrf and of the fastest peer, per workload and
+/// thread count.
+#[test]
+fn the_issue_13_peer_rows_match_their_raw_lines() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/bench/peers-w2-w3-20261215.jsonl")).unwrap();
+    let rows: Vec<serde_json::Value> = raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    for (workload, label) in [("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")] {
+        for threads in [1u64, 2] {
+            let of = |fw: &str, mode: &str| -> Vec<f64> {
+                rows.iter()
+                    .filter(|r| {
+                        r["workload"] == workload
+                            && r["threads"] == threads
+                            && r["framework"] == fw
+                            && r["mode"] == mode
+                    })
+                    .filter_map(|r| r["median_ms"].as_f64())
+                    .collect()
+            };
+            let ours = median(of("svrf", "rust"));
+            let (name, best) =
+                [("torch compile", "torch", "compile"), ("torch eager", "torch", "eager"), ("jax jit", "jax", "jit")]
+                    .iter()
+                    .filter_map(|&(n, f, m)| {
+                        let v = of(f, m);
+                        (v.len() >= 3).then(|| (n, median(v)))
+                    })
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap();
+            let want = format!("| {label} | {threads} | {ours:.1} ms | {name} {best:.1} ms | {:.2} |", ours / best);
+            assert!(readme.contains(&want), "README lacks {want:?}");
+        }
+    }
+}
