@@ -165,16 +165,26 @@ mod avx512 {
             c: *mut f32,
             rsc: isize,
         ) {
-            if self.mask != u16::MAX {
-                return self.run_with::<true>(rows, vectors, a, rsa, csa, b, rsb, c, rsc);
+            let partial = self.mask != u16::MAX;
+            if rows == 4 {
+                return match partial {
+                    true => self.columns::<4, true>(vectors, a, rsa, csa, b, rsb, c, rsc),
+                    false => self.columns::<4, false>(vectors, a, rsa, csa, b, rsb, c, rsc),
+                };
             }
-            self.run_with::<false>(rows, vectors, a, rsa, csa, b, rsb, c, rsc)
+            for q in 0..rows as isize {
+                let (a, c) = (a.offset(q * rsa), c.offset(q * rsc));
+                match partial {
+                    true => self.columns::<1, true>(vectors, a, rsa, csa, b, rsb, c, rsc),
+                    false => self.columns::<1, false>(vectors, a, rsa, csa, b, rsb, c, rsc),
+                }
+            }
         }
 
+        /// [`tile`] with R rows, for `vectors` column vectors.
         #[allow(clippy::too_many_arguments)]
-        unsafe fn run_with<const M: bool>(
+        unsafe fn columns<const R: usize, const M: bool>(
             &self,
-            rows: usize,
             vectors: usize,
             a: *const f32,
             rsa: isize,
@@ -184,23 +194,11 @@ mod avx512 {
             c: *mut f32,
             rsc: isize,
         ) {
-            if rows == 4 {
-                match vectors {
-                    4 => tile::<4, 4, M>(self, a, rsa, csa, b, rsb, c, rsc),
-                    3 => tile::<4, 3, M>(self, a, rsa, csa, b, rsb, c, rsc),
-                    2 => tile::<4, 2, M>(self, a, rsa, csa, b, rsb, c, rsc),
-                    _ => tile::<4, 1, M>(self, a, rsa, csa, b, rsb, c, rsc),
-                }
-                return;
-            }
-            for q in 0..rows as isize {
-                let (a, c) = (a.offset(q * rsa), c.offset(q * rsc));
-                match vectors {
-                    4 => tile::<1, 4, M>(self, a, rsa, csa, b, rsb, c, rsc),
-                    3 => tile::<1, 3, M>(self, a, rsa, csa, b, rsb, c, rsc),
-                    2 => tile::<1, 2, M>(self, a, rsa, csa, b, rsb, c, rsc),
-                    _ => tile::<1, 1, M>(self, a, rsa, csa, b, rsb, c, rsc),
-                }
+            match vectors {
+                4 => tile::<R, 4, M>(self, a, rsa, csa, b, rsb, c, rsc),
+                3 => tile::<R, 3, M>(self, a, rsa, csa, b, rsb, c, rsc),
+                2 => tile::<R, 2, M>(self, a, rsa, csa, b, rsb, c, rsc),
+                _ => tile::<R, 1, M>(self, a, rsa, csa, b, rsb, c, rsc),
             }
         }
     }
