@@ -8,6 +8,7 @@
 
 use crate::bound::SceneBound;
 use crate::field::FieldConfig;
+use crate::occupancy::OccupancyConfig;
 use autodiff::optim::LrSchedule;
 use serde::{Deserialize, Serialize};
 
@@ -25,6 +26,9 @@ pub enum Preset {
     Balanced,
     /// JaxNeRF: 8×256 coarse and fine, 64 + 128 samples, lr 5e-4 → 5e-6, 2000 steps.
     Paper,
+    /// Instant-NGP's hash grid into a 1×64 MLP, an occupancy grid, 32 samples,
+    /// 512 rays a step, lr 1e-2 → 1e-4, 1000 steps.
+    Instant,
 }
 
 impl Preset {
@@ -35,6 +39,7 @@ impl Preset {
             Preset::Fast => "fast",
             Preset::Balanced => "balanced",
             Preset::Paper => "paper",
+            Preset::Instant => "instant",
         }
     }
 }
@@ -42,10 +47,10 @@ impl Preset {
 impl std::str::FromStr for Preset {
     type Err = String;
     fn from_str(s: &str) -> Result<Preset, String> {
-        [Preset::Quick, Preset::Fast, Preset::Balanced, Preset::Paper]
+        [Preset::Quick, Preset::Fast, Preset::Balanced, Preset::Paper, Preset::Instant]
             .into_iter()
             .find(|p| p.name() == s)
-            .ok_or_else(|| format!("unknown preset {s:?}: use quick, fast, balanced or paper"))
+            .ok_or_else(|| format!("unknown preset {s:?}: use quick, fast, balanced, paper or instant"))
     }
 }
 
@@ -72,6 +77,10 @@ pub struct ModelConfig {
     /// (`bound`). Our scenes' [`SceneBound::OBJECT`] when a checkpoint has none.
     #[serde(default)]
     pub bound: SceneBound,
+    /// Skip samples in empty space and behind opaque surfaces
+    /// (`occupancy`); none in checkpoints written before it.
+    #[serde(default)]
+    pub occupancy: Option<OccupancyConfig>,
 }
 
 /// How a model is trained with the pixel loss.
@@ -147,6 +156,7 @@ impl FitConfig {
                 background: [0.0; 3],
                 open_far: true,
                 bound: SceneBound::OBJECT,
+                occupancy: None,
             },
             train: TrainConfig {
                 steps: 1000,
@@ -175,6 +185,18 @@ impl FitConfig {
                 c.model.field = FieldConfig::paper();
                 c.model.fine_samples = 128;
                 c.train = TrainConfig { steps: 2000, lr_init: 5e-4, lr_final: 5e-6, ..c.train };
+            }
+            // Instant-NGP's learning rate (each table entry sees few rays).
+            // From probes on the sweep car (README, "instant"): 32 samples,
+            // 512 rays and one hidden layer cost a third of the time of 64,
+            // 1024 and two, for the same quality. Early stopping is off: our
+            // fields are rarely opaque enough (T < 10⁻⁴) for it to drop
+            // samples, and its extra pass cost 10 % of a step.
+            Preset::Instant => {
+                c.model.field = FieldConfig::instant();
+                c.model.coarse_samples = 32;
+                c.model.occupancy = Some(OccupancyConfig { early_stop: 0.0, ..OccupancyConfig::default() });
+                c.train = TrainConfig { lr_init: 1e-2, lr_final: 1e-4, rays_per_step: 512, ..c.train };
             }
         }
         c
@@ -219,6 +241,7 @@ impl From<FlatFitConfig> for FitConfig {
                 background: f.background,
                 open_far: f.open_far,
                 bound: SceneBound::OBJECT,
+                occupancy: None,
             },
             train: TrainConfig {
                 steps: f.steps,

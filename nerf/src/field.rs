@@ -6,8 +6,15 @@
 //! `γ(d)` (L = 4) → a `view_width` ReLU layer → rgb (3, sigmoid). Without
 //! view directions (scenes with no view-dependent effects) rgb comes
 //! straight from the trunk. σ is activated later by [`DensityActivation`].
+//!
+//! With [`Encoding::HashGrid`] (the `instant` preset) the trunk reads
+//! Instant-NGP's multiresolution hash encoding of x instead of γ(x)
+//! (`autodiff::ops::hashgrid`; the table is the parameter `{name}.hash`),
+//! and the MLP is tiny: the grid holds the detail.
 
-use autodiff::nn::{Init, Linear, Mlp, ParamStore};
+use crate::bound::OBJECT_RADIUS;
+use autodiff::nn::{Init, Linear, Mlp, ParamId, ParamStore};
+use autodiff::ops::hashgrid::HashGrid;
 use autodiff::{Activation, Float, Tape, Var};
 use ndarray::{Array2, ArrayD};
 use rand::Rng;
@@ -24,9 +31,34 @@ pub enum DensityActivation {
     Softplus,
 }
 
+/// How the trunk sees a point.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Encoding {
+    /// NeRF's positional encoding γ(x) with `l_xyz` frequencies (eq. 4 of Mildenhall et al.).
+    #[default]
+    Frequency,
+    /// Instant-NGP's multiresolution hash encoding of the field frame's cube.
+    HashGrid(HashGrid),
+}
+
+impl Encoding {
+    /// Instant-NGP's grid scaled to our scenes (ours): 12 levels of 2
+    /// features from 8 to 256 cells across the object's cube, 2¹⁵ rows a
+    /// level (the coarse levels dense, the fine ones hashed). The images are
+    /// 32–128 px, so finer levels only add collisions and floaters.
+    pub fn instant() -> Encoding {
+        Encoding::HashGrid(HashGrid { levels: 12, features: 2, log2_table: 15, min_resolution: 8, max_resolution: 256 })
+    }
+}
+
 /// The field's shape.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FieldConfig {
+    /// γ(x) (NeRF) or a hash grid (Instant-NGP); absent in checkpoints
+    /// written before the hash grid: γ(x).
+    #[serde(default)]
+    pub encoding: Encoding,
     pub depth: usize,
     pub width: usize,
     /// Concatenate γ(x) before this trunk layer (0-based); JaxNeRF: 5.
@@ -44,6 +76,7 @@ impl FieldConfig {
     /// JaxNeRF's layout: 8×256, skip before layer 5 (after layer 4), view branch 128.
     pub fn paper() -> Self {
         FieldConfig {
+            encoding: Encoding::Frequency,
             depth: 8,
             width: 256,
             skip: Some(5),
@@ -62,6 +95,7 @@ impl FieldConfig {
     /// 0) would paint every ray's end and no silhouette could be learned.
     pub fn fast() -> Self {
         FieldConfig {
+            encoding: Encoding::Frequency,
             depth: 4,
             width: 64,
             skip: None,
@@ -74,8 +108,19 @@ impl FieldConfig {
         }
     }
 
+    /// The `instant` preset's field (ours, after Instant-NGP's NeRF): the
+    /// hash grid of [`Encoding::instant`] into one ReLU layer of 64 (as
+    /// Instant-NGP's density MLP), no view branch.
+    pub fn instant() -> Self {
+        FieldConfig { encoding: Encoding::instant(), depth: 1, ..FieldConfig::fast() }
+    }
+
+    /// The width of the trunk's input.
     fn dx(&self) -> usize {
-        3 + 6 * self.l_xyz
+        match self.encoding {
+            Encoding::Frequency => 3 + 6 * self.l_xyz,
+            Encoding::HashGrid(g) => g.output_dim(),
+        }
     }
     fn dd(&self) -> usize {
         3 + 6 * self.l_dir
@@ -104,9 +149,19 @@ pub fn layout(cfg: &FieldConfig, name: &str) -> serde_json::Value {
     } else {
         serde_json::json!({"out": {"w": p("rgb.w"), "b": p("rgb.b"), "act": "sigmoid", "input": "h"}})
     };
-    serde_json::json!({
-        "input": "gamma(x, l_xyz), x a world point (N, 3)",
-        "encoding": "gamma(p, L) = concat(p, sin(2^k p) for k < L, cos(2^k p) for k < L): k-major, coordinate-minor, all sines before all cosines",
+    let input = match cfg.encoding {
+        Encoding::Frequency => serde_json::json!({
+            "input": "gamma(x, l_xyz), x a point of the field frame (N, 3)",
+            "encoding": "gamma(p, L) = concat(p, sin(2^k p) for k < L, cos(2^k p) for k < L): k-major, coordinate-minor, all sines before all cosines",
+        }),
+        Encoding::HashGrid(g) => serde_json::json!({
+            "input": "hash_grid(u), u = x / (2 * 0.6) + 0.5 clamped to [0, 1], x a point of the field frame (N, 3)",
+            "encoding": "Instant-NGP multiresolution hash encoding (autodiff::ops::hashgrid): table (levels, 2^log2_table, features); level l resolution floor(min_resolution * b^l); trilinear; dense index x + y(N+1) + z(N+1)^2 when (N+1)^3 fits, else (x*1 ^ y*2654435761 ^ z*805459861) mod T (u32); output level-major",
+            "table": p("hash"),
+            "hash_grid": g,
+        }),
+    };
+    let mut out = serde_json::json!({
         "l_xyz": cfg.l_xyz,
         "l_dir": cfg.l_dir,
         "trunk": trunk,
@@ -114,13 +169,19 @@ pub fn layout(cfg: &FieldConfig, name: &str) -> serde_json::Value {
         "skip": "before trunk layer skip_before, h = concat(h, gamma(x))",
         "sigma": {"w": p("sigma.w"), "b": p("sigma.b"), "act": density, "input": "h"},
         "rgb": rgb,
-    })
+    });
+    if let (Some(o), serde_json::Value::Object(i)) = (out.as_object_mut(), input) {
+        o.extend(i);
+    }
+    out
 }
 
 /// One radiance-field network's layers (its weights live in a `ParamStore`).
 #[derive(Clone, Debug)]
 pub struct Field {
     pub cfg: FieldConfig,
+    /// The hash grid's table, `(L, T, F)`, with [`Encoding::HashGrid`].
+    hash: Option<ParamId>,
     trunk: Mlp,
     sigma: Linear,
     bottleneck: Option<Linear>,
@@ -139,6 +200,14 @@ pub struct FieldOutput {
 impl Field {
     /// Registers the network under `name` (`{name}.trunk.0.w`, …).
     pub fn new<F: Float>(cfg: FieldConfig, store: &mut ParamStore<F>, name: &str, rng: &mut impl Rng) -> Self {
+        // Instant-NGP's initialisation: U(−10⁻⁴, 10⁻⁴), so the MLP first sees ≈ 0.
+        let hash = match cfg.encoding {
+            Encoding::Frequency => None,
+            Encoding::HashGrid(g) => Some(store.add(
+                format!("{name}.hash"),
+                ArrayD::from_shape_simple_fn(g.table_shape().to_vec(), || F::c(rng.gen_range(-1e-4..1e-4))),
+            )),
+        };
         let trunk = Mlp::builder(cfg.dx()).hidden(cfg.depth, cfg.width).skip_before(cfg.skip).build(
             store,
             &format!("{name}.trunk"),
@@ -154,7 +223,7 @@ impl Field {
         } else {
             (None, None, Linear::new(store, &format!("{name}.rgb"), w, 3, Init::GlorotUniform, rng))
         };
-        Field { cfg, trunk, sigma, bottleneck, view, rgb }
+        Field { cfg, hash, trunk, sigma, bottleneck, view, rgb }
     }
 
     /// Evaluates the field at points `(N, 3)` seen along unit directions
@@ -167,8 +236,18 @@ impl Field {
         dirs: &Array2<F>,
         noise: Option<&mut dyn rand::RngCore>,
     ) -> FieldOutput {
-        let p = tape.constant(points.clone().into_dyn());
-        let x = tape.positional_encoding(p, self.cfg.l_xyz);
+        let x = match (self.cfg.encoding, self.hash) {
+            (Encoding::HashGrid(g), Some(id)) => {
+                // The field frame's sphere (radius 0.6) inside the unit cube.
+                let unit = points.mapv(|v| (v.f64() / (2.0 * OBJECT_RADIUS as f64) + 0.5) as f32);
+                let table = tape.param(store, id);
+                tape.hash_grid(table, &unit, &g)
+            }
+            _ => {
+                let p = tape.constant(points.clone().into_dyn());
+                tape.positional_encoding(p, self.cfg.l_xyz)
+            }
+        };
         let (h, _) = self.trunk.forward(tape, store, x);
         let mut raw = self.sigma.forward(tape, store, h, Activation::Identity);
         if let (Some(rng), true) = (noise, self.cfg.density_noise > 0.0) {

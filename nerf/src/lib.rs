@@ -40,6 +40,9 @@ pub mod input;
 pub mod loss;
 pub mod metrics;
 pub mod model;
+pub mod occupancy;
+#[cfg(test)]
+mod occupancy_tests;
 pub mod prior;
 pub mod rays;
 pub mod rig;

@@ -8,13 +8,15 @@ use crate::composite::{composite_over, Composite, LastDelta};
 use crate::config::ModelConfig;
 use crate::field::Field;
 use crate::image::Image;
+use crate::occupancy::OccupancyGrid;
 use crate::rays::{camera_rays, Rays};
 use crate::sampling::{merge_sorted, sample_pdf, sample_points, stratified};
 use autodiff::nn::ParamStore;
 use autodiff::{Float, Tape, Var};
-use ndarray::Array2;
+use ndarray::{Array2, ArrayD, Axis};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The radiance fields and their parameters, in f32 (the default) or f64
 /// (the sweep's precision knob).
@@ -23,6 +25,11 @@ pub struct Model<F: Float = f32> {
     pub params: ParamStore<F>,
     coarse: Field,
     fine: Option<Field>,
+    /// The grid that skips empty space (`cfg.occupancy`).
+    pub occupancy: Option<OccupancyGrid>,
+    /// Samples the field was evaluated at, and rays rendered, since the
+    /// last [`Model::take_sample_counts`].
+    counts: [AtomicU64; 2],
 }
 
 /// A rendered image with its opacity and depth.
@@ -61,7 +68,111 @@ impl<F: Float> Model<F> {
         let mut params = ParamStore::new();
         let coarse = Field::new(cfg.field.clone(), &mut params, "coarse", &mut rng);
         let fine = (cfg.fine_samples > 0).then(|| Field::new(cfg.field.clone(), &mut params, "fine", &mut rng));
-        Model { cfg, params, coarse, fine }
+        let occupancy = cfg.occupancy.map(|o| OccupancyGrid::new(o, &mut params));
+        Model { cfg, params, coarse, fine, occupancy, counts: Default::default() }
+    }
+
+    /// (samples evaluated, rays rendered) since the last call: the samples
+    /// per ray that the occupancy grid and early stopping leave.
+    pub fn take_sample_counts(&self) -> (u64, u64) {
+        (self.counts[0].swap(0, Ordering::Relaxed), self.counts[1].swap(0, Ordering::Relaxed))
+    }
+
+    /// The field at samples `t` of `rays`: σ `(R·S, 1)` and rgb `(R·S, 3)`.
+    /// With an active occupancy grid only the samples in occupied cells are
+    /// evaluated (and, while recording gradients with early stopping, only
+    /// those their ray still sees); the others get σ = 0 and rgb = 0.
+    fn field_at_samples(
+        &self,
+        tape: &mut Tape<F>,
+        field: &Field,
+        rays: &Rays,
+        t: &Array2<f32>,
+        train: bool,
+        rng: &mut ChaCha8Rng,
+    ) -> (Var, Var) {
+        let (pts, dirs) = sample_points::<F>(rays, t, &self.cfg.bound);
+        let n = pts.nrows();
+        let live = self.live_samples(tape.grad_enabled(), field, rays, t, &pts, &dirs);
+        self.counts[0].fetch_add(live.as_ref().map_or(n, Vec::len) as u64, Ordering::Relaxed);
+        self.counts[1].fetch_add(rays.len() as u64, Ordering::Relaxed);
+        let noise = train.then_some(rng as &mut dyn rand::RngCore);
+        let Some(idx) = live else {
+            let out = field.forward(tape, &self.params, &pts, &dirs, noise);
+            return (out.sigma, out.rgb);
+        };
+        if idx.is_empty() {
+            return (tape.constant(ArrayD::zeros(vec![n, 1])), tape.constant(ArrayD::zeros(vec![n, 3])));
+        }
+        let (p, d) = (pts.select(Axis(0), &idx), dirs.select(Axis(0), &idx));
+        let out = field.forward(tape, &self.params, &p, &d, noise);
+        (tape.scatter_rows(out.sigma, &idx, n), tape.scatter_rows(out.rgb, &idx, n))
+    }
+
+    /// The samples worth evaluating, or `None` for all of them (no grid, or
+    /// before its first update). Early stopping (with `recording`) takes σ
+    /// from a pass without gradients and drops every sample behind which
+    /// the transmittance `exp(−Σ_{j<i} σⱼδⱼ)` is below `early_stop`: its
+    /// weight, and so its gradient, is below that too.
+    fn live_samples(
+        &self,
+        recording: bool,
+        field: &Field,
+        rays: &Rays,
+        t: &Array2<f32>,
+        pts: &Array2<F>,
+        dirs: &Array2<F>,
+    ) -> Option<Vec<usize>> {
+        let grid = self.occupancy.as_ref().filter(|g| g.is_active(&self.params))?;
+        let mask = grid.mask(&self.params, pts);
+        let idx: Vec<usize> = (0..pts.nrows()).filter(|&i| mask[i]).collect();
+        if !(recording && grid.cfg.early_stop > 0.0) || idx.is_empty() {
+            return Some(idx);
+        }
+        let sigma_live = self.sigma_at(field, &pts.select(Axis(0), &idx), &dirs.select(Axis(0), &idx));
+        let mut sigma = vec![0.0f64; pts.nrows()];
+        for (&i, s) in idx.iter().zip(sigma_live) {
+            sigma[i] = s.f64().max(0.0);
+        }
+        let (s, log_eps) = (t.ncols(), (grid.cfg.early_stop as f64).ln());
+        let mut keep = mask;
+        for ray in 0..t.nrows() {
+            let d = rays.dirs.row(ray);
+            let norm = d.dot(&d).sqrt() as f64;
+            let mut optical = 0.0;
+            for k in 0..s {
+                keep[ray * s + k] &= -optical >= log_eps;
+                if k + 1 < s {
+                    optical += sigma[ray * s + k] * (t[[ray, k + 1]] - t[[ray, k]]) as f64 * norm;
+                }
+            }
+        }
+        Some(idx.into_iter().filter(|&i| keep[i]).collect())
+    }
+
+    /// σ of `field` at field-frame points, without noise or gradients.
+    fn sigma_at(&self, field: &Field, pts: &Array2<F>, dirs: &Array2<F>) -> Vec<F> {
+        let mut tape = Tape::new();
+        tape.no_grad(|t| {
+            let out = field.forward(t, &self.params, pts, dirs, None);
+            t.value(out.sigma).iter().copied().collect()
+        })
+    }
+
+    /// Updates the occupancy grid (if any) from the rendering field's σ at
+    /// one jittered point per cell.
+    pub fn update_occupancy(&mut self, rng: &mut ChaCha8Rng) {
+        let Some(grid) = self.occupancy.clone() else { return };
+        let pts = grid.probe_points::<F>(rng);
+        let dirs = Array2::from_shape_fn(pts.dim(), |(_, c)| if c == 2 { F::one() } else { F::zero() });
+        let field = self.fine.as_ref().unwrap_or(&self.coarse);
+        let mut sigma = Vec::with_capacity(pts.nrows());
+        for start in (0..pts.nrows()).step_by(16384) {
+            let end = (start + 16384).min(pts.nrows());
+            let s = ndarray::s![start..end, ..];
+            sigma.extend(self.sigma_at(field, &pts.slice(s).to_owned(), &dirs.slice(s).to_owned()));
+        }
+        grid.update(&mut self.params, &sigma);
     }
 
     /// The last δ: JaxNeRF's 1e10, or (with `open_far`) the distance from
@@ -86,9 +197,8 @@ impl<F: Float> Model<F> {
         rng: &mut ChaCha8Rng,
     ) -> RayColours {
         let t = stratified(rays, self.cfg.coarse_samples, train, rng);
-        let (pts, dirs) = sample_points::<F>(rays, &t, &self.cfg.bound);
-        let out = self.coarse.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
-        let c = composite_over(tape, out.sigma, out.rgb, &t, rays, bg, self.last_delta());
+        let (sigma, rgb) = self.field_at_samples(tape, &self.coarse, rays, &t, train, rng);
+        let c = composite_over(tape, sigma, rgb, &t, rays, bg, self.last_delta());
         let Some(fine) = &self.fine else { return RayColours { coarse: c.color, fine: None, last: c } };
         // Hierarchical sampling from the coarse weights (positions carry no gradient).
         let w = tape.value(c.weights).view().into_dimensionality::<ndarray::Ix2>().expect("2-D").mapv(to_f32);
@@ -96,9 +206,8 @@ impl<F: Float> Model<F> {
         let mids = Array2::from_shape_fn((t.nrows(), s - 1), |(r, k)| 0.5 * (t[[r, k]] + t[[r, k + 1]]));
         let inner = w.slice(ndarray::s![.., 1..s - 1]).to_owned();
         let tf = merge_sorted(&t, &sample_pdf(&mids, &inner, self.cfg.fine_samples, train, rng));
-        let (pts, dirs) = sample_points::<F>(rays, &tf, &self.cfg.bound);
-        let out = fine.forward(tape, &self.params, &pts, &dirs, train.then_some(rng as &mut dyn rand::RngCore));
-        let f = composite_over(tape, out.sigma, out.rgb, &tf, rays, bg, self.last_delta());
+        let (sigma, rgb) = self.field_at_samples(tape, fine, rays, &tf, train, rng);
+        let f = composite_over(tape, sigma, rgb, &tf, rays, bg, self.last_delta());
         RayColours { coarse: c.color, fine: Some(f.color), last: f }
     }
 

@@ -35,6 +35,7 @@ impl NerfShape {
     /// W2: 4×64, no skip, view branch 32, 32 samples.
     pub fn tiny() -> NerfShape {
         let field = FieldConfig {
+            encoding: crate::field::Encoding::Frequency,
             depth: 4,
             width: 64,
             skip: None,

@@ -12,6 +12,7 @@ pub mod binary;
 pub mod conv;
 pub mod cumsum;
 pub mod encoding;
+pub mod hashgrid;
 pub mod loss;
 pub mod matmul;
 pub mod reduce;
@@ -32,6 +33,7 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
         conv::gradcheck_cases,
         cumsum::gradcheck_cases,
         encoding::gradcheck_cases,
+        hashgrid::gradcheck_cases,
         loss::gradcheck_cases,
         matmul::gradcheck_cases,
         reduce::gradcheck_cases,

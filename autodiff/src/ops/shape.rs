@@ -167,6 +167,33 @@ impl<F: Float> Tape<F> {
             vec![Some(g)]
         })
     }
+
+    /// The adjoint of [`Tape::index_select`] on rows: an `(n, …)` array of
+    /// zeros with row `indices[k]` set to row k of `x` (indices distinct).
+    /// Sparse sampling puts the field's outputs at its live samples back
+    /// into every ray's sample grid this way; the skipped samples stay 0.
+    /// ∂x is the gather `∂y[indices]`.
+    #[track_caller]
+    pub fn scatter_rows(&mut self, x: Var, indices: &[usize], n: usize) -> Var {
+        let xv = self.value(x);
+        assert!(
+            xv.ndim() >= 1 && xv.shape()[0] == indices.len(),
+            "scatter_rows: {} indices for {:?}",
+            indices.len(),
+            xv.shape()
+        );
+        let mut shape = xv.shape().to_vec();
+        shape[0] = n;
+        let mut y = ArrayD::zeros(shape);
+        let mut seen = vec![false; n];
+        for (k, &i) in indices.iter().enumerate() {
+            assert!(i < n && !seen[i], "scatter_rows: index {i} repeated or out of range for {n} rows");
+            seen[i] = true;
+            y.index_axis_mut(Axis(0), i).assign(&xv.index_axis(Axis(0), k));
+        }
+        let idx = indices.to_vec();
+        self.push("scatter_rows", y, &[x], move |c| vec![Some(c.grad.select(Axis(0), &idx))])
+    }
 }
 
 /// This file's gradient-check cases (`svrf gradcheck` and the suite run them).
@@ -180,6 +207,7 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
         Case::new("concat", vec![u(&[2, 3], 40), u(&[2, 2], 41)], |t, v| t.concat(&[v[0], v[1]], 1)),
         Case::new("slice", vec![u(&[4, 5], 42)], |t, v| t.slice(v[0], 1, 1, 4)),
         Case::new("index_select", vec![u(&[5, 3], 43)], |t, v| t.index_select(v[0], 0, &[4, 0, 4, 2])),
+        Case::new("scatter_rows", vec![u(&[3, 2], 44)], |t, v| t.scatter_rows(v[0], &[4, 0, 2], 6)),
     ];
     c
 }
