@@ -16,10 +16,15 @@ pub struct Args {
     /// Seed of the car and of every fit.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Only these knobs (comma-separated, as the table names them: `preset`,
+    /// `steps`, `coarse samples`, …), beside the base point; the renderer's
+    /// trade-off table is skipped. Unknown names are an error.
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
 }
 
 pub fn run(a: &Args) -> Result<()> {
-    let cfg = SweepConfig { quick: a.quick, out: a.out.clone(), seed: a.seed };
+    let cfg = SweepConfig { quick: a.quick, out: a.out.clone(), seed: a.seed, only: a.only.clone() };
     run_sweep(&cfg, &mut Bars::default())?;
     println!("sweep → {}", cfg.out.join("sweep.md").display());
     for key in ["canonical_psnr", "novel_psnr", "novel_ssim", "novel_iou"] {

@@ -74,3 +74,19 @@ fn quick_sweep_writes_a_sane_table_plots_and_report() {
     assert!(r.len() >= 3 && r[1]["rays_per_image"].as_u64() > r[0]["rays_per_image"].as_u64());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// `--only` with a knob the grid does not have fails at once, naming it
+/// and the knobs there are, and writes nothing.
+#[test]
+fn sweep_only_rejects_an_unknown_knob() {
+    let d = std::env::temp_dir().join(format!("svrf-sweep-only-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let out = Command::new(env!("CARGO_BIN_EXE_svrf"))
+        .args(["sweep", "--quick", "--only", "steps,warp drive", "--out", d.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("\"warp drive\"") && err.contains("coarse samples"), "{err}");
+    assert!(!d.exists(), "nothing is written");
+}

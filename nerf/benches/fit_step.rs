@@ -36,6 +36,13 @@ fn benches(c: &mut Criterion) {
             });
         }
     }
+    // `instant` at its own 512 rays, after 200 steps so that its occupancy
+    // grid is active (it is full for the first 64).
+    let mut tr = Trainer::new(FitConfig::preset(Preset::Instant));
+    for _ in 0..200 {
+        tr.step(&views).unwrap();
+    }
+    g.bench_function("instant (512 rays, grid active)", |b| b.iter(|| tr.step(&views).unwrap()));
     g.finish();
     views_of_any_size(c);
 }
@@ -60,6 +67,23 @@ fn views_of_any_size(c: &mut Criterion) {
         let mut tr = Trainer::new(cfg);
         g.bench_function(format!("{size}x{size}"), |b| b.iter(|| tr.step(&views).unwrap()));
     }
+    // Five views of a car with the occupancy grid, after 200 steps (active).
+    let scene = PreparedMesh::new(car(0, 2).1).unwrap();
+    let rig = Rig::with_out_size(32);
+    let views: Vec<TrainView> = [0.0f32, 72.0, 144.0, 216.0, 288.0]
+        .iter()
+        .map(|&a| {
+            let img = render_view(&rig, &scene, a, &dataset_scene(), String::new()).0.image.unwrap();
+            TrainView::new(&rig.camera(a), &img, None).unwrap()
+        })
+        .collect();
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.model.occupancy = Some(nerf::occupancy::OccupancyConfig { early_stop: 0.0, ..Default::default() });
+    let mut tr = Trainer::new(cfg);
+    for _ in 0..200 {
+        tr.step(&views).unwrap();
+    }
+    g.bench_function("5 views of car 2 at 32x32, occupancy grid active", |b| b.iter(|| tr.step(&views).unwrap()));
     g.finish();
 }
 

@@ -129,7 +129,7 @@ impl OccupancyGrid {
 
     /// Whether step `step` (0-based, before it runs) updates the grid.
     pub fn due(&self, step: u64) -> bool {
-        step >= self.cfg.warmup && (step - self.cfg.warmup) % self.cfg.update_every.max(1) == 0
+        step >= self.cfg.warmup && (step - self.cfg.warmup).is_multiple_of(self.cfg.update_every.max(1))
     }
 
     /// One jittered point in every cell, in the buffer's order (field frame).

@@ -156,6 +156,13 @@ fn spread<F: Float, const N: usize>(t: &mut [F], c: &Corners, g: &[F]) {
     }
 }
 
+/// Every point's corners at one level (the tests' oracle reads them).
+#[cfg(test)]
+fn level_corners(grid: &HashGrid, level: usize, points: &Array2<f32>) -> Vec<Corners> {
+    let (n, dense, rows) = (grid.resolution(level), grid.is_dense(level), grid.table_rows());
+    points.rows().into_iter().map(|p| corners([p[0], p[1], p[2]], n, dense, rows)).collect()
+}
+
 /// Each level's resolution and whether it is dense.
 fn levels(grid: &HashGrid) -> Vec<(u32, bool)> {
     (0..grid.levels).map(|l| (grid.resolution(l), grid.is_dense(l))).collect()
@@ -338,5 +345,50 @@ mod tests {
         let (one, two) = (grad(1), grad(2));
         assert!(one.iter().zip(two.iter()).all(|(a, b)| a.to_bits() == b.to_bits()));
         assert!(one.iter().any(|v| *v != 0.0));
+    }
+
+    /// The composed oracle: the same encoding from tape ops (a gather of
+    /// each corner's rows, scaled by its weights, summed over corners, then
+    /// the levels concatenated). Values and gradients agree with the op.
+    #[test]
+    fn the_op_matches_its_composed_oracle() {
+        let g = gradcheck_grid();
+        let table = uniform(&g.table_shape(), -1.0, 1.0, 21);
+        let pts = check_points();
+        let r = uniform(&[pts.nrows(), g.output_dim()], -1.0, 1.0, 22);
+        let run = |composed: bool| {
+            let mut t = Tape::<f64>::new();
+            let v = t.leaf(table.clone());
+            let y = if composed {
+                let rows = g.table_rows();
+                let flat = t.reshape(v, &[g.levels * rows, g.features]);
+                let per_level: Vec<Var> = (0..g.levels)
+                    .map(|l| {
+                        let cs = level_corners(&g, l, &pts);
+                        let terms: Vec<Var> = (0..8)
+                            .map(|k| {
+                                let idx: Vec<usize> = cs.iter().map(|c| l * rows + c.rows[k]).collect();
+                                let w = ndarray::Array2::from_shape_fn((cs.len(), 1), |(i, _)| cs[i].weights[k]);
+                                let gathered = t.index_select(flat, 0, &idx);
+                                let w = t.constant(w.into_dyn());
+                                t.mul(gathered, w)
+                            })
+                            .collect();
+                        terms[1..].iter().fold(terms[0], |acc, &x| t.add(acc, x))
+                    })
+                    .collect();
+                t.concat(&per_level, 1)
+            } else {
+                t.hash_grid(v, &pts, &g)
+            };
+            let value = t.value(y).clone();
+            let rc = t.constant(r.clone());
+            let s = t.mul(y, rc);
+            let s = t.sum(s);
+            (value, t.backward(s).get(v).unwrap().clone())
+        };
+        let ((y_op, g_op), (y_or, g_or)) = (run(false), run(true));
+        assert!(crate::check::max_abs_diff(&y_op, &y_or) < 1e-12);
+        assert!(crate::check::max_abs_diff(&g_op, &g_or) < 1e-12);
     }
 }

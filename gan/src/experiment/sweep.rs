@@ -42,12 +42,33 @@ pub struct SweepConfig {
     pub out: PathBuf,
     /// Seed of the car and of every fit.
     pub seed: u64,
+    /// Only the points of these knobs (and the base); empty: every knob.
+    /// With a filter the renderer's trade-off table is not measured.
+    pub only: Vec<String>,
 }
 
 impl Default for SweepConfig {
     fn default() -> Self {
-        SweepConfig { quick: false, out: PathBuf::from("out/sweep"), seed: 0 }
+        SweepConfig { quick: false, out: PathBuf::from("out/sweep"), seed: 0, only: Vec::new() }
     }
+}
+
+/// The points of `grid` that `only` keeps: the base and the named knobs.
+fn select(points: Vec<Point>, only: &[String]) -> Result<Vec<Point>> {
+    if only.is_empty() {
+        return Ok(points);
+    }
+    let known: Vec<&str> = points.iter().map(|p| p.knob).collect();
+    if let Some(bad) = only.iter().find(|k| !known.contains(&k.trim())) {
+        let mut names: Vec<&str> = Vec::new();
+        known.iter().filter(|k| **k != "base").for_each(|k| {
+            if !names.contains(k) {
+                names.push(k)
+            }
+        });
+        return Err(ExperimentError::Config(format!("no knob {bad:?} in this grid: use one of {}", names.join(", "))));
+    }
+    Ok(points.into_iter().filter(|p| p.knob == "base" || only.iter().any(|k| k.trim() == p.knob)).collect())
 }
 
 /// One configuration of the grid.
@@ -153,6 +174,7 @@ fn grid(quick: bool, threads: usize) -> Vec<Point> {
             p.fit = FitConfig::preset(Preset::Balanced);
         }));
         g.push(with("preset", "quick".into(), &|p| p.fit = FitConfig::preset(Preset::Quick)));
+        g.push(with("preset", "instant".into(), &|p| p.fit = FitConfig::preset(Preset::Instant)));
     }
     g
 }
@@ -257,7 +279,7 @@ fn outcome(p: &Point, seconds: f64, data_seconds: f64, q: (f64, f64, f64, f64)) 
 /// Runs the sweep and writes its CSV, JSON, Pareto plots and markdown into `a.out`.
 pub fn run_sweep(a: &SweepConfig, progress: &mut dyn Progress) -> Result<()> {
     let threads = rayon::current_num_threads();
-    let points = grid(a.quick, threads);
+    let points = select(grid(a.quick, threads), &a.only)?;
     create_dir(&a.out)?;
     let t_all = Instant::now();
     let scene = PreparedMesh::new(car(a.seed, TARGET_CAR).1)?;
@@ -300,7 +322,7 @@ pub fn run_sweep(a: &SweepConfig, progress: &mut dyn Progress) -> Result<()> {
         rows.push(outcome(p, seconds, data_seconds, (canonical_psnr, novel_psnr, novel_ssim, novel_iou)));
     }
     progress.finish();
-    let tradeoffs = renderer_tradeoffs(a.quick, a.seed)?;
+    let tradeoffs = if a.only.is_empty() { renderer_tradeoffs(a.quick, a.seed)? } else { Vec::new() };
     write_outputs(a, &rows, &tradeoffs, t_all.elapsed().as_secs_f64())
 }
 
@@ -374,8 +396,9 @@ fn write_outputs(
     let csv = to_csv(rows)?;
     write(&a.out.join("sweep.csv"), csv.as_bytes())?;
     let mut md = format!(
-        "# svrf sweep{}\n\nOne held-out car (procedural car {TARGET_CAR}, seed {}), fitted from its canonical 0° view and the mirrored 180° view; quality against 2×2-supersampled ground truth at 0, 45, 90, 180, 225, 270°. One knob moves at a time from the base point. Time is the fit's wall time (rendering the training data is `data s`). Total {total:.0} s.\n\n",
+        "# svrf sweep{}{}\n\nOne held-out car (procedural car {TARGET_CAR}, seed {}), fitted from its canonical 0° view and the mirrored 180° view; quality against 2×2-supersampled ground truth: canonical PSNR at 0°, novel-view means over 45, 90, 225 and 270° (0° and 180° are supervised). One knob moves at a time from the base point. Time is the fit's wall time (rendering the training data is `data s`). Total {total:.0} s.\n\n",
         if a.quick { " (--quick)" } else { "" },
+        if a.only.is_empty() { String::new() } else { format!(" (--only {})", a.only.join(",")) },
         a.seed
     );
     md += "| knob | value | fit s | data s | peak MB | canonical PSNR | novel PSNR | novel SSIM | novel IoU | on the Pareto front of |\n|---|---|---|---|---|---|---|---|---|---|\n";
@@ -416,11 +439,21 @@ fn write_outputs(
         pareto(&png, &format!("{label} against fit time"), "fit wall time (s, log)", label, &pts)?;
         writeln!(md, "\n![{label}](pareto_{key}.png)")?;
     }
-    md += "\n## The renderer's trade-off (training data)\n\n";
-    md += &nerf::scene::tradeoffs::markdown(tradeoffs);
+    if !tradeoffs.is_empty() {
+        md += "\n## The renderer's trade-off (training data)\n\n";
+        md += &nerf::scene::tradeoffs::markdown(tradeoffs);
+    }
     md += "\nThe gradient check's own trade-off (finite-difference error against h): `svrf gradcheck --h-curve DIR`, shown in docs/autodiff.md.\n";
     write(&a.out.join("sweep.md"), md.as_bytes())?;
-    let doc = serde_json::json!({"points": rows, "renderer": tradeoffs, "seconds": total, "quick": a.quick});
+    let doc = serde_json::json!({
+        "points": rows,
+        "renderer": tradeoffs,
+        "seconds": total,
+        "quick": a.quick,
+        "only": a.only,
+        "seed": a.seed,
+        "threads": rayon::current_num_threads(),
+    });
     write(&a.out.join("sweep.json"), serde_json::to_string_pretty(&doc).expect("serialisable").as_bytes())?;
     Ok(())
 }
