@@ -1,6 +1,7 @@
 //! The README's sweep and sample-count numbers come from their files:
-//! the occupancy grid's table (docs/results/occupancy-five-views-20261215.json)
-//! and the sweep's tables (docs/sweep/sweep.csv).
+//! the occupancy grid's table (docs/results/occupancy-five-views-20261215.json),
+//! the step benches (docs/results/bench-steps-20261215.json) and the sweep's
+//! tables (docs/sweep/sweep.csv).
 
 use std::path::Path;
 
@@ -120,4 +121,34 @@ fn the_sweep_tables_match_sweep_csv() {
     assert!(text.contains(&line), "README lacks {line:?}");
     let fast_line = format!("| {:.1} s | {:.2} / {:.2} dB |", fast.seconds, fast.canonical, fast.novel);
     assert!(text.contains(&fast_line), "README lacks {fast_line:?}");
+}
+
+/// The end-to-end step table against its criterion medians.
+#[test]
+fn the_step_table_matches_its_bench_file() {
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("docs/results/bench-steps-20261215.json")).unwrap())
+            .unwrap();
+    let ms = |group: &str, bench: &str| {
+        let rows = doc["rows"].as_array().unwrap();
+        let r = rows.iter().find(|r| r["group"].as_str().unwrap().starts_with(group) && r["bench"] == bench);
+        r.unwrap_or_else(|| panic!("no bench {group}/{bench}"))["median_ms"].as_f64().unwrap()
+    };
+    let text = section(&readme(), "### The end-to-end steps after items 2 and 3");
+    let (views, grid) = (
+        ms("fit step, 1024 rays from 5", "32x32"),
+        ms("fit step, 1024 rays from 5", "5 views of car 2 at 32x32, occupancy grid active"),
+    );
+    for cell in [
+        format!("| {:.1} ms | ≤ 40 ms: not met |", ms("fit step 32x32", "fast")),
+        format!("| {grid:.1} ms | {:.2}× of the row above |", grid / views),
+        format!(
+            "| `instant` fit step, 512 rays, grid active | {:.1} ms |",
+            ms("fit step 32x32", "instant (512 rays, grid active)")
+        ),
+        format!("| {:.2} s | ≤ 1.0 s: not met", ms("adversarial_step", "fast") / 1e3),
+        format!("| {:.2} s | ≤ 6 s: not met |", ms("fit step 32x32", "paper") / 1e3),
+    ] {
+        assert!(text.contains(&cell), "README lacks {cell:?}");
+    }
 }
