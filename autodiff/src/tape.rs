@@ -350,9 +350,17 @@ impl<F: Float> Gradients<F> {
         }
     }
 
-    /// True when every gradient value is finite.
+    /// True when every gradient value is finite. `x − x` is 0 for a finite
+    /// x and NaN otherwise, so a block is finite when its sum of `x − x` is
+    /// 0: a branch-free pass that vectorises, in parallel over large arrays.
     pub fn all_finite(&self) -> bool {
-        self.by_node.iter().all(|(_, _, g)| g.iter().all(|x| x.is_finite()))
+        use rayon::prelude::*;
+        let finite = |c: &[F]| c.iter().fold(F::zero(), |acc, &x| acc + (x - x)) == F::zero();
+        self.by_node.iter().all(|(_, _, g)| match g.as_slice_memory_order() {
+            Some(s) if s.len() >= crate::ops::PAR_MIN => s.par_chunks(1 << 14).all(finite),
+            Some(s) => finite(s),
+            None => g.iter().all(|x| x.is_finite()),
+        })
     }
 }
 
@@ -360,6 +368,25 @@ impl<F: Float> Gradients<F> {
 mod tests {
     use super::*;
     use ndarray::arr1;
+
+    /// One NaN or ±∞ anywhere, in a small gradient or a large (parallel) one,
+    /// is caught; huge finite values are not mistaken for overflow.
+    #[test]
+    fn all_finite_catches_every_non_finite_value() {
+        for n in [5, 1 << 16] {
+            for (at, bad) in [(0, f32::NAN), (n - 1, f32::INFINITY), (n / 2, f32::NEG_INFINITY), (1, f32::MAX)] {
+                let mut t = Tape::<f32>::new();
+                let x = t.leaf(ArrayD::from_elem(vec![n], 1.0));
+                let mut w = ArrayD::from_elem(vec![n], 1e30f32);
+                w[[at]] = bad;
+                let w = t.constant(w);
+                let y = t.mul(x, w);
+                let l = t.sum(y);
+                let g = t.backward(l);
+                assert_eq!(g.all_finite(), bad.is_finite(), "n = {n}, {bad} at {at}");
+            }
+        }
+    }
 
     /// Gradients of L₁ on one tape plus those of L₂ on another equal those of
     /// L₁ + L₂ on one tape, for shared and for unshared parameters.

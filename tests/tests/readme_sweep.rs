@@ -81,7 +81,11 @@ fn split_csv(line: &str) -> Vec<String> {
 }
 
 fn sweep_rows() -> Vec<Row> {
-    let csv = std::fs::read_to_string(root().join("docs/sweep/sweep.csv")).unwrap();
+    csv_rows("docs/sweep/sweep.csv")
+}
+
+fn csv_rows(file: &str) -> Vec<Row> {
+    let csv = std::fs::read_to_string(root().join(file)).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
@@ -151,4 +155,20 @@ fn the_step_table_matches_its_bench_file() {
     ] {
         assert!(text.contains(&cell), "README lacks {cell:?}");
     }
+}
+
+/// The `instant` re-measurement after the finiteness-check fix: its time is
+/// the README's, and its PSNRs are the full sweep's to the last digit (the
+/// fix changed no arithmetic).
+#[test]
+fn the_instant_re_measurement_matches_its_file_and_the_sweep() {
+    let find = |rows: Vec<Row>| rows.into_iter().find(|r| r.knob == "preset" && r.value == "instant").unwrap();
+    let (again, sweep) = (find(csv_rows("docs/results/sweep-presets-20261215/sweep.csv")), find(sweep_rows()));
+    assert_eq!((again.canonical, again.novel), (sweep.canonical, sweep.novel), "the same arithmetic");
+    assert!(again.seconds <= 15.0, "the issue's target: {:.1} s", again.seconds);
+    let text = readme();
+    let quote = format!("`svrf sweep --only preset` measured **{:.1} s** (target ≤ 15 s;", again.seconds);
+    assert!(text.contains(&quote), "README lacks {quote:?}");
+    let quote = format!("re-measured it at {:.1} s, with the same PSNRs", again.seconds);
+    assert!(text.contains(&quote), "README lacks {quote:?}");
 }
