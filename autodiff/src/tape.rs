@@ -350,12 +350,12 @@ impl<F: Float> Gradients<F> {
         }
     }
 
-    /// True when every gradient value is finite. `x − x` is 0 for a finite
-    /// x and NaN otherwise, so a block is finite when its sum of `x − x` is
+    /// True when every gradient value is finite. `0·x` is 0 for a finite x
+    /// and NaN for ±∞ and NaN, so a block is finite when its sum of `0·x` is
     /// 0: a branch-free pass that vectorises, in parallel over large arrays.
     pub fn all_finite(&self) -> bool {
         use rayon::prelude::*;
-        let finite = |c: &[F]| c.iter().fold(F::zero(), |acc, &x| acc + (x - x)) == F::zero();
+        let finite = |c: &[F]| c.iter().fold(F::zero(), |acc, &x| acc + F::zero() * x) == F::zero();
         self.by_node.iter().all(|(_, _, g)| match g.as_slice_memory_order() {
             Some(s) if s.len() >= crate::ops::PAR_MIN => s.par_chunks(1 << 14).all(finite),
             Some(s) => finite(s),
