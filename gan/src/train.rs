@@ -186,9 +186,7 @@ impl AdversarialTrainer {
         }
         self.prepare_supervised(canonical)?;
         // The occupancy grid (if the preset has one) follows G's field, as in a pixel fit.
-        if self.model.occupancy.as_ref().is_some_and(|g| g.due(self.step)) {
-            self.model.update_occupancy(&mut self.rng);
-        }
+        self.model.update_occupancy(self.step, &mut self.rng);
         let mut d = DStats { loss: f32::NAN, r1: f32::NAN, d_real: f32::NAN, d_fake: f32::NAN, fakes_judged_fake: 0 };
         if let Some(fakes) = self.fakes.take() {
             for _ in 0..self.cfg.d_steps {

@@ -46,8 +46,10 @@ pub fn config(file: &TensorFile<f32>, path: &Path) -> Result<FitConfig, FitError
     if meta(file, path, "format")? != FORMAT {
         return Err(FitError::Checkpoint { path: path.into(), msg: "unknown checkpoint format".into() });
     }
-    FitConfig::from_json(meta(file, path, "config")?)
-        .map_err(|e| FitError::Checkpoint { path: path.into(), msg: format!("bad config: {e}") })
+    let cfg = FitConfig::from_json(meta(file, path, "config")?)
+        .map_err(|e| FitError::Checkpoint { path: path.into(), msg: format!("bad config: {e}") })?;
+    cfg.model.validate().map_err(|e| FitError::Checkpoint { path: path.into(), msg: format!("bad config: {e}") })?;
+    Ok(cfg)
 }
 
 /// How to evaluate the checkpoint's networks (`field::layout` of each), and
@@ -130,6 +132,31 @@ pub fn load_model(dir: &Path, preset: Option<Preset>) -> Result<Model, FitError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A checkpoint whose hash grid or occupancy grid was edited into an
+    /// unusable shape is refused with the file and the problem, not a panic.
+    #[test]
+    fn a_checkpoint_with_an_unusable_grid_is_a_clear_error() {
+        let dir = std::env::temp_dir().join(format!("svrf-bad-grid-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = Trainer::new(FitConfig::preset(Preset::Instant)).save(&dir).unwrap();
+        for (from, to, says) in [
+            ("\"features\":2", "\"features\":3", "hash grid"),
+            ("\"resolution\":32", "\"resolution\":0", "occupancy grid"),
+        ] {
+            let mut file = TensorFile::<f32>::load(&path).unwrap();
+            let cfg = file.metadata["config"].clone();
+            assert!(cfg.contains(from), "{cfg}");
+            file.metadata.insert("config".into(), cfg.replace(from, to));
+            let bad = dir.join(format!("bad-{}", says.replace(' ', "-")));
+            std::fs::create_dir_all(&bad).unwrap();
+            file.save(&bad.join(FILE)).unwrap();
+            let err = Trainer::load(&bad).err().expect("refused").to_string();
+            assert!(err.contains(FILE) && err.contains(says), "{err}");
+            assert!(load_model(&bad, None).is_err());
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     /// Every "w"/"b" string in a JSON value.
     fn names(v: &serde_json::Value, out: &mut Vec<String>) {

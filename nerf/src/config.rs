@@ -83,6 +83,24 @@ pub struct ModelConfig {
     pub occupancy: Option<OccupancyConfig>,
 }
 
+impl ModelConfig {
+    /// The parts a hand-edited checkpoint could make unusable: the hash
+    /// grid's shape and the occupancy grid's resolution and schedule.
+    pub fn validate(&self) -> Result<(), String> {
+        if let crate::field::Encoding::HashGrid(g) = self.field.encoding {
+            g.validate()?;
+        }
+        if let Some(o) = self.occupancy {
+            if o.resolution == 0 || o.resolution > 512 || o.update_every == 0 || !(0.0..1.0).contains(&o.threshold) {
+                return Err(format!(
+                    "unusable occupancy grid {o:?}: need 1 ≤ resolution ≤ 512, update_every ≥ 1, 0 ≤ threshold < 1"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// How a model is trained with the pixel loss.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {

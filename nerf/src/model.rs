@@ -159,10 +159,11 @@ impl<F: Float> Model<F> {
         })
     }
 
-    /// Updates the occupancy grid (if any) from the rendering field's σ at
-    /// one jittered point per cell.
-    pub fn update_occupancy(&mut self, rng: &mut ChaCha8Rng) {
-        let Some(grid) = self.occupancy.clone() else { return };
+    /// Before training step `step`: updates the occupancy grid (if any)
+    /// when its schedule says so, from the rendering field's σ at one
+    /// jittered point per cell. Every trainer calls this once a step.
+    pub fn update_occupancy(&mut self, step: u64, rng: &mut ChaCha8Rng) {
+        let Some(grid) = self.occupancy.clone().filter(|g| g.due(step)) else { return };
         let pts = grid.probe_points::<F>(rng);
         let dirs = Array2::from_shape_fn(pts.dim(), |(_, c)| if c == 2 { F::one() } else { F::zero() });
         let field = self.fine.as_ref().unwrap_or(&self.coarse);

@@ -87,9 +87,7 @@ impl<F: Float> Trainer<F> {
         if views.is_empty() {
             return Err(FitError::Config("no training views".into()));
         }
-        if self.model.occupancy.as_ref().is_some_and(|g| g.due(self.step)) {
-            self.model.update_occupancy(&mut self.rng);
-        }
+        self.model.update_occupancy(self.step, &mut self.rng);
         let batch = sample_batch(views, self.cfg.rays_per_step, &mut self.rng);
         let lr = self.cfg.schedule().at(self.step);
         self.tape.clear();
