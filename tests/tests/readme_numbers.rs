@@ -275,3 +275,29 @@ fn the_issue_13_peer_rows_match_their_raw_lines() {
         }
     }
 }
+
+/// The AVX2 kernel's ratios and the prior-step table against their result files.
+#[test]
+fn the_avx2_and_prior_step_numbers_match_their_result_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(root().join("docs/results").join(f)).unwrap()).unwrap()
+    };
+    let gemm = read("gemm-thin-avx2-20261217.json");
+    for (row, label) in gemm["rows"].as_array().unwrap().iter().take(2).zip(["x·W", "∂z·Wᵀ"]) {
+        let ratio = row["thin_ms"].as_f64().unwrap() / row["matrixmultiply_ms"].as_f64().unwrap();
+        let quoted = format!("{label} **{ratio:.2}×**");
+        assert!(readme.contains(&quoted), "README should say {quoted:?}");
+    }
+    let prior = read("bench-prior-step-20261217.json");
+    for (key, label) in [
+        ("pixel-aligned, 4 cars x 256 rays", "| prior step, pixel-aligned, 4 cars × 256 rays |"),
+        ("the same, reference kernels", "| the same, reference kernels |"),
+    ] {
+        let r = &prior["rows"][key];
+        let of = |k: &str| median(r[k].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect());
+        let (before, after) = (of("before_ms"), of("after_ms"));
+        let want = format!("{label} {before:.1} ms | {after:.1} ms | {:.3} |", after / before);
+        assert!(readme.lines().any(|l| l == want), "README row {want:?}");
+    }
+}

@@ -17,7 +17,7 @@
 
 use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
-use ndarray::{Array2, Axis, Zip};
+use ndarray::Array2;
 use rayon::prelude::*;
 
 /// The four taps of one position: flat indices into an `H·W` plane and their weights.
@@ -53,26 +53,51 @@ impl<F: Float> Tape<F> {
         let sanitize = |q: f32| if q.is_finite() { q } else { 0.0 };
         let taps: Vec<Taps> = uv.rows().into_iter().map(|r| taps(sanitize(r[0]), sanitize(r[1]), h, w)).collect();
         // Channels last, (H·W, C): each tap then reads and writes one contiguous row.
-        let x_hwc = self.value(x).to_shape((c, h * w)).expect("contiguous (C, H, W)").t().to_owned();
+        let x_hwc =
+            self.value(x).to_shape((c, h * w)).expect("contiguous (C, H, W)").t().as_standard_layout().into_owned();
         let mut y = Array2::<F>::zeros((taps.len(), c));
-        Zip::from(y.rows_mut()).and(&taps[..]).par_for_each(|mut row, tp| {
-            for k in 0..4 {
-                row.scaled_add(F::c(tp.w[k]), &x_hwc.row(tp.idx[k]));
+        let x_rows = x_hwc.as_slice().expect("standard layout");
+        // One pass over each output row, the four taps summed in order from zero
+        // (the same operations as four `scaled_add`s, without re-reading the row).
+        y.as_slice_mut().expect("standard layout").par_chunks_mut(c).zip(&taps[..]).for_each(|(row, tp)| {
+            let rows = tp.idx.map(|i| &x_rows[i * c..(i + 1) * c]);
+            let w = tp.w.map(F::c);
+            for (ch, out) in row.iter_mut().enumerate() {
+                *out = F::zero() + w[0] * rows[0][ch] + w[1] * rows[1][ch] + w[2] * rows[2][ch] + w[3] * rows[3][ch];
             }
         });
         self.push("bilinear_sample", y.into_dyn(), &[x], move |ctx| {
             let g = ctx.grad.view().into_dimensionality::<ndarray::Ix2>().expect("(P, C) gradient");
+            let g = g.as_standard_layout();
+            let g = g.as_slice().expect("standard layout");
             let mut gx = Array2::<F>::zeros((h * w, c));
-            // One block of channels per task: the scatter-adds of two tasks never collide.
+            // One block of channels per task: the scatter-adds of two tasks never
+            // collide, and each task adds in the taps' order.
             let block = c.div_ceil(rayon::current_num_threads().max(1)).max(8);
-            let g_blocks: Vec<_> = g.axis_chunks_iter(Axis(1), block).collect();
-            gx.axis_chunks_iter_mut(Axis(1), block).into_par_iter().zip(g_blocks).for_each(|(mut gx, g)| {
-                for (tp, gp) in taps.iter().zip(g.rows()) {
-                    for k in 0..4 {
-                        gx.row_mut(tp.idx[k]).scaled_add(F::c(tp.w[k]), &gp);
+            let blocks: Vec<std::ops::Range<usize>> = (0..c).step_by(block).map(|b| b..(b + block).min(c)).collect();
+            let gx_flat = gx.as_slice_mut().expect("standard layout");
+            let parts: Vec<Vec<F>> = blocks
+                .par_iter()
+                .map(|cols| {
+                    let width = cols.len();
+                    let mut part = vec![F::zero(); h * w * width];
+                    for (tp, gp) in taps.iter().zip(g.chunks_exact(c)) {
+                        let gp = &gp[cols.clone()];
+                        for k in 0..4 {
+                            let (wk, at) = (F::c(tp.w[k]), tp.idx[k] * width);
+                            for (o, &gv) in part[at..at + width].iter_mut().zip(gp) {
+                                *o += wk * gv;
+                            }
+                        }
                     }
+                    part
+                })
+                .collect();
+            for (cols, part) in blocks.iter().zip(&parts) {
+                for (pixel, src) in part.chunks_exact(cols.len()).enumerate() {
+                    gx_flat[pixel * c + cols.start..pixel * c + cols.end].copy_from_slice(src);
                 }
-            });
+            }
             let gx = gx.t().as_standard_layout().into_owned();
             vec![Some(gx.into_shape_with_order(ctx.inputs[0].shape()).expect("(C, H, W)").into_dyn())]
         })

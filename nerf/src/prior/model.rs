@@ -203,18 +203,26 @@ impl PriorModel {
             let v = rt * Vec3::new(w[0], w[1], w[2]);
             o.assign(&ndarray::arr1(&[v.x, v.y, v.z]));
         }
-        let all = match (cond, &self.head) {
+        let width = self.cfg.field.width;
+        let layers = match (cond, &self.head) {
             (Condition::Global { latent, .. }, Head::Global { to_layers, .. }) => {
-                to_layers.forward(tape, &self.params, *latent, Activation::Identity)
+                let all = to_layers.forward(tape, &self.params, *latent, Activation::Identity);
+                (0..self.cfg.field.depth).map(|l| tape.slice(all, 1, l * width, (l + 1) * width)).collect()
             }
+            // Each layer's channels are sliced from the small map and sampled on
+            // their own: the same values as slicing one (P, depth·width) sample,
+            // without a P-row copy and a zero-filled P-row gradient per layer.
             (Condition::Pixel { map, .. }, Head::Pixel { .. }) => {
                 let uv = project(cam, world);
-                tape.bilinear_sample(*map, &uv)
+                (0..self.cfg.field.depth)
+                    .map(|l| {
+                        let channels = tape.slice(*map, 0, l * width, (l + 1) * width);
+                        tape.bilinear_sample(channels, &uv)
+                    })
+                    .collect()
             }
             _ => panic!("a condition of the other conditioning"),
         };
-        let width = self.cfg.field.width;
-        let layers = (0..self.cfg.field.depth).map(|l| tape.slice(all, 1, l * width, (l + 1) * width)).collect();
         (x_in, layers)
     }
 
