@@ -344,7 +344,6 @@ mod avx2 {
             let lanes: [i32; 8] = std::array::from_fn(|l| if rem == 0 || l < rem { -1 } else { 0 });
             let t = Tile { load, kc, lanes };
             let (b, c) = (b.add(j), c.add(j));
-            let q = |r: isize| (a.offset(r * rsa), c.offset(r * rsc));
             match (rows, cols.div_ceil(8), rem != 0) {
                 (4, 2, false) => tile::<4, 2, false>(&t, a, rsa, csa, b, rsb, c, rsc),
                 (4, 2, true) => tile::<4, 2, true>(&t, a, rsa, csa, b, rsb, c, rsc),
@@ -352,7 +351,7 @@ mod avx2 {
                 (4, _, true) => tile::<4, 1, true>(&t, a, rsa, csa, b, rsb, c, rsc),
                 (_, v, masked) => {
                     for r in 0..rows as isize {
-                        let (a, c) = q(r);
+                        let (a, c) = (a.offset(r * rsa), c.offset(r * rsc));
                         match (v, masked) {
                             (2, false) => tile::<1, 2, false>(&t, a, rsa, csa, b, rsb, c, rsc),
                             (2, true) => tile::<1, 2, true>(&t, a, rsa, csa, b, rsb, c, rsc),

@@ -7,6 +7,12 @@ fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
 }
 
+/// A committed result file under docs/results/, parsed.
+fn result(file: &str) -> serde_json::Value {
+    let path = root().join("docs/results").join(file);
+    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -85,22 +91,19 @@ fn the_ci_line_matches_its_result_file() {
 #[test]
 fn the_discriminator_findings_match_their_result_files() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let load = |f: &str| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(root().join("docs/results").join(f)).unwrap()).unwrap()
-    };
     let has = |s: String| assert!(readme.contains(&s), "README lacks {s:?}");
-    let shortcut = load("shortcut-20261214.json");
+    let shortcut = result("shortcut-20261214.json");
     for row in shortcut["rows"].as_array().unwrap() {
         has(format!("**{:.3}**", row["accuracy_on_perfect_fakes"].as_f64().unwrap()));
     }
-    for row in load("shortcut-many-cars-20261215.json")["rows"].as_array().unwrap() {
+    for row in result("shortcut-many-cars-20261215.json")["rows"].as_array().unwrap() {
         has(format!("**{:.3}**", row["share_of_perfect_fakes_judged_fake"].as_f64().unwrap()));
         let balanced = row["balanced_accuracy"].as_f64().unwrap();
         if row["rays_per_pixel_side"].as_u64() == Some(1) {
             has(format!("**{balanced:.3}**"));
         }
     }
-    let r1 = load("r1-bias-20261214.json");
+    let r1 = result("r1-bias-20261214.json");
     let exact = r1["exact"].as_f64().unwrap();
     has(format!("R1 is {exact:.3}"));
     for e in r1["estimates"].as_array().unwrap() {
@@ -110,12 +113,12 @@ fn the_discriminator_findings_match_their_result_files() {
     for k in ["Exact", "FiniteDifference"] {
         has(format!("{:.2} s", r1["timings"][k]["median_iteration_s"].as_f64().unwrap()));
     }
-    let mirror = load("mirror-lights-20261214.json");
+    let mirror = result("mirror-lights-20261214.json");
     let fig3 = &mirror["rows"][0];
     has(format!("**{:.2} dB**", fig3["psnr_mean_db"].as_f64().unwrap()));
     has(format!("min {:.2} dB", fig3["psnr_min_db"].as_f64().unwrap()));
     assert_eq!(mirror["rows"][1]["psnr_min_db"].as_f64().unwrap(), 100.0, "the mirrored rig is exact");
-    for row in load("real-vs-fake-pixels-20261215.json")["rows"].as_array().unwrap() {
+    for row in result("real-vs-fake-pixels-20261215.json")["rows"].as_array().unwrap() {
         has(format!("**{:.2} dB**", row["psnr_mean_db"].as_f64().unwrap()));
     }
 }
@@ -160,11 +163,8 @@ fn the_adversarial_science_table_matches_its_result_file() {
 #[test]
 fn the_posed_views_fit_matches_its_result_files() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let load = |f: &str| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(root().join("docs/results").join(f)).unwrap()).unwrap()
-    };
-    let full = load("views-fit-20261215.json");
-    let short = load("views-fit-1000-steps-20261215.json");
+    let full = result("views-fit-20261215.json");
+    let short = result("views-fit-1000-steps-20261215.json");
     let (wall, psnr) = (full["wall_clock_s"].as_f64().unwrap(), full["fit"]["check_view_psnr"].as_f64().unwrap());
     assert_eq!(full["fit"]["steps"], 2000, "the default --views fit: twice the fast preset's steps");
     assert!(wall <= 300.0 && psnr >= 24.0, "the issue's goal: ≥ 24 dB in ≤ 5 min ({psnr:.2} dB, {wall:.0} s)");
@@ -280,16 +280,13 @@ fn the_issue_13_peer_rows_match_their_raw_lines() {
 #[test]
 fn the_avx2_and_prior_step_numbers_match_their_result_files() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let read = |f: &str| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(root().join("docs/results").join(f)).unwrap()).unwrap()
-    };
-    let gemm = read("gemm-thin-avx2-20261217.json");
+    let gemm = result("gemm-thin-avx2-20261217.json");
     for (row, label) in gemm["rows"].as_array().unwrap().iter().take(2).zip(["x·W", "∂z·Wᵀ"]) {
         let ratio = row["thin_ms"].as_f64().unwrap() / row["matrixmultiply_ms"].as_f64().unwrap();
         let quoted = format!("{label} **{ratio:.2}×**");
         assert!(readme.contains(&quoted), "README should say {quoted:?}");
     }
-    let prior = read("bench-prior-step-20261217.json");
+    let prior = result("bench-prior-step-20261217.json");
     for (key, label) in [
         ("pixel-aligned, 4 cars x 256 rays", "| prior step, pixel-aligned, 4 cars × 256 rays |"),
         ("the same, reference kernels", "| the same, reference kernels |"),
