@@ -4,7 +4,7 @@
 //! elementwise partials at that shape and then sums them back to each
 //! input's own shape ([`sum_to_shape`]), the adjoint of broadcasting.
 
-use super::{broadcast_zip, map, sum_to_shape, zip_map};
+use super::{broadcast_zip, map, sum_into_shape, sum_to_shape, zip_assign, zip_map};
 use crate::check::suite::{kinkless, pos, u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, IxDyn};
@@ -24,9 +24,10 @@ impl<F: Float> Tape<F> {
     pub fn add(&mut self, a: Var, b: Var) -> Var {
         let z = broadcast_zip("add", self.value(a), self.value(b), |x, y| x + y);
         let v = self.push("add", z, &[a, b], |c| {
-            let sa = c.inputs[0].shape();
-            let sb = c.inputs[1].shape();
-            vec![c.needs_grad[0].then(|| sum_to_shape(&c.grad, sa)), c.needs_grad[1].then(|| sum_to_shape(&c.grad, sb))]
+            let (sa, sb) = (c.inputs[0].shape(), c.inputs[1].shape());
+            // b's side first: it reads the cotangent, which then becomes a's (no copy).
+            let gb = c.needs_grad[1].then(|| sum_to_shape(&c.grad, sb));
+            vec![c.needs_grad[0].then(|| sum_into_shape(c.grad, sa)), gb]
         });
         self.with_graph_rule(v, |t, c| {
             let (sa, sb) = (t.shape(c.inputs[0]).to_vec(), t.shape(c.inputs[1]).to_vec());
@@ -42,12 +43,9 @@ impl<F: Float> Tape<F> {
     pub fn sub(&mut self, a: Var, b: Var) -> Var {
         let z = broadcast_zip("sub", self.value(a), self.value(b), |x, y| x - y);
         let v = self.push("sub", z, &[a, b], |c| {
-            let sa = c.inputs[0].shape();
-            let sb = c.inputs[1].shape();
-            vec![
-                c.needs_grad[0].then(|| sum_to_shape(&c.grad, sa)),
-                c.needs_grad[1].then(|| -sum_to_shape(&c.grad, sb)),
-            ]
+            let (sa, sb) = (c.inputs[0].shape(), c.inputs[1].shape());
+            let gb = c.needs_grad[1].then(|| -sum_to_shape(&c.grad, sb));
+            vec![c.needs_grad[0].then(|| sum_into_shape(c.grad, sa)), gb]
         });
         self.with_graph_rule(v, |t, c| {
             let (sa, sb) = (t.shape(c.inputs[0]).to_vec(), t.shape(c.inputs[1]).to_vec());
@@ -66,11 +64,14 @@ impl<F: Float> Tape<F> {
         let z = broadcast_zip("mul", self.value(a), self.value(b), |x, y| x * y);
         let v = self.push("mul", z, &[a, b], |c| {
             let (a, b) = (c.inputs[0], c.inputs[1]);
-            let s = c.grad.shape();
-            vec![
-                c.needs_grad[0].then(|| sum_to_shape(&zip_map(&c.grad, &expand(b, s), |g, y| g * y), a.shape())),
-                c.needs_grad[1].then(|| sum_to_shape(&zip_map(&c.grad, &expand(a, s), |g, x| g * x), b.shape())),
-            ]
+            // ḡ·a into a new array, then ḡ·b in the cotangent's own buffer.
+            let gb = c.needs_grad[1].then(|| sum_into_shape(broadcast_zip("mul", &c.grad, a, |g, x| g * x), b.shape()));
+            let ga = c.needs_grad[0].then(|| {
+                let mut g = c.grad;
+                zip_assign(&mut g, b, |g, y| g * y);
+                sum_into_shape(g, a.shape())
+            });
+            vec![ga, gb]
         });
         self.with_graph_rule(v, |t, c| {
             let (a, b) = (c.inputs[0], c.inputs[1]);
@@ -89,14 +90,11 @@ impl<F: Float> Tape<F> {
         let z = broadcast_zip("div", self.value(a), self.value(b), |x, y| x / y);
         let v = self.push("div", z, &[a, b], |c| {
             let (a, b) = (c.inputs[0], c.inputs[1]);
-            let s = c.grad.shape();
-            let bx = expand(b, s);
-            let ga = zip_map(&c.grad, &bx, |g, y| g / y);
-            let gb = c.needs_grad[1].then(|| {
-                let gz = zip_map(&ga, c.output, |q, z| -q * z);
-                sum_to_shape(&gz, b.shape())
-            });
-            vec![c.needs_grad[0].then(|| sum_to_shape(&ga, a.shape())), gb]
+            // q = ḡ/b in the cotangent's buffer.
+            let mut q = c.grad;
+            zip_assign(&mut q, b, |g, y| g / y);
+            let gb = c.needs_grad[1].then(|| sum_into_shape(zip_map(&q, c.output, |q, z| -q * z), b.shape()));
+            vec![c.needs_grad[0].then(|| sum_into_shape(q, a.shape())), gb]
         });
         // ∂a = ḡ/b, ∂b = −(ḡ/b)·z.
         self.with_graph_rule(v, |t, c| {

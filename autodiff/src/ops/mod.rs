@@ -71,21 +71,43 @@ pub(crate) fn broadcast_shape(op: &str, a: &[usize], b: &[usize]) -> Vec<usize> 
 
 /// The adjoint of broadcasting `shape` up to `g.shape()`: sums `g` over the
 /// axes broadcasting added or stretched, so the gradient has the input's shape.
+/// Reads `g` in place (a copy only when the shapes already agree; see
+/// [`sum_into_shape`] to avoid that one).
 pub(crate) fn sum_to_shape<F: Float>(g: &ArrayD<F>, shape: &[usize]) -> ArrayD<F> {
     if g.shape() == shape {
         return g.clone();
     }
     let lead = g.ndim() - shape.len();
-    let mut out = g.clone();
+    let mut out: Option<ArrayD<F>> = None;
     for _ in 0..lead {
-        out = out.sum_axis(Axis(0));
+        out = Some(out.as_ref().map_or(g.view(), |o| o.view()).sum_axis(Axis(0)));
     }
     for (ax, &d) in shape.iter().enumerate() {
-        if d == 1 && out.shape()[ax] != 1 {
-            out = out.sum_axis(Axis(ax)).insert_axis(Axis(ax));
+        let cur = out.as_ref().map_or(g.view(), |o| o.view());
+        if d == 1 && cur.shape()[ax] != 1 {
+            out = Some(cur.sum_axis(Axis(ax)).insert_axis(Axis(ax)));
         }
     }
-    out
+    out.unwrap_or_else(|| g.clone())
+}
+
+/// [`sum_to_shape`] taking the gradient by value: no copy when the shapes agree.
+pub(crate) fn sum_into_shape<F: Float>(g: ArrayD<F>, shape: &[usize]) -> ArrayD<F> {
+    if g.shape() == shape {
+        g
+    } else {
+        sum_to_shape(&g, shape)
+    }
+}
+
+/// `g ← f(g, x)` in place, with `x` broadcast to `g`'s shape (in parallel when large).
+pub(crate) fn zip_assign<F: Float>(g: &mut ArrayD<F>, x: &ArrayD<F>, f: impl Fn(F, F) -> F + Sync + Send) {
+    let xv = x.broadcast(g.raw_dim()).expect("checked broadcast");
+    if g.len() >= PAR_MIN {
+        Zip::from(g).and(&xv).par_for_each(|g, &x| *g = f(*g, x));
+    } else {
+        Zip::from(g).and(&xv).for_each(|g, &x| *g = f(*g, x));
+    }
 }
 
 /// `f` applied elementwise, in parallel for large arrays.

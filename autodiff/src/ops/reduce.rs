@@ -18,7 +18,12 @@ fn unreduce<F: Float>(g: &ArrayD<F>, in_shape: &[usize], axes: &[usize], keepdim
             g = g.insert_axis(Axis(ax));
         }
     }
-    g.broadcast(IxDyn(in_shape)).expect("reduced shape broadcasts back").mapv(|v| v * scale)
+    let view = g.broadcast(IxDyn(in_shape)).expect("reduced shape broadcasts back");
+    if view.len() >= super::PAR_MIN {
+        ndarray::Zip::from(&view).par_map_collect(|&v| v * scale)
+    } else {
+        view.mapv(|v| v * scale)
+    }
 }
 
 /// Σ xs by pairwise (cascade) summation: halves summed recursively down to
