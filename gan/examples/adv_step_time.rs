@@ -10,6 +10,9 @@ use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
 
 fn main() {
+    // Two worker threads and glibc keeping freed buffers, as `svrf` runs (without the
+    // latter every step maps its 268 MB activations afresh: 1.9 s instead of 1.3 s).
+    autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2));
     let args: Vec<String> = std::env::args().collect();
     let preset = args.get(1).map(String::as_str).unwrap_or("fast");
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
@@ -29,9 +32,13 @@ fn main() {
     for k in 0..n {
         let t = std::time::Instant::now();
         let s = tr.step(&canonical, &reals).unwrap();
+        let p = s.times;
         println!(
-            "step {k}: {:.3} s  pixel {:.4} G {:.3} D {:.3}",
+            "step {k}: {:.3} s (D steps {:.3}, G forward {:.3}, G backward {:.3})  pixel {:.4} G {:.3} D {:.3}",
             t.elapsed().as_secs_f64(),
+            p.d_steps,
+            p.g_forward,
+            p.g_backward,
             s.pixel,
             s.generator,
             s.discriminator

@@ -79,6 +79,7 @@ fn field(doc: &Value, key: &str) -> f64 {
 }
 
 fn main() {
+    autodiff::set_threads(2);
     let args: Vec<String> = std::env::args().collect();
     let (dir, out) = (Path::new(args.get(1).expect("DIR")), args.get(2).expect("OUT.json"));
     let control = runs(dir, "b", "pixel_same_steps");

@@ -53,6 +53,21 @@ pub struct AdvStats {
     pub d_fake: f32,
     /// How many of the last D step's fakes it judged fake (logit < 0).
     pub fakes_judged_fake: usize,
+    /// Where the iteration's wall time went.
+    pub times: PhaseTimes,
+}
+
+/// Wall time of an iteration's phases (seconds), to show where a step's
+/// time goes (`examples/adv_step_time.rs`).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PhaseTimes {
+    /// The D steps (forward, R1 and backward), all `d_steps` of them.
+    pub d_steps: f64,
+    /// The G step's forward: the supervised views' pixel loss, the batch of
+    /// generated views, and D on them.
+    pub g_forward: f64,
+    /// The G step's backward (and, per image, the re-renders it takes).
+    pub g_backward: f64,
 }
 
 /// What the last D step measured.
@@ -188,12 +203,14 @@ impl AdversarialTrainer {
         // The occupancy grid (if the preset has one) follows G's field, as in a pixel fit.
         self.model.update_occupancy(self.step, &mut self.rng);
         let mut d = DStats { loss: f32::NAN, r1: f32::NAN, d_real: f32::NAN, d_fake: f32::NAN, fakes_judged_fake: 0 };
+        let clock = std::time::Instant::now();
         if let Some(fakes) = self.fakes.take() {
             for _ in 0..self.cfg.d_steps {
                 d = self.d_step(&fakes, reals)?;
             }
         }
-        let (pixel, generator) = self.g_step()?;
+        let mut times = PhaseTimes { d_steps: clock.elapsed().as_secs_f64(), ..PhaseTimes::default() };
+        let (pixel, generator) = self.g_step(&mut times)?;
         self.step += 1;
         Ok(AdvStats {
             pixel,
@@ -203,6 +220,7 @@ impl AdversarialTrainer {
             d_real: d.d_real,
             d_fake: d.d_fake,
             fakes_judged_fake: d.fakes_judged_fake,
+            times,
         })
     }
 
@@ -301,8 +319,9 @@ impl AdversarialTrainer {
 
     /// One G step: the mean pixel loss over the supervised views plus
     /// λ(step) × eq. (1) on `batch` views at adversarial poses. Returns
-    /// (pixel loss, generator loss).
-    fn g_step(&mut self) -> Result<(f32, f32), TrainError> {
+    /// (pixel loss, generator loss), and the forward and backward times in `times`.
+    fn g_step(&mut self, times: &mut PhaseTimes) -> Result<(f32, f32), TrainError> {
+        let clock = std::time::Instant::now();
         let b = self.cfg.batch;
         let mut t = Tape::new();
         let sup = self.supervised.as_ref().expect("prepared by step");
@@ -337,12 +356,14 @@ impl AdversarialTrainer {
         let total = t.add(pixel, weighted);
         let (pv, gv, tv) = (t.value(pixel)[[]], t.value(adv)[[]], t.value(total)[[]]);
         let next_fakes = Triples { views: t.value(fake).clone(), conditions: fake_cond, thetas: thetas.clone() };
+        times.g_forward = clock.elapsed().as_secs_f64();
         let mut g = t.backward(total);
         if backprop == Backprop::PerImage {
             let d_fake = g.get(fake).expect("the views reach the loss").clone();
             drop(t);
             self.backprop_per_image(&mut g, &thetas, replay, &d_fake);
         }
+        times.g_backward = clock.elapsed().as_secs_f64() - times.g_forward;
         check(tv, &g, self.step, "generator")?;
         self.fakes = Some(next_fakes);
         self.g_adam.lr = self.train.schedule().at(self.step);

@@ -202,7 +202,7 @@ fn the_adversarial_gradient_changes_the_generator() {
         let mut tr = AdversarialTrainer::load(&dir).unwrap();
         tr.cfg.adv_weight = lambda;
         tr.prepare_supervised(&canonical).unwrap();
-        tr.g_step().unwrap();
+        tr.g_step(&mut crate::train::PhaseTimes::default()).unwrap();
         let mut t = Tape::new();
         let views: Vec<Var> =
             thetas.iter().map(|&a| tr.render_view(&mut t, a, &mut ChaCha8Rng::seed_from_u64(9))).collect();

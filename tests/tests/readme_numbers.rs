@@ -239,15 +239,13 @@ fn the_issue_13_speed_table_matches_its_raw_runs() {
     }
 }
 
-/// Issue 13's peer rows against docs/bench/peers-w2-w3-20261215.jsonl: the
-/// median over passes of svrf and of the fastest peer, per workload and
-/// thread count.
-#[test]
-fn the_issue_13_peer_rows_match_their_raw_lines() {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let raw = std::fs::read_to_string(root().join("docs/bench/peers-w2-w3-20261215.jsonl")).unwrap();
+/// Checks that the README has, for each (workload, label) and thread count,
+/// the row `| label | threads | svrf ms | fastest peer ms | ratio |` of the
+/// raw lines in `file`: the median over passes of svrf and of each peer.
+fn assert_peer_rows(readme: &str, file: &str, workloads: &[(&str, &str)]) {
+    let raw = std::fs::read_to_string(root().join(file)).unwrap();
     let rows: Vec<serde_json::Value> = raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    for (workload, label) in [("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")] {
+    for &(workload, label) in workloads {
         for threads in [1u64, 2] {
             let of = |fw: &str, mode: &str| -> Vec<f64> {
                 rows.iter()
@@ -271,9 +269,31 @@ fn the_issue_13_peer_rows_match_their_raw_lines() {
                     .min_by(|a, b| a.1.total_cmp(&b.1))
                     .unwrap();
             let want = format!("| {label} | {threads} | {ours:.1} ms | {name} {best:.1} ms | {:.2} |", ours / best);
-            assert!(readme.contains(&want), "README lacks {want:?}");
+            assert!(readme.contains(&want), "README lacks {want:?} ({file})");
         }
     }
+}
+
+/// Issue 13's peer rows against docs/bench/peers-w2-w3-20261215.jsonl.
+#[test]
+fn the_issue_13_peer_rows_match_their_raw_lines() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert_peer_rows(
+        &readme,
+        "docs/bench/peers-w2-w3-20261215.jsonl",
+        &[("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")],
+    );
+}
+
+/// The AVX2 peer table (all four workloads) against docs/bench/peers-avx2-20261217.jsonl.
+#[test]
+fn the_avx2_peer_table_matches_its_raw_lines() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert_peer_rows(
+        &readme,
+        "docs/bench/peers-avx2-20261217.jsonl",
+        &[("nerf-coarse", "W1 nerf-coarse"), ("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc"), ("sgemm", "W4 sgemm")],
+    );
 }
 
 /// The AVX2 kernel's ratios and the prior-step table against their result files.
@@ -296,5 +316,46 @@ fn the_avx2_and_prior_step_numbers_match_their_result_files() {
         let (before, after) = (of("before_ms"), of("after_ms"));
         let want = format!("{label} {before:.1} ms | {after:.1} ms | {:.3} |", after / before);
         assert!(readme.lines().any(|l| l == want), "README row {want:?}");
+    }
+}
+
+/// The adversarial step's before/after row, its phases, and the dense-product
+/// floors against their result files (the floors from W4's rate in the AVX2 peer run).
+#[test]
+fn the_adversarial_step_and_the_floors_match_their_result_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let adv = result("adv-step-20261217.json");
+    let m = &adv["median_step_s"];
+    let (before, after) = (m["before"].as_f64().unwrap(), m["after"].as_f64().unwrap());
+    let row =
+        format!("| adversarial step, `fast`, batch 16, R1 on | {before:.3} s | {after:.3} s | {:.2} |", after / before);
+    assert!(readme.contains(&row), "README row {row:?}");
+    let p = &adv["median_phases_after_s"];
+    for (key, label) in [("d_steps", "D steps"), ("g_forward", "G forward"), ("g_backward", "G backward")] {
+        let want = format!("{label} {:.3} s", p[key].as_f64().unwrap());
+        assert!(readme.replace('\n', " ").contains(&want), "README should say {want:?}");
+    }
+    let crit =
+        format!("Criterion's median after the change is {:.3} s", adv["criterion_after_s"]["median"].as_f64().unwrap());
+    assert!(readme.contains(&crit), "README should say {crit:?}");
+    let fast = result("fast-step-avx2-20261217.json")["median_ms"].as_f64().unwrap();
+    assert!(readme.contains(&format!("| ≤ 40 ms | {fast:.1} ms |")), "the fast step's {fast:.1} ms");
+    // W4 is 2·65536·256·256 flops a step; its 2-thread median sets the floors.
+    let raw = std::fs::read_to_string(root().join("docs/bench/peers-avx2-20261217.jsonl")).unwrap();
+    let w4: Vec<f64> = raw
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|r| r["workload"] == "sgemm" && r["threads"] == 2 && r["framework"] == "svrf")
+        .map(|r| r["median_ms"].as_f64().unwrap())
+        .collect();
+    let rate = 2.0 * 65536.0 * 256.0 * 256.0 / (median(w4) * 1e-3) / 1e9;
+    assert!(readme.contains(&format!("at W4's {rate:.1} GFLOP/s on 2")), "W4's rate {rate:.1}");
+    for (gflop, floor) in [(5.79, "38.9 ms"), (98.4, "0.66 s"), (924.9, "6.21 s")] {
+        let t = gflop / rate;
+        let quoted = if floor.ends_with("ms") { format!("{:.1} ms", t * 1e3) } else { format!("{t:.2} s") };
+        assert_eq!(quoted, floor, "{gflop} GFLOP at {rate:.1} GFLOP/s");
+        assert!(
+            readme.contains(&format!("| {gflop:.2} | {floor}")) || readme.contains(&format!("| {gflop:.1} | {floor}"))
+        );
     }
 }
