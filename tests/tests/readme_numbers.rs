@@ -75,10 +75,10 @@ fn the_demo_table_matches_its_result_file() {
     assert!(readme.contains(&secs), "wall times {secs}");
 }
 
-/// The README's CI line against docs/results/ci-20261217.json.
+/// The README's CI line against docs/results/ci-20261217b.json.
 #[test]
 fn the_ci_line_matches_its_result_file() {
-    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261217.json")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261217b.json")).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
     let secs = doc["seconds"].as_u64().unwrap();
@@ -294,6 +294,15 @@ fn the_avx2_peer_table_matches_its_raw_lines() {
         "docs/bench/peers-avx2-20261217.jsonl",
         &[("nerf-coarse", "W1 nerf-coarse"), ("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc"), ("sgemm", "W4 sgemm")],
     );
+    let raw = std::fs::read_to_string(root().join("docs/bench/peers-avx2-20261217.jsonl")).unwrap();
+    let rss: Vec<f64> = raw
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|r| r["workload"] == "nerf-coarse" && r["threads"] == 1 && r["framework"] == "svrf")
+        .map(|r| r["peak_rss_kb"].as_f64().unwrap())
+        .collect();
+    let want = format!("W1's peak memory is {:.0} MB", median(rss) / 1024.0);
+    assert!(readme.contains(&want), "README should say {want:?}");
 }
 
 /// The AVX2 kernel's ratios and the prior-step table against their result files.
@@ -338,6 +347,9 @@ fn the_adversarial_step_and_the_floors_match_their_result_files() {
     let crit =
         format!("Criterion's median after the change is {:.3} s", adv["criterion_after_s"]["median"].as_f64().unwrap());
     assert!(readme.contains(&crit), "README should say {crit:?}");
+    let speed =
+        format!("on an AVX2 machine, the median is {:.3} s", adv["criterion_after_s"]["median"].as_f64().unwrap());
+    assert!(readme.contains(&speed), "the Speed section should say {speed:?}");
     let fast = result("fast-step-avx2-20261217.json")["median_ms"].as_f64().unwrap();
     assert!(readme.contains(&format!("| ≤ 40 ms | {fast:.1} ms |")), "the fast step's {fast:.1} ms");
     // W4 is 2·65536·256·256 flops a step; its 2-thread median sets the floors.
