@@ -46,11 +46,15 @@ fn adversarial_iterations_train_both_networks() {
     for k in 0..14 {
         let s = tr.step(&canonical, &reals).unwrap();
         assert!(s.pixel.is_finite() && s.generator.is_finite());
+        // Every iteration times its G step; only those with a D step spend time there.
+        assert!(s.times.g_forward > 0.0 && s.times.g_backward > 0.0, "{:?}", s.times);
         if k > 0 {
+            assert!(s.times.d_steps > 0.0, "{:?}", s.times);
             assert!(s.discriminator.is_finite() && (0.0..=1.0).contains(&s.d_real));
             d_losses.push(s.discriminator);
         } else {
             assert!(s.discriminator.is_nan(), "the first iteration has no views for D yet");
+            assert!(s.times.d_steps < s.times.g_forward, "no D step, {:?}", s.times);
         }
     }
     let first: f32 = d_losses[..3].iter().sum::<f32>() / 3.0;
