@@ -274,6 +274,16 @@ fn assert_peer_rows(readme: &str, file: &str, workloads: &[(&str, &str)]) {
     }
 }
 
+/// svrf's `field` in every pass of `workload` at `threads` in a peer-run file.
+fn svrf_values(file: &str, workload: &str, threads: u64, field: &str) -> Vec<f64> {
+    let raw = std::fs::read_to_string(root().join(file)).unwrap();
+    raw.lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|r| r["workload"] == workload && r["threads"] == threads && r["framework"] == "svrf")
+        .map(|r| r[field].as_f64().unwrap())
+        .collect()
+}
+
 /// Issue 13's peer rows against docs/bench/peers-w2-w3-20261215.jsonl.
 #[test]
 fn the_issue_13_peer_rows_match_their_raw_lines() {
@@ -294,13 +304,7 @@ fn the_avx2_peer_table_matches_its_raw_lines() {
         "docs/bench/peers-avx2-20261217.jsonl",
         &[("nerf-coarse", "W1 nerf-coarse"), ("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc"), ("sgemm", "W4 sgemm")],
     );
-    let raw = std::fs::read_to_string(root().join("docs/bench/peers-avx2-20261217.jsonl")).unwrap();
-    let rss: Vec<f64> = raw
-        .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .filter(|r| r["workload"] == "nerf-coarse" && r["threads"] == 1 && r["framework"] == "svrf")
-        .map(|r| r["peak_rss_kb"].as_f64().unwrap())
-        .collect();
+    let rss = svrf_values("docs/bench/peers-avx2-20261217.jsonl", "nerf-coarse", 1, "peak_rss_kb");
     let want = format!("W1's peak memory is {:.0} MB", median(rss) / 1024.0);
     assert!(readme.contains(&want), "README should say {want:?}");
 }
@@ -353,13 +357,7 @@ fn the_adversarial_step_and_the_floors_match_their_result_files() {
     let fast = result("fast-step-avx2-20261217.json")["median_ms"].as_f64().unwrap();
     assert!(readme.contains(&format!("| ≤ 40 ms | {fast:.1} ms |")), "the fast step's {fast:.1} ms");
     // W4 is 2·65536·256·256 flops a step; its 2-thread median sets the floors.
-    let raw = std::fs::read_to_string(root().join("docs/bench/peers-avx2-20261217.jsonl")).unwrap();
-    let w4: Vec<f64> = raw
-        .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .filter(|r| r["workload"] == "sgemm" && r["threads"] == 2 && r["framework"] == "svrf")
-        .map(|r| r["median_ms"].as_f64().unwrap())
-        .collect();
+    let w4 = svrf_values("docs/bench/peers-avx2-20261217.jsonl", "sgemm", 2, "median_ms");
     let rate = 2.0 * 65536.0 * 256.0 * 256.0 / (median(w4) * 1e-3) / 1e9;
     assert!(readme.contains(&format!("at W4's {rate:.1} GFLOP/s on 2")), "W4's rate {rate:.1}");
     for (gflop, floor) in [(5.79, "38.9 ms"), (98.4, "0.66 s"), (924.9, "6.21 s")] {
