@@ -360,7 +360,16 @@ fn the_adversarial_step_and_the_floors_match_their_result_files() {
     let w4 = svrf_values("docs/bench/peers-avx2-20261217.jsonl", "sgemm", 2, "median_ms");
     let rate = 2.0 * 65536.0 * 256.0 * 256.0 / (median(w4) * 1e-3) / 1e9;
     assert!(readme.contains(&format!("at W4's {rate:.1} GFLOP/s on 2")), "W4's rate {rate:.1}");
-    for (gflop, floor) in [(5.79, "38.9 ms"), (98.4, "0.66 s"), (924.9, "6.21 s")] {
+    // Dense flops a step: 2 per multiply-add, forward + ∂W + ∂x (no ∂x for the first layer).
+    let step_gflop = |points: f64, first: f64, rest: f64| 2.0 * points * (2.0 * (first + rest) + rest) / 1e9;
+    // `fast`: γ(x) of 51 → 64, three 64 → 64, 64 → 4 (σ, rgb); 1024 rays × 64 samples.
+    let fast = step_gflop(65536.0, 51.0 * 64.0, 3.0 * 64.0 * 64.0 + 64.0 * 4.0);
+    // `paper`: JaxNeRF's 63 → 8×256 (skip 319 → 256), σ, bottleneck, (256 + 27) → 128 → rgb;
+    // 1024 rays × (64 coarse + 192 fine) samples.
+    let paper_rest = 4.0 * 65536.0 + 319.0 * 256.0 + 2.0 * 65536.0 + 256.0 + 65536.0 + 283.0 * 128.0 + 128.0 * 3.0;
+    let paper = step_gflop(1024.0 * 256.0, 63.0 * 256.0, paper_rest);
+    // The adversarial step: 16 generated views of 1024 rays and the pixel loss's 1024 rays.
+    for (gflop, floor) in [(fast, "38.9 ms"), (17.0 * fast, "0.66 s"), (paper, "6.21 s")] {
         let t = gflop / rate;
         let quoted = if floor.ends_with("ms") { format!("{:.1} ms", t * 1e3) } else { format!("{t:.2} s") };
         assert_eq!(quoted, floor, "{gflop} GFLOP at {rate:.1} GFLOP/s");

@@ -78,17 +78,17 @@ pub(crate) fn sum_to_shape<F: Float>(g: &ArrayD<F>, shape: &[usize]) -> ArrayD<F
         return g.clone();
     }
     let lead = g.ndim() - shape.len();
-    let mut out: Option<ArrayD<F>> = None;
+    // Borrowed until the first sum, so `g` itself is never copied.
+    let mut out = ndarray::CowArray::from(g.view());
     for _ in 0..lead {
-        out = Some(out.as_ref().map_or(g.view(), |o| o.view()).sum_axis(Axis(0)));
+        out = out.sum_axis(Axis(0)).into();
     }
     for (ax, &d) in shape.iter().enumerate() {
-        let cur = out.as_ref().map_or(g.view(), |o| o.view());
-        if d == 1 && cur.shape()[ax] != 1 {
-            out = Some(cur.sum_axis(Axis(ax)).insert_axis(Axis(ax)));
+        if d == 1 && out.shape()[ax] != 1 {
+            out = out.sum_axis(Axis(ax)).insert_axis(Axis(ax)).into();
         }
     }
-    out.unwrap_or_else(|| g.clone())
+    out.into_owned()
 }
 
 /// [`sum_to_shape`] taking the gradient by value: no copy when the shapes agree.
