@@ -36,12 +36,13 @@ pub mod nn;
 pub mod ops;
 pub mod optim;
 pub mod params;
+pub mod profile;
 pub mod tape;
 pub mod workloads;
 
 pub use float::Float;
 pub use higher::GraphCtx;
-pub use ops::matmul::Activation;
+pub use ops::linear::Activation;
 pub use tape::{BackwardCtx, Gradients, InputGrads, Tape, Var};
 
 use std::path::PathBuf;

@@ -12,7 +12,9 @@
 
 use crate::float::Float;
 use crate::params::{ParamId, ParamStore};
+use crate::profile::{OpProfile, Profiler, ACCUMULATE};
 use ndarray::ArrayD;
+use std::time::Instant;
 
 /// A handle to a node on the tape (its index in creation order).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -63,6 +65,8 @@ pub struct Tape<F: Float> {
     /// Per store (by key): parameter index → the leaf it entered the tape
     /// as (each enters once between clears).
     param_vars: Vec<(u32, Vec<Option<Var>>)>,
+    /// Per-op wall time, when switched on ([`Tape::set_profiling`]).
+    profiler: Option<Box<Profiler>>,
 }
 
 impl<F: Float> Default for Tape<F> {
@@ -74,7 +78,7 @@ impl<F: Float> Default for Tape<F> {
 impl<F: Float> Tape<F> {
     /// An empty tape that records gradients.
     pub fn new() -> Self {
-        Tape { nodes: Vec::new(), grad_enabled: true, param_vars: Vec::new() }
+        Tape { nodes: Vec::new(), grad_enabled: true, param_vars: Vec::new(), profiler: None }
     }
 
     /// Forgets every node but keeps the arena's capacity, so a training loop
@@ -83,6 +87,34 @@ impl<F: Float> Tape<F> {
     pub fn clear(&mut self) {
         self.nodes.clear();
         self.param_vars.clear();
+        if let Some(p) = &mut self.profiler {
+            p.mark();
+        }
+    }
+
+    /// Switches per-op timing on or off ([`crate::profile`]). The profile
+    /// survives [`Tape::clear`], so a training loop's steps add up; switching
+    /// off drops it.
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profiler = on.then(|| {
+            let mut p = Box::<Profiler>::default();
+            p.mark();
+            p
+        });
+    }
+
+    /// The per-op times recorded since profiling was switched on (`None`
+    /// when it is off).
+    pub fn profile(&self) -> Option<&OpProfile> {
+        self.profiler.as_deref().map(|p| &p.profile)
+    }
+
+    /// Forgets the recorded times, keeping profiling on (after warm-up steps, say).
+    pub fn reset_profile(&mut self) {
+        if let Some(p) = &mut self.profiler {
+            p.profile.reset();
+            p.mark();
+        }
     }
 
     /// Forgets every node recorded after the first `len`, keeping the
@@ -217,6 +249,9 @@ impl<F: Float> Tape<F> {
         param: Option<ParamId>,
     ) -> Var {
         self.nodes.push(Node { op, value: Some(value), inputs, backward, graph: None, requires_grad, param });
+        if let Some(p) = &mut self.profiler {
+            p.pushed(op);
+        }
         Var(self.nodes.len() - 1)
     }
 
@@ -267,7 +302,12 @@ impl<F: Float> Tape<F> {
                     inputs: &inputs,
                     needs_grad: &needs,
                 };
-                backward(ctx)
+                let started = self.profiler.is_some().then(Instant::now);
+                let grads = backward(ctx);
+                if let (Some(p), Some(t0)) = (&mut self.profiler, started) {
+                    p.profile.add_backward(node.op, t0.elapsed());
+                }
+                grads
             };
             assert_eq!(
                 input_grads.len(),
@@ -289,7 +329,13 @@ impl<F: Float> Tape<F> {
                     self.nodes[i].op
                 );
                 match &mut grads[j] {
-                    Some(acc) => accumulate(acc, &g),
+                    Some(acc) => {
+                        let started = self.profiler.is_some().then(Instant::now);
+                        accumulate(acc, &g);
+                        if let (Some(p), Some(t0)) = (&mut self.profiler, started) {
+                            p.profile.add_backward(ACCUMULATE, t0.elapsed());
+                        }
+                    }
                     slot @ None => *slot = Some(g),
                 }
             }
@@ -297,6 +343,9 @@ impl<F: Float> Tape<F> {
             if i != root.0 {
                 self.nodes[i].value = None;
             }
+        }
+        if let Some(p) = &mut self.profiler {
+            p.mark();
         }
         Gradients::new(leaves)
     }

@@ -87,6 +87,9 @@ pub struct Args {
     resume: Option<PathBuf>,
     #[arg(long, default_value_t = 250)]
     checkpoint_every: u64,
+    /// Time every autodiff op of the fit and print where the steps' time went.
+    #[arg(long, conflicts_with_all = ["adversarial", "prior"])]
+    profile_ops: bool,
     /// Add the adversarial loss (Fig. 2): needs --image and --dataset.
     #[arg(long, requires = "dataset", requires = "image")]
     adversarial: bool,
@@ -290,6 +293,7 @@ pub fn run(a: &Args) -> Result<()> {
         }
         (None, None) => anyhow::bail!("give --image IMG or --views DIR"),
     };
+    trainer.set_op_profiling(a.profile_ops);
     let start = trainer.step;
     let r = nerf::fit::fit(&mut trainer, &source, &a.out, a.checkpoint_every, &mut Bars::default())?;
     if let (Some(p), Some(iou), Some(png)) = (r.check_view_psnr, r.check_view_iou, &r.check_view_png) {
@@ -301,6 +305,11 @@ pub fn run(a: &Args) -> Result<()> {
         println!("scene bound: radius {:.3} around ({:.3}, {:.3}, {:.3})", r.bound.radius, c[0], c[1], c[2]);
     }
     println!("fitted {} steps in {:.1} s; checkpoint {}", r.steps - start, r.seconds, r.checkpoint.display());
+    if let Some(profile) = trainer.op_profile() {
+        println!(
+            "time per op over the fit's steps (forward: since the previous op; backward: the op's closure):\n{profile}"
+        );
+    }
     Ok(())
 }
 

@@ -102,8 +102,12 @@ fn a_photo_on_a_plain_background_is_detected_and_cropped() {
     }
     let photo = d.join("photo.png");
     img.save_png(&photo).unwrap();
-    let text = ok(&svrf(&["fit", "--image", s(&photo), "--steps", "3", "--out", s(&d.join("f"))]));
+    let text = ok(&svrf(&["fit", "--image", s(&photo), "--steps", "3", "--profile-ops", "--out", s(&d.join("f"))]));
     assert!(text.contains("background colour 1.00 1.00 1.00") && text.contains("cropped to the object"), "{text}");
+    // --profile-ops: the `fast` field's six dense layers a step, three steps, and a total line.
+    let linear = text.lines().find(|l| l.starts_with("linear ")).unwrap_or_else(|| panic!("no linear row: {text}"));
+    assert_eq!(linear.split_whitespace().nth(1), Some("18"), "{linear}");
+    assert!(text.lines().any(|l| l.starts_with("total ") && l.trim_end().ends_with("100.0%")), "{text}");
     std::fs::remove_dir_all(&d).unwrap();
 }
 

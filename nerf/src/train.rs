@@ -82,6 +82,16 @@ impl<F: Float> Trainer<F> {
         FitConfig { preset: self.preset, model: self.model.cfg.clone(), train: self.cfg.clone(), seed: self.seed }
     }
 
+    /// Times each op of every later step (`autodiff::profile`; off by default).
+    pub fn set_op_profiling(&mut self, on: bool) {
+        self.tape.set_profiling(on);
+    }
+
+    /// The per-op times of the steps since profiling was switched on.
+    pub fn op_profile(&self) -> Option<&autodiff::profile::OpProfile> {
+        self.tape.profile()
+    }
+
     /// One Adam step on `rays_per_step` rays drawn from `views`.
     pub fn step(&mut self, views: &[TrainView]) -> Result<StepStats, FitError> {
         if views.is_empty() {

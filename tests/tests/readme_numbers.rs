@@ -378,3 +378,42 @@ fn the_adversarial_step_and_the_floors_match_their_result_files() {
         );
     }
 }
+
+#[test]
+fn the_row_block_numbers_match_their_result_file() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let r = result("linear-fused-20261217.json");
+    let fit = &r["svrf_fit"];
+    let pairs: Vec<(f64, f64)> = fit["pairs_before_after_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect();
+    let ratio = median(pairs.iter().map(|(b, a)| a / b).collect());
+    let (before, after) = (median(pairs.iter().map(|p| p.0).collect()), median(pairs.iter().map(|p| p.1).collect()));
+    assert!((ratio - fit["median_after_over_before"].as_f64().unwrap()).abs() < 5e-4, "ratio {ratio}");
+    let row = format!(
+        "median of {} fits (last column: median of the pairs' ratios) | {before:.1} s | {after:.1} s | {ratio:.3} |",
+        pairs.len()
+    );
+    assert!(readme.contains(&row), "README row {row:?}");
+    let adv = &r["adversarial_step"]["median_s"];
+    for (key, label) in [("g_forward", "adversarial step, G forward"), ("step", "adversarial step, whole")] {
+        let (b, a) = (adv["before"][key].as_f64().unwrap(), adv["after"][key].as_f64().unwrap());
+        let row = format!("| {label} (median of 12 steps) | {b:.3} s | {a:.3} s | {:.2} |", a / b);
+        assert!(readme.contains(&row), "README row {row:?}");
+    }
+    let p = &r["op_profile_fast_fit_per_step_ms"];
+    let ms = |w: &str, k: &str| p[w][k].as_f64().unwrap();
+    let text = format!(
+        "`linear` forward {:.1} → {:.1} ms, backward {:.1} → {:.1} ms, positional encoding {:.2} → {:.2} ms",
+        ms("before", "linear_forward"),
+        ms("after", "linear_forward"),
+        ms("before", "linear_backward"),
+        ms("after", "linear_backward"),
+        ms("before", "positional_encoding"),
+        ms("after", "positional_encoding")
+    );
+    assert!(readme.replace('\n', " ").contains(&text), "README should say {text:?}");
+}

@@ -10,6 +10,8 @@ use crate::check::suite::{u, Case};
 use crate::ops::matmul::as2;
 use crate::{Float, Tape, Var};
 use ndarray::{Array2, Zip};
+use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
 /// γ(p) computed directly (no tape). In f32, each coordinate's sines and
 /// cosines come from one f64 `sin_cos` and the double-angle recurrence
@@ -18,25 +20,41 @@ use ndarray::{Array2, Zip};
 /// [`crate::kernels::set_reference`]).
 pub fn encode<F: Float>(p: ndarray::ArrayView2<F>, l: usize) -> Array2<F> {
     let (n, d) = p.dim();
-    let mut out = Array2::zeros((n, d + 2 * d * l));
+    let width = d + 2 * d * l;
+    if width == 0 {
+        return Array2::zeros((n, 0));
+    }
+    let p = p.as_standard_layout();
+    let ps = p.as_slice().expect("standard layout");
     let f32_path = F::NAME == "f32" && !crate::kernels::reference();
-    Zip::from(out.rows_mut()).and(p.rows()).par_for_each(|mut o, x| {
+    let mut out = Array2::<F>::uninit((n, width));
+    let row = |o: &mut [MaybeUninit<F>], x: &[F]| {
+        let (ident, rest) = o.split_at_mut(d);
+        let (sin, cos) = rest.split_at_mut(d * l);
         for c in 0..d {
-            o[c] = x[c];
+            ident[c].write(x[c]);
+            let mut put = |k: usize, s: F, co: F| {
+                sin[k * d + c].write(s);
+                cos[k * d + c].write(co);
+            };
             if f32_path {
-                doubling(x[c].f64(), l, |k, s, co| {
-                    o[d + k * d + c] = F::c(s);
-                    o[d + d * l + k * d + c] = F::c(co);
-                });
+                doubling(x[c].f64(), l, |k, s, co| put(k, F::c(s), F::c(co)));
             } else {
-                direct(x[c], l, |k, s, co| {
-                    o[d + k * d + c] = s;
-                    o[d + d * l + k * d + c] = co;
-                });
+                direct(x[c], l, put);
             }
         }
-    });
-    out
+    };
+    const ROWS: usize = 256;
+    let os = out.as_slice_mut().expect("fresh array");
+    if n * width >= super::PAR_MIN {
+        os.par_chunks_mut(ROWS * width).zip(ps.par_chunks(ROWS * d)).for_each(|(o, x)| {
+            o.chunks_exact_mut(width).zip(x.chunks_exact(d)).for_each(|(o, x)| row(o, x));
+        });
+    } else {
+        os.chunks_exact_mut(width).zip(ps.chunks_exact(d)).for_each(|(o, x)| row(o, x));
+    }
+    // SAFETY: `row` writes all `width` entries of every row: d identities, d·l sines, d·l cosines.
+    unsafe { out.assume_init() }
 }
 
 /// `(sin 2ᵏx, cos 2ᵏx)` for k < l, from `sin` and `cos` of each `2ᵏx`

@@ -13,6 +13,7 @@ pub mod conv;
 pub mod cumsum;
 pub mod encoding;
 pub mod hashgrid;
+pub mod linear;
 pub mod loss;
 pub mod matmul;
 pub mod reduce;
@@ -34,6 +35,7 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
         cumsum::gradcheck_cases,
         encoding::gradcheck_cases,
         hashgrid::gradcheck_cases,
+        linear::gradcheck_cases,
         loss::gradcheck_cases,
         matmul::gradcheck_cases,
         reduce::gradcheck_cases,
