@@ -87,6 +87,16 @@ impl<F: Float> DiscWorkload<F> {
         Self::build(x, seed)
     }
 
+    /// Times each op of every later step (`autodiff::profile`).
+    pub fn set_op_profiling(&mut self, on: bool) {
+        self.tape.set_profiling(on);
+    }
+
+    /// The per-op times since profiling was switched on.
+    pub fn op_profile(&self) -> Option<&autodiff::profile::OpProfile> {
+        self.tape.profile()
+    }
+
     /// One step; returns the loss before the update.
     pub fn step(&mut self) -> Result<F, Error> {
         let t = &mut self.tape;

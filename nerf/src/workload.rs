@@ -168,6 +168,16 @@ impl NerfWorkload {
         self.tape.value(l)[[]]
     }
 
+    /// Times each op of every later step (`autodiff::profile`).
+    pub fn set_op_profiling(&mut self, on: bool) {
+        self.tape.set_profiling(on);
+    }
+
+    /// The per-op times since profiling was switched on.
+    pub fn op_profile(&self) -> Option<&autodiff::profile::OpProfile> {
+        self.tape.profile()
+    }
+
     /// One train step (forward, backward w.r.t. the weights, Adam); returns
     /// the loss before the update.
     pub fn step(&mut self) -> f32 {
