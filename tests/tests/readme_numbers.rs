@@ -417,3 +417,49 @@ fn the_row_block_numbers_match_their_result_file() {
     );
     assert!(readme.replace('\n', " ").contains(&text), "README should say {text:?}");
 }
+
+#[test]
+fn the_narrow_product_numbers_match_their_result_file() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap().replace('\n', " ");
+    let r = result("thin-narrow-20261217.json");
+    let fit = &r["svrf_fit"];
+    let pairs: Vec<(f64, f64)> = fit["pairs_before_after_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect();
+    let ratio = median(pairs.iter().map(|(b, a)| a / b).collect());
+    let (before, after) = (median(pairs.iter().map(|p| p.0).collect()), median(pairs.iter().map(|p| p.1).collect()));
+    assert!((ratio - fit["median_after_over_before"].as_f64().unwrap()).abs() < 5e-4, "ratio {ratio}");
+    let row = format!(
+        "| `svrf fit`, `fast`, 200 steps, median of {} fits | {before:.1} s | {after:.1} s | {ratio:.3} |",
+        pairs.len()
+    );
+    assert!(readme.contains(&row), "README row {row:?}");
+    let adv = &r["adversarial_step"]["median_s"];
+    for (key, label) in [
+        ("g_forward", "adversarial step, G forward"),
+        ("g_backward", "adversarial step, G backward"),
+        ("step", "adversarial step, whole"),
+    ] {
+        let (b, a) = (adv["before"][key].as_f64().unwrap(), adv["after"][key].as_f64().unwrap());
+        let row = format!("| {label} (median of 12 steps) | {b:.3} s | {a:.3} s | {:.2} |", a / b);
+        assert!(readme.contains(&row), "README row {row:?}");
+    }
+    let p = &r["products_one_thread_ms"];
+    let dw = &p["dW_64x64_over_65536_rows"];
+    let text = format!("{:.2} → {:.2} ms", dw["before"].as_f64().unwrap(), dw["after"].as_f64().unwrap());
+    assert!(readme.contains(&text), "README should say {text:?}");
+    for (key, label) in [
+        ("x_w_64_to_1", "density head, forward"),
+        ("dw_64x1", "density head, ∂w"),
+        ("x_W_64_to_3", "colour head, forward"),
+        ("dw_64x3", "colour head, ∂W"),
+    ] {
+        let h = &p["heads_fast_vs_direct_interleaved"][key];
+        let (d, f) = (h["direct"].as_f64().unwrap(), h["fast"].as_f64().unwrap());
+        let row = format!("| {label} | {d:.2} ms | {f:.2} ms | {:.2} |", f / d);
+        assert!(readme.contains(&row), "README row {row:?}");
+    }
+}

@@ -1,0 +1,320 @@
+//! sgemm for thin products, `C = A·B + β·C` with a narrow B (n ≤ 128
+//! columns): the dense layers of the `fast` field (64 wide, and its 4-wide
+//! output layer) and the tiny fields of the workloads.
+//!
+//! Why: matrixmultiply packs A into panels before its kernel runs. With
+//! n = 64 each element of A takes part in only 64 multiply-adds, so the
+//! packing pass over A costs about as much as the product itself (a profile
+//! of the `fast` fit step: kernel 37 %, packing 22 %). Here A is never
+//! copied: its elements are broadcast straight from memory, four rows at a
+//! time (AVX-512, or AVX2 with FMA), against rows of B held in registers' reach (B is read in place
+//! when its rows are contiguous, and packed otherwise, which is cheap: it
+//! is at most k × 128). The inner dimension runs in blocks of [`KC`] rows,
+//! so the slices of A and B that a block reads stay in L2 while every
+//! block of C's rows reuses them.
+//!
+//! Sums run in three levels, so that long inner dimensions (∂W over 65,536
+//! rows) keep f32 accuracy: a chain of fused multiply-adds over each block
+//! of [`KC`] rows of B in registers, added onto C block after block within
+//! a span of [`SPAN`] rows, and the spans' partial products summed last
+//! (`hard_cases.rs::long_f32_sums_over_65536_terms`). The order is fixed
+//! by k alone, whatever the split into row blocks, so results do not
+//! depend on the number of threads. The oracle is matrixmultiply itself: the tests
+//! compare the two on every path (row tails, column tiles, strided A and
+//! B, β = 0 and 1).
+
+/// Rows of C a kernel call holds in registers.
+const MR: usize = 4;
+/// The inner dimension's block.
+const KC: usize = 64;
+/// Rows of B summed onto C before a new partial product starts.
+const SPAN: usize = 1024;
+/// The widest B this path takes (columns).
+pub const MAX_N: usize = 128;
+/// Largest B (k × n elements) worth packing when its rows are strided.
+const MAX_PACK: usize = 1 << 16;
+
+/// Whether [`sgemm_thin`] takes this product on this CPU.
+pub fn eligible(n: usize, k: usize, alpha: f32, csb: isize, csc: isize) -> bool {
+    !crate::kernels::reference()
+        && alpha == 1.0
+        && csc == 1
+        && n > 0
+        && n <= MAX_N
+        && (csb == 1 || k * n <= MAX_PACK)
+        && match isa() {
+            Some(Isa::Avx512) => true,
+            // ∂W over long batches (k > SPAN) streams A and B from memory once,
+            // and matrixmultiply's packed kernel was 5–8 % faster there
+            // (`examples/thin_gemm_probe.rs`); shorter products are 0.6–0.8×.
+            Some(Isa::Avx2Fma) => k <= SPAN,
+            None => false,
+        }
+}
+
+/// The vector instruction set the kernels use on this CPU.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Isa {
+    /// 16 lanes, masked tails: up to 4 rows × 64 columns a tile.
+    Avx512,
+    /// 8 lanes with fused multiply-add: up to 4 rows × 24 columns a tile.
+    Avx2Fma,
+}
+
+fn isa() -> Option<Isa> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return Some(Isa::Avx512);
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            return Some(Isa::Avx2Fma);
+        }
+    }
+    None
+}
+
+/// `C ← A·B + β·C` (strides in elements; C's columns contiguous).
+///
+/// # Safety
+/// The pointers and strides must describe valid `m × k`, `k × n` and
+/// `m × n` matrices, C not aliasing A or B, and [`eligible`] must hold.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn sgemm_thin(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    csb: isize,
+    beta: f32,
+    c: *mut f32,
+    rsc: isize,
+) {
+    let isa = isa().expect("sgemm_thin: `eligible` was not checked");
+    thin(isa, m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc)
+}
+
+/// [`sgemm_thin`] with the instruction set chosen (the tests run each one the CPU has).
+#[allow(clippy::too_many_arguments)]
+unsafe fn thin(
+    isa: Isa,
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    csb: isize,
+    beta: f32,
+    c: *mut f32,
+    rsc: isize,
+) {
+    // Two narrow shapes have faster forms with the same sums, element by element.
+    if n <= MR && (LINE..=MAX_N).contains(&m) && rsa == 1 {
+        return thin_transposed(isa, m, k, n, a, csa, b, rsb, csb, beta, c, rsc);
+    }
+    #[cfg(target_arch = "x86_64")]
+    if isa == Isa::Avx512 && n <= MR && k <= KC && csa == 1 && beta == 0.0 && m >= LINE {
+        let done = avx512::narrow(m, k, n, a, rsa, b, rsb, csb, c, rsc);
+        let (a, c) = (a.offset(done as isize * rsa), c.offset(done as isize * rsc));
+        return thin_tiles(isa, m - done, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
+    }
+    thin_tiles(isa, m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc)
+}
+
+/// The direct form of [`thin`]: C in tiles of up to [`MR`] rows, A's
+/// elements broadcast, B's rows in vectors.
+#[allow(clippy::too_many_arguments)]
+unsafe fn thin_tiles(
+    isa: Isa,
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    csb: isize,
+    beta: f32,
+    c: *mut f32,
+    rsc: isize,
+) {
+    if k > SPAN {
+        // The first span takes β; every later one is summed in a scratch C and added.
+        thin_tiles(isa, m, SPAN, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
+        let mut part = vec![0.0f32; m * n];
+        for p0 in (SPAN..k).step_by(SPAN) {
+            let (a, b) = (a.offset(p0 as isize * csa), b.offset(p0 as isize * rsb));
+            thin_tiles(isa, m, SPAN.min(k - p0), n, a, rsa, csa, b, rsb, csb, 0.0, part.as_mut_ptr(), n as isize);
+            for (i, row) in part.chunks_exact(n).enumerate() {
+                let out = std::slice::from_raw_parts_mut(c.offset(i as isize * rsc), n);
+                out.iter_mut().zip(row).for_each(|(o, &p)| *o += p);
+            }
+        }
+        return;
+    }
+    // β = 0: the first k block starts its sums at zero instead of reading C
+    // (which may be uninitialised), so C is never zero-filled first; other
+    // β scale C once, and every k block then accumulates onto it.
+    if beta != 0.0 && beta != 1.0 {
+        for i in 0..m {
+            std::slice::from_raw_parts_mut(c.offset(i as isize * rsc), n).iter_mut().for_each(|v| *v *= beta);
+        }
+    }
+    if m == 0 {
+        return;
+    }
+    if k == 0 {
+        if beta == 0.0 {
+            (0..m).for_each(|i| std::slice::from_raw_parts_mut(c.offset(i as isize * rsc), n).fill(0.0));
+        }
+        return;
+    }
+    // B with contiguous rows: in place, or packed once.
+    let packed: Vec<f32>;
+    let (b, rsb) = if csb == 1 {
+        (b, rsb)
+    } else {
+        packed = (0..k * n).map(|e| *b.offset((e / n) as isize * rsb + (e % n) as isize * csb)).collect();
+        (packed.as_ptr(), n as isize)
+    };
+    #[cfg(target_arch = "x86_64")]
+    for p0 in (0..k).step_by(KC) {
+        let kc = KC.min(k - p0);
+        let load = p0 > 0 || beta != 0.0;
+        let next = NextBlock::new(m, k, n, p0 + AHEAD * KC, a, rsa, csa, b, rsb);
+        let (a, b) = (a.offset(p0 as isize * csa), b.offset(p0 as isize * rsb));
+        let mut i = 0;
+        while i < m {
+            next.prefetch_share(i / MR, m.div_ceil(MR));
+            let rows = MR.min(m - i);
+            let (ai, ci) = (a.offset(i as isize * rsa), c.offset(i as isize * rsc));
+            match isa {
+                Isa::Avx512 => avx512::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
+                Isa::Avx2Fma => avx2::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
+            }
+            i += rows;
+        }
+    }
+}
+
+/// `C ← A·B + β·C` for a C of at most [`MR`] columns and A stored
+/// transposed: the weight gradient of a narrow layer, `∂w = xᵀ·∂z` with
+/// ∂z of 1 or 3 columns (the field's density and colour heads). Taken
+/// straight, each k step fills one lane in 16 of four accumulators; as
+/// `Cᵀ = Bᵀ·Aᵀ`, Aᵀ's rows are x's and each k step is one vector per 16
+/// columns of C (one thread, 65,536 × 64 by 1, the two forms interleaved:
+/// 4.1 → 2.1 ms; by 3: 4.4 → 2.4 ms). Every element
+/// of C gets the same chain of multiply-adds, block by block, as the direct
+/// product, so the bits are the same.
+#[allow(clippy::too_many_arguments)]
+unsafe fn thin_transposed(
+    isa: Isa,
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    csb: isize,
+    beta: f32,
+    c: *mut f32,
+    rsc: isize,
+) {
+    let at = |i: usize, j: usize| c.offset(i as isize * rsc).add(j);
+    // Cᵀ, n × m; it starts as C unless β = 0 (C may be uninitialised).
+    let mut t = vec![0.0f32; n * m];
+    if beta != 0.0 {
+        for (e, v) in t.iter_mut().enumerate() {
+            *v = *at(e % m, e / m);
+        }
+    }
+    thin_tiles(isa, n, k, m, b, csb, rsb, a, csa, 1, beta, t.as_mut_ptr(), m as isize);
+    for (e, &v) in t.iter().enumerate() {
+        *at(e % m, e / m) = v;
+    }
+}
+
+/// The k block [`AHEAD`] blocks on, of a product whose A is stored transposed (∂W = xᵀ·∂z:
+/// A's columns are the rows of x) and few rows of C: every row block of C
+/// re-reads the whole block of A and B from L1, but the first one finds it
+/// in memory, and its misses, one line at a time, cost more than the block's
+/// arithmetic (∂W ran at 60 % of the forward product's speed). So each row
+/// block of C prefetches its share of a later block's lines, and the first
+/// row block there finds them in cache (∂W over 65,536 rows, one thread:
+/// 7.7 → 6.0 ms; `examples/thin_gemm_probe.rs`). Prefetching moves no
+/// arithmetic: the sums are the same bits.
+struct NextBlock {
+    /// Lines per row of the block: of A's (m floats), then of B's (n).
+    lines_a: usize,
+    lines_b: usize,
+    /// Rows in the block (0: nothing to fetch).
+    kc: usize,
+    a: *const f32,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+}
+
+/// How many k blocks ahead [`NextBlock`] fetches (1 gave 6.3 ms, 2 6.0).
+const AHEAD: usize = 2;
+/// Floats in a cache line.
+const LINE: usize = 16;
+
+impl NextBlock {
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn new(
+        m: usize,
+        k: usize,
+        n: usize,
+        p_next: usize,
+        a: *const f32,
+        rsa: isize,
+        csa: isize,
+        b: *const f32,
+        rsb: isize,
+    ) -> Self {
+        // Only A stored transposed with C at most MAX_N rows has a block
+        // worth fetching; a forward product streams A row by row, which the
+        // hardware prefetcher follows.
+        let worth = rsa == 1 && m <= MAX_N && p_next < k;
+        let kc = if worth { KC.min(k - p_next) } else { 0 };
+        let (a, b) = if worth { (a.offset(p_next as isize * csa), b.offset(p_next as isize * rsb)) } else { (a, b) };
+        NextBlock { lines_a: m.div_ceil(LINE), lines_b: n.div_ceil(LINE), kc, a, csa, b, rsb }
+    }
+
+    /// Row block `t` of `blocks` fetches its share of the block's lines.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    unsafe fn prefetch_share(&self, t: usize, blocks: usize) {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let per_row = self.lines_a + self.lines_b;
+        let total = self.kc * per_row;
+        for line in total * t / blocks..total * (t + 1) / blocks {
+            let (p, l) = ((line / per_row) as isize, line % per_row);
+            let at = if l < self.lines_a {
+                self.a.offset(p * self.csa).add(l * LINE)
+            } else {
+                self.b.offset(p * self.rsb).add((l - self.lines_a) * LINE)
+            };
+            _mm_prefetch::<_MM_HINT_T0>(at as *const i8);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
+#[cfg(test)]
+mod tests;

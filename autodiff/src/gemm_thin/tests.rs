@@ -1,0 +1,186 @@
+//! The thin kernels against matrixmultiply on every path, and the narrow
+//! forms against the direct tiles, bit for bit.
+
+use super::*;
+use ndarray::{Array2, ShapeBuilder};
+use rand::{Rng, SeedableRng};
+
+fn random(r: usize, c: usize, seed: u64, transposed: bool) -> Array2<f32> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let shape = if transposed { (r, c).f() } else { (r, c).into_shape_with_order() };
+    Array2::from_shape_simple_fn(shape, || rng.gen_range(-1.0f32..1.0))
+}
+
+/// The oracle: matrixmultiply's sgemm on the same operands.
+fn oracle(a: &Array2<f32>, b: &Array2<f32>, beta: f32, c: &Array2<f32>) -> Array2<f32> {
+    let mut out = c.clone();
+    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    let (sa, sb, sc) = (a.strides(), b.strides(), out.strides().to_vec());
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.as_ptr(),
+            sa[0],
+            sa[1],
+            b.as_ptr(),
+            sb[0],
+            sb[1],
+            beta,
+            out.as_mut_ptr(),
+            sc[0],
+            sc[1],
+        )
+    };
+    out
+}
+
+#[test]
+fn thin_sgemm_matches_matrixmultiply_on_every_path() {
+    let isas: Vec<Isa> = match isa() {
+        Some(Isa::Avx512) => vec![Isa::Avx512, Isa::Avx2Fma],
+        Some(Isa::Avx2Fma) => vec![Isa::Avx2Fma],
+        None => {
+            eprintln!("neither AVX-512 nor AVX2+FMA on this CPU: the thin path is never taken");
+            return;
+        }
+    };
+    for isa in isas {
+        let mut worst = 0.0f32;
+        // Row tails (m mod 4), every column tiling (16..128), k across KC, strided A and B, β.
+        for (case, &(m, k, n)) in [
+            (7, 51, 64),
+            (4, 64, 16),
+            (9, 300, 48),
+            (13, 64, 128),
+            (1, 5, 80),
+            (5, 40, 24),
+            (4, 9, 7),
+            (6, 65, 20),
+            (3, 64, 3),
+            (64, 700, 64),
+            (6, 0, 32),
+            (11, 64, 4),
+            (5, 70, 1),
+            (9, 33, 100),
+        ]
+        .iter()
+        .enumerate()
+        {
+            for (ta, tb, beta) in [(false, false, 0.0), (true, false, 1.0), (false, true, 0.5), (true, true, 0.0)] {
+                let s = 10 * case as u64;
+                let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, tb), random(m, n, s + 2, false));
+                let want = oracle(&a, &b, beta, &c0);
+                let mut got = c0.clone();
+                let (sa, sb) = (a.strides(), b.strides());
+                assert!(eligible(n, k, 1.0, sb[1], 1), "({m}, {k}, {n}) should take the thin path");
+                unsafe {
+                    thin(
+                        isa,
+                        m,
+                        k,
+                        n,
+                        a.as_ptr(),
+                        sa[0],
+                        sa[1],
+                        b.as_ptr(),
+                        sb[0],
+                        sb[1],
+                        beta,
+                        got.as_mut_ptr(),
+                        n as isize,
+                    )
+                };
+                for (g, w) in got.iter().zip(&want) {
+                    let tol = 1e-5 * (k as f32).sqrt().max(1.0);
+                    assert!((g - w).abs() <= tol, "{isa:?} ({m}, {k}, {n}) ta {ta} tb {tb} β {beta}: {g} vs {w}");
+                    worst = worst.max((g - w).abs());
+                }
+            }
+        }
+        eprintln!("{isa:?}: largest difference from matrixmultiply: {worst:e}");
+    }
+}
+
+/// `thin` on `isa`, or its direct form `thin_tiles`, into a copy of `c0`.
+fn run(isa: Isa, direct: bool, a: &Array2<f32>, b: &Array2<f32>, beta: f32, c0: &Array2<f32>) -> Array2<f32> {
+    let mut c = c0.clone();
+    let (sa, sb, n) = (a.strides(), b.strides(), b.ncols());
+    let f = if direct { thin_tiles } else { thin };
+    unsafe {
+        f(
+            isa,
+            a.nrows(),
+            a.ncols(),
+            n,
+            a.as_ptr(),
+            sa[0],
+            sa[1],
+            b.as_ptr(),
+            sb[0],
+            sb[1],
+            beta,
+            c.as_mut_ptr(),
+            n as isize,
+        )
+    };
+    c
+}
+
+#[test]
+fn the_narrow_forms_give_the_direct_tiles_bits() {
+    let isas: Vec<Isa> = match isa() {
+        Some(Isa::Avx512) => vec![Isa::Avx512, Isa::Avx2Fma],
+        Some(Isa::Avx2Fma) => vec![Isa::Avx2Fma],
+        None => return,
+    };
+    for isa in isas {
+        // ∂w of the heads (A = xᵀ stored transposed), k across spans, every β.
+        for (m, k, n) in [(64, 3000, 1), (64, 1024, 3), (16, 70, 4), (100, 65, 2)] {
+            for beta in [0.0, 1.0, 0.5] {
+                let (a, b, c0) = (random(m, k, 1, true), random(k, n, 2, false), random(m, n, 3, false));
+                let (fast, direct) = (run(isa, false, &a, &b, beta, &c0), run(isa, true, &a, &b, beta, &c0));
+                assert!(
+                    fast.iter().zip(&direct).all(|(f, d)| f.to_bits() == d.to_bits()),
+                    "{isa:?} ∂w ({m}, {k}, {n}) β {beta}"
+                );
+            }
+        }
+        // The heads' forward product (A's rows contiguous): row tails, k tails.
+        for (m, k, n) in [(100, 64, 1), (37, 64, 3), (48, 51, 4), (16, 7, 2), (15, 64, 1)] {
+            let (a, b, c0) = (random(m, k, 4, false), random(k, n, 5, false), random(m, n, 6, false));
+            let (fast, direct) = (run(isa, false, &a, &b, 0.0, &c0), run(isa, true, &a, &b, 0.0, &c0));
+            assert!(fast.iter().zip(&direct).all(|(f, d)| f.to_bits() == d.to_bits()), "{isa:?} heads ({m}, {k}, {n})");
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn the_register_transpose_is_a_transpose() {
+    if isa() != Some(Isa::Avx512) {
+        return;
+    }
+    use std::arch::x86_64::*;
+    let x: Vec<f32> = (0..256).map(|e| e as f32).collect();
+    let mut out = [0.0f32; 256];
+    unsafe {
+        let rows: [__m512; 16] = std::array::from_fn(|i| _mm512_loadu_ps(x.as_ptr().add(16 * i)));
+        for (j, col) in avx512::transpose_16x16(rows).iter().enumerate() {
+            _mm512_storeu_ps(out.as_mut_ptr().add(16 * j), *col);
+        }
+    }
+    for (i, j) in (0..16).flat_map(|i| (0..16).map(move |j| (i, j))) {
+        assert_eq!(out[16 * j + i], x[16 * i + j], "element ({i}, {j})");
+    }
+}
+
+#[test]
+fn thin_sgemm_refuses_what_it_does_not_cover() {
+    assert!(!eligible(256, 64, 1.0, 1, 1), "n above MAX_N");
+    assert!(!eligible(64, 64, 2.0, 1, 1), "α ≠ 1");
+    assert!(!eligible(64, 64, 1.0, 1, 64), "strided C columns");
+    assert!(!eligible(64, 1 << 20, 1.0, 64, 1), "a strided B too large to pack");
+}
