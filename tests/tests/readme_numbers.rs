@@ -383,27 +383,13 @@ fn the_adversarial_step_and_the_floors_match_their_result_files() {
 fn the_row_block_numbers_match_their_result_file() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let r = result("linear-fused-20261217.json");
-    let fit = &r["svrf_fit"];
-    let pairs: Vec<(f64, f64)> = fit["pairs_before_after_s"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
-        .collect();
-    let ratio = median(pairs.iter().map(|(b, a)| a / b).collect());
-    let (before, after) = (median(pairs.iter().map(|p| p.0).collect()), median(pairs.iter().map(|p| p.1).collect()));
-    assert!((ratio - fit["median_after_over_before"].as_f64().unwrap()).abs() < 5e-4, "ratio {ratio}");
+    let (fits, before, after, ratio) = interleaved_fits(&r["svrf_fit"]);
     let row = format!(
         "median of {} fits (last column: median of the pairs' ratios) | {before:.1} s | {after:.1} s | {ratio:.3} |",
-        pairs.len()
+        fits
     );
     assert!(readme.contains(&row), "README row {row:?}");
-    let adv = &r["adversarial_step"]["median_s"];
-    for (key, label) in [("g_forward", "adversarial step, G forward"), ("step", "adversarial step, whole")] {
-        let (b, a) = (adv["before"][key].as_f64().unwrap(), adv["after"][key].as_f64().unwrap());
-        let row = format!("| {label} (median of 12 steps) | {b:.3} s | {a:.3} s | {:.2} |", a / b);
-        assert!(readme.contains(&row), "README row {row:?}");
-    }
+    adversarial_rows(&readme, &r, &[("g_forward", "G forward"), ("step", "whole")]);
     let p = &r["op_profile_fast_fit_per_step_ms"];
     let ms = |w: &str, k: &str| p[w][k].as_f64().unwrap();
     let text = format!(
@@ -422,31 +408,13 @@ fn the_row_block_numbers_match_their_result_file() {
 fn the_narrow_product_numbers_match_their_result_file() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap().replace('\n', " ");
     let r = result("thin-narrow-20261217.json");
-    let fit = &r["svrf_fit"];
-    let pairs: Vec<(f64, f64)> = fit["pairs_before_after_s"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
-        .collect();
-    let ratio = median(pairs.iter().map(|(b, a)| a / b).collect());
-    let (before, after) = (median(pairs.iter().map(|p| p.0).collect()), median(pairs.iter().map(|p| p.1).collect()));
-    assert!((ratio - fit["median_after_over_before"].as_f64().unwrap()).abs() < 5e-4, "ratio {ratio}");
+    let (fits, before, after, ratio) = interleaved_fits(&r["svrf_fit"]);
     let row = format!(
         "| `svrf fit`, `fast`, 200 steps, median of {} fits | {before:.1} s | {after:.1} s | {ratio:.3} |",
-        pairs.len()
+        fits
     );
     assert!(readme.contains(&row), "README row {row:?}");
-    let adv = &r["adversarial_step"]["median_s"];
-    for (key, label) in [
-        ("g_forward", "adversarial step, G forward"),
-        ("g_backward", "adversarial step, G backward"),
-        ("step", "adversarial step, whole"),
-    ] {
-        let (b, a) = (adv["before"][key].as_f64().unwrap(), adv["after"][key].as_f64().unwrap());
-        let row = format!("| {label} (median of 12 steps) | {b:.3} s | {a:.3} s | {:.2} |", a / b);
-        assert!(readme.contains(&row), "README row {row:?}");
-    }
+    adversarial_rows(&readme, &r, &[("g_forward", "G forward"), ("g_backward", "G backward"), ("step", "whole")]);
     let p = &r["products_one_thread_ms"];
     let dw = &p["dW_64x64_over_65536_rows"];
     let text = format!("{:.2} → {:.2} ms", dw["before"].as_f64().unwrap(), dw["after"].as_f64().unwrap());
@@ -460,6 +428,31 @@ fn the_narrow_product_numbers_match_their_result_file() {
         let h = &p["heads_fast_vs_direct_interleaved"][key];
         let (d, f) = (h["direct"].as_f64().unwrap(), h["fast"].as_f64().unwrap());
         let row = format!("| {label} | {d:.2} ms | {f:.2} ms | {:.2} |", f / d);
+        assert!(readme.contains(&row), "README row {row:?}");
+    }
+}
+
+/// Alternated before/after fits: (count, median before, median after,
+/// median of the pairs' ratios), the ratio checked against the file's.
+fn interleaved_fits(fit: &serde_json::Value) -> (usize, f64, f64, f64) {
+    let pairs: Vec<(f64, f64)> = fit["pairs_before_after_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect();
+    let ratio = median(pairs.iter().map(|(b, a)| a / b).collect());
+    let (before, after) = (median(pairs.iter().map(|p| p.0).collect()), median(pairs.iter().map(|p| p.1).collect()));
+    assert!((ratio - fit["median_after_over_before"].as_f64().unwrap()).abs() < 5e-4, "ratio {ratio}");
+    (pairs.len(), before, after, ratio)
+}
+
+/// The README's adversarial-step rows (before, after, ratio) from a result file.
+fn adversarial_rows(readme: &str, r: &serde_json::Value, parts: &[(&str, &str)]) {
+    let adv = &r["adversarial_step"]["median_s"];
+    for (key, label) in parts {
+        let (b, a) = (adv["before"][key].as_f64().unwrap(), adv["after"][key].as_f64().unwrap());
+        let row = format!("| adversarial step, {label} (median of 12 steps) | {b:.3} s | {a:.3} s | {:.2} |", a / b);
         assert!(readme.contains(&row), "README row {row:?}");
     }
 }

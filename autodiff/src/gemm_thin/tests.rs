@@ -73,26 +73,8 @@ fn thin_sgemm_matches_matrixmultiply_on_every_path() {
                 let s = 10 * case as u64;
                 let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, tb), random(m, n, s + 2, false));
                 let want = oracle(&a, &b, beta, &c0);
-                let mut got = c0.clone();
-                let (sa, sb) = (a.strides(), b.strides());
-                assert!(eligible(n, k, 1.0, sb[1], 1), "({m}, {k}, {n}) should take the thin path");
-                unsafe {
-                    thin(
-                        isa,
-                        m,
-                        k,
-                        n,
-                        a.as_ptr(),
-                        sa[0],
-                        sa[1],
-                        b.as_ptr(),
-                        sb[0],
-                        sb[1],
-                        beta,
-                        got.as_mut_ptr(),
-                        n as isize,
-                    )
-                };
+                assert!(eligible(n, k, 1.0, b.strides()[1], 1), "({m}, {k}, {n}) should take the thin path");
+                let got = run(isa, false, &a, &b, beta, &c0);
                 for (g, w) in got.iter().zip(&want) {
                     let tol = 1e-5 * (k as f32).sqrt().max(1.0);
                     assert!((g - w).abs() <= tol, "{isa:?} ({m}, {k}, {n}) ta {ta} tb {tb} β {beta}: {g} vs {w}");
