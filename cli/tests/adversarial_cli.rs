@@ -1,9 +1,9 @@
 //! `svrf fit --adversarial` and `svrf experiment paper` end to end: kill -9
 //! and resume, the experiment's outputs, and its resumability.
 
-mod common;
+use crate::common;
 
-use common::{ok, s, svrf};
+use crate::common::{ok, s, svrf};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -2,9 +2,9 @@
 //! (mesh and points) and OBJ, previewed by `svrf render-mesh --no-normalize`,
 //! and its errors.
 
-mod common;
+use crate::common;
 
-use common::{fails, ok, s, svrf};
+use crate::common::{fails, ok, s, svrf};
 use std::path::Path;
 
 fn models() -> &'static Path {

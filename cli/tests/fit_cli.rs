@@ -1,8 +1,8 @@
 //! `svrf dataset`, `fit`, `render`, `eval` end to end, and their errors.
 
-mod common;
+use crate::common;
 
-use common::{fails, ok, s, svrf};
+use crate::common::{fails, ok, s, svrf};
 use std::path::PathBuf;
 use std::process::Command;
 

@@ -2,9 +2,9 @@
 //! found automatically, from `--box` or from `--mask`, the mask used is
 //! written at the photo's size, and bad hints are refused by name.
 
-mod common;
+use crate::common;
 
-use common::{fails, ok, s, svrf};
+use crate::common::{fails, ok, s, svrf};
 use nerf::image::Image;
 use std::path::Path;
 

@@ -4,9 +4,9 @@
 //! Near and far come from each camera and the scene bound derived from the
 //! poses; the README's full-length measurement is `scripts/views-fit.sh`.
 
-mod common;
+use crate::common;
 
-use common::{fails, ok, s, svrf};
+use crate::common::{fails, ok, s, svrf};
 use nerf::dataset::hemisphere::{write, HemisphereConfig};
 use nerf::image::Image;
 use nerf::metrics::psnr;

@@ -2,9 +2,9 @@
 //! to the same weights, the fit folder opens in `render` and `eval`, and bad
 //! input is a named error.
 
-mod common;
+use crate::common;
 
-use common::{fails, ok, s, svrf};
+use crate::common::{fails, ok, s, svrf};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -1,9 +1,9 @@
 //! `svrf render-mesh --sketch` and `svrf dataset --sketch` (issue 15, items
 //! 1–2): line drawings from the command line, and their bad options.
 
-mod common;
+use crate::common;
 
-use common::{fails, ok, s, svrf};
+use crate::common::{fails, ok, s, svrf};
 use nerf::image::Image;
 
 #[test]

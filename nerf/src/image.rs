@@ -45,11 +45,15 @@ impl Image {
 
     /// Removes `c` pixels from every side (Sec. 2.9.4).
     pub fn crop(&self, c: u32) -> Image {
-        let (w, h) = (self.width.saturating_sub(2 * c), self.height.saturating_sub(2 * c));
+        self.window(c, c, self.width.saturating_sub(2 * c), self.height.saturating_sub(2 * c))
+    }
+
+    /// The `w × h` pixels from column `x0`, row `y0` on.
+    pub fn window(&self, x0: u32, y0: u32, w: u32, h: u32) -> Image {
         let mut out = Image::new(w, h);
         for y in 0..h {
             for x in 0..w {
-                out.data[(y * w + x) as usize] = self.at(x + c, y + c);
+                out.data[(y * w + x) as usize] = self.at(x + x0, y + y0);
             }
         }
         out

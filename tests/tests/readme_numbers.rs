@@ -456,3 +456,20 @@ fn adversarial_rows(readme: &str, r: &serde_json::Value, parts: &[(&str, &str)])
         assert!(readme.contains(&row), "README row {row:?}");
     }
 }
+
+/// The dataset renderer's speed-up (render only the crop, BVH entry distances) against its file.
+#[test]
+fn the_render_crop_numbers_match_their_result_file() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let d = result("render-crop-20261217.json");
+    let cars = &d["cars_317"];
+    let (before, after) = (cars["before_median"].as_f64().unwrap(), cars["after_median"].as_f64().unwrap());
+    for s in [
+        format!("took {before:.1} s, and now takes **{after:.1} s** ({:.3}×", cars["ratio"].as_f64().unwrap()),
+        format!("40 cars: {:.2}×", d["cars_40"]["ratio"].as_f64().unwrap()),
+    ] {
+        assert!(readme.contains(&s), "README lacks {s:?}");
+    }
+    assert!((after / before - cars["ratio"].as_f64().unwrap()).abs() < 1e-3);
+    assert_eq!(d["identical_images"], true);
+}

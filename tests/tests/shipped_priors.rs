@@ -121,8 +121,10 @@ fn replay(meta: &nerf::prior::train::PriorMeta, data: &PriorData, steps: usize) 
 /// so the replay selects them. The fast kernels change rounding, which 50
 /// steps amplify (to 2e-4 for the global prior, 5 % for the adversarial
 /// CS236 prior), so under them only the first step, before any update, is
-/// compared (to 1e-5). The switch is process-wide; this file's other test
-/// only checks thresholds, so it does not mind which kernels it gets.
+/// compared (to 1e-5). The switch is process-wide, so the replay holds it
+/// exclusively (`svrf_tests::with_reference_kernels`): the pinned tests,
+/// whose bits need the default kernels, wait for it; the tests that check
+/// thresholds do not mind which kernels they get.
 #[test]
 fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
     let dir = std::env::temp_dir().join(format!("svrf-replay-{}", std::process::id()));
@@ -156,17 +158,17 @@ fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
         assert_eq!(data.names(), meta.cars, "{}: the regenerated train cars are not the card's", path.display());
         let logged: Vec<f32> =
             text.lines().skip(1).take(50).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
-        autodiff::kernels::set_reference(false);
-        let first = replay(&meta, data, 1)[0];
+        let first = {
+            let _default = svrf_tests::default_kernels();
+            replay(&meta, data, 1)[0]
+        };
         assert!(
             ((first - logged[0]) / logged[0]).abs() < 1e-5,
             "{}: first step {first} vs {}",
             path.display(),
             logged[0]
         );
-        autodiff::kernels::set_reference(true);
-        let losses = replay(&meta, data, logged.len());
-        autodiff::kernels::set_reference(false);
+        let losses = svrf_tests::with_reference_kernels(|| replay(&meta, data, logged.len()));
         let mut worst = 0.0f32;
         for (k, (got, want)) in losses.iter().zip(&logged).enumerate() {
             worst = worst.max(((got - want) / want).abs());

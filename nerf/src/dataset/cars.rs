@@ -17,7 +17,7 @@ use crate::rig::{Rig, EVAL_ANGLES};
 use crate::scene::config::SceneConfig;
 use crate::scene::import::{load_mesh, Front};
 use crate::scene::procedural::{self, CarKind};
-use crate::scene::render::{render, PreparedMesh, RenderStats};
+use crate::scene::render::{render_region, PixelRect, PreparedMesh, RenderStats};
 use crate::scene::sketch::SketchStyle;
 use crate::scene::Mesh;
 use rand::{Rng, SeedableRng};
@@ -47,8 +47,9 @@ pub fn render_view_at(
     cfg: &SceneConfig,
     name: String,
 ) -> (View, RenderStats) {
-    let r = render(scene, &rig.render_camera_at(theta_deg, elevation_deg), cfg);
-    let img = r.image.crop(rig.crop).resize_area(rig.out_size, rig.out_size);
+    let camera = rig.render_camera_at(theta_deg, elevation_deg);
+    let r = render_region(scene, &camera, cfg, PixelRect::cropped(&camera, rig.crop));
+    let img = r.image.resize_area(rig.out_size, rig.out_size);
     let c = rig.camera_at(theta_deg, elevation_deg);
     (View { name, c2w: c.c2w, fov_x: c.fov_x, width: c.width, height: c.height, image: Some(img) }, r.stats)
 }

@@ -1,7 +1,10 @@
 //! A bounding-volume hierarchy over triangles: median split on the widest
 //! centroid axis, leaves of at most 4 triangles, slab tests for boxes and
 //! Möller–Trumbore (1997) for triangles. Traversal visits the nearer child
-//! first and keeps an explicit stack (no recursion).
+//! first and keeps an explicit stack (no recursion) of nodes with their
+//! entry distances, so a popped node costs one compare, not a slab test.
+//! The triangles are stored in leaf order with their edges precomputed:
+//! the same arithmetic as testing from the vertices, so the same hits.
 
 use super::{Bounds, Mesh};
 use crate::camera::Ray;
@@ -29,11 +32,26 @@ pub struct Hit {
     pub v: f32,
 }
 
-/// The BVH of one mesh (triangle vertices copied for locality).
+/// A triangle as Möller–Trumbore reads it: a vertex and the two edges from it.
+#[derive(Clone, Copy, Debug)]
+struct Tri {
+    v0: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+}
+
+impl Tri {
+    fn new(t: &[Vec3; 3]) -> Tri {
+        Tri { v0: t[0], e1: t[1] - t[0], e2: t[2] - t[0] }
+    }
+}
+
+/// The BVH of one mesh (triangles copied in leaf order, for locality).
 pub struct Bvh {
     nodes: Vec<Node>,
-    order: Vec<u32>,
-    tris: Vec<[Vec3; 3]>,
+    /// Each stored triangle's index in the mesh.
+    ids: Vec<u32>,
+    tris: Vec<Tri>,
 }
 
 impl Bvh {
@@ -45,7 +63,8 @@ impl Bvh {
         let mut order: Vec<u32> = (0..tris.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF_SIZE + 1);
         build_node(&tris, &centroids, &mut order, 0, &mut nodes);
-        Bvh { nodes, order, tris }
+        let tris = order.iter().map(|&i| Tri::new(&tris[i as usize])).collect();
+        Bvh { nodes, ids: order, tris }
     }
 
     /// Number of nodes (for tests and stats).
@@ -65,40 +84,43 @@ impl Bvh {
     }
 
     fn traverse(&self, ray: &Ray, t_min: f32, mut t_max: f32, any: bool) -> Option<Hit> {
-        if self.nodes.is_empty() {
-            return None;
-        }
         let inv = ray.dir.recip();
+        let root = self.nodes.first()?;
         let mut best = None;
-        let mut stack = [0u32; 64];
+        // (node, the ray's entry distance into its box when it was pushed).
+        let mut stack = [(0u32, 0.0f32); 64];
+        stack[0].1 = slab(&root.bounds, ray.origin, inv, t_min, t_max)?;
         let mut sp = 1;
         while sp > 0 {
             sp -= 1;
-            let node = &self.nodes[stack[sp] as usize];
-            if slab(&node.bounds, ray.origin, inv, t_min, t_max).is_none() {
+            let (index, near) = stack[sp];
+            // The box was entered within the old t_max; it still is iff `near`
+            // is within the new one (exactly the slab test's answer).
+            if near > t_max {
                 continue;
             }
+            let node = &self.nodes[index as usize];
             if node.count > 0 {
                 let s = node.start_or_right as usize;
-                for &ti in &self.order[s..s + node.count as usize] {
-                    if let Some((t, u, v)) = triangle_hit(&self.tris[ti as usize], ray, t_min, t_max) {
+                for k in s..s + node.count as usize {
+                    if let Some((t, u, v)) = triangle_hit(&self.tris[k], ray, t_min, t_max) {
                         t_max = t;
-                        best = Some(Hit { t, triangle: ti, u, v });
+                        best = Some(Hit { t, triangle: self.ids[k], u, v });
                         if any {
                             return best;
                         }
                     }
                 }
             } else {
-                let (left, right) = (stack[sp] + 1, node.start_or_right);
+                let (left, right) = (index + 1, node.start_or_right);
                 let dl = slab(&self.nodes[left as usize].bounds, ray.origin, inv, t_min, t_max);
                 let dr = slab(&self.nodes[right as usize].bounds, ray.origin, inv, t_min, t_max);
                 // Push the farther child first so the nearer one is visited first.
                 let (first, second) = match (dl, dr) {
-                    (Some(a), Some(b)) if b < a => (right, Some(left)),
-                    (Some(_), Some(_)) => (left, Some(right)),
-                    (Some(_), None) => (left, None),
-                    (None, Some(_)) => (right, None),
+                    (Some(a), Some(b)) if b < a => ((right, b), Some((left, a))),
+                    (Some(a), Some(b)) => ((left, a), Some((right, b))),
+                    (Some(a), None) => ((left, a), None),
+                    (None, Some(b)) => ((right, b), None),
                     (None, None) => continue,
                 };
                 if let Some(s) = second {
@@ -155,16 +177,15 @@ fn slab(b: &Bounds, o: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> Option<f32> {
 
 /// Möller–Trumbore: (t, u, v) of the hit, if within (t_min, t_max).
 #[inline]
-fn triangle_hit(tri: &[Vec3; 3], ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
-    let e1 = tri[1] - tri[0];
-    let e2 = tri[2] - tri[0];
+fn triangle_hit(tri: &Tri, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+    let (e1, e2) = (tri.e1, tri.e2);
     let p = ray.dir.cross(e2);
     let det = e1.dot(p);
     if det.abs() < 1e-12 {
         return None;
     }
     let inv = 1.0 / det;
-    let s = ray.origin - tri[0];
+    let s = ray.origin - tri.v0;
     let u = s.dot(p) * inv;
     if !(0.0..=1.0).contains(&u) {
         return None;
@@ -204,7 +225,7 @@ mod tests {
             let brute = tris
                 .iter()
                 .enumerate()
-                .filter_map(|(k, t)| triangle_hit(t, &ray, 1e-4, f32::INFINITY).map(|h| (h.0, k)))
+                .filter_map(|(k, t)| triangle_hit(&Tri::new(t), &ray, 1e-4, f32::INFINITY).map(|h| (h.0, k)))
                 .min_by(|a, b| a.0.total_cmp(&b.0));
             let fast = bvh.intersect(&ray, 1e-4, f32::INFINITY);
             match (brute, fast) {
@@ -239,8 +260,11 @@ mod tests {
             // Points on the diagonal p0–p2, the edge both triangles share (k = 0, 20: its vertices).
             let s = -1.0 + 0.1 * k as f32;
             let ray = Ray { origin: Vec3::new(s, s, 2.0), dir: Vec3::new(0.0, 0.0, -1.0) };
-            let hits: Vec<f32> =
-                square.iter().filter_map(|t| triangle_hit(t, &ray, 1e-4, f32::INFINITY)).map(|h| h.0).collect();
+            let hits: Vec<f32> = square
+                .iter()
+                .filter_map(|t| triangle_hit(&Tri::new(t), &ray, 1e-4, f32::INFINITY))
+                .map(|h| h.0)
+                .collect();
             assert!(!hits.is_empty(), "a crack along the shared edge at s = {s}");
             assert!(hits.iter().all(|&t| (t - 2.0).abs() < 1e-6), "{hits:?}");
         }
@@ -250,7 +274,7 @@ mod tests {
                 [Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.3, 0.3, -1.0).normalize(), Vec3::new(1.0, 1.0, 0.0).normalize()]
             {
                 let ray = Ray { origin: Vec3::new(0.0, 0.0, 2.0) - 2.0 * dir, dir };
-                assert_eq!(triangle_hit(&degenerate, &ray, 1e-4, f32::INFINITY), None);
+                assert_eq!(triangle_hit(&Tri::new(&degenerate), &ray, 1e-4, f32::INFINITY), None);
             }
         }
     }

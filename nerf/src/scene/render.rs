@@ -92,8 +92,43 @@ struct Light {
 /// Renders `scene` seen by `camera` under `cfg` (as a line drawing when
 /// the scene declares `[sketch]`, `scene::sketch`).
 pub fn render(scene: &PreparedMesh, camera: &Camera, cfg: &SceneConfig) -> Render {
+    render_region(scene, camera, cfg, PixelRect::whole(camera))
+}
+
+/// A rectangle of a camera's pixels: columns `x0..x0 + width`, rows
+/// `y0..y0 + height`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelRect {
+    pub x0: u32,
+    pub y0: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl PixelRect {
+    /// Every pixel of `camera`.
+    pub fn whole(camera: &Camera) -> PixelRect {
+        PixelRect { x0: 0, y0: 0, width: camera.width, height: camera.height }
+    }
+
+    /// `camera`'s pixels without `crop` on each side (eq. 4's crop, as `Image::crop` cuts it).
+    pub fn cropped(camera: &Camera, crop: u32) -> PixelRect {
+        let (width, height) = (camera.width.saturating_sub(2 * crop), camera.height.saturating_sub(2 * crop));
+        PixelRect { x0: crop, y0: crop, width, height }
+    }
+}
+
+/// Only the pixels of `rect`, each exactly as [`render`] makes it: the
+/// dataset keeps 196² of its 256² render (eq. 4's crop), so tracing only
+/// those skips 41 % of the rays. A sketch's strokes look at neighbouring
+/// pixels, so a sketch renders whole and is cut afterwards.
+pub fn render_region(scene: &PreparedMesh, camera: &Camera, cfg: &SceneConfig, rect: PixelRect) -> Render {
     if let Some(style) = &cfg.sketch {
-        return super::sketch::render(scene, camera, cfg.supersample, style);
+        let whole = super::sketch::render(scene, camera, cfg.supersample, style);
+        if rect == PixelRect::whole(camera) {
+            return whole;
+        }
+        return Render { image: whole.image.window(rect.x0, rect.y0, rect.width, rect.height), stats: whole.stats };
     }
     let lights: Vec<Light> = cfg
         .lights
@@ -106,14 +141,13 @@ pub fn render(scene: &PreparedMesh, camera: &Camera, cfg: &SceneConfig) -> Rende
             cos_start: (l.cone_deg - l.falloff_deg).to_radians().cos(),
         })
         .collect();
-    let (w, h) = (camera.width as usize, camera.height as usize);
     let n = cfg.supersample.max(1);
     let bg = Vec3::from(cfg.background);
-    let rows: Vec<(Vec<[f32; 4]>, RenderStats)> = (0..h)
+    let rows: Vec<(Vec<[f32; 4]>, RenderStats)> = (rect.y0..rect.y0 + rect.height)
         .into_par_iter()
         .map(|y| {
             let mut stats = RenderStats::default();
-            let row = (0..w)
+            let row = (rect.x0..rect.x0 + rect.width)
                 .map(|x| {
                     let (mut color, mut cover) = (Vec3::ZERO, 0.0f32);
                     for sy in 0..n {
@@ -140,12 +174,12 @@ pub fn render(scene: &PreparedMesh, camera: &Camera, cfg: &SceneConfig) -> Rende
         })
         .collect();
     let mut stats = RenderStats::default();
-    let mut data = Vec::with_capacity(w * h);
+    let mut data = Vec::with_capacity((rect.width * rect.height) as usize);
     for (row, s) in rows {
         data.extend(row);
         stats = stats + s;
     }
-    Render { image: Image { width: camera.width, height: camera.height, data }, stats }
+    Render { image: Image { width: rect.width, height: rect.height, data }, stats }
 }
 
 /// Radiance along one primary ray, or `None` if it hits nothing.

@@ -1,0 +1,9 @@
+//! The autodiff crate's integration tests, one module a file, built as one
+//! binary (`--test integration`): each test binary links and optimises the
+//! whole library stack again, so one binary a crate compiles far faster
+//! than one a file. Run one file's tests with
+//! `cargo test --release -p autodiff --test integration <file>::`.
+
+mod hard_cases;
+mod properties;
+mod worked_example;
