@@ -75,15 +75,17 @@ fn the_demo_table_matches_its_result_file() {
     assert!(readme.contains(&secs), "wall times {secs}");
 }
 
-/// The README's CI line against docs/results/ci-20261217b.json.
+/// The README's CI line against docs/results/ci-20261217d.json.
 #[test]
 fn the_ci_line_matches_its_result_file() {
-    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261217c.json")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261217d.json")).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
     let secs = doc["seconds"].as_u64().unwrap();
     let line = format!("**{} min {} s** on 2 cores, {} tests", secs / 60, secs % 60, doc["tests_passed"]);
     assert!(readme.contains(&line), "README lacks {line:?}");
+    let compiling = format!("{:.1} min of it compiling", doc["compile_seconds"].as_f64().unwrap() / 60.0);
+    assert!(readme.contains(&compiling), "README lacks {compiling:?}");
     assert_eq!(doc["tests_failed"], 0);
 }
 
