@@ -297,6 +297,21 @@ fn the_issue_13_peer_rows_match_their_raw_lines() {
     );
 }
 
+/// The AVX-512 re-run of W2 and W3 against docs/bench/peers-w2-w3-avx512-20261217.jsonl.
+#[test]
+fn the_avx512_w2_w3_peer_rows_match_their_raw_lines() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert_peer_rows(
+        &readme,
+        "docs/bench/peers-w2-w3-avx512-20261217.jsonl",
+        &[("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")],
+    );
+    let profile = std::fs::read_to_string(root().join("docs/results/profile-ops-disc-20261217.txt")).unwrap();
+    let conv = profile.lines().find(|l| l.starts_with("conv2d")).unwrap();
+    let share = conv.split_whitespace().last().unwrap().trim_end_matches('%');
+    assert!(readme.contains(&format!("Convolution is {share} % of its op profile")), "conv2d share {share}");
+}
+
 /// The AVX2 peer table (all four workloads) against docs/bench/peers-avx2-20261217.jsonl.
 #[test]
 fn the_avx2_peer_table_matches_its_raw_lines() {
