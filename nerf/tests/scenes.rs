@@ -255,3 +255,30 @@ fn bad_meshes_get_clear_errors() {
     assert_eq!(colors[0], Vec3::X);
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// The dataset renders only the pixels its crop keeps (`render_region`):
+/// each must be exactly the whole render's pixel, shadows and specular on,
+/// 2×2 supersampled, and a sketch (which renders whole and is cut); only
+/// the kept pixels' primary rays are traced.
+#[test]
+fn a_cropped_region_renders_exactly_the_whole_renders_pixels() {
+    use nerf::dataset::cars::{dataset_scene, dataset_sketch};
+    use nerf::scene::render::{render_region, PixelRect};
+    let scene = PreparedMesh::new(car(5, 1).1).unwrap();
+    let cam = Camera::paper(40.0, 64);
+    let lit = SceneConfig { supersample: 2, ..SceneConfig::default() };
+    let sketch = SceneConfig { sketch: Some(dataset_sketch(0)), ..dataset_scene() };
+    for cfg in [dataset_scene(), lit, sketch] {
+        let whole = render(&scene, &cam, &cfg);
+        let part = render_region(&scene, &cam, &cfg, PixelRect::cropped(&cam, 10));
+        let cut = whole.image.crop(10);
+        assert_eq!((part.image.width, part.image.height), (44, 44));
+        let bits = |img: &Image| img.data.iter().flatten().map(|v| v.to_bits()).collect::<Vec<u32>>();
+        assert_eq!(bits(&part.image), bits(&cut), "sketch: {}", cfg.sketch.is_some());
+        assert!(cut.data.iter().any(|p| p[3] > 0.5), "the crop shows no car: the test would prove little");
+        if cfg.sketch.is_none() {
+            let n = cfg.supersample.max(1) as u64;
+            assert_eq!(part.stats.primary_rays, 44 * 44 * n * n);
+        }
+    }
+}
