@@ -115,7 +115,11 @@ fn a_photo_on_a_plain_background_is_detected_and_cropped() {
 fn bad_input_is_a_clear_error_never_a_panic() {
     let d = tmp("bad");
     let out = d.join("o");
-    fails(&svrf(&["fit", "--image", s(&d.join("missing.png")), "--out", s(&out)]), "missing.png");
+    let missing = svrf(&["fit", "--image", s(&d.join("missing.png")), "--out", s(&out)]);
+    fails(&missing, "missing.png");
+    // The OS error once, not once more for each error wrapping it.
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert_eq!(err.matches("os error 2").count(), 1, "{err}");
     std::fs::write(d.join("corrupt.png"), b"\x89PNG\r\n\x1a\nnot really").unwrap();
     fails(&svrf(&["fit", "--image", s(&d.join("corrupt.png")), "--out", s(&out)]), "not a readable image");
     nerf::image::Image { width: 40, height: 40, data: vec![[0.5, 0.5, 0.5, 1.0]; 1600] }

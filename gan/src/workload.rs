@@ -97,8 +97,8 @@ impl<F: Float> DiscWorkload<F> {
         self.tape.profile()
     }
 
-    /// One step; returns the loss before the update.
-    pub fn step(&mut self) -> Result<F, Error> {
+    /// [`DiscWorkload::step`]'s body, compiled once a precision ([`DiscPrecision`]).
+    fn step_body(&mut self) -> Result<F, Error> {
         let t = &mut self.tape;
         t.clear();
         let (x, c) = (t.leaf(self.views.clone()), t.leaf(self.conditions.clone()));
@@ -113,6 +113,40 @@ impl<F: Float> DiscWorkload<F> {
         };
         self.adam.step(&mut self.params, &grads);
         Ok(value)
+    }
+}
+
+/// f32 or f64, with the workload's step compiled in this crate: optimised
+/// builds do not share generic instances between crates, so a caller of a
+/// generic `step` (the peer test, the `workload` example, the bench) would
+/// compile the discriminator and its ops again (`nerf::precision` says more).
+pub trait DiscPrecision: Float + sealed::Sealed {
+    /// [`DiscWorkload::step`].
+    fn disc_step(w: &mut DiscWorkload<Self>) -> Result<Self, Error>;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for f32 {}
+    impl Sealed for f64 {}
+}
+
+impl DiscPrecision for f32 {
+    fn disc_step(w: &mut DiscWorkload<f32>) -> Result<f32, Error> {
+        w.step_body()
+    }
+}
+
+impl DiscPrecision for f64 {
+    fn disc_step(w: &mut DiscWorkload<f64>) -> Result<f64, Error> {
+        w.step_body()
+    }
+}
+
+impl<F: DiscPrecision> DiscWorkload<F> {
+    /// One step; returns the loss before the update.
+    pub fn step(&mut self) -> Result<F, Error> {
+        F::disc_step(self)
     }
 
     /// Nominal FLOPs of one step: 3 × forward conv and dense FLOPs.

@@ -14,8 +14,8 @@ use crate::camera::Camera;
 use crate::image::Image;
 use crate::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim};
 use crate::model::Model;
+use crate::precision::Precision;
 use crate::rig::ring_angle;
-use autodiff::Float;
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -76,7 +76,7 @@ pub fn supervised_angles(symmetry: bool) -> Vec<f32> {
 /// Renders `model` at each truth camera and measures it against the truth
 /// image (and `canonical`, for the colour error). `supervised` lists the
 /// angles (degrees) some loss saw: they are kept out of the novel-view means.
-pub fn evaluate<F: Float>(
+pub fn evaluate<F: Precision>(
     model: &Model<F>,
     truth: &[(Camera, Image)],
     canonical: Option<&Image>,

@@ -43,6 +43,7 @@ pub mod model;
 pub mod occupancy;
 #[cfg(test)]
 mod occupancy_tests;
+pub mod precision;
 pub mod prior;
 pub mod rays;
 pub mod rig;

@@ -9,6 +9,7 @@ use crate::config::ModelConfig;
 use crate::field::Field;
 use crate::image::Image;
 use crate::occupancy::OccupancyGrid;
+use crate::precision::Precision;
 use crate::rays::{camera_rays, Rays};
 use crate::sampling::{merge_sorted, sample_pdf, sample_points, stratified};
 use autodiff::nn::ParamStore;
@@ -212,8 +213,8 @@ impl<F: Float> Model<F> {
         RayColours { coarse: c.color, fine: Some(f.color), last: f }
     }
 
-    /// Renders a whole image without recording gradients, in chunks of rays.
-    pub fn render(&self, camera: &Camera) -> Rendered {
+    /// [`Model::render`]'s body, compiled once a precision (`crate::precision`).
+    pub(crate) fn render_body(&self, camera: &Camera) -> Rendered {
         let rays = camera_rays(camera, &self.cfg.bound);
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let bg = Array2::from_shape_fn((1, 3), |(_, c)| self.cfg.background[c]);
@@ -234,10 +235,8 @@ impl<F: Float> Model<F> {
         Rendered { image: Image { width: camera.width, height: camera.height, data }, depth }
     }
 
-    /// Density σ and colour of the field the renders end with (the fine
-    /// network when there is one) at world points `(P, 3)` seen along unit
-    /// directions `(P, 3)`, without noise or gradients, in chunks.
-    pub fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
+    /// [`Model::query`]'s body, compiled once a precision (`crate::precision`).
+    pub(crate) fn query_body(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
         let field = self.fine.as_ref().unwrap_or(&self.coarse);
         let (centre, scale) = (self.cfg.bound.centre, self.cfg.bound.scale());
         let points = Array2::from_shape_fn(points.dim(), |(p, c)| (points[[p, c]] - centre[c]) * scale);
@@ -269,6 +268,20 @@ impl<F: Float> Model<F> {
             *self.params.value_mut(dst) = other.params.value(id).clone();
         }
         Ok(())
+    }
+}
+
+impl<F: Precision> Model<F> {
+    /// Renders a whole image without recording gradients, in chunks of rays.
+    pub fn render(&self, camera: &Camera) -> Rendered {
+        F::render(self, camera)
+    }
+
+    /// Density σ and colour of the field the renders end with (the fine
+    /// network when there is one) at world points `(P, 3)` seen along unit
+    /// directions `(P, 3)`, without noise or gradients, in chunks.
+    pub fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
+        F::query(self, points, dirs)
     }
 }
 

@@ -193,7 +193,7 @@ impl Checkpoint for crate::train::Trainer<f64> {
     }
 }
 
-impl<F: autodiff::Float> Steps for PixelRun<'_, F>
+impl<F: crate::precision::Precision> Steps for PixelRun<'_, F>
 where
     crate::train::Trainer<F>: Checkpoint,
 {

@@ -31,14 +31,16 @@ fn tmp(name: &str) -> PathBuf {
 
 /// The paper's first claim: a single-view, pixel-only fit at 32×32
 /// replicates its input (we require ≥ 30 dB and a matching silhouette).
+/// Measured on a 2-core AVX2 EPYC: 33.38 dB, IoU 0.991 after these 400
+/// steps; 300 steps reach 30.87 dB, too close to the bar to keep.
 #[test]
 fn single_view_fit_replicates_the_canonical_view() {
     let v = views_of(0, &[0.0]);
     let mut cfg = FitConfig::preset(Preset::Fast);
-    cfg.train.steps = 500;
+    cfg.train.steps = 400;
     let mut tr = Trainer::new(cfg);
     let train = vec![TrainView::new(&v[0].0, &v[0].1, None).unwrap()];
-    for _ in 0..500 {
+    for _ in 0..400 {
         tr.step(&train).unwrap();
     }
     let r = tr.model.render(&v[0].0);

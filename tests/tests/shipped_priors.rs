@@ -33,11 +33,42 @@ fn shipped() -> Vec<PathBuf> {
     v
 }
 
+/// The shipped priors less byte-identical copies (`prior.safetensors` is
+/// `prior-global.safetensors`, its card says): a copy's card and loss log
+/// must match its original's, and then its evaluation and replay would only
+/// repeat the original's.
+fn distinct_shipped() -> Vec<PathBuf> {
+    let mut seen: Vec<(Vec<u8>, PathBuf)> = Vec::new();
+    for path in shipped() {
+        let bytes = std::fs::read(&path).unwrap();
+        match seen.iter().find(|(b, _)| *b == bytes) {
+            Some((_, original)) => {
+                let log = |p: &Path| std::fs::read_to_string(p.with_extension("losses.csv")).ok();
+                assert_eq!(
+                    log(&path),
+                    log(original),
+                    "{} copies {} but not its loss log",
+                    path.display(),
+                    original.display()
+                );
+                let card = std::fs::read_to_string(path.with_extension("md")).unwrap();
+                let name = original.file_name().unwrap().to_string_lossy();
+                assert!(
+                    card.contains(&format!("a copy of `{name}`")),
+                    "{}: its card does not name {name}",
+                    path.display()
+                );
+            }
+            None => seen.push((bytes, path)),
+        }
+    }
+    seen.into_iter().map(|(_, p)| p).collect()
+}
+
 #[test]
 fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
-    let priors = shipped();
-    assert!(priors.iter().any(|p| p.ends_with("prior.safetensors")), "the default prior ships: {priors:?}");
-    for path in priors {
+    assert!(shipped().iter().any(|p| p.ends_with("prior.safetensors")), "the default prior ships");
+    for path in distinct_shipped() {
         let bytes = std::fs::metadata(&path).unwrap().len();
         assert!(bytes <= 20 << 20, "{}: {bytes} bytes", path.display());
         let (model, meta) = load_prior(&path).unwrap_or_else(|e| panic!("{e}"));
@@ -127,6 +158,7 @@ fn replay(meta: &nerf::prior::train::PriorMeta, data: &PriorData, steps: usize) 
 /// thresholds do not mind which kernels they get.
 #[test]
 fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
+    let clock = std::time::Instant::now();
     let dir = std::env::temp_dir().join(format!("svrf-replay-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     generate(
@@ -146,8 +178,9 @@ fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
     // (`scripts/train-sketch-prior.sh`).
     let photo = PriorData::train_cars(&dir, Subset::default()).unwrap();
     let sketch = PriorData::train_cars_as(&dir, Subset::default(), InputStyle::Sketch).unwrap();
+    eprintln!("the 327-car dataset rendered and read in {:.1} s", clock.elapsed().as_secs_f64());
     let mut replayed = 0;
-    for path in shipped() {
+    for path in distinct_shipped() {
         let log = path.with_extension("losses.csv");
         let Ok(text) = std::fs::read_to_string(&log) else { continue };
         let (_, meta) = load_prior(&path).unwrap();
@@ -174,7 +207,12 @@ fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
             worst = worst.max(((got - want) / want).abs());
             assert!(((got - want) / want).abs() < 1e-4, "{} step {}: {got} vs logged {want}", path.display(), k + 1);
         }
-        eprintln!("{}: largest relative difference from the log over 50 steps {worst:e}", path.display());
+        eprintln!(
+            "{}: largest relative difference from the log over {} steps {worst:e} ({:.1} s in)",
+            path.display(),
+            logged.len(),
+            clock.elapsed().as_secs_f64()
+        );
         replayed += 1;
     }
     assert!(replayed >= 1, "no shipped prior has a loss log");

@@ -214,7 +214,7 @@ fn render_views(scene: &PreparedMesh, res: u32, ss: u32) -> Views {
 }
 
 /// Quality of a point: (canonical PSNR, novel PSNR, SSIM, IoU).
-fn metrics<F: autodiff::Float>(model: &Model<F>, truth: &[(Camera, Image)]) -> (f64, f64, f64, f64) {
+fn metrics<F: nerf::precision::Precision>(model: &Model<F>, truth: &[(Camera, Image)]) -> (f64, f64, f64, f64) {
     // The sweep's fits use the symmetry assumption: 0° and 180° are supervised.
     let e = evaluate(model, truth, None, &nerf::eval::supervised_angles(true));
     (e.canonical_psnr, e.novel_psnr, e.novel_ssim, e.novel_iou)
