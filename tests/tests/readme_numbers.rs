@@ -78,7 +78,7 @@ fn the_demo_table_matches_its_result_file() {
 /// The README's CI line against docs/results/ci-20261217d.json.
 #[test]
 fn the_ci_line_matches_its_result_file() {
-    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261217d.json")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261218.json")).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
     let secs = doc["seconds"].as_u64().unwrap();
@@ -87,6 +87,10 @@ fn the_ci_line_matches_its_result_file() {
     let compiling = format!("{:.1} min of it compiling", doc["compile_seconds"].as_f64().unwrap() / 60.0);
     assert!(readme.contains(&compiling), "README lacks {compiling:?}");
     assert_eq!(doc["tests_failed"], 0);
+    let units = result("compile-units-20261218.json");
+    let (before, after) = (units["sum_before_s"].as_f64().unwrap(), units["sum_after_s"].as_f64().unwrap());
+    let cut = format!("from {before:.0} to {after:.0} CPU-seconds");
+    assert!(readme.contains(&cut), "README lacks {cut:?}");
 }
 
 /// The discriminator findings (issue 11) against their result files.

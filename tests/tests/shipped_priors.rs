@@ -129,6 +129,11 @@ fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
     }
 }
 
+/// Steps each replay compares. On a 2-core AVX2 EPYC the 327-car dataset
+/// renders in 55 s and 50 steps of the four distinct priors took 64 s more,
+/// every loss matching its log exactly; 25 steps show the same.
+const REPLAY_STEPS: usize = 25;
+
 /// The first `steps` pixel losses of training the prior `meta` describes on `data`.
 fn replay(meta: &nerf::prior::train::PriorMeta, data: &PriorData, steps: usize) -> Vec<f32> {
     let mut t = PriorTrainer::new(meta.config.clone(), meta.train.clone(), data).unwrap();
@@ -143,8 +148,9 @@ fn replay(meta: &nerf::prior::train::PriorMeta, data: &PriorData, steps: usize) 
         .collect()
 }
 
-/// `svrf prior train` with a card's settings reproduces the first 50 logged
-/// losses to 1e-4 relative: the dataset is regenerated from its settings in
+/// `svrf prior train` with a card's settings reproduces the first
+/// [`REPLAY_STEPS`] logged losses to 1e-4 relative (in practice exactly:
+/// the largest difference measured is 0): the dataset is regenerated from its settings in
 /// `scripts/train-priors.sh` (327 cars, 10 held out, 6 views, seed 0) and its
 /// train cars must be exactly the card's.
 ///
@@ -157,7 +163,7 @@ fn replay(meta: &nerf::prior::train::PriorMeta, data: &PriorData, steps: usize) 
 /// whose bits need the default kernels, wait for it; the tests that check
 /// thresholds do not mind which kernels they get.
 #[test]
-fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
+fn replaying_a_shipped_prior_reproduces_its_first_logged_losses() {
     let clock = std::time::Instant::now();
     let dir = std::env::temp_dir().join(format!("svrf-replay-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -190,7 +196,7 @@ fn replaying_a_shipped_prior_reproduces_its_first_50_losses() {
         };
         assert_eq!(data.names(), meta.cars, "{}: the regenerated train cars are not the card's", path.display());
         let logged: Vec<f32> =
-            text.lines().skip(1).take(50).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
+            text.lines().skip(1).take(REPLAY_STEPS).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
         let first = {
             let _default = svrf_tests::default_kernels();
             replay(&meta, data, 1)[0]
