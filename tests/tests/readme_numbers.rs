@@ -316,6 +316,36 @@ fn the_avx512_w2_w3_peer_rows_match_their_raw_lines() {
     assert!(readme.contains(&format!("Convolution is {share} % of its op profile")), "conv2d share {share}");
 }
 
+/// The Zen 1 re-run of W2 and W3 against docs/bench/peers-w2-w3-zen1-20261218.jsonl.
+#[test]
+fn the_zen1_w2_w3_peer_rows_match_their_raw_lines() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert_peer_rows(
+        &readme,
+        "docs/bench/peers-w2-w3-zen1-20261218.jsonl",
+        &[("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")],
+    );
+    // The single pass before the change: ours and torch eager's, one thread and two.
+    let before = "docs/bench/peers-disc-zen1-before-20261218.jsonl";
+    let raw = std::fs::read_to_string(root().join(before)).unwrap();
+    let eager = |t: u64| -> f64 {
+        raw.lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .find(|r| r["framework"] == "torch" && r["mode"] == "eager" && r["threads"] == t)
+            .and_then(|r| r["median_ms"].as_f64())
+            .unwrap()
+    };
+    let ours = |t: u64| median(svrf_values(before, "disc", t, "median_ms"));
+    let text = format!(
+        "({:.1} against {:.1} ms on one thread, {:.1} against {:.1} on two;",
+        ours(1),
+        eager(1),
+        ours(2),
+        eager(2)
+    );
+    assert!(readme.replace('\n', " ").replace("   ", " ").contains(&text), "README should say {text:?}");
+}
+
 /// The AVX2 peer table (all four workloads) against docs/bench/peers-avx2-20261217.jsonl.
 #[test]
 fn the_avx2_peer_table_matches_its_raw_lines() {
@@ -451,6 +481,51 @@ fn the_narrow_product_numbers_match_their_result_file() {
         let row = format!("| {label} | {d:.2} ms | {f:.2} ms | {:.2} |", f / d);
         assert!(readme.contains(&row), "README row {row:?}");
     }
+}
+
+/// The Zen 1 section (the AVX2 heads' register transpose, the leaner im2col) against its file.
+#[test]
+fn the_zen1_numbers_match_their_result_file() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap().replace('\n', " ");
+    let r = result("avx2-narrow-im2col-20261218.json");
+    let (fits, before, after, ratio) = interleaved_fits(&r["svrf_fit"]);
+    let row =
+        format!("| `svrf fit`, `fast`, 200 steps, median of {fits} fits | {before:.1} s | {after:.1} s | {ratio:.3} |");
+    assert!(readme.contains(&row), "README row {row:?}");
+    let p = &r["products_one_thread_ms"];
+    let c = &r["conv_parts_one_thread_ms"];
+    for (v, label) in [
+        (&p["x_w_64_to_1"], "density head, forward (65,536 rows)"),
+        (&p["x_W_64_to_3"], "colour head, forward"),
+        (&c["im2col"], "im2col, W3"),
+        (&c["col2im"], "col2im, W3"),
+    ] {
+        let (b, a) = (v["before"].as_f64().unwrap(), v["after"].as_f64().unwrap());
+        let row = format!("| {label} | {b:.2} ms | {a:.2} ms | {:.2} |", a / b);
+        assert!(readme.contains(&row), "README row {row:?}");
+    }
+    for t in ["1", "2"] {
+        let w = &r["w3_disc"]["threads"][t];
+        let runs = w["before"].as_array().unwrap().len();
+        let (b, a) = (w["median_before_ms"].as_f64().unwrap(), w["median_after_ms"].as_f64().unwrap());
+        let label = if t == "1" { "1 thread" } else { "2 threads" };
+        let row = format!(
+            "| W3 disc, {label}, median of {runs} runs | {b:.1} ms | {a:.1} ms | {:.3} |",
+            w["median_after_over_before"].as_f64().unwrap()
+        );
+        assert!(readme.contains(&row), "README row {row:?}");
+    }
+    adversarial_rows(&readme, &r, &[("g_forward", "G forward"), ("step", "whole")]);
+    let w4 = &r["w4_sgemm_this_machine"];
+    let (one, two) = (w4["one_thread_gflops"].as_f64().unwrap(), w4["two_threads_gflops"].as_f64().unwrap());
+    let text = format!("W4 makes {one:.1} GFLOP/s on one thread and {two:.1} on two");
+    assert!(readme.contains(&text), "README should say {text:?}");
+    // The fast step's floor: its dense products at W4's two-thread rate.
+    let floor_ms = 5.79 / two * 1e3;
+    let text = format!("(5.79 GFLOP) need {floor_ms:.0} ms at W4's two-thread rate");
+    assert!(readme.contains(&text), "README should say {text:?}");
+    let text = format!("about {:.0} ms here ({after:.1} s for 200 steps)", (after / 200.0 * 1e3).round());
+    assert!(readme.contains(&text), "README should say {text:?}");
 }
 
 /// Alternated before/after fits: (count, median before, median after,

@@ -9,6 +9,113 @@ use std::arch::x86_64::*;
 /// Columns a tile covers.
 const TILE: usize = 16;
 
+/// The heads' forward product, `C = A·B` with n ≤ 4 columns and A's rows
+/// contiguous, as `avx512::narrow` does it on 8 lanes: 8 rows of A at a
+/// time, turned into 8 columns in registers ([`transpose_8x8`]), so each k
+/// step is one multiply-add for 8 rows of C's column. The direct tile
+/// fills one lane in 8 there, and on a Zen 1 core it took 1.4× as long as
+/// matrixmultiply (`examples/thin_gemm_probe.rs`). Each element of C is
+/// the same chain of fused multiply-adds from zero, in the same order, as
+/// in [`tile`]: the same bits. Returns the rows done (a multiple of 8);
+/// the rest are the caller's.
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn narrow(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    b: *const f32,
+    rsb: isize,
+    csb: isize,
+    c: *mut f32,
+    rsc: isize,
+) -> usize {
+    match n {
+        1 => narrow_n::<1>(m, k, a, rsa, b, rsb, csb, c, rsc),
+        2 => narrow_n::<2>(m, k, a, rsa, b, rsb, csb, c, rsc),
+        3 => narrow_n::<3>(m, k, a, rsa, b, rsb, csb, c, rsc),
+        _ => narrow_n::<4>(m, k, a, rsa, b, rsb, csb, c, rsc),
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn narrow_n<const N: usize>(
+    m: usize,
+    k: usize,
+    a: *const f32,
+    rsa: isize,
+    b: *const f32,
+    rsb: isize,
+    csb: isize,
+    c: *mut f32,
+    rsc: isize,
+) -> usize {
+    let rows = m - m % 8;
+    let mut block = [_mm256_setzero_ps(); 8];
+    for i in (0..rows).step_by(8) {
+        let mut acc = [_mm256_setzero_ps(); N];
+        for p0 in (0..k).step_by(8) {
+            let width = (k - p0).min(8);
+            if width == 8 {
+                for (l, r) in block.iter_mut().enumerate() {
+                    *r = _mm256_loadu_ps(a.offset((i + l) as isize * rsa).add(p0));
+                }
+            } else {
+                let mut lanes = [0i32; 8];
+                lanes[..width].fill(-1);
+                let mask = _mm256_loadu_si256(lanes.as_ptr() as *const __m256i);
+                for (l, r) in block.iter_mut().enumerate() {
+                    *r = _mm256_maskload_ps(a.offset((i + l) as isize * rsa).add(p0), mask);
+                }
+            }
+            let columns = transpose_8x8(block);
+            for (p, column) in columns.iter().enumerate().take(width) {
+                let bp = b.offset((p0 + p) as isize * rsb);
+                for (j, x) in acc.iter_mut().enumerate() {
+                    *x = _mm256_fmadd_ps(*column, _mm256_set1_ps(*bp.offset(j as isize * csb)), *x);
+                }
+            }
+        }
+        for (j, x) in acc.iter().enumerate() {
+            let mut lanes = [0.0f32; 8];
+            _mm256_storeu_ps(lanes.as_mut_ptr(), *x);
+            for (l, &v) in lanes.iter().enumerate() {
+                *c.offset((i + l) as isize * rsc).add(j) = v;
+            }
+        }
+    }
+    rows
+}
+
+/// Rows `r[0..8]` of an 8 × 8 block to its columns: pairs of floats, pairs
+/// of pairs, then the two 128-bit halves.
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(super) fn transpose_8x8(r: [__m256; 8]) -> [__m256; 8] {
+    let mut t = [_mm256_setzero_ps(); 8];
+    for i in 0..4 {
+        t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+        t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+    }
+    // u[4g + c]: in each 128-bit half, rows 4g..4g+4 of column c (low half) or 4 + c (high).
+    let mut u = [_mm256_setzero_ps(); 8];
+    for g in 0..2 {
+        let (t0, t1, t2, t3) = (t[4 * g], t[4 * g + 1], t[4 * g + 2], t[4 * g + 3]);
+        u[4 * g] = _mm256_shuffle_ps::<0x44>(t0, t2);
+        u[4 * g + 1] = _mm256_shuffle_ps::<0xEE>(t0, t2);
+        u[4 * g + 2] = _mm256_shuffle_ps::<0x44>(t1, t3);
+        u[4 * g + 3] = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    }
+    let mut out = [_mm256_setzero_ps(); 8];
+    for c in 0..4 {
+        out[c] = _mm256_permute2f128_ps::<0x20>(u[c], u[4 + c]);
+        out[4 + c] = _mm256_permute2f128_ps::<0x31>(u[c], u[4 + c]);
+    }
+    out
+}
+
 /// One block of `rows` ≤ 4 rows of C over one k block, in tiles of 16 columns.
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn row_block(

@@ -120,8 +120,11 @@ unsafe fn thin(
         return thin_transposed(isa, m, k, n, a, csa, b, rsb, csb, beta, c, rsc);
     }
     #[cfg(target_arch = "x86_64")]
-    if isa == Isa::Avx512 && n <= MR && k <= KC && csa == 1 && beta == 0.0 && m >= LINE {
-        let done = avx512::narrow(m, k, n, a, rsa, b, rsb, csb, c, rsc);
+    if n <= MR && k <= KC && csa == 1 && beta == 0.0 && m >= LINE {
+        let done = match isa {
+            Isa::Avx512 => avx512::narrow(m, k, n, a, rsa, b, rsb, csb, c, rsc),
+            Isa::Avx2Fma => avx2::narrow(m, k, n, a, rsa, b, rsb, csb, c, rsc),
+        };
         let (a, c) = (a.offset(done as isize * rsa), c.offset(done as isize * rsc));
         return thin_tiles(isa, m - done, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
     }

@@ -131,7 +131,7 @@ fn the_narrow_forms_give_the_direct_tiles_bits() {
             }
         }
         // The heads' forward product (A's rows contiguous): row tails, k tails.
-        for (m, k, n) in [(100, 64, 1), (37, 64, 3), (48, 51, 4), (16, 7, 2), (15, 64, 1)] {
+        for (m, k, n) in [(100, 64, 1), (37, 64, 3), (48, 51, 4), (16, 7, 2), (15, 64, 1), (23, 13, 3), (8, 1, 1)] {
             let (a, b, c0) = (random(m, k, 4, false), random(k, n, 5, false), random(m, n, 6, false));
             let (fast, direct) = (run(isa, false, &a, &b, 0.0, &c0), run(isa, true, &a, &b, 0.0, &c0));
             assert!(fast.iter().zip(&direct).all(|(f, d)| f.to_bits() == d.to_bits()), "{isa:?} heads ({m}, {k}, {n})");
@@ -156,6 +156,26 @@ fn the_register_transpose_is_a_transpose() {
     }
     for (i, j) in (0..16).flat_map(|i| (0..16).map(move |j| (i, j))) {
         assert_eq!(out[16 * j + i], x[16 * i + j], "element ({i}, {j})");
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn the_avx2_register_transpose_is_a_transpose() {
+    if isa().is_none() {
+        return;
+    }
+    use std::arch::x86_64::*;
+    let x: Vec<f32> = (0..64).map(|e| e as f32).collect();
+    let mut out = [0.0f32; 64];
+    unsafe {
+        let rows: [__m256; 8] = std::array::from_fn(|i| _mm256_loadu_ps(x.as_ptr().add(8 * i)));
+        for (j, col) in avx2::transpose_8x8(rows).iter().enumerate() {
+            _mm256_storeu_ps(out.as_mut_ptr().add(8 * j), *col);
+        }
+    }
+    for (i, j) in (0..8).flat_map(|i| (0..8).map(move |j| (i, j))) {
+        assert_eq!(out[8 * j + i], x[8 * i + j], "element ({i}, {j})");
     }
 }
 

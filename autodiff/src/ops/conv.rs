@@ -70,42 +70,52 @@ impl ConvGeom {
     }
 }
 
-/// Row `r` = (c, i, j) of the column matrix for one sample: `img` `[C,H,W]`
-/// → `out` `[OH·OW]` (zeros where the kernel overhangs the padding).
-fn im2col_row<F: Float>(img: &[F], g: &ConvGeom, r: usize, out: &mut [F]) {
-    let (oh, ow, hw) = (g.oh(), g.ow(), g.h * g.w);
-    let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
-    let plane = &img[c * hw..][..hw];
-    let cols = g.valid_cols(j);
-    for y in 0..oh {
-        let dst = &mut out[y * ow..][..ow];
-        match g.src_row(y, i) {
-            Some(ih) => {
-                dst[..cols.start].fill(F::zero());
-                dst[cols.end..].fill(F::zero());
-                let src = &plane[ih * g.w..][..g.w];
-                for x in cols.clone() {
-                    dst[x] = src[g.src_col(x, j)];
-                }
-            }
-            None => dst.fill(F::zero()),
+/// Where row `r` = (c, i, j) of the column matrix reads: channel c's plane,
+/// kernel offsets (i, j), the output columns whose source lies inside the
+/// image, and the source column of the first of them.
+struct RowTaps {
+    c: usize,
+    i: usize,
+    cols: std::ops::Range<usize>,
+    first_src: usize,
+}
+
+impl ConvGeom {
+    fn taps(&self, r: usize) -> RowTaps {
+        let (c, i, j) = (r / (self.kh * self.kw), (r / self.kw) % self.kh, r % self.kw);
+        let cols = self.valid_cols(j);
+        let first_src = if cols.is_empty() { 0 } else { self.src_col(cols.start, j) };
+        RowTaps { c, i, cols, first_src }
+    }
+}
+
+/// Row `r` of the column matrix for one sample: `img` `[C,H,W]` → `out`
+/// `[OH·OW]`, which arrives zeroed, so the taps that overhang the padding
+/// are left alone. The taps are worked out once a row and the copy strides
+/// through the source row, so the short rows of small feature maps (4 or 8
+/// pixels) carry no index arithmetic; `tests::im2col_row_oracle` is the
+/// per-element form it matches.
+fn im2col_row<F: Float>(img: &[F], g: &ConvGeom, t: &RowTaps, out: &mut [F]) {
+    let (ow, hw) = (g.ow(), g.h * g.w);
+    let plane = &img[t.c * hw..][..hw];
+    for (y, dst) in out.chunks_exact_mut(ow).enumerate() {
+        if let Some(ih) = g.src_row(y, t.i) {
+            let src = &plane[ih * g.w + t.first_src..];
+            dst[t.cols.clone()].iter_mut().zip(src.iter().step_by(g.stride)).for_each(|(d, &s)| *d = s);
         }
     }
 }
 
-/// The adjoint of [`im2col_row`]: adds `row` `[OH·OW]` into `img` `[C,H,W]`.
-fn col2im_row<F: Float>(row: &[F], g: &ConvGeom, r: usize, img: &mut [F]) {
-    let (oh, ow, hw) = (g.oh(), g.ow(), g.h * g.w);
-    let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
-    let plane = &mut img[c * hw..][..hw];
-    let xs = g.valid_cols(j);
-    for y in 0..oh {
-        if let Some(ih) = g.src_row(y, i) {
-            let src = &row[y * ow..][..ow];
-            let dst = &mut plane[ih * g.w..][..g.w];
-            for x in xs.clone() {
-                dst[g.src_col(x, j)] += src[x];
-            }
+/// The adjoint of [`im2col_row`]: adds `row` `[OH·OW]` into `img` `[C,H,W]`,
+/// element by element in the oracle's order (`tests::col2im_row_oracle`),
+/// so the overlaps' sums round the same.
+fn col2im_row<F: Float>(row: &[F], g: &ConvGeom, t: &RowTaps, img: &mut [F]) {
+    let (ow, hw) = (g.ow(), g.h * g.w);
+    let plane = &mut img[t.c * hw..][..hw];
+    for (y, src) in row.chunks_exact(ow).enumerate() {
+        if let Some(ih) = g.src_row(y, t.i) {
+            let dst = &mut plane[ih * g.w + t.first_src..];
+            dst.iter_mut().step_by(g.stride).zip(&src[t.cols.clone()]).for_each(|(d, &s)| *d += s);
         }
     }
 }
@@ -117,8 +127,9 @@ pub fn im2col<F: Float>(x: &ArrayD<F>, g: ConvGeom) -> Array2<F> {
     let (px, chw) = (g.pixels(), g.c * g.h * g.w);
     let mut cols = Array2::zeros((g.rows(), g.n * px));
     cols.as_slice_mut().expect("fresh").par_chunks_mut(g.n * px).enumerate().for_each(|(r, row)| {
+        let taps = g.taps(r);
         for (n, seg) in row.chunks_mut(px).enumerate() {
-            im2col_row(&xs[n * chw..][..chw], &g, r, seg);
+            im2col_row(&xs[n * chw..][..chw], &g, &taps, seg);
         }
     });
     cols
@@ -130,10 +141,11 @@ pub fn col2im<F: Float>(cols: &Array2<F>, g: ConvGeom) -> ArrayD<F> {
     let cs = cols.as_standard_layout();
     let cs = cs.as_slice().expect("standard layout");
     let px = g.pixels();
+    let taps: Vec<RowTaps> = (0..g.rows()).map(|r| g.taps(r)).collect();
     let mut x = ArrayD::zeros(IxDyn(&[g.n, g.c, g.h, g.w]));
     x.as_slice_mut().expect("fresh").par_chunks_mut(g.c * g.h * g.w).enumerate().for_each(|(n, img)| {
-        for r in 0..g.rows() {
-            col2im_row(&cs[(r * g.n + n) * px..][..px], &g, r, img);
+        for (r, t) in taps.iter().enumerate() {
+            col2im_row(&cs[(r * g.n + n) * px..][..px], &g, t, img);
         }
     });
     x
@@ -294,6 +306,81 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
 mod tests {
     use super::*;
     use crate::check::{gradcheck, max_abs_diff, uniform, GradcheckOptions};
+
+    /// Row `r` of one sample's column matrix, element by element: the
+    /// oracle of [`im2col_row`].
+    fn im2col_row_oracle(img: &[f64], g: &ConvGeom, r: usize, out: &mut [f64]) {
+        let (oh, ow, hw) = (g.oh(), g.ow(), g.h * g.w);
+        let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
+        for y in 0..oh {
+            for x in 0..ow {
+                let (ih, iw) =
+                    ((y * g.stride + i) as isize - g.pad as isize, (x * g.stride + j) as isize - g.pad as isize);
+                let inside = ih >= 0 && iw >= 0 && (ih as usize) < g.h && (iw as usize) < g.w;
+                out[y * ow + x] = if inside { img[c * hw + ih as usize * g.w + iw as usize] } else { 0.0 };
+            }
+        }
+    }
+
+    /// The adjoint of [`im2col_row_oracle`], element by element: the oracle of [`col2im_row`].
+    fn col2im_row_oracle(row: &[f64], g: &ConvGeom, r: usize, img: &mut [f64]) {
+        let (oh, ow, hw) = (g.oh(), g.ow(), g.h * g.w);
+        let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
+        for y in 0..oh {
+            for x in 0..ow {
+                let (ih, iw) =
+                    ((y * g.stride + i) as isize - g.pad as isize, (x * g.stride + j) as isize - g.pad as isize);
+                if ih >= 0 && iw >= 0 && (ih as usize) < g.h && (iw as usize) < g.w {
+                    img[c * hw + ih as usize * g.w + iw as usize] += row[y * ow + x];
+                }
+            }
+        }
+    }
+
+    /// The strided row copies give the oracle's bits, in every geometry the
+    /// naive-loop test uses and some with overhangs wider than the kernel.
+    #[test]
+    fn im2col_and_col2im_match_their_oracles_bit_for_bit() {
+        for (s, p, k, h, w) in [
+            (1, 0, 3, 7, 6),
+            (2, 1, 4, 7, 6),
+            (1, 1, 3, 5, 5),
+            (2, 0, 2, 4, 9),
+            (3, 2, 3, 7, 6),
+            (2, 3, 5, 6, 6),
+            (2, 1, 4, 32, 32),
+            (2, 1, 4, 4, 4),
+            (1, 2, 1, 3, 3),
+        ] {
+            let (n, c) = (2, 3);
+            let g = ConvGeom { n, c, h, w, kh: k, kw: k, stride: s, pad: p };
+            let x = uniform(&[n, c, h, w], -1.0, 1.0, 7);
+            let cols = im2col(&x, g);
+            let xs = x.as_slice().unwrap();
+            let px = g.pixels();
+            let mut want = vec![0.0; px];
+            let back = col2im(&cols, g);
+            let mut want_back = vec![0.0; n * c * h * w];
+            for r in 0..g.rows() {
+                for ni in 0..n {
+                    im2col_row_oracle(&xs[ni * c * h * w..][..c * h * w], &g, r, &mut want);
+                    let got = &cols.row(r).to_vec()[ni * px..][..px];
+                    assert!(
+                        got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "im2col s={s} p={p} k={k} r={r}"
+                    );
+                }
+            }
+            for ni in 0..n {
+                for r in 0..g.rows() {
+                    let row = cols.row(r).to_vec();
+                    col2im_row_oracle(&row[ni * px..][..px], &g, r, &mut want_back[ni * c * h * w..][..c * h * w]);
+                }
+            }
+            let bits_equal = back.iter().zip(&want_back).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(bits_equal, "col2im s={s} p={p} k={k}");
+        }
+    }
 
     /// Direct 7-loop convolution: the slow oracle.
     fn conv_naive(x: &ArrayD<f64>, w: &ArrayD<f64>, b: &ArrayD<f64>, s: usize, p: usize) -> ArrayD<f64> {
