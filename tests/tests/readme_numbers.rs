@@ -78,7 +78,7 @@ fn the_demo_table_matches_its_result_file() {
 /// The README's CI line against docs/results/ci-20261217d.json.
 #[test]
 fn the_ci_line_matches_its_result_file() {
-    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261218b.json")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261218c.json")).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
     let secs = doc["seconds"].as_u64().unwrap();

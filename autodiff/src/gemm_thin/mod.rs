@@ -57,7 +57,7 @@ pub fn eligible(n: usize, k: usize, alpha: f32, csb: isize, csc: isize) -> bool 
 enum Isa {
     /// 16 lanes, masked tails: up to 4 rows × 64 columns a tile.
     Avx512,
-    /// 8 lanes with fused multiply-add: up to 4 rows × 24 columns a tile.
+    /// 8 lanes with fused multiply-add: up to 4 rows × 16 columns a tile.
     Avx2Fma,
 }
 
