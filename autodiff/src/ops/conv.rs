@@ -307,32 +307,30 @@ mod tests {
     use super::*;
     use crate::check::{gradcheck, max_abs_diff, uniform, GradcheckOptions};
 
+    /// Where element (y, x) of column-matrix row `r` reads one sample's
+    /// `[C,H,W]` image, by the definition: `None` in the padding.
+    fn source_pixel(g: &ConvGeom, r: usize, y: usize, x: usize) -> Option<usize> {
+        let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
+        let ih = (y * g.stride + i) as isize - g.pad as isize;
+        let iw = (x * g.stride + j) as isize - g.pad as isize;
+        let inside = ih >= 0 && iw >= 0 && (ih as usize) < g.h && (iw as usize) < g.w;
+        inside.then(|| (c * g.h + ih as usize) * g.w + iw as usize)
+    }
+
     /// Row `r` of one sample's column matrix, element by element: the
     /// oracle of [`im2col_row`].
     fn im2col_row_oracle(img: &[f64], g: &ConvGeom, r: usize, out: &mut [f64]) {
-        let (oh, ow, hw) = (g.oh(), g.ow(), g.h * g.w);
-        let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
-        for y in 0..oh {
-            for x in 0..ow {
-                let (ih, iw) =
-                    ((y * g.stride + i) as isize - g.pad as isize, (x * g.stride + j) as isize - g.pad as isize);
-                let inside = ih >= 0 && iw >= 0 && (ih as usize) < g.h && (iw as usize) < g.w;
-                out[y * ow + x] = if inside { img[c * hw + ih as usize * g.w + iw as usize] } else { 0.0 };
-            }
+        for (e, o) in out.iter_mut().enumerate().take(g.pixels()) {
+            *o = source_pixel(g, r, e / g.ow(), e % g.ow()).map_or(0.0, |p| img[p]);
         }
     }
 
-    /// The adjoint of [`im2col_row_oracle`], element by element: the oracle of [`col2im_row`].
+    /// The adjoint of [`im2col_row_oracle`], element by element, in the same
+    /// order as [`col2im_row`]: its oracle.
     fn col2im_row_oracle(row: &[f64], g: &ConvGeom, r: usize, img: &mut [f64]) {
-        let (oh, ow, hw) = (g.oh(), g.ow(), g.h * g.w);
-        let (c, i, j) = (r / (g.kh * g.kw), (r / g.kw) % g.kh, r % g.kw);
-        for y in 0..oh {
-            for x in 0..ow {
-                let (ih, iw) =
-                    ((y * g.stride + i) as isize - g.pad as isize, (x * g.stride + j) as isize - g.pad as isize);
-                if ih >= 0 && iw >= 0 && (ih as usize) < g.h && (iw as usize) < g.w {
-                    img[c * hw + ih as usize * g.w + iw as usize] += row[y * ow + x];
-                }
+        for (e, &v) in row.iter().enumerate().take(g.pixels()) {
+            if let Some(p) = source_pixel(g, r, e / g.ow(), e % g.ow()) {
+                img[p] += v;
             }
         }
     }
