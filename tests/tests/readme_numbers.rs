@@ -516,6 +516,9 @@ fn the_zen1_numbers_match_their_result_file() {
         assert!(readme.contains(&row), "README row {row:?}");
     }
     adversarial_rows(&readme, &r, &[("g_forward", "G forward"), ("step", "whole")]);
+    let both = c["im2col"]["before"].as_f64().unwrap() + c["col2im"]["before"].as_f64().unwrap();
+    let text = format!("im2col and col2im taking {both:.1} ms together");
+    assert!(readme.contains(&text), "README should say {text:?}");
     let w4 = &r["w4_sgemm_this_machine"];
     let (one, two) = (w4["one_thread_gflops"].as_f64().unwrap(), w4["two_threads_gflops"].as_f64().unwrap());
     let text = format!("W4 makes {one:.1} GFLOP/s on one thread and {two:.1} on two");
