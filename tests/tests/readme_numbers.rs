@@ -282,10 +282,17 @@ fn assert_peer_rows(readme: &str, file: &str, workloads: &[(&str, &str)]) {
 
 /// svrf's `field` in every pass of `workload` at `threads` in a peer-run file.
 fn svrf_values(file: &str, workload: &str, threads: u64, field: &str) -> Vec<f64> {
+    run_values(file, ("svrf", "rust"), workload, threads, field)
+}
+
+/// One (framework, mode)'s `field` in every pass of `workload` at `threads` in a peer-run file.
+fn run_values(file: &str, (framework, mode): (&str, &str), workload: &str, threads: u64, field: &str) -> Vec<f64> {
     let raw = std::fs::read_to_string(root().join(file)).unwrap();
     raw.lines()
         .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .filter(|r| r["workload"] == workload && r["threads"] == threads && r["framework"] == "svrf")
+        .filter(|r| {
+            r["workload"] == workload && r["threads"] == threads && r["framework"] == framework && r["mode"] == mode
+        })
         .map(|r| r[field].as_f64().unwrap())
         .collect()
 }
@@ -327,14 +334,7 @@ fn the_zen1_w2_w3_peer_rows_match_their_raw_lines() {
     );
     // The single pass before the change: ours and torch eager's, one thread and two.
     let before = "docs/bench/peers-disc-zen1-before-20261218.jsonl";
-    let raw = std::fs::read_to_string(root().join(before)).unwrap();
-    let eager = |t: u64| -> f64 {
-        raw.lines()
-            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-            .find(|r| r["framework"] == "torch" && r["mode"] == "eager" && r["threads"] == t)
-            .and_then(|r| r["median_ms"].as_f64())
-            .unwrap()
-    };
+    let eager = |t: u64| median(run_values(before, ("torch", "eager"), "disc", t, "median_ms"));
     let ours = |t: u64| median(svrf_values(before, "disc", t, "median_ms"));
     let text = format!(
         "({:.1} against {:.1} ms on one thread, {:.1} against {:.1} on two;",
