@@ -14,10 +14,14 @@ use nerf::prior::{Conditioning, PriorConfig, PriorTrainConfig};
 use nerf::run::Silent;
 use nerf::train::Trainer;
 
-/// Measured (`svrf prior train --steps 600` on these 29 cars, 1 thread): the prior's novel IoU on
-/// car0029-hatchback is 0.711 (21.96 dB); the 300-step per-scene fit's is 0.587 (19.57 dB), and its
-/// silhouette is as wide at 90° as at 0° (ratio 1.00, truth 0.44). The margin asked is half the gap.
-const STEPS: u64 = 600;
+/// The prior is trained on the learning-rate schedule of a 600-step run, stopped after 400
+/// steps (CI ran all 600 until 2026-12-18). Measured on the 2-core Zen 1 VM: the prior's novel
+/// IoU on car0029-hatchback is 0.701 (21.44 dB) at step 400 (0.714 at 600); the 300-step
+/// per-scene fit's is 0.584 (19.56 dB), and its silhouette is as wide at 90° as at 0° (ratio
+/// 1.00, truth 0.44). A schedule that ends at step 400 anneals too soon: 0.670. The margin asked
+/// is half the gap.
+const SCHEDULE: u64 = 600;
+const STEPS: u64 = 400;
 const MARGIN: f64 = 0.06;
 
 #[test]
@@ -33,9 +37,9 @@ fn a_short_prior_beats_the_per_scene_fit_on_novel_view_iou() {
     .unwrap();
     let split = Split::load(&data_dir).unwrap();
     let car = &split.held_out[0];
-    // The prior: the shipped pixel-aligned layout, STEPS steps on the 29 train cars.
+    // The prior: the shipped pixel-aligned layout, STEPS steps of SCHEDULE on the 29 train cars.
     let data = PriorData::train_cars(&data_dir, Subset::default()).unwrap();
-    let train = PriorTrainConfig { steps: STEPS, ..PriorTrainConfig::default() };
+    let train = PriorTrainConfig { steps: SCHEDULE, ..PriorTrainConfig::default() };
     let mut t = PriorTrainer::new(PriorConfig::fast(Conditioning::Pixel), train, &data).unwrap();
     for _ in 0..STEPS {
         t.step(&data).unwrap();

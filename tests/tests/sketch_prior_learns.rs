@@ -19,9 +19,12 @@ use nerf::scene::sketch::SketchStyle;
 use nerf::train::Trainer;
 use std::path::Path;
 
-const STEPS: u64 = 500;
-/// Measured: the prior 0.70, the per-scene fit 1.07 (this test, 500 + 300 steps). The prior must be
-/// this much below the per-scene fit:
+/// The prior is trained on the learning-rate schedule of a 500-step run, stopped after 300 steps
+/// (CI ran all 500 until 2026-12-18). Measured on the 2-core Zen 1 VM: the prior 0.70 at step 300
+/// (0.84 at 200, 0.70 at 500), the 300-step per-scene fit 1.07; a schedule that ends at step 300
+/// anneals too soon (0.88). The prior must be this much below the per-scene fit:
+const SCHEDULE: u64 = 500;
+const STEPS: u64 = 300;
 const MARGIN: f64 = 0.2;
 
 #[test]
@@ -36,7 +39,7 @@ fn a_short_sketch_prior_beats_the_per_scene_fit_on_a_drawings_front_width() {
     let rig = Split::load(&data_dir).unwrap().rig;
     let data = PriorData::train_cars_as(&data_dir, Subset::default(), InputStyle::Sketch).unwrap();
     let config = PriorConfig { input: InputStyle::Sketch, ..PriorConfig::fast(Conditioning::Pixel) };
-    let train = PriorTrainConfig { steps: STEPS, ..PriorTrainConfig::default() };
+    let train = PriorTrainConfig { steps: SCHEDULE, ..PriorTrainConfig::default() };
     let mut t = PriorTrainer::new(config, train, &data).unwrap();
     for _ in 0..STEPS {
         t.step(&data).unwrap();
