@@ -50,13 +50,13 @@ fn quick_sweep_writes_a_sane_table_plots_and_report() {
     }
     // More steps never lower the canonical PSNR by more than noise (same seed).
     let by_steps = [
-        num(find("steps", "20"), "canonical_psnr"),
+        num(find("steps", "15"), "canonical_psnr"),
         num(base, "canonical_psnr"),
-        num(find("steps", "80"), "canonical_psnr"),
+        num(find("steps", "60"), "canonical_psnr"),
     ];
     assert!(by_steps[1] > by_steps[0] - 0.5 && by_steps[2] > by_steps[1] - 0.5, "canonical PSNR by steps {by_steps:?}");
     // More steps cost more time.
-    assert!(num(find("steps", "80"), "seconds") > num(find("steps", "20"), "seconds"));
+    assert!(num(find("steps", "60"), "seconds") > num(find("steps", "15"), "seconds"));
     // The same fit on one thread or in f64 gives the same quality (to noise).
     for (knob, value, tol) in [("threads", "1", 0.05), ("precision", "f64", 0.5)] {
         let p = find(knob, value);

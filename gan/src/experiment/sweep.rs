@@ -116,7 +116,7 @@ const TARGET_CAR: usize = 2;
 
 fn grid(quick: bool, threads: usize) -> Vec<Point> {
     let mut base_fit = FitConfig::preset(Preset::Fast);
-    base_fit.train.steps = if quick { 40 } else { 400 };
+    base_fit.train.steps = if quick { 30 } else { 400 };
     let base = Point {
         knob: "base",
         value: format!("fast, {} steps", base_fit.train.steps),
@@ -141,7 +141,7 @@ fn grid(quick: bool, threads: usize) -> Vec<Point> {
         }
     };
     let mut g = vec![base.clone()];
-    let steps: &[u64] = if quick { &[20, 80] } else { &[125, 250, 1000] };
+    let steps: &[u64] = if quick { &[15, 60] } else { &[125, 250, 1000] };
     for &s in steps {
         g.push(with("steps", s.to_string(), &|p| p.fit.train.steps = s));
     }
