@@ -78,7 +78,7 @@ fn the_demo_table_matches_its_result_file() {
 /// The README's CI line against docs/results/ci-20261217d.json.
 #[test]
 fn the_ci_line_matches_its_result_file() {
-    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261218c.json")).unwrap();
+    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261218d.json")).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
     let secs = doc["seconds"].as_u64().unwrap();
@@ -91,6 +91,28 @@ fn the_ci_line_matches_its_result_file() {
     let (before, after) = (units["sum_before_s"].as_f64().unwrap(), units["sum_after_s"].as_f64().unwrap());
     let cut = format!("from {before:.0} to {after:.0} CPU-seconds");
     assert!(readme.contains(&cut), "README lacks {cut:?}");
+    // The test cuts the line names, against their curves.
+    let cuts = result("ci-test-cuts-20261218.json");
+    let (prior, sketch) = (&cuts["cuts"][0], &cuts["cuts"][1]);
+    for s in [
+        format!(
+            "novel IoU {:.3} against {:.3}",
+            prior["novel_iou_by_step_on_the_600_step_schedule"]["400"].as_f64().unwrap(),
+            prior["per_scene_fit_novel_iou"].as_f64().unwrap()
+        ),
+        format!(
+            "{:.3} on a schedule that ends there",
+            prior["novel_iou_at_400_on_a_400_step_schedule"].as_f64().unwrap()
+        ),
+        format!(
+            "width ratio {:.2} against {:.2}",
+            sketch["front_side_width_ratio_by_step_on_the_500_step_schedule"]["300"].as_f64().unwrap(),
+            sketch["per_scene_fit_width_ratio"].as_f64().unwrap()
+        ),
+        format!("0.70 against {:.2}", sketch["per_scene_fit_width_ratio"].as_f64().unwrap()),
+    ] {
+        assert!(readme.contains(&s), "README lacks {s:?}");
+    }
 }
 
 /// The discriminator findings (issue 11) against their result files.
