@@ -87,6 +87,10 @@ fn the_ci_line_matches_its_result_file() {
     let compiling = format!("{:.1} min of it compiling", doc["compile_seconds"].as_f64().unwrap() / 60.0);
     assert!(readme.contains(&compiling), "README lacks {compiling:?}");
     assert_eq!(doc["tests_failed"], 0);
+    let second = result("ci-20261218e.json");
+    let secs = second["seconds"].as_u64().unwrap();
+    let line = format!("took {} min {} s", secs / 60, secs % 60);
+    assert!(readme.contains(&line), "README lacks {line:?}");
     let units = result("compile-units-20261218.json");
     let (before, after) = (units["sum_before_s"].as_f64().unwrap(), units["sum_after_s"].as_f64().unwrap());
     let cut = format!("from {before:.0} to {after:.0} CPU-seconds");
