@@ -75,7 +75,8 @@ fn the_demo_table_matches_its_result_file() {
     assert!(readme.contains(&secs), "wall times {secs}");
 }
 
-/// The README's CI line against docs/results/ci-20261217d.json.
+/// The README's CI line against docs/results/ci-20261218d.json and ci-20261218e.json, and the
+/// test cuts it names against ci-test-cuts-20261218.json.
 #[test]
 fn the_ci_line_matches_its_result_file() {
     let raw = std::fs::read_to_string(root().join("docs/results/ci-20261218d.json")).unwrap();
@@ -98,6 +99,11 @@ fn the_ci_line_matches_its_result_file() {
     // The test cuts the line names, against their curves.
     let cuts = result("ci-test-cuts-20261218.json");
     let (prior, sketch) = (&cuts["cuts"][0], &cuts["cuts"][1]);
+    let sketch_ratio = format!(
+        "{:.2} against {:.2}",
+        sketch["front_side_width_ratio_by_step_on_the_500_step_schedule"]["300"].as_f64().unwrap(),
+        sketch["per_scene_fit_width_ratio"].as_f64().unwrap()
+    );
     for s in [
         format!(
             "novel IoU {:.3} against {:.3}",
@@ -108,12 +114,9 @@ fn the_ci_line_matches_its_result_file() {
             "{:.3} on a schedule that ends there",
             prior["novel_iou_at_400_on_a_400_step_schedule"].as_f64().unwrap()
         ),
-        format!(
-            "width ratio {:.2} against {:.2}",
-            sketch["front_side_width_ratio_by_step_on_the_500_step_schedule"]["300"].as_f64().unwrap(),
-            sketch["per_scene_fit_width_ratio"].as_f64().unwrap()
-        ),
-        format!("0.70 against {:.2}", sketch["per_scene_fit_width_ratio"].as_f64().unwrap()),
+        format!("width ratio {sketch_ratio}"),
+        // The sketch-prior section says it too.
+        format!("measured:\n{sketch_ratio}"),
     ] {
         assert!(readme.contains(&s), "README lacks {s:?}");
     }
