@@ -113,6 +113,7 @@ fn composite(k: usize) -> (Image, Vec<bool>) {
 
 #[test]
 fn grabcut_finds_cars_on_photo_like_backgrounds() {
+    crate::compute_process();
     let mut ious = Vec::new();
     let dir = std::env::temp_dir().join(format!("svrf-composites-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -26,6 +26,7 @@ const MARGIN: f64 = 0.06;
 
 #[test]
 fn a_short_prior_beats_the_per_scene_fit_on_novel_view_iou() {
+    crate::compute_process();
     let dir = std::env::temp_dir().join(format!("svrf-prior-learns-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let data_dir = dir.join("cars");

@@ -29,6 +29,7 @@ const MARGIN: f64 = 0.2;
 
 #[test]
 fn a_short_sketch_prior_beats_the_per_scene_fit_on_a_drawings_front_width() {
+    crate::compute_process();
     let dir = std::env::temp_dir().join(format!("svrf-sketch-prior-learns-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let data_dir = dir.join("cars");
