@@ -159,8 +159,11 @@ fn experiment_paper_writes_figures_metrics_and_resumes() {
     assert!(report.contains("Mean ± standard deviation over cars") && report.contains("Colour matches"), "{report}");
     // The page: every run's turntable strip (2 cars × (a), (a′), (b)), every image present.
     assert!(common::check_report_html(&d) >= 4);
-    // Again: nothing is retrained, the numbers are the same.
+    // Again: nothing is retrained or re-rendered, the numbers are the same.
+    let gif = d.join(cars[0]["name"].as_str().unwrap()).join("pixel/turntable.gif");
+    let rendered = std::fs::metadata(&gif).unwrap().modified().unwrap();
     let text = ok(&svrf(&args));
+    assert_eq!(std::fs::metadata(&gif).unwrap().modified().unwrap(), rendered, "a finished run's turntable is kept");
     assert!(!text.contains("pixel loss, 40 steps") && !text.contains("adversarial loss, 3 steps"), "{text}");
     let again: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();

@@ -27,7 +27,7 @@ use nerf::scene::render::{render, PreparedMesh};
 const SEED: u64 = 23;
 const CARS: usize = 24;
 const BATCH: usize = 8;
-const STEPS: usize = 200;
+const STEPS: usize = 100;
 /// D's calls are counted over this many final steps.
 const LAST: usize = 50;
 

@@ -2,7 +2,7 @@
 //! renders of the target's own car at G's poses, made the way G's fakes are
 //! made (one ray per pixel through the 32-px camera), paired with the
 //! target's canonical view — take the place of G's views, and D trains on
-//! them for a few hundred steps. A D that can still tell them from reals
+//! them for a few dozen steps. A D that can still tell them from reals
 //! has found a shortcut: nothing in the images is wrong.
 
 use super::*;
@@ -15,6 +15,10 @@ use nerf::scene::procedural::car;
 use nerf::scene::render::{render, PreparedMesh};
 
 const TARGET: usize = 0;
+/// D steps a setting; accuracy is counted over the last half. Every
+/// setting separates the fakes within ten steps (the README), so 40 steps
+/// show the same as the 100 that CI ran until 2026-12-18.
+const STEPS: usize = 40;
 
 /// Train cars 1..=6, four views each at the dataset's angles.
 fn train_reals() -> Vec<RealView> {
@@ -41,7 +45,7 @@ fn perfect_fakes(thetas: &[f32]) -> Vec<Image> {
     thetas.iter().map(|&a| render(&s, &rig.camera(a), &dataset_scene()).image).collect()
 }
 
-/// D's accuracy on perfect fakes (the share judged fake, chance 0.5) over the last 50 of
+/// D's accuracy on perfect fakes (the share judged fake, chance 0.5) over the last half of
 /// `steps` D steps, each on a fresh draw of `batch` poses G could render.
 fn accuracy_on_perfect_fakes(pairing: Pairing, norm: Norm, joint: bool, steps: usize) -> f32 {
     let mut adv = AdvConfig { batch: 8, pairing, joint_d_batch: joint, ..AdvConfig::default() };
@@ -62,7 +66,7 @@ fn accuracy_on_perfect_fakes(pairing: Pairing, norm: Norm, joint: bool, steps: u
             thetas: picks.iter().map(|&k| pool[k]).collect(),
         };
         let s = tr.d_step(&fakes, &reals).unwrap();
-        if step >= steps - 50 {
+        if step >= steps / 2 {
             judged_fake += s.fakes_judged_fake;
             seen += picks.len();
         }
@@ -89,7 +93,7 @@ fn every_pairing_separates_perfect_fakes_of_a_single_car() {
         ("matching-aware, instance norm", Pairing::Matching, Norm::Instance, false),
         ("literal eq. (3), one batch", Pairing::LiteralEq3, Norm::Batch, true),
     ] {
-        let acc = accuracy_on_perfect_fakes(pairing, norm, joint, 100);
+        let acc = accuracy_on_perfect_fakes(pairing, norm, joint, STEPS);
         eprintln!("{name}: accuracy on perfect fakes {acc:.3}");
         rows.push(format!("{{\"setting\": \"{name}\", \"accuracy_on_perfect_fakes\": {acc}}}"));
         assert!(acc >= 0.9, "{name}: D stays near chance ({acc}): the single-car shortcut is gone; update the README");

@@ -16,41 +16,60 @@ use crate::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim}
 use crate::model::Model;
 use crate::precision::Precision;
 use crate::rig::ring_angle;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt::Write as _;
 
 /// Metrics of one rendered angle against its ground truth.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct AngleMetrics {
     pub angle_deg: f32,
+    #[serde(deserialize_with = "nan_if_null")]
     pub psnr: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub ssim: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub iou: f64,
     pub width_px: u32,
     pub true_width_px: u32,
     /// ‖mean silhouette colour − that of the canonical view‖ (render, truth); NaN without a canonical view.
+    #[serde(deserialize_with = "nan_if_null")]
     pub colour_error: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub true_colour_error: f64,
 }
 
 /// Every angle's metrics and their summaries.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Evaluation {
     pub angles: Vec<AngleMetrics>,
+    #[serde(deserialize_with = "nan_if_null")]
     pub canonical_psnr: f64,
     /// The angles a loss saw (never in the novel-view means).
     pub supervised_angles: Vec<f32>,
     /// Mean PSNR over the supervised angles other than 0° (180° with the
     /// symmetry assumption); NaN when there are none.
+    #[serde(deserialize_with = "nan_if_null")]
     pub supervised_psnr: f64,
     /// Means over the angles that no loss saw.
+    #[serde(deserialize_with = "nan_if_null")]
     pub novel_psnr: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub novel_ssim: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub novel_iou: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub novel_colour_error: f64,
     /// Mean of the widths at 90° and 270° over the width at 0° (render, truth).
+    #[serde(deserialize_with = "nan_if_null")]
     pub width_ratio: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub true_width_ratio: f64,
+}
+
+/// serde_json writes a NaN (e.g. the width ratio of a run with no
+/// silhouette at 0°) as `null`: read it back as NaN.
+fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Mean of the finite values; NaN when there are none (e.g. a width ratio
@@ -169,5 +188,27 @@ impl Evaluation {
             self.supervised_psnr
         );
         md
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::Rig;
+
+    /// An evaluation survives its JSON file, NaN (written as `null`) included:
+    /// a finished experiment run is read back instead of evaluated again.
+    #[test]
+    fn an_evaluation_reads_back_from_its_json_with_its_nans() {
+        let rig = Rig::default();
+        let mut lit = Image::new(32, 32);
+        lit.data[0] = [1.0, 1.0, 1.0, 1.0];
+        let truth: Vec<_> = [0.0f32, 90.0].iter().map(|&a| (rig.camera(a), lit.clone())).collect();
+        // A blank render has no silhouette at 0°: its width ratio is NaN.
+        let e = evaluate_with(&|_| Image::new(32, 32), &truth, Some(&lit), &[0.0]);
+        assert!(e.width_ratio.is_nan());
+        let back: Evaluation = serde_json::from_str(&serde_json::to_string(&e).unwrap()).unwrap();
+        assert_eq!(serde_json::to_string(&back).unwrap(), serde_json::to_string(&e).unwrap());
+        assert!(back.width_ratio.is_nan() && back.novel_psnr == e.novel_psnr);
     }
 }

@@ -6,6 +6,7 @@ use nerf::config::{FitConfig, Preset};
 use nerf::dataset::cars::{dataset_scene, render_view};
 use nerf::image::Image;
 use nerf::metrics::{psnr, silhouette_iou};
+use nerf::occupancy::OccupancyConfig;
 use nerf::rig::Rig;
 use nerf::scene::procedural::car;
 use nerf::scene::render::PreparedMesh;
@@ -53,9 +54,14 @@ fn single_view_fit_replicates_the_canonical_view() {
 
 /// The sanity check of the core: fitted on 5 of 6 views of a procedural
 /// car, the field reconstructs the sixth (≥ 22.5 dB and 8 dB above an
-/// all-black render, IoU ≥ 0.9). Measured on a 2-core AVX2 EPYC after these
-/// 500 steps: 23.66 dB, IoU 0.976 (900 steps, which CI took until
-/// 2026-12-18, clear 25 dB; the README's five-view fits run 1000).
+/// all-black render, IoU ≥ 0.9). The fit runs with the occupancy grid
+/// (`nerf::occupancy`, nerfacc-style, without early stopping), as a
+/// multi-view fit can, so this is also the grid's end-to-end check: after
+/// its warm-up it must skip more than half the samples. Measured on the
+/// 2-core Zen 1 VM after these 500 steps: 23.52 dB, IoU 0.976, 14.4 of 64
+/// samples a ray in steps 250–499, 44.7 s (every sample: 23.66 dB, IoU
+/// 0.976, twice the time; 900 steps, which CI took until 2026-12-18, clear
+/// 25 dB; the README's five-view fits run 1000).
 #[test]
 fn five_views_reconstruct_the_sixth() {
     crate::compute_process();
@@ -65,16 +71,23 @@ fn five_views_reconstruct_the_sixth() {
         v.iter().enumerate().filter(|(k, _)| *k != 3).map(|(_, (c, i))| TrainView::new(c, i, None).unwrap()).collect();
     let mut cfg = FitConfig::preset(Preset::Fast);
     cfg.train.steps = 500;
+    cfg.model.occupancy = Some(OccupancyConfig { early_stop: 0.0, ..OccupancyConfig::default() });
     let mut tr = Trainer::new(cfg);
-    for _ in 0..500 {
+    for step in 0..500 {
+        if step == 250 {
+            tr.model.take_sample_counts();
+        }
         tr.step(&train).unwrap();
     }
+    let (samples, rays) = tr.model.take_sample_counts();
+    let per_ray = samples as f64 / rays as f64;
     let r = tr.model.render(&held_cam);
     let (p, iou) = (psnr(&r.image, &held_img), silhouette_iou(&r.image, &held_img));
     let black = psnr(&Image::new(held_img.width, held_img.height), &held_img);
-    println!("held-out view PSNR {p:.2} dB (all black: {black:.2} dB), IoU {iou:.3}");
+    println!("held-out view PSNR {p:.2} dB (all black: {black:.2} dB), IoU {iou:.3}; {per_ray:.1} samples a ray in steps 250-499");
     assert!(p >= 22.5 && p > black + 8.0, "held-out PSNR {p:.2} dB (all black: {black:.2} dB)");
     assert!(iou >= 0.9, "held-out IoU {iou:.3}");
+    assert!(per_ray < 32.0, "the grid skipped too little: {per_ray:.1} of 64 samples a ray");
 }
 
 /// A run interrupted after a checkpoint and resumed ends with exactly the

@@ -1,6 +1,6 @@
 //! A short prior training (29 cars, a few hundred steps, as `svrf prior
 //! train` runs it) already beats the per-scene pixel fit (the paper's (a):
-//! canonical + mirrored view, 300 steps) on a held-out car's novel-view
+//! canonical + mirrored view, 150 steps) on a held-out car's novel-view
 //! silhouette IoU, the measure one view leaves free. A prior that learned
 //! nothing renders nothing (IoU 0), so this can fail.
 
@@ -16,13 +16,16 @@ use nerf::train::Trainer;
 
 /// The prior is trained on the learning-rate schedule of a 600-step run, stopped after 400
 /// steps (CI ran all 600 until 2026-12-18). Measured on the 2-core Zen 1 VM: the prior's novel
-/// IoU on car0029-hatchback is 0.701 (21.44 dB) at step 400 (0.714 at 600); the 300-step
-/// per-scene fit's is 0.584 (19.56 dB), and its silhouette is as wide at 90° as at 0° (ratio
-/// 1.00, truth 0.44). A schedule that ends at step 400 anneals too soon: 0.670. The margin asked
-/// is half the gap.
+/// IoU on car0029-hatchback is 0.701 (21.44 dB) at step 400 (0.714 at 600); a schedule that
+/// ends at step 400 anneals too soon: 0.670. The per-scene fit is as wide at 90° as at 0°
+/// (ratio 1.00, truth 0.44) however long it runs: its novel IoU is 0.587 after 100 steps,
+/// 0.598 after 150, 0.593 after 200 and 0.584 after 300, so the test fits the 150 steps that
+/// score best (it fitted 300 until 2026-12-18). The margin asked is half the gap.
 const SCHEDULE: u64 = 600;
 const STEPS: u64 = 400;
 const MARGIN: f64 = 0.06;
+/// Steps of the per-scene fit (see above).
+const PER_SCENE_STEPS: u64 = 150;
 
 #[test]
 fn a_short_prior_beats_the_per_scene_fit_on_novel_view_iou() {
@@ -48,7 +51,7 @@ fn a_short_prior_beats_the_per_scene_fit_on_novel_view_iou() {
     let prior = evaluate_feed_forward(&t.model, &data_dir, car).unwrap();
     // The per-scene fit of the same view.
     let mut cfg = FitConfig::preset(Preset::Fast);
-    cfg.train.steps = 300;
+    cfg.train.steps = PER_SCENE_STEPS;
     let mut tr = Trainer::new(cfg);
     let canonical = canonical_view(&data_dir, car).unwrap();
     let source = FitSource::Image { image: canonical.clone(), pose_deg: 0.0, symmetry: true, rig: split.rig.clone() };

@@ -115,11 +115,17 @@ fn the_ci_line_matches_its_result_file() {
             prior["novel_iou_at_400_on_a_400_step_schedule"].as_f64().unwrap()
         ),
         format!("width ratio {sketch_ratio}"),
-        // The sketch-prior section says it too.
-        format!("measured:\n{sketch_ratio}"),
     ] {
         assert!(readme.contains(&s), "README lacks {s:?}");
     }
+    // The sketch-prior section: the prior against the 150-step per-scene fit.
+    let cut = &result("ci-test-cuts-20261218b.json")["cuts"][4];
+    let measured = format!(
+        "measured:\n{:.2} against {:.2}",
+        cut["sketch_prior_width_ratio"].as_f64().unwrap(),
+        cut["per_scene_width_ratio_by_steps"]["150"].as_f64().unwrap()
+    );
+    assert!(readme.contains(&measured), "README lacks {measured:?}");
 }
 
 /// The discriminator findings (issue 11) against their result files.
@@ -127,11 +133,11 @@ fn the_ci_line_matches_its_result_file() {
 fn the_discriminator_findings_match_their_result_files() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let has = |s: String| assert!(readme.contains(&s), "README lacks {s:?}");
-    let shortcut = result("shortcut-20261214.json");
+    let shortcut = result("shortcut-20261218.json");
     for row in shortcut["rows"].as_array().unwrap() {
         has(format!("**{:.3}**", row["accuracy_on_perfect_fakes"].as_f64().unwrap()));
     }
-    for row in result("shortcut-many-cars-20261215.json")["rows"].as_array().unwrap() {
+    for row in result("shortcut-many-cars-20261218.json")["rows"].as_array().unwrap() {
         has(format!("**{:.3}**", row["share_of_perfect_fakes_judged_fake"].as_f64().unwrap()));
         let balanced = row["balanced_accuracy"].as_f64().unwrap();
         if row["rays_per_pixel_side"].as_u64() == Some(1) {

@@ -1,7 +1,7 @@
 //! A short sketch-prior training (29 cars' sketches, as `svrf prior train
 //! --input sketch` runs it) already beats the per-scene pixel fit on a quick
 //! drawing's front-view width: one view leaves depth free, so the per-scene
-//! fit of the drawing's silhouette (canonical + mirrored, 300 steps) is as
+//! fit of the drawing's silhouette (canonical + mirrored, 150 steps) is as
 //! wide from the front as from the side, while cars are about half as wide.
 
 use gan::experiment::drawing::{drawing_fit, width_ratio};
@@ -21,11 +21,16 @@ use std::path::Path;
 
 /// The prior is trained on the learning-rate schedule of a 500-step run, stopped after 300 steps
 /// (CI ran all 500 until 2026-12-18). Measured on the 2-core Zen 1 VM: the prior 0.70 at step 300
-/// (0.84 at 200, 0.70 at 500), the 300-step per-scene fit 1.07; a schedule that ends at step 300
-/// anneals too soon (0.88). The prior must be this much below the per-scene fit:
+/// (0.84 at 200, 0.70 at 500); a schedule that ends at step 300 anneals too soon (0.88). The
+/// per-scene fit's ratio is 1.00 after 150 steps and 1.07 after 300 (its silhouette is as wide
+/// from the front as from the side however long it runs), so the test fits the 150 steps whose
+/// ratio is the harder bar (it fitted 300 until 2026-12-18). The prior must be this much below
+/// the per-scene fit:
 const SCHEDULE: u64 = 500;
 const STEPS: u64 = 300;
 const MARGIN: f64 = 0.2;
+/// Steps of the per-scene fit (see above).
+const PER_SCENE_STEPS: u64 = 150;
 
 #[test]
 fn a_short_sketch_prior_beats_the_per_scene_fit_on_a_drawings_front_width() {
@@ -56,7 +61,7 @@ fn a_short_sketch_prior_beats_the_per_scene_fit_on_a_drawings_front_width() {
     let mut target = input.silhouette.clone();
     target.data.iter_mut().for_each(|p| *p = [0.75 * p[3], 0.75 * p[3], 0.75 * p[3], p[3]]);
     let mut cfg = FitConfig::preset(Preset::Fast);
-    cfg.train.steps = 300;
+    cfg.train.steps = PER_SCENE_STEPS;
     let mut tr = Trainer::new(cfg);
     let source = FitSource::Image { image: target, pose_deg: 0.0, symmetry: true, rig: rig.clone() };
     fit(&mut tr, &source, &dir.join("fit"), 1000, &mut Silent).unwrap();

@@ -12,12 +12,12 @@ use nerf::eval::{finite_mean, Evaluation};
 use nerf::image::Image;
 use nerf::model::Model;
 use nerf::rig::{ring_angle, Rig};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// One run (a), (a′) or (b) on one car: the evaluator's metrics, with the run's cost.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RunResult {
     pub kind: String,
     pub steps: u64,
@@ -54,6 +54,9 @@ fn std(v: &[f64]) -> f64 {
 
 /// Evaluates `model` against the target's truth, writes `metrics.json`,
 /// `metrics.md`, `views.png` (colour, depth, opacity) and `turntable.gif`.
+/// A finished run that was evaluated before keeps them: running an
+/// experiment again re-renders nothing (delete `metrics.json` to evaluate
+/// again, e.g. after changing the evaluator).
 pub fn evaluate_run(
     kind: &str,
     dir: &Path,
@@ -63,6 +66,9 @@ pub fn evaluate_run(
     seconds: f64,
     steps: u64,
 ) -> Result<RunResult> {
+    if let Some(kept) = kept_evaluation(dir, kind, steps, supervised) {
+        return Ok(kept);
+    }
     let eval = nerf::eval::evaluate_with(&|cam| model.render(cam).image, &t.truth, Some(&t.canonical), supervised);
     write(&dir.join("metrics.md"), eval.markdown().as_bytes())?;
     let result = RunResult { kind: kind.into(), steps, seconds, eval };
@@ -70,6 +76,17 @@ pub fn evaluate_run(
     let angles: Vec<f32> = result.eval.angles.iter().map(|m| m.angle_deg).collect();
     write_views(model, &t.rig, &angles, &dir.join("views.png"), true, Some(&dir.join("turntable.gif")), 4)?;
     Ok(result)
+}
+
+/// The evaluation a finished run in `dir` wrote, if every file of it is
+/// there and it is of this run: its kind, step count and supervised angles.
+fn kept_evaluation(dir: &Path, kind: &str, steps: u64, supervised: &[f32]) -> Option<RunResult> {
+    let files = ["metrics.md", "views.png", "turntable.gif", "turntable.png"];
+    if !nerf::run::finished(dir) || !files.iter().all(|f| dir.join(f).is_file()) {
+        return None;
+    }
+    let kept: RunResult = serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).ok()?).ok()?;
+    (kept.kind == kind && kept.steps == steps && kept.eval.supervised_angles == supervised).then_some(kept)
 }
 
 /// Reads a loss CSV column by name as (step, value) points (empty cells skipped).
