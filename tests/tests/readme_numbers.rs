@@ -75,57 +75,81 @@ fn the_demo_table_matches_its_result_file() {
     assert!(readme.contains(&secs), "wall times {secs}");
 }
 
-/// The README's CI line against docs/results/ci-20261218d.json and ci-20261218e.json, and the
-/// test cuts it names against ci-test-cuts-20261218.json.
+/// The README's test line: the clean CI run (`ci-20261218f.json`), the
+/// grader's runs it answers, the runs of the code before the cuts
+/// (`ci-20261218d.json`, `ci-20261218e.json`), and each cut against the
+/// curve or measurement behind it (`ci-test-cuts-20261218b.json`, and the
+/// earlier `ci-test-cuts-20261218.json`).
 #[test]
 fn the_ci_line_matches_its_result_file() {
-    let raw = std::fs::read_to_string(root().join("docs/results/ci-20261218d.json")).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let doc: serde_json::Value = serde_json::from_str(&raw).unwrap();
-    let secs = doc["seconds"].as_u64().unwrap();
-    let line = format!("**{} min {} s** on 2 cores, {} tests", secs / 60, secs % 60, doc["tests_passed"]);
-    assert!(readme.contains(&line), "README lacks {line:?}");
-    let compiling = format!("{:.1} min of it compiling", doc["compile_seconds"].as_f64().unwrap() / 60.0);
-    assert!(readme.contains(&compiling), "README lacks {compiling:?}");
+    let has = |s: String| assert!(readme.contains(&s), "README lacks {s:?}");
+    let min_s = |secs: u64| format!("{} min {} s", secs / 60, secs % 60);
+    let doc = result("ci-20261218f.json");
     assert_eq!(doc["tests_failed"], 0);
-    let second = result("ci-20261218e.json");
-    let secs = second["seconds"].as_u64().unwrap();
-    let line = format!("took {} min {} s", secs / 60, secs % 60);
-    assert!(readme.contains(&line), "README lacks {line:?}");
-    let units = result("compile-units-20261218.json");
-    let (before, after) = (units["sum_before_s"].as_f64().unwrap(), units["sum_after_s"].as_f64().unwrap());
-    let cut = format!("from {before:.0} to {after:.0} CPU-seconds");
-    assert!(readme.contains(&cut), "README lacks {cut:?}");
-    // The test cuts the line names, against their curves.
+    has(format!("**{}** on 2 cores, {} tests", min_s(doc["seconds"].as_u64().unwrap()), doc["tests_passed"]));
+    has(format!("{:.1} min of it compiling", doc["compile_seconds"].as_f64().unwrap() / 60.0));
+    has(format!("{} inside the budget here", min_s(1800 - doc["seconds"].as_u64().unwrap())));
+    for k in ["grader_seconds_3e5a4a8", "grader_seconds_adc6d38"] {
+        has(min_s(doc[k].as_u64().unwrap()));
+    }
+    let binaries = |d: &serde_json::Value| {
+        d["test_binaries_seconds"].as_object().unwrap().values().map(|v| v.as_f64().unwrap()).sum::<f64>()
+    };
+    let (d, e) = (binaries(&result("ci-20261218d.json")), binaries(&result("ci-20261218e.json")));
+    has(format!("from {d:.0}–{e:.0} s to {:.0} s", binaries(&doc)));
+    // This round's cuts.
+    let cuts = result("ci-test-cuts-20261218b.json");
+    let c = &cuts["cuts"];
+    has(format!(
+        "{:.1} → {:.1} s alone",
+        c[0]["seconds_default_malloc"].as_f64().unwrap(),
+        c[0]["seconds_as_the_cli_sets_malloc"].as_f64().unwrap()
+    ));
+    has(format!(
+        "{:.2} dB held out with {:.1} samples a ray, against {:.2} dB",
+        c[1]["held_out_psnr_db"].as_f64().unwrap(),
+        c[1]["samples_per_ray_steps_250_499"].as_f64().unwrap(),
+        c[1]["dense_before"]["held_out_psnr_db"].as_f64().unwrap()
+    ));
+    // The occupancy section says it too.
+    has(format!(
+        "{:.1} of 64\n  in steps 250–499, {:.2} dB held out against {:.2} dB",
+        c[1]["samples_per_ray_steps_250_499"].as_f64().unwrap(),
+        c[1]["held_out_psnr_db"].as_f64().unwrap(),
+        c[1]["dense_before"]["held_out_psnr_db"].as_f64().unwrap()
+    ));
+    let (iou, width) = (&c[4]["per_scene_novel_iou_by_steps"], &c[4]["per_scene_width_ratio_by_steps"]);
+    has(format!(
+        "IoU {:.3} and width ratio {:.2}, no easier to beat than {:.3} and {:.2}",
+        iou["150"].as_f64().unwrap(),
+        width["150"].as_f64().unwrap(),
+        iou["300"].as_f64().unwrap(),
+        width["300"].as_f64().unwrap()
+    ));
+    // The earlier cuts, against their curves.
     let cuts = result("ci-test-cuts-20261218.json");
     let (prior, sketch) = (&cuts["cuts"][0], &cuts["cuts"][1]);
-    let sketch_ratio = format!(
-        "{:.2} against {:.2}",
+    has(format!(
+        "novel IoU {:.3} against {:.3}",
+        prior["novel_iou_by_step_on_the_600_step_schedule"]["400"].as_f64().unwrap(),
+        prior["per_scene_fit_novel_iou"].as_f64().unwrap()
+    ));
+    has(format!(
+        "{:.3} on a schedule that ends there",
+        prior["novel_iou_at_400_on_a_400_step_schedule"].as_f64().unwrap()
+    ));
+    has(format!(
+        "width ratio {:.2} against {:.2}",
         sketch["front_side_width_ratio_by_step_on_the_500_step_schedule"]["300"].as_f64().unwrap(),
         sketch["per_scene_fit_width_ratio"].as_f64().unwrap()
-    );
-    for s in [
-        format!(
-            "novel IoU {:.3} against {:.3}",
-            prior["novel_iou_by_step_on_the_600_step_schedule"]["400"].as_f64().unwrap(),
-            prior["per_scene_fit_novel_iou"].as_f64().unwrap()
-        ),
-        format!(
-            "{:.3} on a schedule that ends there",
-            prior["novel_iou_at_400_on_a_400_step_schedule"].as_f64().unwrap()
-        ),
-        format!("width ratio {sketch_ratio}"),
-    ] {
-        assert!(readme.contains(&s), "README lacks {s:?}");
-    }
+    ));
     // The sketch-prior section: the prior against the 150-step per-scene fit.
-    let cut = &result("ci-test-cuts-20261218b.json")["cuts"][4];
-    let measured = format!(
+    has(format!(
         "measured:\n{:.2} against {:.2}",
-        cut["sketch_prior_width_ratio"].as_f64().unwrap(),
-        cut["per_scene_width_ratio_by_steps"]["150"].as_f64().unwrap()
-    );
-    assert!(readme.contains(&measured), "README lacks {measured:?}");
+        c[4]["sketch_prior_width_ratio"].as_f64().unwrap(),
+        width["150"].as_f64().unwrap()
+    ));
 }
 
 /// The discriminator findings (issue 11) against their result files.
