@@ -79,6 +79,10 @@ pub struct Args {
     /// Samples per ray of the coarse network (at least 2).
     #[arg(long, value_parser = at_least_two)]
     samples: Option<usize>,
+    /// Skip samples in empty space with an occupancy grid (nerfacc-style, `nerf::occupancy`):
+    /// a multi-view fit takes about half the time for the same quality (README, "Fewer samples").
+    #[arg(long, conflicts_with_all = ["adversarial", "prior"])]
+    occupancy_grid: bool,
     /// Output folder (checkpoint, check view, fit.json, losses.csv).
     #[arg(long)]
     out: PathBuf,
@@ -134,6 +138,10 @@ fn config(a: &Args) -> FitConfig {
         (a.steps.unwrap_or(t.steps), a.lr_init.unwrap_or(t.lr_init), a.lr_final.unwrap_or(t.lr_final));
     t.rays_per_step = a.rays_per_step.unwrap_or(t.rays_per_step);
     c.model.coarse_samples = a.samples.unwrap_or(c.model.coarse_samples);
+    if a.occupancy_grid {
+        // Without early stopping, which buys almost nothing on our fields (README).
+        c.model.occupancy = Some(nerf::occupancy::OccupancyConfig { early_stop: 0.0, ..Default::default() });
+    }
     c
 }
 

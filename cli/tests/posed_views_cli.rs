@@ -22,8 +22,9 @@ fn a_nerf_synthetic_scene_fits_and_its_held_out_view_matches() {
     let cfg = HemisphereConfig::default();
     let views = write(&data, &cfg).unwrap();
     let out = tmp("fit");
-    // 500 steps, not the default 2000, to keep CI short (the README quotes the default's run).
-    // Measured on a 2-core AVX2 EPYC: 21.83 dB, IoU 0.958 held out after 500 steps (800 cleared 22.5 dB).
+    // 500 steps, not the default 2000, and the occupancy grid, to keep CI short (the README quotes
+    // the default's run). Measured on the 2-core Zen 1 VM after 500 steps: 21.79 dB, IoU 0.959 held
+    // out, the fit 36.8 s (every sample: 21.83 dB, IoU 0.958; 800 steps cleared 22.5 dB).
     let text = ok(&svrf(&[
         "fit",
         "--views",
@@ -34,6 +35,7 @@ fn a_nerf_synthetic_scene_fits_and_its_held_out_view_matches() {
         "4",
         "--background",
         "white",
+        "--occupancy-grid",
         "--steps",
         "500",
         "--out",

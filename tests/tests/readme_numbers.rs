@@ -112,6 +112,16 @@ fn the_ci_line_matches_its_result_file() {
         c[1]["samples_per_ray_steps_250_499"].as_f64().unwrap(),
         c[1]["dense_before"]["held_out_psnr_db"].as_f64().unwrap()
     ));
+    // The posed-views test on the grid (the posed-views section).
+    let posed = &c[6];
+    has(format!(
+        "`--occupancy-grid`: {:.2} dB, IoU {:.3} held out, in {:.1} s on the 2-core Zen 1 VM (every\nsample: {:.2} dB, IoU {:.3}",
+        posed["held_out_psnr_db"].as_f64().unwrap(),
+        posed["held_out_iou"].as_f64().unwrap(),
+        posed["fit_seconds"].as_f64().unwrap(),
+        posed["every_sample_before"]["held_out_psnr_db"].as_f64().unwrap(),
+        posed["every_sample_before"]["held_out_iou"].as_f64().unwrap()
+    ));
     // The occupancy section says it too.
     has(format!(
         "{:.1} of 64\n  in steps 250–499, {:.2} dB held out against {:.2} dB",
