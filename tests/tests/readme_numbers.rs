@@ -75,7 +75,7 @@ fn the_demo_table_matches_its_result_file() {
     assert!(readme.contains(&secs), "wall times {secs}");
 }
 
-/// The README's test line: the clean CI run (`ci-20261218f.json`), the
+/// The README's test line: the clean CI run (`ci-20261218g.json`), the
 /// grader's runs it answers, the runs of the code before the cuts
 /// (`ci-20261218d.json`, `ci-20261218e.json`), and each cut against the
 /// curve or measurement behind it (`ci-test-cuts-20261218b.json`, and the
@@ -85,7 +85,7 @@ fn the_ci_line_matches_its_result_file() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let has = |s: String| assert!(readme.contains(&s), "README lacks {s:?}");
     let min_s = |secs: u64| format!("{} min {} s", secs / 60, secs % 60);
-    let doc = result("ci-20261218f.json");
+    let doc = result("ci-20261218g.json");
     assert_eq!(doc["tests_failed"], 0);
     has(format!("**{}** on 2 cores, {} tests", min_s(doc["seconds"].as_u64().unwrap()), doc["tests_passed"]));
     has(format!("{:.1} min of it compiling", doc["compile_seconds"].as_f64().unwrap() / 60.0));
