@@ -80,6 +80,14 @@ pub fn release_free_memory() {
     }
 }
 
+/// [`set_threads`] with one thread a core: how the `svrf` CLI starts without
+/// `--threads`, and how the long tests start, so that glibc keeps their
+/// freed buffers too (measured on nerf's single-view fit test, Zen 1, 2
+/// cores: 75.8 s → 66.1 s, system time 27.1 s → 11.8 s).
+pub fn set_threads_to_cores() {
+    set_threads(std::thread::available_parallelism().map_or(1, |n| n.get()));
+}
+
 /// Sets up a compute process: `n` rayon worker threads (every parallel
 /// loop and gemm runs on this one pool, so nothing oversubscribes the
 /// cores), and, on glibc, keeps freed large buffers in the heap instead of

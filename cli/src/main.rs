@@ -60,9 +60,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    autodiff::set_threads(
-        cli.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)),
-    );
+    cli.threads.map_or_else(autodiff::set_threads_to_cores, autodiff::set_threads);
     let result = match cli.command {
         Command::Gradcheck(args) => gradcheck::run(&args),
         Command::Demo(args) => demo::run(&args).map(|()| ExitCode::SUCCESS),

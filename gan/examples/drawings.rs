@@ -60,7 +60,7 @@ fn main() -> Result<(), Error> {
     };
     let (prior, n, out) = (PathBuf::from(prior), n.parse::<u64>()?, PathBuf::from(out));
     // As `svrf` sets itself up: one pool on every core, and freed buffers kept (2× faster here).
-    autodiff::set_threads(std::thread::available_parallelism().map_or(1, |n| n.get()));
+    autodiff::set_threads_to_cores();
     std::fs::create_dir_all(&out)?;
     let mut rows = Vec::new();
     for seed in 0..n {

@@ -113,7 +113,7 @@ fn accuracy_on_perfect_fakes(c: &Cars, s: Setting) -> (f32, f32) {
 /// ring (with one and 2×2 rays a pixel) and writes every row.
 #[test]
 fn with_many_cars_on_the_fake_side_matching_aware_pairing_leaves_d_at_chance() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let c = cars();
     let at_real = Setting { at_real_poses: true, old_pairing: false, supersample: 1 };
     let matching = accuracy_on_perfect_fakes(&c, at_real);

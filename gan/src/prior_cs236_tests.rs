@@ -57,7 +57,7 @@ fn params_of(t: &PriorTrainer) -> Vec<f32> {
 
 #[test]
 fn the_cs236_variant_resumes_bit_for_bit() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let dir = tiny_dataset("resume");
     let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
     let pixel = data.canonical_only();
@@ -97,7 +97,7 @@ fn the_cs236_variant_resumes_bit_for_bit() {
 /// first pixel loss), and without other views the variant refuses to start.
 #[test]
 fn the_adversarial_term_reaches_the_prior_and_needs_other_views() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let dir = tiny_dataset("term");
     let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
     let pixel = data.canonical_only();

@@ -85,7 +85,7 @@ fn accuracy_on_perfect_fakes(pairing: Pairing, norm: Norm, joint: bool, steps: u
 /// fails the day a D setting stays near chance here.
 #[test]
 fn every_pairing_separates_perfect_fakes_of_a_single_car() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let mut rows = Vec::new();
     for (name, pairing, norm, joint) in [
         ("own-car pairing, separate batches", Pairing::OwnCar, Norm::Batch, false),

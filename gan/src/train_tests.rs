@@ -39,7 +39,7 @@ fn params_of(tr: &AdversarialTrainer) -> Vec<(String, Vec<f32>)> {
 /// learns to tell reals from the generator's views.
 #[test]
 fn adversarial_iterations_train_both_networks() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let (reals, canonical) = (reals(), render(0, 0.0));
     let adv = AdvConfig { batch: 2, ..AdvConfig::default() };
     let mut tr = AdversarialTrainer::new(small_fit(), adv).unwrap();
@@ -66,7 +66,7 @@ fn adversarial_iterations_train_both_networks() {
 
 #[test]
 fn needs_real_views_and_valid_settings() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let mut tr = AdversarialTrainer::new(small_fit(), AdvConfig::default()).unwrap();
     let e = tr.step(&Image::new(32, 32), &[]).unwrap_err().to_string();
     assert!(e.contains("real views"), "{e}");
@@ -87,7 +87,7 @@ fn needs_real_views_and_valid_settings() {
 /// pending fakes and the random stream all round-trip.
 #[test]
 fn checkpoint_resume_is_bit_identical() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let (reals, canonical) = (reals(), render(0, 0.0));
     let adv = AdvConfig { batch: 2, r1_gamma: 1.0, d_steps: 2, ..AdvConfig::default() };
     let mut straight = AdversarialTrainer::new(small_fit(), adv.clone()).unwrap();
@@ -122,7 +122,7 @@ fn checkpoint_resume_is_bit_identical() {
 /// before any update is applied to the generator.
 #[test]
 fn non_finite_values_stop_the_run_naming_the_step() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let (reals, canonical) = (reals(), render(0, 0.0));
     let mut tr = AdversarialTrainer::new(small_fit(), AdvConfig { batch: 1, ..AdvConfig::default() }).unwrap();
     tr.step(&canonical, &reals).unwrap();
@@ -139,7 +139,7 @@ fn non_finite_values_stop_the_run_naming_the_step() {
 /// and cover both arcs.
 #[test]
 fn adversarial_poses_avoid_the_supervised_views() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     for (symmetry, margin) in [(true, 0.0), (true, 20.0), (false, 30.0)] {
         let adv = AdvConfig { symmetry, pose_margin_deg: margin, ..AdvConfig::default() };
         let mut tr = AdversarialTrainer::new(small_fit(), adv).unwrap();
@@ -157,7 +157,7 @@ fn adversarial_poses_avoid_the_supervised_views() {
 
 #[test]
 fn warmup_ramps_lambda_linearly() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let c = AdvConfig { adv_weight: 0.1, adv_warmup: 10, ..AdvConfig::default() };
     approx::assert_relative_eq!(c.weight_at(0), 0.01, max_relative = 1e-12);
     approx::assert_relative_eq!(c.weight_at(4), 0.05, max_relative = 1e-12);
@@ -171,7 +171,7 @@ fn warmup_ramps_lambda_linearly() {
 /// same losses step after step, to rounding.
 #[test]
 fn per_image_backprop_matches_the_batched_tape() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let (reals, canonical) = (reals(), render(0, 0.0));
     let run = |per_image: bool| {
         let adv = AdvConfig { batch: 3, per_image_backprop: Some(per_image), ..AdvConfig::default() };
@@ -199,7 +199,7 @@ fn per_image_backprop_matches_the_batched_tape() {
 /// Fails if the adversarial gradient never reaches G or points the wrong way.
 #[test]
 fn the_adversarial_gradient_changes_the_generator() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let (reals, canonical) = (reals(), render(0, 0.0));
     let adv = AdvConfig { batch: 4, adv_warmup: 0, ..AdvConfig::default() };
     let mut tr = AdversarialTrainer::new(small_fit(), adv).unwrap();
@@ -235,7 +235,7 @@ fn the_adversarial_gradient_changes_the_generator() {
 /// weights, same samples) averaged over 2×2 blocks, in [−1, 1].
 #[test]
 fn supersampled_fakes_average_the_finer_render() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let two = AdvConfig { fake_supersample: 2, ..AdvConfig::default() };
     let fine = AdvConfig { rig: Rig::with_out_size(64), ..AdvConfig::default() };
     let (a, b) =

@@ -36,7 +36,7 @@ fn tmp(name: &str) -> PathBuf {
 /// steps; 300 steps reach 30.87 dB, too close to the bar to keep.
 #[test]
 fn single_view_fit_replicates_the_canonical_view() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let v = views_of(0, &[0.0]);
     let mut cfg = FitConfig::preset(Preset::Fast);
     cfg.train.steps = 400;
@@ -64,7 +64,7 @@ fn single_view_fit_replicates_the_canonical_view() {
 /// 25 dB; the README's five-view fits run 1000).
 #[test]
 fn five_views_reconstruct_the_sixth() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let v = views_of(2, &[0.0, 60.0, 120.0, 180.0, 240.0, 300.0]);
     let (held_cam, held_img) = v[3].clone();
     let train: Vec<TrainView> =
@@ -94,7 +94,7 @@ fn five_views_reconstruct_the_sixth() {
 /// weights of a run that was never interrupted.
 #[test]
 fn resume_reproduces_an_uninterrupted_run() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let v = views_of(1, &[0.0]);
     let train = vec![TrainView::new(&v[0].0, &v[0].1, None).unwrap()];
     let mut cfg = FitConfig::preset(Preset::Fast);
@@ -125,7 +125,7 @@ fn resume_reproduces_an_uninterrupted_run() {
 
 #[test]
 fn bad_checkpoints_are_clear_errors() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let dir = tmp("bad");
     let e = Trainer::load(&dir).err().unwrap().to_string();
     assert!(e.contains("nothing to resume"), "{e}");
@@ -154,7 +154,7 @@ fn bad_checkpoints_are_clear_errors() {
 /// A non-finite loss stops the step with a message naming it.
 #[test]
 fn non_finite_loss_is_reported_with_its_step() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let v = views_of(0, &[0.0]);
     let mut bad = v[0].1.clone();
     bad.data[100][0] = f32::NAN;
@@ -168,7 +168,7 @@ fn non_finite_loss_is_reported_with_its_step() {
 /// and the weights average to 1.
 #[test]
 fn weighted_loss_weights_follow_eq_6() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let v = views_of(0, &[0.0]);
     let tv = TrainView::new(&v[0].0, &v[0].1, Some(9.0)).unwrap();
     let w = &tv.weights;
@@ -181,7 +181,7 @@ fn weighted_loss_weights_follow_eq_6() {
 /// sampling) trains and renders.
 #[test]
 fn paper_preset_steps_and_renders() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let v = views_of(0, &[0.0]);
     let mut cfg = FitConfig::preset(Preset::Paper);
     cfg.train.rays_per_step = 64;

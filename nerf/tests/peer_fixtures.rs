@@ -18,7 +18,7 @@ fn assert_losses(workload: &str, ours: &[f32]) {
 
 #[test]
 fn nerf_tiny_reproduces_peer_losses() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let mut w = NerfWorkload::from_fixtures(NerfShape::tiny(), "nerf-tiny").expect("fixtures");
     let losses: Vec<f32> = (0..3).map(|_| w.step()).collect();
     assert_losses("nerf-tiny", &losses);
@@ -26,7 +26,7 @@ fn nerf_tiny_reproduces_peer_losses() {
 
 #[test]
 fn nerf_coarse_reproduces_peer_losses() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let mut w = NerfWorkload::from_fixtures(NerfShape::coarse(), "nerf-coarse").expect("fixtures");
     let losses: Vec<f32> = (0..3).map(|_| w.step()).collect();
     assert_losses("nerf-coarse", &losses);

@@ -113,7 +113,7 @@ fn composite(k: usize) -> (Image, Vec<bool>) {
 
 #[test]
 fn grabcut_finds_cars_on_photo_like_backgrounds() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let mut ious = Vec::new();
     let dir = std::env::temp_dir().join(format!("svrf-composites-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

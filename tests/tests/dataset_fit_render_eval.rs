@@ -14,7 +14,7 @@ use nerf::train::Trainer;
 
 #[test]
 fn one_car_from_dataset_to_metrics() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let dir = std::env::temp_dir().join(format!("svrf-e2e-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let data = dir.join("cars");

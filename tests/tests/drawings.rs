@@ -22,7 +22,7 @@ fn prior() -> PathBuf {
 
 #[test]
 fn every_quick_drawing_gives_a_car_narrower_from_the_front() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let mut ratios = Vec::new();
     for seed in 0..DRAWINGS {
         let look = Doodle::random(seed);

@@ -29,7 +29,7 @@ fn prior_fit() -> PriorFit {
 
 #[test]
 fn an_exported_mesh_renders_with_the_fields_silhouettes_and_reads_back_valid() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let fit = prior_fit();
     let cfg = ExportConfig { resolution: 96, ..ExportConfig::default() };
     let mesh = extract(&fit, &cfg, "car").unwrap();
@@ -93,7 +93,7 @@ fn an_exported_mesh_renders_with_the_fields_silhouettes_and_reads_back_valid() {
 
 #[test]
 fn a_threshold_above_every_density_is_a_clear_error() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let fit = prior_fit();
     let cfg = ExportConfig { resolution: 16, threshold: Threshold::Sigma(1e9), ..ExportConfig::default() };
     match extract(&fit, &cfg, "car") {

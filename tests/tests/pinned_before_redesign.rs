@@ -164,7 +164,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
 /// 20 pixel steps of the `fast` preset on the canonical and mirrored views.
 #[test]
 fn twenty_pixel_steps_match_the_pinned_run() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let _kernels = svrf_tests::default_kernels();
     let canonical = render(0, 2, 0.0);
     let views = supervised_views(&Rig::default(), &canonical, 0.0, true, None).unwrap();
@@ -186,7 +186,7 @@ fn twenty_pixel_steps_match_the_pinned_run() {
 /// 5 adversarial iterations (batch 2, R1 on, symmetry on) from scratch.
 #[test]
 fn five_adversarial_steps_match_the_pinned_run() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let _kernels = svrf_tests::default_kernels();
     let reals: Vec<RealView> = (3..5)
         .flat_map(|i| {
@@ -298,7 +298,7 @@ const PINNED_RENDER_45: (f64, f64) = (7.290176475411281e2, 9.327288111709058e2);
 
 #[test]
 fn the_pre_redesign_checkpoint_loads_renders_and_resumes() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let _kernels = svrf_tests::default_kernels();
     let dir = std::path::Path::new(PRE_REDESIGN_CHECKPOINT);
     let model = nerf::checkpoint::load_model(dir, Some(Preset::Fast)).unwrap();

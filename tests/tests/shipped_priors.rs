@@ -67,7 +67,7 @@ fn distinct_shipped() -> Vec<PathBuf> {
 
 #[test]
 fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     assert!(shipped().iter().any(|p| p.ends_with("prior.safetensors")), "the default prior ships");
     for path in distinct_shipped() {
         let bytes = std::fs::metadata(&path).unwrap().len();
@@ -166,7 +166,7 @@ fn replay(meta: &nerf::prior::train::PriorMeta, data: &PriorData, steps: usize) 
 /// thresholds do not mind which kernels they get.
 #[test]
 fn replaying_a_shipped_prior_reproduces_its_first_logged_losses() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let clock = std::time::Instant::now();
     let dir = std::env::temp_dir().join(format!("svrf-replay-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -34,7 +34,7 @@ const PER_SCENE_STEPS: u64 = 150;
 
 #[test]
 fn a_short_sketch_prior_beats_the_per_scene_fit_on_a_drawings_front_width() {
-    crate::compute_process();
+    autodiff::set_threads_to_cores();
     let dir = std::env::temp_dir().join(format!("svrf-sketch-prior-learns-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let data_dir = dir.join("cars");
