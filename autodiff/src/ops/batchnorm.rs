@@ -53,19 +53,12 @@ impl Planes {
     }
     /// out = f(channel, a, b) elementwise, plane by plane in parallel.
     fn map2<F: Float>(&self, a: &[F], b: &[F], f: impl Fn(usize, F, F) -> F + Sync) -> Vec<F> {
-        let mut out = vec![F::zero(); a.len()];
-        out.par_chunks_mut(self.size).zip(a.par_chunks(self.size).zip(b.par_chunks(self.size))).enumerate().for_each(
-            |(k, (o, (x, y)))| {
-                let c = k % self.channels;
-                o.iter_mut().zip(x.iter().zip(y)).for_each(|(o, (&x, &y))| *o = f(c, x, y));
-            },
-        );
-        out
+        super::par_filled(a.len(), self.size, |k, o| {
+            let (x, y) = (&a[k * self.size..][..o.len()], &b[k * self.size..][..o.len()]);
+            let c = k % self.channels;
+            o.iter_mut().zip(x.iter().zip(y)).for_each(|(o, (&x, &y))| *o = f(c, x, y));
+        })
     }
-}
-
-fn slice_of<F>(a: &ArrayD<F>) -> &[F] {
-    a.as_slice().expect("batch_norm works on standard-layout arrays")
 }
 
 impl<F: Float> Tape<F> {
@@ -83,8 +76,9 @@ impl<F: Float> Tape<F> {
             )));
         }
         let planes = Planes::of(&shape);
-        let xs = self.value(x).as_standard_layout().into_owned();
-        let xs = slice_of(&xs);
+        // Borrowed, not copied, when x is in standard layout (it always is here).
+        let xs = self.value(x).as_standard_layout();
+        let xs = slice_of_cow(&xs);
         let mf = F::c(m as f64);
         // Two passes: the mean, then the variance about it (never E[x²] − E[x]²).
         let mean = planes.sum2(xs, xs, |x, _| x).mapv(|s| s / mf);
@@ -158,8 +152,8 @@ impl<F: Float> Tape<F> {
         let planes = Planes::of(&shape);
         let inv = running_var.mapv(|v| F::one() / (v + eps).sqrt());
         let mean = running_mean.clone();
-        let xs = self.value(x).as_standard_layout().into_owned();
-        let xhat = planes.map2(slice_of(&xs), slice_of(&xs), |c, x, _| (x - mean[c]) * inv[c]);
+        let xs = self.value(x).as_standard_layout();
+        let xhat = planes.map2(slice_of_cow(&xs), slice_of_cow(&xs), |c, x, _| (x - mean[c]) * inv[c]);
         let (g, b) = (to1(self.value(gamma)), to1(self.value(beta)));
         let y = ArrayD::from_shape_vec(IxDyn(&shape), planes.map2(&xhat, &xhat, |c, xh, _| g[c] * xh + b[c]))
             .expect("sized");

@@ -15,10 +15,10 @@
 //! checks it).
 
 use super::matmul::matmul2;
+use super::par_filled;
 use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
-use ndarray::{Array2, ArrayD, Axis, IxDyn};
-use rayon::prelude::*;
+use ndarray::{Array2, ArrayD, Axis, CowArray, Ix2, IxDyn};
 
 /// The geometry of one conv2d: input `[N,C,H,W]`, kernel `kh×kw`, stride, padding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -125,14 +125,13 @@ pub fn im2col<F: Float>(x: &ArrayD<F>, g: ConvGeom) -> Array2<F> {
     let xs = x.as_standard_layout();
     let xs = xs.as_slice().expect("standard layout");
     let (px, chw) = (g.pixels(), g.c * g.h * g.w);
-    let mut cols = Array2::zeros((g.rows(), g.n * px));
-    cols.as_slice_mut().expect("fresh").par_chunks_mut(g.n * px).enumerate().for_each(|(r, row)| {
+    let cols = par_filled(g.rows() * g.n * px, g.n * px, |r, row| {
         let taps = g.taps(r);
         for (n, seg) in row.chunks_mut(px).enumerate() {
             im2col_row(&xs[n * chw..][..chw], &g, &taps, seg);
         }
     });
-    cols
+    Array2::from_shape_vec((g.rows(), g.n * px), cols).expect("sized")
 }
 
 /// Folds `[C·kh·kw, N·OH·OW]` back into `[N,C,H,W]`, adding overlaps
@@ -142,13 +141,13 @@ pub fn col2im<F: Float>(cols: &Array2<F>, g: ConvGeom) -> ArrayD<F> {
     let cs = cs.as_slice().expect("standard layout");
     let px = g.pixels();
     let taps: Vec<RowTaps> = (0..g.rows()).map(|r| g.taps(r)).collect();
-    let mut x = ArrayD::zeros(IxDyn(&[g.n, g.c, g.h, g.w]));
-    x.as_slice_mut().expect("fresh").par_chunks_mut(g.c * g.h * g.w).enumerate().for_each(|(n, img)| {
+    let chw = g.c * g.h * g.w;
+    let x = par_filled(g.n * chw, chw, |n, img| {
         for (r, t) in taps.iter().enumerate() {
             col2im_row(&cs[(r * g.n + n) * px..][..px], &g, t, img);
         }
     });
-    x
+    ArrayD::from_shape_vec(IxDyn(&[g.n, g.c, g.h, g.w]), x).expect("sized")
 }
 
 /// `∂Y` `[N,O,OH,OW]` as the gemm's `[O, N·OH·OW]`.
@@ -156,33 +155,36 @@ fn output_matrix<F: Float>(gy: &ArrayD<F>, o: usize, g: ConvGeom) -> Array2<F> {
     let gy = gy.as_standard_layout();
     let gs = gy.as_slice().expect("standard layout");
     let px = g.pixels();
-    let mut gm = Array2::zeros((o, g.n * px));
-    gm.as_slice_mut().expect("fresh").par_chunks_mut(g.n * px).enumerate().for_each(|(oc, row)| {
+    let gm = par_filled(o * g.n * px, g.n * px, |oc, row| {
         for (n, seg) in row.chunks_mut(px).enumerate() {
             seg.copy_from_slice(&gs[(n * o + oc) * px..][..px]);
         }
     });
-    gm
+    Array2::from_shape_vec((o, g.n * px), gm).expect("sized")
 }
 
 /// The gemm's `[O, N·OH·OW]` as `[N,O,OH,OW]`, adding `bias[o]` on the way.
 fn output_nchw<F: Float>(ym: &Array2<F>, g: ConvGeom, bias: Option<&[F]>) -> ArrayD<F> {
     let (o, px) = (ym.nrows(), g.pixels());
     let ys = ym.as_slice().expect("fresh");
-    let mut y = ArrayD::zeros(IxDyn(&[g.n, o, g.oh(), g.ow()]));
-    y.as_slice_mut().expect("fresh").par_chunks_mut(o * px).enumerate().for_each(|(n, yn)| {
+    let y = par_filled(g.n * o * px, o * px, |n, yn| {
         for (oc, dst) in yn.chunks_mut(px).enumerate() {
             let src = &ys[(oc * g.n + n) * px..][..px];
             let b = bias.map_or(F::zero(), |b| b[oc]);
             dst.iter_mut().zip(src).for_each(|(d, &s)| *d = s + b);
         }
     });
-    y
+    ArrayD::from_shape_vec(IxDyn(&[g.n, o, g.oh(), g.ow()]), y).expect("sized")
 }
 
-fn weight_matrix<F: Float>(w: &ArrayD<F>, g: ConvGeom) -> Array2<F> {
+/// W `[O,C,kh,kw]` as the gemm's `[O, C·kh·kw]`: a view of W itself when it
+/// is in standard layout (a parameter always is), so no copy each call.
+fn weight_matrix<F: Float>(w: &ArrayD<F>, g: ConvGeom) -> CowArray<'_, F, Ix2> {
     let o = w.shape()[0];
-    w.as_standard_layout().into_owned().into_shape_with_order((o, g.rows())).expect("OIHW")
+    match w.view().into_shape_with_order((o, g.rows())) {
+        Ok(view) => view.into(),
+        Err(_) => w.as_standard_layout().into_owned().into_shape_with_order((o, g.rows())).expect("OIHW").into(),
+    }
 }
 
 /// `conv2d(x, W)` without bias, from x's columns.

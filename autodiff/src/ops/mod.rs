@@ -53,6 +53,30 @@ use ndarray::{ArrayD, Axis, IxDyn, Zip};
 /// the task overhead costs more than it saves.
 pub(crate) const PAR_MIN: usize = 1 << 15;
 
+/// A fresh vector of `len` values, cut into `chunk`-long pieces that
+/// `fill(i, piece)` writes in parallel; each piece arrives zeroed.
+///
+/// Why not `vec![0; len]`: once glibc keeps freed buffers
+/// ([`crate::set_threads`]), that is one serial memset on the calling thread
+/// while the workers wait: 5–6 % of W3's samples on 2 threads. Here each
+/// worker zeroes the piece it is about to write, while it is in its cache.
+pub(crate) fn par_filled<F: Float>(len: usize, chunk: usize, fill: impl Fn(usize, &mut [F]) + Sync) -> Vec<F> {
+    use rayon::prelude::*;
+    let mut v: Vec<F> = Vec::with_capacity(len);
+    v.spare_capacity_mut()[..len].par_chunks_mut(chunk.max(1)).enumerate().for_each(|(i, piece)| {
+        piece.iter_mut().for_each(|e| {
+            e.write(F::zero());
+        });
+        // SAFETY: every element of `piece` was written just above, and
+        // MaybeUninit<F> has F's layout.
+        let piece = unsafe { &mut *(piece as *mut [std::mem::MaybeUninit<F>] as *mut [F]) };
+        fill(i, piece);
+    });
+    // SAFETY: the pieces cover all `len` elements, each written above.
+    unsafe { v.set_len(len) };
+    v
+}
+
 /// numpy broadcasting: align shapes on the right, a 1 stretches.
 #[track_caller]
 pub(crate) fn broadcast_shape(op: &str, a: &[usize], b: &[usize]) -> Vec<usize> {

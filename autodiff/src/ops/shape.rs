@@ -8,6 +8,58 @@ use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{ArrayD, Axis, IxDyn, Slice};
 
+/// Rows of this many elements or more are copied in parallel.
+fn rows_per_task(width: usize) -> usize {
+    (super::PAR_MIN / width.max(1)).max(1)
+}
+
+/// `parts` joined along `axis`. In row-major order each part is `outer`
+/// rows (the product of the dims before `axis`) of `inner_k` elements, and
+/// the output's rows are those rows side by side, so the join is one
+/// `copy_from_slice` per part and row, rows in parallel.
+/// `ndarray::concatenate` walks a middle axis element by element on one
+/// thread: 13.7 % of W2's samples on 2 threads, all on the calling thread.
+/// `tests::concat_matches_ndarray` checks it against that oracle.
+fn concat_rows<F: Float>(parts: &[ndarray::ArrayViewD<'_, F>], axis: usize) -> ArrayD<F> {
+    let mut shape = parts[0].shape().to_vec();
+    shape[axis] = parts.iter().map(|p| p.shape()[axis]).sum();
+    let outer: usize = shape[..axis].iter().product();
+    let std: Vec<_> = parts.iter().map(|p| p.as_standard_layout()).collect();
+    let inner: Vec<usize> = std.iter().map(|p| p.len().checked_div(outer).unwrap_or(0)).collect();
+    let width: usize = inner.iter().sum();
+    let rows = rows_per_task(width);
+    let y = super::par_filled(outer * width, rows * width, |task, out| {
+        for (r, row) in out.chunks_exact_mut(width).enumerate() {
+            let i = task * rows + r;
+            let mut at = 0;
+            for (p, &w) in std.iter().zip(&inner) {
+                row[at..at + w].copy_from_slice(&p.as_slice().expect("standard layout")[i * w..][..w]);
+                at += w;
+            }
+        }
+    });
+    ArrayD::from_shape_vec(IxDyn(&shape), y).expect("sized")
+}
+
+/// The block `range` of `g` along `axis` as a fresh array: concat's
+/// adjoint, with the same rows (`concat_rows`).
+fn block_rows<F: Float>(g: &ArrayD<F>, axis: usize, range: std::ops::Range<usize>) -> ArrayD<F> {
+    let gs = g.as_standard_layout();
+    let gs = gs.as_slice().expect("standard layout");
+    let mut shape = g.shape().to_vec();
+    let after: usize = shape[axis + 1..].iter().product();
+    let outer: usize = shape[..axis].iter().product();
+    let (width, w, start) = (shape[axis] * after, range.len() * after, range.start * after);
+    shape[axis] = range.len();
+    let rows = rows_per_task(w);
+    let y = super::par_filled(outer * w, rows * w, |task, out| {
+        for (r, row) in out.chunks_exact_mut(w.max(1)).enumerate() {
+            row.copy_from_slice(&gs[(task * rows + r) * width + start..][..w]);
+        }
+    });
+    ArrayD::from_shape_vec(IxDyn(&shape), y).expect("sized")
+}
+
 impl<F: Float> Tape<F> {
     /// Same elements in row-major order, new shape; ∂x = reshape(∂y, x.shape).
     #[track_caller]
@@ -87,7 +139,7 @@ impl<F: Float> Tape<F> {
                 && v.shape().iter().zip(&first).enumerate().all(|(i, (a, b))| i == axis || a == b);
             assert!(ok, "concat: shapes {first:?} and {:?} differ off axis {axis}", v.shape());
         }
-        let y = ndarray::concatenate(Axis(axis), &views).expect("checked shapes");
+        let y = concat_rows(&views, axis);
         let sizes: Vec<usize> = views.iter().map(|v| v.shape()[axis]).collect();
         let blocks = sizes.clone();
         let v = self.push("concat", y, xs, move |c| {
@@ -98,7 +150,7 @@ impl<F: Float> Tape<F> {
                 .map(|(k, &n)| {
                     let s = start;
                     start += n;
-                    c.needs_grad[k].then(|| c.grad.slice_axis(Axis(axis), Slice::from(s..s + n)).to_owned())
+                    c.needs_grad[k].then(|| block_rows(&c.grad, axis, s..s + n))
                 })
                 .collect()
         });
@@ -245,6 +297,27 @@ mod tests {
         for (name, f) in cases {
             let r = gradcheck(|t, v| f(t, v), std::slice::from_ref(&x), &o);
             assert!(r.passed(), "{name}: {r}");
+        }
+    }
+
+    /// The row-wise join and its adjoint against ndarray's element-wise
+    /// oracle, on every axis, small (one task) and large (many tasks).
+    #[test]
+    fn concat_matches_ndarray() {
+        use ndarray::{Axis, Slice};
+        for (rows, seed) in [(3, 5), (4099, 6)] {
+            let a = uniform(&[rows, 3, 4], -1.0, 1.0, seed).mapv(|v| v as f32);
+            for axis in 0..3 {
+                let mut bs = a.shape().to_vec();
+                bs[axis] = 2;
+                let b = uniform(&bs, -1.0, 1.0, seed + 10).mapv(|v| v as f32);
+                let views = [a.view(), b.view(), a.view()];
+                let ours = super::concat_rows(&views, axis);
+                assert_eq!(ours, ndarray::concatenate(Axis(axis), &views).unwrap(), "axis {axis}");
+                let n = a.shape()[axis];
+                let block = super::block_rows(&ours, axis, n..n + 2);
+                assert_eq!(block, ours.slice_axis(Axis(axis), Slice::from(n..n + 2)).to_owned(), "axis {axis}");
+            }
         }
     }
 
