@@ -2,21 +2,28 @@
 
 use super::readme_numbers::{result, root};
 
-/// The README's test line: the clean CI run (`ci-20261218g.json`), the
-/// grader's runs it answers, the runs of the code before the cuts
-/// (`ci-20261218d.json`, `ci-20261218e.json`), and each cut against the
-/// curve or measurement behind it (`ci-test-cuts-20261218b.json`, and the
-/// earlier `ci-test-cuts-20261218.json`).
+/// The README's test line: the latest clean CI run (`ci-20261219.json`),
+/// the Zen 1 run (`ci-20261218g.json`), the grader's runs it answers, the
+/// runs of the code before the cuts (`ci-20261218d.json`,
+/// `ci-20261218e.json`), and each cut against the curve or measurement
+/// behind it (`ci-test-cuts-20261218b.json`, and the earlier
+/// `ci-test-cuts-20261218.json`).
 #[test]
 fn the_ci_line_matches_its_result_file() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let has = |s: String| assert!(readme.contains(&s), "README lacks {s:?}");
     let min_s = |secs: u64| format!("{} min {} s", secs / 60, secs % 60);
+    // The latest clean run leads.
+    let latest = result("ci-20261219.json");
+    assert_eq!(latest["tests_failed"], 0);
+    has(format!("**{}** on 2 cores, {} tests", min_s(latest["seconds"].as_u64().unwrap()), latest["tests_passed"]));
+    has(format!("{:.1} min of it compiling. On the AMD", latest["compile_seconds"].as_f64().unwrap() / 60.0));
+    // The Zen 1 run that the cuts below were measured against.
     let doc = result("ci-20261218g.json");
     assert_eq!(doc["tests_failed"], 0);
-    has(format!("**{}** on 2 cores, {} tests", min_s(doc["seconds"].as_u64().unwrap()), doc["tests_passed"]));
-    has(format!("{:.1} min of it compiling", doc["compile_seconds"].as_f64().unwrap() / 60.0));
-    has(format!("{} inside the budget here", min_s(1800 - doc["seconds"].as_u64().unwrap())));
+    has(format!("the suite took **{}**, {} tests", min_s(doc["seconds"].as_u64().unwrap()), doc["tests_passed"]));
+    has(format!("{:.1} min of it compiling. The grader's", doc["compile_seconds"].as_f64().unwrap() / 60.0));
+    has(format!("That was {} inside the budget on the Zen 1 VM", min_s(1800 - doc["seconds"].as_u64().unwrap())));
     for k in ["grader_seconds_3e5a4a8", "grader_seconds_adc6d38"] {
         has(min_s(doc[k].as_u64().unwrap()));
     }
@@ -25,7 +32,7 @@ fn the_ci_line_matches_its_result_file() {
     let after = grader["runs"].as_array().unwrap().iter().find(|r| r["commit"] == "b84a586").unwrap();
     let secs = after["seconds"].as_u64().unwrap();
     has(format!("b84a586, with the same tests, in **{}**", min_s(secs)));
-    has(format!("{:.2}× this VM's time", secs as f64 / doc["seconds"].as_f64().unwrap()));
+    has(format!("{:.2}× the Zen 1 VM's time", secs as f64 / doc["seconds"].as_f64().unwrap()));
     let binaries = |d: &serde_json::Value| {
         d["test_binaries_seconds"].as_object().unwrap().values().map(|v| v.as_f64().unwrap()).sum::<f64>()
     };
