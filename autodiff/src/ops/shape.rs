@@ -18,7 +18,7 @@ fn rows_per_task(width: usize) -> usize {
 /// the output's rows are those rows side by side, so the join is one
 /// `copy_from_slice` per part and row, rows in parallel.
 /// `ndarray::concatenate` walks a middle axis element by element on one
-/// thread: 13.7 % of W2's samples on 2 threads, all on the calling thread.
+/// thread: 12.9 % of W2's samples on 2 threads, all on the calling thread.
 /// `tests::concat_matches_ndarray` checks it against that oracle.
 fn concat_rows<F: Float>(parts: &[ndarray::ArrayViewD<'_, F>], axis: usize) -> ArrayD<F> {
     let mut shape = parts[0].shape().to_vec();
