@@ -25,15 +25,16 @@ fn concat_rows<F: Float>(parts: &[ndarray::ArrayViewD<'_, F>], axis: usize) -> A
     shape[axis] = parts.iter().map(|p| p.shape()[axis]).sum();
     let outer: usize = shape[..axis].iter().product();
     let std: Vec<_> = parts.iter().map(|p| p.as_standard_layout()).collect();
-    let inner: Vec<usize> = std.iter().map(|p| p.len().checked_div(outer).unwrap_or(0)).collect();
+    let slices: Vec<&[F]> = std.iter().map(|p| p.as_slice().expect("standard layout")).collect();
+    let inner: Vec<usize> = slices.iter().map(|p| p.len().checked_div(outer).unwrap_or(0)).collect();
     let width: usize = inner.iter().sum();
     let rows = rows_per_task(width);
     let y = super::par_filled(outer * width, rows * width, |task, out| {
         for (r, row) in out.chunks_exact_mut(width).enumerate() {
             let i = task * rows + r;
             let mut at = 0;
-            for (p, &w) in std.iter().zip(&inner) {
-                row[at..at + w].copy_from_slice(&p.as_slice().expect("standard layout")[i * w..][..w]);
+            for (p, &w) in slices.iter().zip(&inner) {
+                row[at..at + w].copy_from_slice(&p[i * w..][..w]);
                 at += w;
             }
         }
