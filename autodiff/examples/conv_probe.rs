@@ -1,5 +1,5 @@
 //! Times the parts of W3's three convolutions (6→64, 64→128, 128→256, 4×4
-//! stride 2 on 16 samples), one thread, best of 15: im2col, the three
+//! stride 2 on 16 samples), on one thread (or `SVRF_THREADS`), best of 15: im2col, the three
 //! products as `conv2d` runs them (forward, ∂W, ∂cols), col2im, and the same
 //! products turned around (`patches · Wᵀ`, which the thin kernels can take):
 //! `cargo run --release -p autodiff --example conv_probe`.
@@ -19,7 +19,7 @@ fn best<T>(mut f: impl FnMut() -> T) -> f64 {
 }
 
 fn main() {
-    autodiff::set_threads(1);
+    autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(1));
     let mut tot = [0.0; 10];
     for (c, h, o) in [(6, 32, 64), (64, 16, 128), (128, 8, 256)] {
         let g = ConvGeom { n: 16, c, h, w: h, kh: 4, kw: 4, stride: 2, pad: 1 };

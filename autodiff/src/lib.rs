@@ -94,6 +94,10 @@ pub fn set_threads_to_cores() {
 /// returning them to the kernel. Without the latter every training step
 /// maps its ~64 MB activations afresh and pays a page fault per 4 KiB page
 /// (measured: W1 2.9 s → 2.4 s a step, system time 11.8 s → 1.9 s).
+/// The trim threshold is −1, which glibc reads as "never trim"
+/// (`mallopt(3)`): with `i32::MAX` the `paper` step, which frees 2685 MiB
+/// at the heap's top, was trimmed once a step and faulted 687 k pages back
+/// in (`docs/results/heap-trim-20261219.json`).
 /// Call it once at start-up; later calls change nothing.
 pub fn set_threads(n: usize) {
     let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();
@@ -101,6 +105,6 @@ pub fn set_threads(n: usize) {
     // SAFETY: mallopt only changes allocator tuning parameters.
     unsafe {
         libc::mallopt(libc::M_MMAP_MAX, 0);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, -1);
     }
 }

@@ -69,3 +69,93 @@ fn the_serial_copies_section_matches_its_files() {
         &[("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")],
     );
 }
+
+/// "The heap kept whole, and thin products in row chunks": the fault
+/// counts (heap-trim-20261219.json), the thin kernel's interleaved rounds
+/// (thin-chunks-ab-20261219.jsonl, thin-256-20261219.jsonl) and the three
+/// builds' steps (paper-balanced-steps-ab-20261219.jsonl), and W1's peer
+/// rows after them (peers-w1-avx512-20261219.jsonl).
+#[test]
+fn the_heap_and_thin_chunks_section_matches_its_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let flat = readme.replace('\n', " ").replace("   ", " ").replace("  ", " ");
+    let r = result("heap-trim-20261219.json");
+    let faults = r["minor_faults"]["before"]["per_extra_step"].as_u64().unwrap();
+    let shrink = r["brk_trace"]["largest_shrinks_mib"][0].as_u64().unwrap();
+    let share = |k: &str| r["perf"][k].as_f64().unwrap();
+    for text in [
+        format!("{faults} minor faults a step"),
+        format!("the heap shrank by {shrink} MiB"),
+        format!("a step adds {} fault", r["minor_faults"]["after"]["per_extra_step"]),
+        format!("at {:.1} % of the samples", share("clear_page_erms_share_percent")),
+        format!("packing took {:.1} % of the step's samples", share("packing_share_percent")),
+    ] {
+        assert!(flat.contains(&text), "README should say {text:?}");
+    }
+    let lines = |file: &str| -> Vec<serde_json::Value> {
+        let raw = std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap();
+        raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    };
+    let thin = lines("thin-chunks-ab-20261219.jsonl");
+    let of = |layer: &str, product: &str, build: &str, field: &str| -> f64 {
+        let v: Vec<f64> = thin
+            .iter()
+            .filter(|r| r["layer"] == layer && r["product"] == product && r["build"] == build)
+            .map(|r| r[field].as_f64().unwrap())
+            .collect();
+        assert_eq!(v.len(), 3, "{layer} {product} {build}: three rounds");
+        median(v)
+    };
+    for layer in ["64x64", "128x128", "283x128", "256x64"] {
+        let (k, n) = layer.split_once('x').unwrap();
+        for (product, width) in [("x·W", n), ("∂z·Wᵀ", k), ("xᵀ·∂z", n)] {
+            let row_start = format!("| {k} → {n} | `{product}` |");
+            if width.parse::<usize>().unwrap() > 128 {
+                assert!(!readme.contains(&row_start), "{row_start}: the thin path does not take B {width} wide");
+                continue;
+            }
+            let (b, a) = (of(layer, product, "before", "thin_ms"), of(layer, product, "after", "thin_ms"));
+            let mm = of(layer, product, "after", "matrixmultiply_ms");
+            let row = format!("{row_start} {b:.2} ms | {a:.2} ms | {:.2} | {:.2} |", a / b, a / mm);
+            assert!(readme.contains(&row), "README row {row:?}");
+        }
+    }
+    let wide = lines("thin-256-20261219.jsonl");
+    let ratios: Vec<f64> =
+        wide.iter().map(|r| r["thin_ms"].as_f64().unwrap() / r["matrixmultiply_ms"].as_f64().unwrap()).collect();
+    let (lo, hi) = ratios.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    let text = format!("the thin kernel took {lo:.2}–{hi:.2}× matrixmultiply's time");
+    assert!(flat.contains(&text), "README should say {text:?}");
+    let steps = lines("paper-balanced-steps-ab-20261219.jsonl");
+    let step = |preset: &str, build: &str| -> f64 {
+        let of: Vec<&serde_json::Value> =
+            steps.iter().filter(|r| r["preset"] == preset && r["build"] == build).collect();
+        assert_eq!(of.len(), 3, "{preset} {build}: three rounds");
+        let first = steps.iter().find(|r| r["preset"] == preset).unwrap();
+        assert!(of.iter().all(|r| r["last_loss"] == first["last_loss"]), "{preset}: the same losses in every build");
+        median(of.iter().map(|r| r["fit_seconds"].as_f64().unwrap() / r["steps"].as_f64().unwrap()).collect())
+    };
+    let faults = |preset: &str, build: &str| -> u64 {
+        let v = steps.iter().filter(|r| r["preset"] == preset && r["build"] == build);
+        median(v.map(|r| r["minor_faults"].as_f64().unwrap()).collect()) as u64
+    };
+    for (preset, n, unit) in [("paper", 6, "s"), ("balanced", 100, "ms")] {
+        let (b, t, f) = (step(preset, "before"), step(preset, "after"), step(preset, "final"));
+        let cell = |x: f64| if unit == "s" { format!("{x:.2} s") } else { format!("{:.1} ms", x * 1e3) };
+        let row = format!(
+            "| `{preset}`, {n} | {} | {} | {} | {:.2} | {} → {} |",
+            cell(b),
+            cell(t),
+            cell(f),
+            f / b,
+            faults(preset, "before"),
+            faults(preset, "final")
+        );
+        assert!(readme.contains(&row), "README row {row:?}");
+    }
+    let gap = step("paper", "final") - 6.0;
+    assert!(flat.contains(&format!("misses by {gap:.2} s")), "the paper step's gap");
+    let bal = step("balanced", "final") / step("balanced", "before");
+    assert!(flat.contains(&format!("moved {bal:.2}×")), "balanced's ratio");
+    assert_peer_rows(&readme, "docs/bench/peers-w1-avx512-20261219.jsonl", &[("nerf-coarse", "W1 nerf-coarse")]);
+}

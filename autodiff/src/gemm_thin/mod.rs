@@ -27,6 +27,14 @@
 const MR: usize = 4;
 /// The inner dimension's block.
 const KC: usize = 64;
+/// Rows of C that go through every k block before the next rows start, when
+/// A is stored by rows (a forward `x·W` or `∂z·Wᵀ` over many rows): their
+/// slice of C then stays in cache, instead of streaming from memory once a
+/// k block (the `paper` field's 283 → 128 view layer over 32,768 rows, one
+/// thread: 56.6 → 22.4 ms, `examples/wide_probe.rs`). A multiple of [`MR`].
+/// A stored transposed (∂W = xᵀ·∂z, a long k) is one chunk, or B would
+/// stream from memory once a chunk.
+const MC: usize = 128;
 /// Rows of B summed onto C before a new partial product starts.
 const SPAN: usize = 1024;
 /// The widest B this path takes (columns).
@@ -188,22 +196,47 @@ unsafe fn thin_tiles(
         packed = (0..k * n).map(|e| *b.offset((e / n) as isize * rsb + (e % n) as isize * csb)).collect();
         (packed.as_ptr(), n as isize)
     };
+    blocked(isa, m, k, n, a, rsa, csa, b, rsb, beta, c, rsc);
+}
+
+/// The loops of [`thin_tiles`] once B has contiguous rows: chunks of [`MC`]
+/// rows of C, each through every k block of [`KC`] in its row blocks of
+/// [`MR`]. Every element of C gets the same chain of multiply-adds in any
+/// such order, so the chunks change speed only, never bits.
+#[allow(clippy::too_many_arguments)]
+unsafe fn blocked(
+    isa: Isa,
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    beta: f32,
+    c: *mut f32,
+    rsc: isize,
+) {
     #[cfg(target_arch = "x86_64")]
-    for p0 in (0..k).step_by(KC) {
-        let kc = KC.min(k - p0);
-        let load = p0 > 0 || beta != 0.0;
-        let next = NextBlock::new(m, k, n, p0 + AHEAD * KC, a, rsa, csa, b, rsb);
-        let (a, b) = (a.offset(p0 as isize * csa), b.offset(p0 as isize * rsb));
-        let mut i = 0;
-        while i < m {
-            next.prefetch_share(i / MR, m.div_ceil(MR));
-            let rows = MR.min(m - i);
-            let (ai, ci) = (a.offset(i as isize * rsa), c.offset(i as isize * rsc));
-            match isa {
-                Isa::Avx512 => avx512::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
-                Isa::Avx2Fma => avx2::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
+    let mc = if rsa == 1 { m.max(1) } else { MC };
+    for i0 in (0..m).step_by(mc) {
+        let chunk = i0..m.min(i0 + mc);
+        for p0 in (0..k).step_by(KC) {
+            let (kc, load) = (KC.min(k - p0), p0 > 0 || beta != 0.0);
+            let next = NextBlock::new(m, k, n, p0 + AHEAD * KC, a, rsa, csa, b, rsb);
+            let (a, b) = (a.offset(p0 as isize * csa), b.offset(p0 as isize * rsb));
+            let mut i = chunk.start;
+            while i < chunk.end {
+                next.prefetch_share(i / MR, m.div_ceil(MR));
+                let rows = MR.min(chunk.end - i);
+                let (ai, ci) = (a.offset(i as isize * rsa), c.offset(i as isize * rsc));
+                match isa {
+                    Isa::Avx512 => avx512::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
+                    Isa::Avx2Fma => avx2::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
+                }
+                i += rows;
             }
-            i += rows;
         }
     }
 }
@@ -247,7 +280,7 @@ unsafe fn thin_transposed(
 }
 
 /// The k block [`AHEAD`] blocks on, of a product whose A is stored transposed (∂W = xᵀ·∂z:
-/// A's columns are the rows of x) and few rows of C: every row block of C
+/// A's columns are the rows of x): every row block of C
 /// re-reads the whole block of A and B from L1, but the first one finds it
 /// in memory, and its misses, one line at a time, cost more than the block's
 /// arithmetic (∂W ran at 60 % of the forward product's speed). So each row
@@ -285,10 +318,11 @@ impl NextBlock {
         b: *const f32,
         rsb: isize,
     ) -> Self {
-        // Only A stored transposed with C at most MAX_N rows has a block
-        // worth fetching; a forward product streams A row by row, which the
-        // hardware prefetcher follows.
-        let worth = rsa == 1 && m <= MAX_N && p_next < k;
+        // Only A stored transposed has a block worth fetching; a forward
+        // product streams A row by row, which the hardware prefetcher
+        // follows. (∂W of the 283 → 128 layer over 32,768 rows, one
+        // thread: 41.4 ms fetching only up to 128 rows, 23.5 ms now.)
+        let worth = rsa == 1 && p_next < k;
         let kc = if worth { KC.min(k - p_next) } else { 0 };
         let (a, b) = if worth { (a.offset(p_next as isize * csa), b.offset(p_next as isize * rsb)) } else { (a, b) };
         NextBlock { lines_a: m.div_ceil(LINE), lines_b: n.div_ceil(LINE), kc, a, csa, b, rsb }

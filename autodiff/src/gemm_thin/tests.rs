@@ -65,6 +65,7 @@ fn thin_sgemm_matches_matrixmultiply_on_every_path() {
             (11, 64, 4),
             (5, 70, 1),
             (9, 33, 100),
+            (300, 150, 48),
         ]
         .iter()
         .enumerate()
