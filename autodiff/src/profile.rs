@@ -140,6 +140,7 @@ impl Profiler {
 mod tests {
     use crate::Tape;
     use ndarray::{Array2, ArrayD};
+    use std::time::Duration;
 
     #[test]
     fn off_by_default_and_counts_each_op_when_on() {
@@ -159,9 +160,13 @@ mod tests {
         assert_eq!((mm.calls, mm.backward_calls, relu.calls, relu.backward_calls), (2, 2, 2, 2));
         assert_eq!((p.get("leaf").calls, p.get("leaf").backward_calls), (2, 0), "a leaf has no closure");
         assert_eq!(acc.backward_calls, 2, "x·x sends x two gradients a step, summed once");
-        // A 256³ product (33 MFLOP each way) is the most expensive op.
-        assert!(mm.forward > relu.forward && mm.backward > relu.backward, "{p}");
-        assert_eq!(p.rows()[0].0, "matmul", "{p}");
+        // Time is attributed, and the rows come most expensive first. Which
+        // op is most expensive is a timing, which a preempted thread can
+        // flip, so it is left to the benchmarks.
+        assert!(mm.forward > Duration::ZERO && mm.backward > Duration::ZERO, "{p}");
+        let rows = p.rows();
+        assert!(rows.windows(2).all(|w| w[0].1.total() >= w[1].1.total()), "{p}");
+        assert_eq!(rows.iter().map(|r| r.1.total()).sum::<Duration>(), p.total(), "{p}");
         let text = p.to_string();
         assert!(
             text.starts_with("op ") && text.contains("matmul") && text.lines().last().unwrap().starts_with("total")

@@ -89,6 +89,11 @@ fn the_heap_and_thin_chunks_section_matches_its_files() {
         format!("a step adds {} fault", r["minor_faults"]["after"]["per_extra_step"]),
         format!("at {:.1} % of the samples", share("clear_page_erms_share_percent")),
         format!("packing took {:.1} % of the step's samples", share("packing_share_percent")),
+        {
+            let gib = |when: &str| r["peak_rss_kb"][when].as_f64().unwrap() / (1024.0 * 1024.0);
+            assert_eq!(format!("{:.1}", gib("before")), format!("{:.1}", gib("after")), "the same peak");
+            format!("Peak memory does not change ({:.1} GiB for both)", gib("after"))
+        },
     ] {
         assert!(flat.contains(&text), "README should say {text:?}");
     }
