@@ -42,7 +42,10 @@ for pass in $(seq 1 "$passes"); do
       echo "pass $pass: peers $only" >&2
       (cd "$peers" && "$py" driver.py --passes 1 --only "$only" >/dev/null 2>&1) || echo "peer run failed: $only" >&2
       latest=$(ls -t "$PEERS_HOME"/results/*.jsonl 2>/dev/null | head -1)
-      [ -n "$latest" ] && sed "s/^{/{\"pass\":$pass,/" "$latest" >> "$out"
+      # The driver numbers its own single pass 1: set that key to ours
+      # (prepending a second "pass" key left JSON readers with the driver's).
+      [ -n "$latest" ] && sed -E -e "s/\"pass\": ?[0-9]+/\"pass\": $pass/" \
+        -e "/\"pass\": /!s/^\{/{\"pass\": $pass, /" "$latest" >> "$out"
     done
   done
 done
