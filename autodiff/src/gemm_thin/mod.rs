@@ -36,7 +36,7 @@ const KC: usize = 64;
 /// stream from memory once a chunk.
 const MC: usize = 128;
 /// Rows of B summed onto C before a new partial product starts.
-const SPAN: usize = 1024;
+pub(crate) const SPAN: usize = 1024;
 /// The widest B this path takes (columns).
 pub const MAX_N: usize = 128;
 /// Largest B (k × n elements) worth packing when its rows are strided.
@@ -335,14 +335,21 @@ impl NextBlock {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
         let per_row = self.lines_a + self.lines_b;
         let total = self.kc * per_row;
-        for line in total * t / blocks..total * (t + 1) / blocks {
-            let (p, l) = ((line / per_row) as isize, line % per_row);
+        let (first, end) = (total * t / blocks, total * (t + 1) / blocks);
+        // Row p and line l of the share's first line, then stepped: a
+        // division a line cost as much as ∂W's arithmetic on a 64-wide layer.
+        let (mut p, mut l) = ((first / per_row) as isize, first % per_row);
+        for _ in first..end {
             let at = if l < self.lines_a {
                 self.a.offset(p * self.csa).add(l * LINE)
             } else {
                 self.b.offset(p * self.rsb).add((l - self.lines_a) * LINE)
             };
             _mm_prefetch::<_MM_HINT_T0>(at as *const i8);
+            l += 1;
+            if l == per_row {
+                (p, l) = (p + 1, 0);
+            }
         }
     }
 }

@@ -78,15 +78,21 @@ impl Mlp {
         self.hidden.last().map(|l| l.out_dim).unwrap_or(0)
     }
 
-    /// Runs the trunk and returns (last hidden state, output if any).
+    /// Runs the trunk and returns (last hidden state, output if any). The
+    /// hidden layers on either side of the skip are each one fused
+    /// [`Tape::mlp`] node (bit for bit the chain of `linear` nodes).
     pub fn forward<F: Float>(&self, tape: &mut Tape<F>, store: &ParamStore<F>, x: Var) -> (Var, Option<Var>) {
-        let mut h = x;
-        for (i, layer) in self.hidden.iter().enumerate() {
-            if self.skip_before == Some(i) {
-                // JaxNeRF order: [hidden, input].
-                h = tape.concat(&[h, x], 1);
-            }
-            h = layer.forward(tape, store, h, self.activation);
+        let skip = self.skip_before.unwrap_or(usize::MAX).min(self.hidden.len());
+        let stack = |tape: &mut Tape<F>, h: Var, layers: &[Linear]| {
+            let params: Vec<(Var, Var)> =
+                layers.iter().map(|l| (tape.param(store, l.w), tape.param(store, l.b))).collect();
+            tape.mlp(h, &params, self.activation)
+        };
+        let mut h = stack(tape, x, &self.hidden[..skip]);
+        if skip < self.hidden.len() {
+            // JaxNeRF order: [hidden, input].
+            h = tape.concat(&[h, x], 1);
+            h = stack(tape, h, &self.hidden[skip..]);
         }
         let out = self.output.as_ref().map(|(l, act)| l.forward(tape, store, h, *act));
         (h, out)

@@ -20,11 +20,11 @@ use rayon::prelude::*;
 
 /// Rows a forward task takes through product, bias and activation (64 KB
 /// of output at 64 columns of f32: inside L2).
-const FORWARD_ROWS: usize = 256;
+pub(super) const FORWARD_ROWS: usize = 256;
 /// Rows a backward task takes through mask, bias sums and ∂x. The bias
 /// gradient sums each block's rows in order, then the blocks in order, so
 /// this size fixes its rounding (it is the size the unfused sums used).
-const BACKWARD_ROWS: usize = 2048;
+pub(super) const BACKWARD_ROWS: usize = 2048;
 
 /// One backward block: its ∂y rows (∂z after the mask), its y rows, and its ∂x rows if wanted.
 type BackwardBlock<'a, F> = ((ArrayViewMut2<'a, F>, ArrayView2<'a, F>), Option<ArrayViewMut2<'a, F>>);
@@ -81,18 +81,29 @@ impl Activation {
     }
 }
 
+/// `y ← act(y + b)` over a block of rows of a fresh (contiguous) array.
+pub(super) fn epilogue<F: Float>(mut y: ArrayViewMut2<F>, bias: &[F], act: Activation) {
+    let rows = y.as_slice_mut().expect("a block of rows of a fresh array is contiguous");
+    for row in rows.chunks_exact_mut(bias.len()) {
+        row.iter_mut().zip(bias).for_each(|(z, &b)| *z = act.apply(*z + b));
+    }
+}
+
+/// `∂z = ∂y ⊙ act′(y)` in place over a block of rows (both contiguous).
+pub(super) fn mask<F: Float>(g: &mut ArrayViewMut2<F>, y: ArrayView2<F>, act: Activation) {
+    if act != Activation::Identity {
+        let (gs, ys) = (g.as_slice_mut().expect("standard layout"), y.as_slice().expect("standard layout"));
+        gs.iter_mut().zip(ys).for_each(|(g, &y)| *g *= act.derivative_from_output(y));
+    }
+}
+
 /// `act(x·W + b)`. Thin layers (≤ 128 columns) go a block of rows at a
 /// time, blocks in parallel when large. Wider ones keep one product for
 /// the whole array (matrixmultiply packs W afresh for every call) and then
 /// one pass for bias and activation.
 fn linear_forward<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>, bias: &[F], act: Activation) -> Array2<F> {
     let (n, out) = (x.nrows(), w.ncols());
-    let epilogue = |mut y: ArrayViewMut2<F>| {
-        let rows = y.as_slice_mut().expect("a block of rows of a fresh array is contiguous");
-        for row in rows.chunks_exact_mut(out) {
-            row.iter_mut().zip(bias).for_each(|(z, &b)| *z = act.apply(*z + b));
-        }
-    };
+    let epilogue = |y: ArrayViewMut2<F>| epilogue(y, bias, act);
     let parallel = n * out >= PAR_MIN;
     let mut y = Array2::<F>::uninit((n, out));
     // SAFETY: MaybeUninit<F> has F's layout, and every gemm below runs with
@@ -153,10 +164,7 @@ fn mask_sums_and_input_grad<F: Float>(
         .zip(dx_blocks)
         .collect();
     let task = |((mut g, yb), dxb): BackwardBlock<'_, F>| {
-        if act != Activation::Identity {
-            let (gs, ys) = (g.as_slice_mut().expect("standard layout"), yb.as_slice().expect("standard layout"));
-            gs.iter_mut().zip(ys).for_each(|(g, &y)| *g *= act.derivative_from_output(y));
-        }
+        mask(&mut g, yb, act);
         if let (Some(mut d), Some(wt)) = (dxb, &wt) {
             gemm_serial(F::one(), g.view(), wt.view(), F::zero(), &mut d);
         }

@@ -14,7 +14,14 @@ const PAR_WORK: usize = 1 << 22;
 /// Long inner dimensions are cut into chunks of this length whose partial
 /// products are summed in a fixed order, so results do not depend on the
 /// number of threads.
-const K_CHUNK: usize = 16384;
+pub(crate) const K_CHUNK: usize = 16384;
+
+/// Whether [`gemm`] sums an `(m, k)·(k, n)` product in chunks of
+/// [`K_CHUNK`] along k (∂W over long batches): partial products of each
+/// chunk, then the chunks in order.
+pub(crate) fn k_chunked(m: usize, n: usize, k: usize) -> bool {
+    m * n * k >= PAR_WORK && k > 2 * K_CHUNK && k > 4 * m.max(n)
+}
 
 /// `C ← α·A·B + β·C` for 2-D views of any strides (no copies), parallel
 /// over rayon for large products: by rows (or columns) of C, or, when the
@@ -33,7 +40,7 @@ pub fn gemm<F: Float>(alpha: F, a: ArrayView2<F>, b: ArrayView2<F>, beta: F, c: 
     if m * n * k < PAR_WORK {
         return gemm_serial(alpha, a, b, beta, c);
     }
-    if k > 2 * K_CHUNK && k > 4 * m.max(n) {
+    if k_chunked(m, n, k) {
         let partials: Vec<Array2<F>> = (0..k.div_ceil(K_CHUNK))
             .into_par_iter()
             .map(|i| {

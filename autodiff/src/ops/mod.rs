@@ -16,6 +16,7 @@ pub mod hashgrid;
 pub mod linear;
 pub mod loss;
 pub mod matmul;
+pub mod mlp;
 pub mod reduce;
 pub mod sample;
 pub mod shape;
@@ -36,6 +37,7 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
         encoding::gradcheck_cases,
         hashgrid::gradcheck_cases,
         linear::gradcheck_cases,
+        mlp::gradcheck_cases,
         loss::gradcheck_cases,
         matmul::gradcheck_cases,
         reduce::gradcheck_cases,
