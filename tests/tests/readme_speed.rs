@@ -164,3 +164,81 @@ fn the_heap_and_thin_chunks_section_matches_its_files() {
     assert!(flat.contains(&format!("moved {bal:.2}×")), "balanced's ratio");
     assert_peer_rows(&readme, "docs/bench/peers-w1-avx512-20261219.jsonl", &[("nerf-coarse", "W1 nerf-coarse")]);
 }
+
+/// "The trunk as one node" (2026-12-20): the alternated runs in
+/// docs/bench/mlp-fused-*-20261220.jsonl and prefetch-thin-probe-20261220.jsonl,
+/// and the profile shares and row counts of mlp-fused-20261220.json.
+#[test]
+fn the_trunk_section_matches_its_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let flat = readme.replace('\n', " ").replace("   ", " ").replace("  ", " ");
+    let says = |text: String| assert!(flat.contains(&text), "README should say {text:?}");
+    let lines = |file: &str| -> Vec<serde_json::Value> {
+        let raw = std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap();
+        raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    };
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    // Medians of per-build values, with the expected number of rounds.
+    let per_build = |rows: &[serde_json::Value], rounds: usize, value: &dyn Fn(&serde_json::Value) -> f64| {
+        ["old", "new"].map(|b| {
+            let v: Vec<f64> = rows.iter().filter(|r| r["build"] == b).map(value).collect();
+            assert_eq!(v.len(), rounds, "{b}: rounds");
+            median(v)
+        })
+    };
+    let adv = lines("mlp-fused-adv-ab-20261220.jsonl");
+    assert!(adv.iter().all(|r| r["g_loss"] == adv[0]["g_loss"]), "the same G losses in every run");
+    for (label, key) in [
+        ("whole step", "step_s"),
+        ("G forward", "g_forward_s"),
+        ("G backward", "g_backward_s"),
+        ("D steps", "d_steps_s"),
+    ] {
+        let run_median = |r: &serde_json::Value| median(r[key].as_array().unwrap()[1..].iter().map(f).collect());
+        let [o, n] = per_build(&adv, 5, &run_median);
+        assert!(readme.contains(&format!("| {label} | {o:.3} s | {n:.3} s | {:.2} |", n / o)), "row {label}");
+    }
+    let [o, n] = per_build(&lines("mlp-fused-criterion-20261220.jsonl"), 2, &|r| f(&r["criterion_median_s"]));
+    assert!(readme.contains(&format!("| criterion median | {o:.3} s | {n:.3} s | {:.2} |", n / o)), "criterion row");
+    says(format!("met on this host, by {:.0} %**: {n:.3} s, against {o:.3} s", (1.0 - n) * 100.0));
+    assert!(n <= 1.0, "the target the README calls met");
+    says(format!("this change is the last {:.0} %", (1.0 - n / o) * 100.0));
+    let probe = lines("prefetch-thin-probe-20261220.jsonl");
+    let thin = |product: &str| {
+        let rows: Vec<serde_json::Value> = probe.iter().filter(|r| r["product"] == product).cloned().collect();
+        per_build(&rows, 3, &|r| f(&r["thin_ms"]))
+    };
+    let [o, n] = thin("xᵀ·∂z (∂W)");
+    says(format!("{o:.2} → {n:.2} ms ({:.2})", n / o));
+    let [o, n] = thin("x·W");
+    says(format!("the untouched `x·W` moved {:.2}×", n / o));
+    let [o, n] = per_build(&lines("mlp-fused-fast-fit-20261220.jsonl"), 3, &|r| f(&r["fit_seconds"]) / f(&r["steps"]));
+    says(format!("{:.1} → {:.1} ms a step over 150 steps", o * 1e3, n * 1e3));
+    says(format!("still missed, by {:.1} ms on this host", n * 1e3 - 40.0));
+    let w2 = lines("mlp-fused-w2-20261220.jsonl");
+    assert!(w2.iter().all(|r| r["first3_losses"] == w2[0]["first3_losses"]), "W2's losses in every run");
+    let ratio = |t: u64| {
+        let rows: Vec<serde_json::Value> = w2.iter().filter(|r| r["threads"] == t).cloned().collect();
+        let [o, n] = per_build(&rows, 3, &|r| f(&r["median_ms"]));
+        n / o
+    };
+    says(format!("moved {:.2} on one thread and {:.2} on two", ratio(1), ratio(2)));
+    let r = result("mlp-fused-20261220.json");
+    let share = |build: &str, key: &str| f(&r["perf_adversarial_step_share_percent"][build][key]);
+    says(format!(
+        "put {:.2} % of the samples in the dense layer's backward mask pass",
+        share("old", "linear::mask_sums_and_input_grad closure (mask pass over dz and y)")
+    ));
+    says(format!("tiles take {:.2} %", share("new", "gemm_thin::avx512::tile")));
+    says(format!("prefetch loop {:.2} %", share("new", "gemm_thin::blocked (its prefetch loop)")));
+    let rows = |k: &str| r["rows"][k].as_u64().unwrap();
+    assert_eq!(rows("adversarial_step"), 17 * 1024 * 64);
+    says(format!("the step pushes {} rows through the field", rows("adversarial_step")));
+    says(format!("each 64-wide activation is {:.0} MB", rows("adversarial_step") as f64 * 256.0 / 1e6));
+    says(format!(
+        "It has {} rows, so an activation is {:.1} MB",
+        rows("fast_fit_step"),
+        rows("fast_fit_step") as f64 * 256.0 / 1e6
+    ));
+    says(format!("**W2** ({} rows", rows("w2_step")));
+}
