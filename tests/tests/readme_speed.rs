@@ -202,6 +202,7 @@ fn the_trunk_section_matches_its_files() {
     assert!(readme.contains(&format!("| criterion median | {o:.3} s | {n:.3} s | {:.2} |", n / o)), "criterion row");
     says(format!("met on this host, by {:.0} %**: {n:.3} s, against {o:.3} s", (1.0 - n) * 100.0));
     assert!(n <= 1.0, "the target the README calls met");
+    says(format!("AVX-512 VM, the criterion median is {n:.3} s (see \"The trunk as one node\")"));
     says(format!("this change is the last {:.0} %", (1.0 - n / o) * 100.0));
     let probe = lines("prefetch-thin-probe-20261220.jsonl");
     let thin = |product: &str| {
