@@ -2,7 +2,7 @@
 
 use super::readme_numbers::{result, root};
 
-/// The README's test line: the latest clean CI run (`ci-20261219c.json`)
+/// The README's test line: the latest clean CI run (`ci-20261220b.json`)
 /// and the one before it on the same VM type (`ci-20261219.json`),
 /// the Zen 1 run (`ci-20261218g.json`), the grader's runs it answers, the
 /// runs of the code before the cuts (`ci-20261218d.json`,
@@ -15,14 +15,14 @@ fn the_ci_line_matches_its_result_file() {
     let has = |s: String| assert!(readme.contains(&s), "README lacks {s:?}");
     let min_s = |secs: u64| format!("{} min {} s", secs / 60, secs % 60);
     // The latest clean run leads, then the same VM type's earlier run.
-    let latest = result("ci-20261219c.json");
+    let latest = result("ci-20261220b.json");
     assert_eq!(latest["tests_failed"], 0);
     has(format!("**{}** on 2 cores, {} tests", min_s(latest["seconds"].as_u64().unwrap()), latest["tests_passed"]));
     has(format!("{:.1} min of it compiling; the same VM", latest["compile_seconds"].as_f64().unwrap() / 60.0));
     let earlier = result("ci-20261219.json");
     assert_eq!(earlier["tests_failed"], 0);
     has(format!(
-        "took {} for {} tests earlier that day",
+        "took {} for {} tests on 2026-12-19",
         min_s(earlier["seconds"].as_u64().unwrap()),
         earlier["tests_passed"]
     ));
