@@ -243,3 +243,35 @@ fn the_trunk_section_matches_its_files() {
     ));
     says(format!("**W2** ({} rows", rows("w2_step")));
 }
+
+/// "W2 and W3 against the peers again, at 7ba0fa5": the table from its raw lines.
+#[test]
+fn the_peer_rows_of_2026_12_20_match_their_file() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert_peer_rows(
+        &readme,
+        "docs/bench/peers-w2-w3-avx512-20261220.jsonl",
+        &[("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")],
+    );
+    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let lines = |file: &str| -> Vec<serde_json::Value> {
+        let raw = std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap();
+        raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    };
+    let gflops = |rows: f64, k: f64, n: f64, ms: &serde_json::Value| 2.0 * rows * k * n / (ms.as_f64().unwrap() * 1e6);
+    let wide: Vec<f64> = lines("thin-256-20261219.jsonl")
+        .iter()
+        .filter(|r| r["layer"] == "256x256")
+        .map(|r| gflops(r["rows"].as_f64().unwrap(), 256.0, 256.0, &r["matrixmultiply_ms"]))
+        .collect();
+    let (lo, hi) = wide.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    let text = format!("the 256 × 256 products at {lo:.0}–{hi:.0} GFLOP/s");
+    assert!(flat.contains(&text), "README should say {text:?}");
+    let best = lines("prefetch-thin-probe-20261220.jsonl")
+        .iter()
+        .filter(|r| r["product"] == "∂z·Wᵀ")
+        .map(|r| gflops(65536.0, 64.0, 64.0, &r["thin_ms"]))
+        .fold(f64::MIN, f64::max);
+    let text = format!("reached up to {best:.0} GFLOP/s on the 64-wide `∂z·Wᵀ`");
+    assert!(flat.contains(&text), "README should say {text:?}");
+}
