@@ -3,6 +3,12 @@
 
 use super::readme_numbers::{assert_peer_rows, median, result, root};
 
+/// The raw lines of a docs/bench JSONL file.
+fn bench_lines(file: &str) -> Vec<serde_json::Value> {
+    let raw = std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap();
+    raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
 /// "No serial copies on the calling thread": the per-thread profile shares
 /// (serial-copies-20261219.json), the alternated before/after runs
 /// (docs/bench/serial-copies-ab-20261219.jsonl) and the peer rows after it.
@@ -97,10 +103,7 @@ fn the_heap_and_thin_chunks_section_matches_its_files() {
     ] {
         assert!(flat.contains(&text), "README should say {text:?}");
     }
-    let lines = |file: &str| -> Vec<serde_json::Value> {
-        let raw = std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap();
-        raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
-    };
+    let lines = bench_lines;
     let thin = lines("thin-chunks-ab-20261219.jsonl");
     let of = |layer: &str, product: &str, build: &str, field: &str| -> f64 {
         let v: Vec<f64> = thin
@@ -173,10 +176,7 @@ fn the_trunk_section_matches_its_files() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let flat = readme.replace('\n', " ").replace("   ", " ").replace("  ", " ");
     let says = |text: String| assert!(flat.contains(&text), "README should say {text:?}");
-    let lines = |file: &str| -> Vec<serde_json::Value> {
-        let raw = std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap();
-        raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
-    };
+    let lines = bench_lines;
     let f = |v: &serde_json::Value| v.as_f64().unwrap();
     // Medians of per-build values, with the expected number of rounds.
     let per_build = |rows: &[serde_json::Value], rounds: usize, value: &dyn Fn(&serde_json::Value) -> f64| {
@@ -254,10 +254,7 @@ fn the_peer_rows_of_2026_12_20_match_their_file() {
         &[("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")],
     );
     let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
-    let lines = |file: &str| -> Vec<serde_json::Value> {
-        let raw = std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap();
-        raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
-    };
+    let lines = bench_lines;
     let gflops = |rows: f64, k: f64, n: f64, ms: &serde_json::Value| 2.0 * rows * k * n / (ms.as_f64().unwrap() * 1e6);
     let wide: Vec<f64> = lines("thin-256-20261219.jsonl")
         .iter()

@@ -43,19 +43,30 @@ impl<F> Rows<F> {
     }
 }
 
-/// Fresh `(n, width)` arrays, uninitialised; every element is written before it is read.
-fn fresh<F: Float>(n: usize, widths: impl Iterator<Item = usize>) -> Vec<Array2<F>> {
+/// A fresh `(n, width)` array, uninitialised; every element is written before it is read.
+fn fresh_one<F: Float>(n: usize, width: usize) -> Array2<F> {
     // SAFETY: callers write every element (β = 0 gemms and epilogues) before reading.
-    widths.map(|w| unsafe { Array2::<F>::uninit((n, w)).assume_init() }).collect()
+    unsafe { Array2::<F>::uninit((n, width)).assume_init() }
 }
 
-/// Runs `task(r0, rows)` for each block, in parallel when the work is large.
-fn for_blocks(n: usize, block: usize, parallel: bool, task: impl Fn(usize, usize) + Sync + Send) {
+/// Fresh `(n, width)` arrays, one a width (see [`fresh_one`]).
+fn fresh<F: Float>(n: usize, widths: impl Iterator<Item = usize>) -> Vec<Array2<F>> {
+    widths.map(|w| fresh_one(n, w)).collect()
+}
+
+/// `task(r0, rows)` for each block, in parallel when the work is large;
+/// the results in block order.
+fn for_blocks<T: Send>(
+    n: usize,
+    block: usize,
+    parallel: bool,
+    task: impl Fn(usize, usize) -> T + Sync + Send,
+) -> Vec<T> {
     let run = |b: usize| task(b * block, block.min(n - b * block));
     if parallel {
-        (0..n.div_ceil(block)).into_par_iter().for_each(run);
+        (0..n.div_ceil(block)).into_par_iter().map(run).collect()
     } else {
-        (0..n.div_ceil(block)).for_each(run);
+        (0..n.div_ceil(block)).map(run).collect()
     }
 }
 
@@ -97,13 +108,11 @@ fn trunk_backward_rows<F: Float>(
     let (n, depth) = (top.nrows(), ys.len());
     let mut dz = fresh::<F>(n, ys[..depth - 1].iter().map(|y| y.ncols()));
     dz.push(top);
-    let mut dx = want_dx.then(|| fresh::<F>(n, std::iter::once(wts[0].ncols())).remove(0));
+    let mut dx = want_dx.then(|| fresh_one::<F>(n, wts[0].ncols()));
     let dz_rows: Vec<Rows<F>> = dz.iter_mut().map(|d| Rows(d.as_mut_ptr(), d.ncols())).collect();
     let dx_rows = dx.as_mut().map(|d| Rows(d.as_mut_ptr(), d.ncols()));
-    let blocks = n.div_ceil(BACKWARD_ROWS);
-    let sums: Vec<std::sync::Mutex<Vec<Array1<F>>>> = (0..blocks).map(|_| Default::default()).collect();
     let parallel = n * ys[depth - 1].ncols() >= PAR_MIN;
-    for_blocks(n, BACKWARD_ROWS, parallel, |r0, rows| {
+    let sums = for_blocks(n, BACKWARD_ROWS, parallel, |r0, rows| {
         let mut block_sums = vec![Array1::zeros(0); depth];
         for l in (0..depth).rev() {
             // SAFETY: this task alone touches rows r0.. of every ∂z and of ∂x.
@@ -115,9 +124,8 @@ fn trunk_backward_rows<F: Float>(
                 gemm_serial(F::one(), g.view(), wts[l].view(), F::zero(), &mut unsafe { below.block_mut(r0, rows) });
             }
         }
-        *sums[r0 / BACKWARD_ROWS].lock().expect("no task panicked") = block_sums;
+        block_sums
     });
-    let sums = sums.into_iter().map(|m| m.into_inner().expect("no task panicked")).collect();
     (dz, sums, dx)
 }
 
@@ -150,7 +158,7 @@ fn trunk_backward_chunked<F: Float>(
     want: (bool, &[bool]),
 ) -> Backward<F, Option<Array2<F>>> {
     let (n, depth) = (top.nrows(), ys.len());
-    let mut dx = want.0.then(|| fresh::<F>(n, std::iter::once(wts[0].ncols())).remove(0));
+    let mut dx = want.0.then(|| fresh_one::<F>(n, wts[0].ncols()));
     let (top_rows, dx_rows) =
         (Rows(top.as_mut_ptr(), top.ncols()), dx.as_mut().map(|d| Rows(d.as_mut_ptr(), d.ncols())));
     let chunk = |c0: usize| -> ChunkGrads<F> {
@@ -214,7 +222,7 @@ fn trunk_backward_chunked<F: Float>(
 
 /// `A·B` into a new array on the calling thread.
 fn matmul_serial<F: Float>(a: ArrayView2<F>, b: ArrayView2<F>) -> Array2<F> {
-    let mut c = fresh::<F>(a.nrows(), std::iter::once(b.ncols())).remove(0);
+    let mut c = fresh_one::<F>(a.nrows(), b.ncols());
     gemm_serial(F::one(), a, b, F::zero(), &mut c.view_mut());
     c
 }
