@@ -7,7 +7,8 @@ every criterion median plus the median over passes to a JSON file.
 
 Each *_TARGET is a cargo target directory holding `release/deps/fit_step-*`
 and `release/deps/workloads-*` (built with `cargo bench --no-run`). Runs on
-2 threads (`SVRF_THREADS=2 taskset -c 0,1`).
+2 threads (`SVRF_THREADS=2 taskset -c 0,1`). `BENCHES='{"workloads": ["W1
+nerf-coarse"], "adv_step": ["fast"]}'` picks other benches and filters.
 """
 import glob
 import json
@@ -18,7 +19,7 @@ import subprocess
 import sys
 import time
 
-BENCHES = {
+BENCHES = json.loads(os.environ.get("BENCHES", "null")) or {
     "fit_step": ["fast", "5 views"],
     "workloads": ["W2 nerf-tiny", "W3 disc"],
 }

@@ -272,3 +272,115 @@ fn the_peer_rows_of_2026_12_20_match_their_file() {
     let text = format!("reached up to {best:.0} GFLOP/s on the 64-wide `∂z·Wᵀ`");
     assert!(flat.contains(&text), "README should say {text:?}");
 }
+
+/// "A wide path for the 256-wide layers": the probe table, the step table and
+/// every number of the text, from their files.
+#[test]
+fn the_wide_path_section_matches_its_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let says = |text: String| assert!(flat.contains(&text), "README should say {text:?}");
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let probe = bench_lines("wide-probe-20261220.jsonl");
+    // Median over the rounds of one build's key for one layer and product.
+    let cell = |build: &str, layer: &str, product: &str, key: &str| {
+        let v: Vec<f64> = probe
+            .iter()
+            .filter(|r| r["build"] == build && r["layer"] == layer && r["product"] == product)
+            .map(|r| f(&r[key]))
+            .collect();
+        assert_eq!(v.len(), 3, "{build} {layer} {product}: rounds");
+        median(v)
+    };
+    let gflops = |k: f64, ms: f64| 2.0 * 32768.0 * k * 256.0 / (ms * 1e6);
+    let mut rates = vec![];
+    for (layer, k) in [("256x256", 256.0), ("283x256", 283.0)] {
+        for product in ["x·W", "∂z·Wᵀ"] {
+            let (mm, ours) = (cell("new", layer, product, "matrixmultiply_ms"), cell("new", layer, product, "ours_ms"));
+            let name = format!("{} → 256", &layer[..3]);
+            let row = format!("| {name} | `{product}` | {mm:.2} ms | {ours:.2} ms | {:.2} |", ours / mm);
+            assert!(readme.contains(&row), "README should have the row {row:?}");
+            assert!(ours < mm, "{row}: the path is taken only where it is faster");
+            rates.push(gflops(k, ours));
+        }
+    }
+    let (lo, hi) = rates.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    says(format!("The wide path reaches {lo:.0}–{hi:.0} GFLOP/s on one thread"));
+    says(format!("reached only {:.0}.", gflops(256.0, cell("old", "256x256", "x·W", "ours_ms"))));
+    let dw = cell("new", "256x256", "xᵀ·∂z", "ours_ms") / cell("new", "256x256", "xᵀ·∂z", "matrixmultiply_ms");
+    says(format!("the 256-wide ∂W took {dw:.1} times as long"));
+    let conv = bench_lines("conv-wide-probe-20261220.jsonl");
+    let fwd: Vec<f64> = conv
+        .iter()
+        .filter(|r| r["threads"] == 1)
+        .map(|r| f(&r["ms_summed_over_the_three_convs"]["forward W·cols"]))
+        .collect();
+    says(format!("W3's forward products went {:.2} → {:.2} ms on one thread", fwd[0], fwd[1]));
+    // The steps: the same losses in every run, and each row from its runs.
+    let per_build = |rows: &[serde_json::Value], value: &dyn Fn(&serde_json::Value) -> f64| {
+        ["old", "new"].map(|b| {
+            let v: Vec<f64> = rows.iter().filter(|r| r["build"] == b).map(value).collect();
+            assert_eq!(v.len(), 3, "{b}: rounds");
+            median(v)
+        })
+    };
+    let w1 = bench_lines("wide-w1-ab-20261220.jsonl");
+    assert!(w1.iter().all(|r| r["first3_losses"] == w1[0]["first3_losses"]), "W1's losses in every run");
+    for (t, label) in [(1, "W1, one thread"), (2, "W1, two threads")] {
+        let rows: Vec<serde_json::Value> = w1.iter().filter(|r| r["threads"] == t).cloned().collect();
+        let [o, n] = per_build(&rows, &|r| f(&r["median_ms"]));
+        let row = format!("| {label} | {o:.1} ms | {n:.1} ms | {:.2} |", n / o);
+        assert!(readme.contains(&row), "README should have the row {row:?}");
+        says(format!("**W1 gains {:.0} %**", (1.0 - n / o) * 100.0));
+    }
+    let paper = bench_lines("wide-paper-ab-20261220.jsonl");
+    assert!(paper.iter().all(|r| r["train_loss"] == paper[0]["train_loss"]), "the paper fit's losses in every run");
+    let [o, n] = per_build(&paper, &|r| f(&r["fit_seconds"]) / f(&r["steps"]));
+    let row = format!("| `paper` fit step | {o:.2} s | {n:.2} s | {:.2} |", n / o);
+    assert!(readme.contains(&row), "README should have the row {row:?}");
+    says(format!("The `paper` step moves {:.2}, inside this host's noise.", n / o));
+    says(format!("under the ≤ 6 s target in this run, at {o:.2} and {n:.2} s"));
+    assert!(o <= 6.0 && n <= 6.0, "the README says both ran under 6 s");
+    says(format!("the first old round here took {:.2} s a step", f(&paper[0]["fit_seconds"]) / f(&paper[0]["steps"])));
+    let six = bench_lines("thin-six-rows-probe-20261220.jsonl");
+    let thin = |build: &str, product: &str| {
+        let v: Vec<f64> =
+            six.iter().filter(|r| r["build"] == build && r["product"] == product).map(|r| f(&r["ours_ms"])).collect();
+        assert_eq!(v.len(), 5, "{build} {product}: rounds");
+        median(v)
+    };
+    let (every, by_rows) = ("six rows for every product", "six rows where A is stored by rows, four for A transposed");
+    // The old build ran in both probes; each comparison takes its own.
+    let old = |product: &str, second: bool| {
+        let v: Vec<f64> = six
+            .iter()
+            .enumerate()
+            .filter(|(i, r)| (*i >= 30) == second && r["build"] == "old" && r["product"] == product)
+            .map(|(_, r)| f(&r["ours_ms"]))
+            .collect();
+        median(v)
+    };
+    says(format!("`x·W` {:.2} → {:.2} ms", old("x·W", true), thin(by_rows, "x·W")));
+    says(format!("`∂z·Wᵀ` {:.2} → {:.2}", old("∂z·Wᵀ", true), thin(by_rows, "∂z·Wᵀ")));
+    says(format!("slower, {:.2} → {:.2} ms", old("xᵀ·∂z (∂W)", false), thin(every, "xᵀ·∂z (∂W)")));
+    let tiles = bench_lines("wide-tile-rows-20261220.jsonl");
+    let range = |rows: u64| {
+        let v: Vec<f64> = tiles
+            .iter()
+            .filter(|r| r["tile_rows"] == rows && r["layer"] == "256x256" && r["product"] == "x·W")
+            .map(|r| f(&r["wide_ms"]))
+            .collect();
+        v.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)))
+    };
+    let ((a, b), (c, d)) = (range(4), range(6));
+    says(format!("took `x·W` from {a:.1}–{b:.1} ms to {c:.1}–{d:.1} ms"));
+    assert_peer_rows(&readme, "docs/bench/peers-w1-avx512-20261220.jsonl", &[("nerf-coarse", "W1 nerf-coarse")]);
+    let peers = bench_lines("peers-w1-avx512-20261220.jsonl");
+    // Peak memory on two threads: ours in KiB (`time -v`), the peers' in MiB (their driver).
+    let two = |ours: bool| peers.iter().filter(move |r| (r["framework"] == "svrf") == ours && r["threads"] == 2);
+    let ours = median(two(true).map(|r| f(&r["peak_rss_kb"]) / 1024.0).collect());
+    let theirs: Vec<f64> = two(false).map(|r| f(&r["peak_rss_mb"])).collect();
+    let (lo, hi) = theirs.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(ours < lo, "the README says W1's peak memory stays below the peers'");
+    says(format!("on two threads ({ours:.0} MB against {lo:.0}–{hi:.0} MB)"));
+}

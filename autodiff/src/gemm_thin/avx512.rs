@@ -107,7 +107,7 @@ pub(super) fn transpose_16x16(r: [__m512; 16]) -> [__m512; 16] {
     out
 }
 
-/// One block of `rows` ≤ 4 rows of C over one k block, in tiles of 64 columns.
+/// One block of `rows` ≤ 6 rows of C over one k block, in tiles of 64 columns.
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn row_block(
     load: bool,
@@ -141,8 +141,9 @@ pub(super) struct Tile {
 }
 
 impl Tile {
-    /// [`tile`] for `rows` ≤ 4 rows and `vectors` ≤ 4 column vectors of
+    /// [`tile`] for `rows` ≤ 6 rows and `vectors` ≤ 4 column vectors of
     /// 16, with masked loads and stores only where the last is partial.
+    /// A short block (the last of a product) is cut into tiles of 4 and 1 rows.
     #[allow(clippy::too_many_arguments)]
     pub(super) unsafe fn run(
         &self,
@@ -158,6 +159,12 @@ impl Tile {
     ) {
         let partial = self.mask != u16::MAX;
         match (rows, partial) {
+            (6, true) => return self.columns::<6, true>(vectors, a, rsa, csa, b, rsb, c, rsc),
+            (6, false) => return self.columns::<6, false>(vectors, a, rsa, csa, b, rsb, c, rsc),
+            (5, _) => {
+                self.run(4, vectors, a, rsa, csa, b, rsb, c, rsc);
+                return self.run(1, vectors, a.offset(4 * rsa), rsa, csa, b, rsb, c.offset(4 * rsc), rsc);
+            }
             (4, true) => return self.columns::<4, true>(vectors, a, rsa, csa, b, rsb, c, rsc),
             (4, false) => return self.columns::<4, false>(vectors, a, rsa, csa, b, rsb, c, rsc),
             // The colour head's transposed ∂W (`thin_transposed`): one pass over B.

@@ -22,9 +22,19 @@
 //! depend on the number of threads. The oracle is matrixmultiply itself: the tests
 //! compare the two on every path (row tails, column tiles, strided A and
 //! B, β = 0 and 1).
+//!
+//! With AVX-512, products wider than [`MAX_N`] whose A is stored by rows
+//! and whose B is a weight matrix take a wide path (`wide.rs`) that packs B
+//! into panels and gives matrixmultiply's bits.
 
-/// Rows of C a kernel call holds in registers.
+/// Rows of C a tile holds in registers. Six, as the wide path's tiles have,
+/// bought nothing on the 64-wide products over 65,536 rows, which wait on
+/// memory (one thread: `x·W` 4.00 → 4.09 ms, `∂z·Wᵀ` 4.04 → 4.05), and took
+/// ∂W from 5.07 to 6.30 ms, whose 6-row blocks straddle the cache lines of
+/// A's rows (docs/bench/thin-six-rows-probe-20261220.jsonl).
 const MR: usize = 4;
+/// The widest C (columns) of the narrow forms: the field's heads (1 and 3).
+const NARROW: usize = 4;
 /// The inner dimension's block.
 const KC: usize = 64;
 /// Rows of C that go through every k block before the next rows start, when
@@ -42,20 +52,19 @@ pub const MAX_N: usize = 128;
 /// Largest B (k × n elements) worth packing when its rows are strided.
 const MAX_PACK: usize = 1 << 16;
 
-/// Whether [`sgemm_thin`] takes this product on this CPU.
-pub fn eligible(n: usize, k: usize, alpha: f32, csb: isize, csc: isize) -> bool {
+/// Whether [`sgemm_thin`] takes this product on this CPU (`rsa`: A's row stride).
+pub fn eligible(n: usize, k: usize, alpha: f32, rsa: isize, csb: isize, csc: isize) -> bool {
     !crate::kernels::reference()
         && alpha == 1.0
         && csc == 1
         && n > 0
-        && n <= MAX_N
-        && (csb == 1 || k * n <= MAX_PACK)
         && match isa() {
-            Some(Isa::Avx512) => true,
+            Some(Isa::Avx512) if n > MAX_N => rsa != 1 && k * n <= wide::MAX_B,
+            Some(Isa::Avx512) => csb == 1 || k * n <= MAX_PACK,
             // ∂W over long batches (k > SPAN) streams A and B from memory once,
             // and matrixmultiply's packed kernel was 5–8 % faster there
             // (`examples/thin_gemm_probe.rs`); shorter products are 0.6–0.8×.
-            Some(Isa::Avx2Fma) => k <= SPAN,
+            Some(Isa::Avx2Fma) => n <= MAX_N && (csb == 1 || k * n <= MAX_PACK) && k <= SPAN,
             None => false,
         }
 }
@@ -63,7 +72,7 @@ pub fn eligible(n: usize, k: usize, alpha: f32, csb: isize, csc: isize) -> bool 
 /// The vector instruction set the kernels use on this CPU.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Isa {
-    /// 16 lanes, masked tails: up to 4 rows × 64 columns a tile.
+    /// 16 lanes, masked tails: up to 4 rows × 64 columns a tile (6 on the wide path).
     Avx512,
     /// 8 lanes with fused multiply-add: up to 4 rows × 16 columns a tile.
     Avx2Fma,
@@ -124,11 +133,11 @@ unsafe fn thin(
     rsc: isize,
 ) {
     // Two narrow shapes have faster forms with the same sums, element by element.
-    if n <= MR && (LINE..=MAX_N).contains(&m) && rsa == 1 {
+    if n <= NARROW && (LINE..=MAX_N).contains(&m) && rsa == 1 {
         return thin_transposed(isa, m, k, n, a, csa, b, rsb, csb, beta, c, rsc);
     }
     #[cfg(target_arch = "x86_64")]
-    if n <= MR && k <= KC && csa == 1 && beta == 0.0 && m >= LINE {
+    if n <= NARROW && k <= KC && csa == 1 && beta == 0.0 && m >= LINE {
         let done = match isa {
             Isa::Avx512 => avx512::narrow(m, k, n, a, rsa, b, rsb, csb, c, rsc),
             Isa::Avx2Fma => avx2::narrow(m, k, n, a, rsa, b, rsb, csb, c, rsc),
@@ -157,7 +166,8 @@ unsafe fn thin_tiles(
     c: *mut f32,
     rsc: isize,
 ) {
-    if k > SPAN {
+    let wide = n > MAX_N;
+    if k > SPAN && !wide {
         // The first span takes β; every later one is summed in a scratch C and added.
         thin_tiles(isa, m, SPAN, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
         let mut part = vec![0.0f32; m * n];
@@ -187,6 +197,11 @@ unsafe fn thin_tiles(
             (0..m).for_each(|i| std::slice::from_raw_parts_mut(c.offset(i as isize * rsc), n).fill(0.0));
         }
         return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if wide {
+        debug_assert_eq!(isa, Isa::Avx512, "only AVX-512 takes wide products");
+        return wide::blocked(beta != 0.0, m, k, n, a, rsa, csa, b, rsb, csb, c, rsc);
     }
     // B with contiguous rows: in place, or packed once.
     let packed: Vec<f32>;
@@ -241,7 +256,7 @@ unsafe fn blocked(
     }
 }
 
-/// `C ← A·B + β·C` for a C of at most [`MR`] columns and A stored
+/// `C ← A·B + β·C` for a C of at most [`NARROW`] columns and A stored
 /// transposed: the weight gradient of a narrow layer, `∂w = xᵀ·∂z` with
 /// ∂z of 1 or 3 columns (the field's density and colour heads). Taken
 /// straight, each k step fills one lane in 16 of four accumulators; as
@@ -359,6 +374,9 @@ mod avx512;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+
+#[cfg(target_arch = "x86_64")]
+mod wide;
 
 #[cfg(test)]
 mod tests;

@@ -49,7 +49,7 @@ fn thin_sgemm_matches_matrixmultiply_on_every_path() {
     };
     for isa in isas {
         let mut worst = 0.0f32;
-        // Row tails (m mod 4), every column tiling (16..128), k across KC, strided A and B, β.
+        // Row tails (m mod 6 and mod 4), every column tiling (16..128), k across KC, strided A and B, β.
         for (case, &(m, k, n)) in [
             (7, 51, 64),
             (4, 64, 16),
@@ -66,6 +66,8 @@ fn thin_sgemm_matches_matrixmultiply_on_every_path() {
             (5, 70, 1),
             (9, 33, 100),
             (300, 150, 48),
+            (8, 70, 64),
+            (122, 64, 64),
         ]
         .iter()
         .enumerate()
@@ -74,7 +76,10 @@ fn thin_sgemm_matches_matrixmultiply_on_every_path() {
                 let s = 10 * case as u64;
                 let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, tb), random(m, n, s + 2, false));
                 let want = oracle(&a, &b, beta, &c0);
-                assert!(eligible(n, k, 1.0, b.strides()[1], 1), "({m}, {k}, {n}) should take the thin path");
+                assert!(
+                    eligible(n, k, 1.0, a.strides()[0], b.strides()[1], 1),
+                    "({m}, {k}, {n}) should take the thin path"
+                );
                 let got = run(isa, false, &a, &b, beta, &c0);
                 for (g, w) in got.iter().zip(&want) {
                     let tol = 1e-5 * (k as f32).sqrt().max(1.0);
@@ -84,6 +89,31 @@ fn thin_sgemm_matches_matrixmultiply_on_every_path() {
             }
         }
         eprintln!("{isa:?}: largest difference from matrixmultiply: {worst:e}");
+    }
+}
+
+/// How many rows share a tile changes no bit: the whole product equals its
+/// rows computed one at a time (tiles of one row), on every instruction set.
+#[test]
+fn the_tile_height_changes_no_bit() {
+    let Some(top) = isa() else { return };
+    let isas = if top == Isa::Avx512 { vec![Isa::Avx512, Isa::Avx2Fma] } else { vec![top] };
+    for isa in isas {
+        let wide: &[(usize, usize, usize)] = if isa == Isa::Avx512 { &[(17, 300, 256), (8, 64, 200)] } else { &[] };
+        let shapes = [(23, 200, 64), (17, 64, 128), (130, 96, 40), (11, 1100, 64)];
+        for (case, &(m, k, n)) in shapes.iter().chain(wide).enumerate() {
+            for ta in [false, true] {
+                let s = 100 + 10 * case as u64;
+                let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, false), random(m, n, s + 2, false));
+                let whole = run(isa, false, &a, &b, 1.0, &c0);
+                for i in 0..m {
+                    let (ai, ci) = (a.slice(ndarray::s![i..i + 1, ..]).to_owned(), c0.slice(ndarray::s![i..i + 1, ..]));
+                    let row = run(isa, false, &ai, &b, 1.0, &ci.to_owned());
+                    let same = row.iter().zip(whole.row(i)).all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "{isa:?} ({m}, {k}, {n}) ta {ta}: row {i} differs from its own product");
+                }
+            }
+        }
     }
 }
 
@@ -182,8 +212,35 @@ fn the_avx2_register_transpose_is_a_transpose() {
 
 #[test]
 fn thin_sgemm_refuses_what_it_does_not_cover() {
-    assert!(!eligible(256, 64, 1.0, 1, 1), "n above MAX_N");
-    assert!(!eligible(64, 64, 2.0, 1, 1), "α ≠ 1");
-    assert!(!eligible(64, 64, 1.0, 1, 64), "strided C columns");
-    assert!(!eligible(64, 1 << 20, 1.0, 64, 1), "a strided B too large to pack");
+    assert!(!eligible(256, 64, 1.0, 1, 1, 1), "n above MAX_N, A stored transposed");
+    assert!(!eligible(4096, 1024, 1.0, 1024, 1, 1), "n above MAX_N, a large B");
+    assert!(!eligible(64, 64, 2.0, 64, 1, 1), "α ≠ 1");
+    assert!(!eligible(64, 64, 1.0, 64, 1, 64), "strided C columns");
+    assert!(!eligible(64, 1 << 20, 1.0, 1 << 20, 64, 1), "a strided B too large to pack");
+    if isa() == Some(Isa::Avx2Fma) {
+        assert!(!eligible(256, 256, 1.0, 256, 1, 1), "n above MAX_N without AVX-512");
+    }
+}
+
+/// The wide path sums as matrixmultiply's AVX-512 kernel does, so it
+/// gives its bits: k within one block and across many (up to the 16,384
+/// rows of a chunk of ∂W), row and column tails, strided A and B, β.
+#[test]
+fn the_wide_path_gives_matrixmultiplys_bits() {
+    if isa() != Some(Isa::Avx512) {
+        eprintln!("no AVX-512 on this CPU: the wide path is never taken");
+        return;
+    }
+    let shapes = [(37, 100, 200), (64, 283, 256), (50, 300, 129), (13, 512, 256), (40, 600, 300), (9, 1024, 1024)];
+    for (case, &(m, k, n)) in shapes.iter().chain(&[(128, 2048, 256), (7, 16384, 130)]).enumerate() {
+        for (ta, tb, beta) in [(false, false, 0.0), (true, false, 1.0), (false, true, 1.0), (true, true, 0.0)] {
+            let s = 1000 + 10 * case as u64;
+            let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, tb), random(m, n, s + 2, false));
+            let (want, got) = (oracle(&a, &b, beta, &c0), run(Isa::Avx512, false, &a, &b, beta, &c0));
+            let differ = got.iter().zip(&want).filter(|(g, w)| g.to_bits() != w.to_bits()).count();
+            assert_eq!(differ, 0, "({m}, {k}, {n}) ta {ta} tb {tb} β {beta}: {differ} of {} elements differ", m * n);
+        }
+        let small_b = k * n <= wide::MAX_B;
+        assert_eq!(eligible(n, k, 1.0, k as isize, 1, 1), small_b, "({m}, {k}, {n}) by rows");
+    }
 }
