@@ -9,6 +9,20 @@ fn bench_lines(file: &str) -> Vec<serde_json::Value> {
     raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
 }
 
+/// Medians of the "old" and "new" builds' values, with the expected number of rounds each.
+fn per_build(rows: &[serde_json::Value], rounds: usize, value: &dyn Fn(&serde_json::Value) -> f64) -> [f64; 2] {
+    ["old", "new"].map(|b| {
+        let v: Vec<f64> = rows.iter().filter(|r| r["build"] == b).map(value).collect();
+        assert_eq!(v.len(), rounds, "{b}: rounds");
+        median(v)
+    })
+}
+
+/// The smallest and largest of some values.
+fn min_max(v: &[f64]) -> (f64, f64) {
+    v.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)))
+}
+
 /// "No serial copies on the calling thread": the per-thread profile shares
 /// (serial-copies-20261219.json), the alternated before/after runs
 /// (docs/bench/serial-copies-ab-20261219.jsonl) and the peer rows after it.
@@ -131,7 +145,7 @@ fn the_heap_and_thin_chunks_section_matches_its_files() {
     let wide = lines("thin-256-20261219.jsonl");
     let ratios: Vec<f64> =
         wide.iter().map(|r| r["thin_ms"].as_f64().unwrap() / r["matrixmultiply_ms"].as_f64().unwrap()).collect();
-    let (lo, hi) = ratios.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    let (lo, hi) = min_max(&ratios);
     let text = format!("the thin kernel took {lo:.2}–{hi:.2}× matrixmultiply's time");
     assert!(flat.contains(&text), "README should say {text:?}");
     let steps = lines("paper-balanced-steps-ab-20261219.jsonl");
@@ -178,14 +192,6 @@ fn the_trunk_section_matches_its_files() {
     let says = |text: String| assert!(flat.contains(&text), "README should say {text:?}");
     let lines = bench_lines;
     let f = |v: &serde_json::Value| v.as_f64().unwrap();
-    // Medians of per-build values, with the expected number of rounds.
-    let per_build = |rows: &[serde_json::Value], rounds: usize, value: &dyn Fn(&serde_json::Value) -> f64| {
-        ["old", "new"].map(|b| {
-            let v: Vec<f64> = rows.iter().filter(|r| r["build"] == b).map(value).collect();
-            assert_eq!(v.len(), rounds, "{b}: rounds");
-            median(v)
-        })
-    };
     let adv = lines("mlp-fused-adv-ab-20261220.jsonl");
     assert!(adv.iter().all(|r| r["g_loss"] == adv[0]["g_loss"]), "the same G losses in every run");
     for (label, key) in [
@@ -261,7 +267,7 @@ fn the_peer_rows_of_2026_12_20_match_their_file() {
         .filter(|r| r["layer"] == "256x256")
         .map(|r| gflops(r["rows"].as_f64().unwrap(), 256.0, 256.0, &r["matrixmultiply_ms"]))
         .collect();
-    let (lo, hi) = wide.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    let (lo, hi) = min_max(&wide);
     let text = format!("the 256 × 256 products at {lo:.0}–{hi:.0} GFLOP/s");
     assert!(flat.contains(&text), "README should say {text:?}");
     let best = lines("prefetch-thin-probe-20261220.jsonl")
@@ -304,7 +310,7 @@ fn the_wide_path_section_matches_its_files() {
             rates.push(gflops(k, ours));
         }
     }
-    let (lo, hi) = rates.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    let (lo, hi) = min_max(&rates);
     says(format!("The wide path reaches {lo:.0}–{hi:.0} GFLOP/s on one thread"));
     says(format!("reached only {:.0}.", gflops(256.0, cell("old", "256x256", "x·W", "ours_ms"))));
     let dw = cell("new", "256x256", "xᵀ·∂z", "ours_ms") / cell("new", "256x256", "xᵀ·∂z", "matrixmultiply_ms");
@@ -317,25 +323,18 @@ fn the_wide_path_section_matches_its_files() {
         .collect();
     says(format!("W3's forward products went {:.2} → {:.2} ms on one thread", fwd[0], fwd[1]));
     // The steps: the same losses in every run, and each row from its runs.
-    let per_build = |rows: &[serde_json::Value], value: &dyn Fn(&serde_json::Value) -> f64| {
-        ["old", "new"].map(|b| {
-            let v: Vec<f64> = rows.iter().filter(|r| r["build"] == b).map(value).collect();
-            assert_eq!(v.len(), 3, "{b}: rounds");
-            median(v)
-        })
-    };
     let w1 = bench_lines("wide-w1-ab-20261220.jsonl");
     assert!(w1.iter().all(|r| r["first3_losses"] == w1[0]["first3_losses"]), "W1's losses in every run");
     for (t, label) in [(1, "W1, one thread"), (2, "W1, two threads")] {
         let rows: Vec<serde_json::Value> = w1.iter().filter(|r| r["threads"] == t).cloned().collect();
-        let [o, n] = per_build(&rows, &|r| f(&r["median_ms"]));
+        let [o, n] = per_build(&rows, 3, &|r| f(&r["median_ms"]));
         let row = format!("| {label} | {o:.1} ms | {n:.1} ms | {:.2} |", n / o);
         assert!(readme.contains(&row), "README should have the row {row:?}");
         says(format!("**W1 gains {:.0} %**", (1.0 - n / o) * 100.0));
     }
     let paper = bench_lines("wide-paper-ab-20261220.jsonl");
     assert!(paper.iter().all(|r| r["train_loss"] == paper[0]["train_loss"]), "the paper fit's losses in every run");
-    let [o, n] = per_build(&paper, &|r| f(&r["fit_seconds"]) / f(&r["steps"]));
+    let [o, n] = per_build(&paper, 3, &|r| f(&r["fit_seconds"]) / f(&r["steps"]));
     let row = format!("| `paper` fit step | {o:.2} s | {n:.2} s | {:.2} |", n / o);
     assert!(readme.contains(&row), "README should have the row {row:?}");
     says(format!("The `paper` step moves {:.2}, inside this host's noise.", n / o));
@@ -370,7 +369,7 @@ fn the_wide_path_section_matches_its_files() {
             .filter(|r| r["tile_rows"] == rows && r["layer"] == "256x256" && r["product"] == "x·W")
             .map(|r| f(&r["wide_ms"]))
             .collect();
-        v.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)))
+        min_max(&v)
     };
     let ((a, b), (c, d)) = (range(4), range(6));
     says(format!("took `x·W` from {a:.1}–{b:.1} ms to {c:.1}–{d:.1} ms"));
@@ -380,7 +379,7 @@ fn the_wide_path_section_matches_its_files() {
     let two = |ours: bool| peers.iter().filter(move |r| (r["framework"] == "svrf") == ours && r["threads"] == 2);
     let ours = median(two(true).map(|r| f(&r["peak_rss_kb"]) / 1024.0).collect());
     let theirs: Vec<f64> = two(false).map(|r| f(&r["peak_rss_mb"])).collect();
-    let (lo, hi) = theirs.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    let (lo, hi) = min_max(&theirs);
     assert!(ours < lo, "the README says W1's peak memory stays below the peers'");
     says(format!("on two threads ({ours:.0} MB against {lo:.0}–{hi:.0} MB)"));
 }
