@@ -90,7 +90,7 @@ impl Float for f32 {
         rsc: isize,
         csc: isize,
     ) {
-        if crate::gemm_thin::eligible(n, k, alpha, rsa, csb, csc) {
+        if crate::gemm_thin::eligible(m, n, k, alpha, rsa, csb, csc) {
             return crate::gemm_thin::sgemm_thin(m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
         }
         matrixmultiply::sgemm(m, k, n, alpha, a, rsa, csa, b, rsb, csb, beta, c, rsc, csc)

@@ -185,7 +185,8 @@ impl<F: Float> Tape<F> {
             return *v;
         }
         let requires_grad = self.grad_enabled && store.is_trainable(id);
-        let v = self.push_node("param", store.value(id).clone(), Vec::new(), None, requires_grad, Some(id));
+        let value = crate::ops::par_clone(store.value(id));
+        let v = self.push_node("param", value, Vec::new(), None, requires_grad, Some(id));
         let vars = &mut self.param_vars[k].1;
         if vars.len() <= id.index {
             vars.resize(id.index + 1, None);

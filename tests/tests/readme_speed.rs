@@ -383,3 +383,59 @@ fn the_wide_path_section_matches_its_files() {
     assert!(ours < lo, "the README says W1's peak memory stays below the peers'");
     says(format!("on two threads ({ours:.0} MB against {lo:.0}–{hi:.0} MB)"));
 }
+
+/// "W3's convolutions by index tables": the im2col and col2im probe, the
+/// conv ∂W products on and off the wide path, the alternated W3 and W1
+/// runs, and W3 against the peers after them.
+#[test]
+fn the_conv_tables_section_matches_its_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let says = |text: String| assert!(flat.contains(&text), "README should say {text:?}");
+    let has_row = |row: String| assert!(readme.contains(&row), "README should have the row {row:?}");
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let unfold = bench_lines("unfold-tables-ab-20261220.jsonl");
+    for (threads, label) in [(1, "one thread"), (2, "two threads")] {
+        // Summed over the three convolutions: each map's median over the rounds.
+        let sum = |key: &str| -> f64 {
+            let map = |m: &str| {
+                let sel = unfold.iter().filter(|r| r["threads"] == threads && r["map"] == m);
+                let v: Vec<f64> = sel.map(|r| f(&r[key]["median"])).collect();
+                assert_eq!(v.len(), 3, "{m} at {threads} threads: rounds");
+                median(v)
+            };
+            ["c6 h32", "c64 h16", "c128 h8"].map(map).iter().sum()
+        };
+        for pass in ["im2col", "col2im"] {
+            let (rows, tables) = (sum(&format!("{pass}_rows_ms")), sum(&format!("{pass}_tables_ms")));
+            has_row(format!("| {pass}, {label} | {rows:.2} ms | {tables:.2} ms | {:.2} |", tables / rows));
+            assert!(tables < rows, "{pass} at {threads} threads: the tables are faster");
+        }
+    }
+    let dw = bench_lines("conv-dw-wide-ab-20261220.jsonl");
+    let base = dw.iter().filter(|r| r["build"] == "base" && r["product"] == "dW conv 64->128");
+    let (lo, hi) = min_max(&base.map(|r| f(&r["fast_min_ms"]) / f(&r["mm_min_ms"])).collect::<Vec<_>>());
+    says(format!("the 64 → 128 ∂W took {lo:.2}–{hi:.2}× matrixmultiply's time"));
+    let w3 = bench_lines("w3-unfold-bn-ab-20261220.jsonl");
+    assert!(w3.iter().all(|r| r["first3_losses"] == w3[0]["first3_losses"]), "W3's losses in every run");
+    for (t, label) in [(1, "W3, one thread"), (2, "W3, two threads")] {
+        let rows: Vec<serde_json::Value> = w3.iter().filter(|r| r["threads"] == t).cloned().collect();
+        let [o, n] = per_build(&rows, 4, &|r| f(&r["median_ms"]));
+        has_row(format!("| {label} | {o:.2} ms | {n:.2} ms | {:.2} |", n / o));
+        assert!(n < o, "{label}: the new build is faster");
+    }
+    let w1 = bench_lines("w1-transposed-b-ab-20261220.jsonl");
+    assert!(w1.iter().all(|r| r["first3_losses"] == w1[0]["first3_losses"]), "W1's losses in every run");
+    for (t, label) in [(1, "W1, one thread"), (2, "W1, two threads")] {
+        let of = |b: &str| {
+            let v: Vec<f64> =
+                w1.iter().filter(|r| r["threads"] == t && r["build"] == b).map(|r| f(&r["median_ms"])).collect();
+            assert_eq!(v.len(), 3, "{label} {b}: rounds");
+            median(v)
+        };
+        let (o, c, n) = (of("old"), of("csb_only"), of("new"));
+        has_row(format!("| {label} | {o:.1} ms | {c:.1} ms ({:.2}) | {n:.1} ms ({:.2}) |", c / o, n / o));
+        assert!(c > o, "{label}: keeping every transposed B off the wide path made W1 slower");
+    }
+    assert_peer_rows(&readme, "docs/bench/peers-w3-tables-avx512-20261220.jsonl", &[("disc", "W3 disc")]);
+}

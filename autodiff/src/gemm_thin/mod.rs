@@ -24,8 +24,9 @@
 //! B, β = 0 and 1).
 //!
 //! With AVX-512, products wider than [`MAX_N`] whose A is stored by rows
-//! and whose B is a weight matrix take a wide path (`wide.rs`) that packs B
-//! into panels and gives matrixmultiply's bits.
+//! and whose B is a weight matrix (the forward `x·W`, and `∂z·Wᵀ` over a
+//! block of many rows) take a wide path (`wide.rs`) that packs B into
+//! panels and gives matrixmultiply's bits.
 
 /// Rows of C a tile holds in registers. Six, as the wide path's tiles have,
 /// bought nothing on the 64-wide products over 65,536 rows, which wait on
@@ -52,14 +53,17 @@ pub const MAX_N: usize = 128;
 /// Largest B (k × n elements) worth packing when its rows are strided.
 const MAX_PACK: usize = 1 << 16;
 
-/// Whether [`sgemm_thin`] takes this product on this CPU (`rsa`: A's row stride).
-pub fn eligible(n: usize, k: usize, alpha: f32, rsa: isize, csb: isize, csc: isize) -> bool {
+/// Whether [`sgemm_thin`] takes this `(m, k)·(k, n)` product on this CPU
+/// (`rsa`: A's row stride).
+pub fn eligible(m: usize, n: usize, k: usize, alpha: f32, rsa: isize, csb: isize, csc: isize) -> bool {
     !crate::kernels::reference()
         && alpha == 1.0
         && csc == 1
         && n > 0
         && match isa() {
-            Some(Isa::Avx512) if n > MAX_N => rsa != 1 && k * n <= wide::MAX_B,
+            Some(Isa::Avx512) if n > MAX_N => {
+                rsa != 1 && (csb == 1 || m >= wide::MIN_ROWS_TRANSPOSED) && k * n <= wide::MAX_B
+            }
             Some(Isa::Avx512) => csb == 1 || k * n <= MAX_PACK,
             // ∂W over long batches (k > SPAN) streams A and B from memory once,
             // and matrixmultiply's packed kernel was 5–8 % faster there

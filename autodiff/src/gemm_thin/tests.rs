@@ -77,7 +77,7 @@ fn thin_sgemm_matches_matrixmultiply_on_every_path() {
                 let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, tb), random(m, n, s + 2, false));
                 let want = oracle(&a, &b, beta, &c0);
                 assert!(
-                    eligible(n, k, 1.0, a.strides()[0], b.strides()[1], 1),
+                    eligible(m, n, k, 1.0, a.strides()[0], b.strides()[1], 1),
                     "({m}, {k}, {n}) should take the thin path"
                 );
                 let got = run(isa, false, &a, &b, beta, &c0);
@@ -212,13 +212,17 @@ fn the_avx2_register_transpose_is_a_transpose() {
 
 #[test]
 fn thin_sgemm_refuses_what_it_does_not_cover() {
-    assert!(!eligible(256, 64, 1.0, 1, 1, 1), "n above MAX_N, A stored transposed");
-    assert!(!eligible(4096, 1024, 1.0, 1024, 1, 1), "n above MAX_N, a large B");
-    assert!(!eligible(64, 64, 2.0, 64, 1, 1), "α ≠ 1");
-    assert!(!eligible(64, 64, 1.0, 64, 1, 64), "strided C columns");
-    assert!(!eligible(64, 1 << 20, 1.0, 1 << 20, 64, 1), "a strided B too large to pack");
+    assert!(!eligible(4096, 256, 64, 1.0, 1, 1, 1), "n above MAX_N, A stored transposed");
+    assert!(!eligible(4096, 4096, 1024, 1.0, 1024, 1, 1), "n above MAX_N, a large B");
+    assert!(!eligible(128, 256, 1024, 1.0, 1024, 1024, 1), "n above MAX_N, B stored transposed, few rows");
+    if isa() == Some(Isa::Avx512) {
+        assert!(eligible(2048, 256, 256, 1.0, 256, 256, 1), "n above MAX_N, B stored transposed, a block of rows");
+    }
+    assert!(!eligible(64, 64, 64, 2.0, 64, 1, 1), "α ≠ 1");
+    assert!(!eligible(64, 64, 64, 1.0, 64, 1, 64), "strided C columns");
+    assert!(!eligible(64, 64, 1 << 20, 1.0, 1 << 20, 64, 1), "a strided B too large to pack");
     if isa() == Some(Isa::Avx2Fma) {
-        assert!(!eligible(256, 256, 1.0, 256, 1, 1), "n above MAX_N without AVX-512");
+        assert!(!eligible(4096, 256, 256, 1.0, 256, 1, 1), "n above MAX_N without AVX-512");
     }
 }
 
@@ -241,6 +245,6 @@ fn the_wide_path_gives_matrixmultiplys_bits() {
             assert_eq!(differ, 0, "({m}, {k}, {n}) ta {ta} tb {tb} β {beta}: {differ} of {} elements differ", m * n);
         }
         let small_b = k * n <= wide::MAX_B;
-        assert_eq!(eligible(n, k, 1.0, k as isize, 1, 1), small_b, "({m}, {k}, {n}) by rows");
+        assert_eq!(eligible(m, n, k, 1.0, k as isize, 1, 1), small_b, "({m}, {k}, {n}) by rows");
     }
 }

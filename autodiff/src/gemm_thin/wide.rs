@@ -11,6 +11,17 @@
 //! one panel while it sits in L1. A is read in place. A stored transposed
 //! (∂W = xᵀ·∂z) stays with matrixmultiply: through these loops its
 //! 256-wide ∂W took 92.1 ms against 36.7 (the same file, build `new`).
+//! So does B stored transposed over fewer than [`MIN_ROWS_TRANSPOSED`]
+//! rows: W3's `∂Y·colsᵀ`, in parts of 128 or 256 rows from the threads'
+//! split, where its 64 → 128 ∂W took 1.33–1.37× matrixmultiply's time on
+//! two threads (fastest of 60 calls; docs/bench/conv-dw-wide-ab-20261220.jsonl).
+//! The packing reads a transposed B one element a cache line; doing it by
+//! 16 × 16 transposes in registers cut that only to 1.11–1.17× (a probe of
+//! this session), so it was not kept. The dense layers' `∂z·Wᵀ` runs in
+//! blocks of 2048 rows, where the path packs Wᵀ once a block and
+//! matrixmultiply packs both operands: W1 took 1.05× as long on one thread
+//! with the path kept out
+//! (docs/bench/w1-transposed-b-ab-20261220.jsonl, build `csb_only`).
 //!
 //! The sums are matrixmultiply's own, bit for bit
 //! (`tests::the_wide_path_gives_matrixmultiplys_bits`): each element of C
@@ -41,6 +52,9 @@ const MC: usize = 30;
 /// than in matrixmultiply (W3's forward products, one thread: 4.84 → 5.48 ms;
 /// docs/bench/conv-wide-probe-20261220.jsonl).
 pub(super) const MAX_B: usize = 1 << 18;
+/// The fewest rows of A for which this path takes a B stored transposed
+/// (see the module's note): the dense layers' backward blocks have 2048.
+pub(super) const MIN_ROWS_TRANSPOSED: usize = 1024;
 
 /// `C (+)= A·B`, β already applied to C (`load`: whether the first k block
 /// adds onto C).

@@ -38,15 +38,37 @@ impl Planes {
     fn of(shape: &[usize]) -> Self {
         Planes { channels: shape[1], size: shape[2..].iter().product() }
     }
-    /// Per-channel Σ f(planeₓ, planeᵧ) over two arrays of one shape.
-    fn sum2<F: Float>(&self, a: &[F], b: &[F], f: impl Fn(F, F) -> F + Sync) -> Array1<F> {
-        let per_plane: Vec<F> = a
-            .par_chunks(self.size)
-            .zip(b.par_chunks(self.size))
-            .map(|(x, y)| x.iter().zip(y).map(|(&x, &y)| f(x, y)).sum())
-            .collect();
+    /// Per-channel Σ f(channel, planeₓ, planeᵧ) over two arrays of one shape.
+    fn sum2<F: Float>(&self, a: &[F], b: &[F], f: impl Fn(usize, F, F) -> F + Sync) -> Array1<F> {
+        let per_plane = self.per_plane(a, b, |c, x, y| x.iter().zip(y).map(|(&x, &y)| f(c, x, y)).sum());
+        self.by_channel(per_plane.into_iter())
+    }
+    /// Two per-channel sums [`Self::sum2`] in one parallel pass: each plane
+    /// is read while it is in L1 (W3's planes hold 16 or 64 values), and
+    /// each sum runs over it in order, so the bits are those of two passes.
+    fn sum_pair<F: Float>(
+        &self,
+        a: &[F],
+        b: &[F],
+        f: impl Fn(usize, F, F) -> F + Sync,
+        h: impl Fn(usize, F, F) -> F + Sync,
+    ) -> (Array1<F>, Array1<F>) {
+        let per_plane = self.per_plane(a, b, |c, x, y| {
+            let first: F = x.iter().zip(y).map(|(&x, &y)| f(c, x, y)).sum();
+            (first, x.iter().zip(y).map(|(&x, &y)| h(c, x, y)).sum::<F>())
+        });
+        (self.by_channel(per_plane.iter().map(|p| p.0)), self.by_channel(per_plane.iter().map(|p| p.1)))
+    }
+    /// `r(channel, planeₓ, planeᵧ)` for every plane, in parallel, in plane order.
+    fn per_plane<F: Float, R: Send>(&self, a: &[F], b: &[F], r: impl Fn(usize, &[F], &[F]) -> R + Sync) -> Vec<R> {
+        let planes = a.par_chunks(self.size).zip(b.par_chunks(self.size)).enumerate();
+        planes.map(|(k, (x, y))| r(k % self.channels, x, y)).collect()
+    }
+    /// Per-plane values summed into their channels, in plane order (so the
+    /// result does not depend on the threads).
+    fn by_channel<F: Float>(&self, per_plane: impl Iterator<Item = F>) -> Array1<F> {
         let mut out = Array1::zeros(self.channels);
-        for (k, v) in per_plane.into_iter().enumerate() {
+        for (k, v) in per_plane.enumerate() {
             out[k % self.channels] += v;
         }
         out
@@ -58,6 +80,26 @@ impl Planes {
             let c = k % self.channels;
             o.iter_mut().zip(x.iter().zip(y)).for_each(|(o, (&x, &y))| *o = f(c, x, y));
         })
+    }
+    /// x̂ = (x − μ)·inv and y = γx̂ + β in one pass: (x̂, y).
+    fn normalize<F: Float>(&self, x: &[F], mean: &[F], inv: &[F], gamma: &[F], beta: &[F]) -> (Vec<F>, Vec<F>) {
+        let (mut xhat, mut y) = (Vec::with_capacity(x.len()), Vec::with_capacity(x.len()));
+        let planes =
+            xhat.spare_capacity_mut().par_chunks_mut(self.size).zip(y.spare_capacity_mut().par_chunks_mut(self.size));
+        planes.zip(x.par_chunks(self.size)).enumerate().for_each(|(k, ((xh, y), x))| {
+            let c = k % self.channels;
+            for ((xh, y), &x) in xh.iter_mut().zip(y.iter_mut()).zip(x) {
+                let v = (x - mean[c]) * inv[c];
+                xh.write(v);
+                y.write(gamma[c] * v + beta[c]);
+            }
+        });
+        // SAFETY: the planes cover all of x's length, and every element of both was written.
+        unsafe {
+            xhat.set_len(x.len());
+            y.set_len(x.len());
+        }
+        (xhat, y)
     }
 }
 
@@ -81,20 +123,19 @@ impl<F: Float> Tape<F> {
         let xs = slice_of_cow(&xs);
         let mf = F::c(m as f64);
         // Two passes: the mean, then the variance about it (never E[x²] − E[x]²).
-        let mean = planes.sum2(xs, xs, |x, _| x).mapv(|s| s / mf);
-        let centered = planes.map2(xs, xs, |c, x, _| x - mean[c]);
-        let var = planes.sum2(&centered, &centered, |d, _| d * d).mapv(|s| s / mf);
+        let mean = planes.sum2(xs, xs, |_, x, _| x).mapv(|s| s / mf);
+        let m1 = mean.as_slice().expect("fresh");
+        let var = planes.sum2(xs, xs, |c, x, _| (x - m1[c]) * (x - m1[c])).mapv(|s| s / mf);
         let inv = var.mapv(|v| F::one() / (v + eps).sqrt());
-        let xhat = planes.map2(xs, xs, |c, x, _| (x - mean[c]) * inv[c]);
         let (g, b) = (to1(self.value(gamma)), to1(self.value(beta)));
-        let y = planes.map2(&xhat, &xhat, |c, xh, _| g[c] * xh + b[c]);
+        let slices = |a: &Array1<F>| a.as_slice().expect("fresh").to_vec();
+        let (xhat, y) = planes.normalize(xs, m1, &slices(&inv), &slices(&g), &slices(&b));
         let y = ArrayD::from_shape_vec(IxDyn(&shape), y).expect("sized");
         let stats = BatchStats { mean, var, count: m };
         let v = self.push("batch_norm_train", y, &[x, gamma, beta], move |c| {
             let gy = c.grad.as_standard_layout();
             let gs = slice_of_cow(&gy);
-            let sum_g = planes.sum2(gs, gs, |g, _| g);
-            let sum_gx = planes.sum2(gs, &xhat, |g, xh| g * xh);
+            let (sum_g, sum_gx) = planes.sum_pair(gs, &xhat, |_, g, _| g, |_, g, xh| g * xh);
             let dx = c.needs_grad[0].then(|| {
                 let gamma = to1(c.inputs[1]);
                 let k: Vec<F> = (0..planes.channels).map(|ch| gamma[ch] * inv[ch] / mf).collect();
@@ -167,8 +208,8 @@ impl<F: Float> Tape<F> {
             });
             vec![
                 dx,
-                c.needs_grad[1].then(|| planes.sum2(gs, &xhat, |g, xh| g * xh).into_dyn()),
-                c.needs_grad[2].then(|| planes.sum2(gs, gs, |g, _| g).into_dyn()),
+                c.needs_grad[1].then(|| planes.sum2(gs, &xhat, |_, g, xh| g * xh).into_dyn()),
+                c.needs_grad[2].then(|| planes.sum2(gs, gs, |_, g, _| g).into_dyn()),
             ]
         }))
     }

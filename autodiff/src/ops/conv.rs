@@ -15,7 +15,7 @@
 //! checks it).
 
 use super::matmul::matmul2;
-use super::par_filled;
+use super::{par_filled, par_written};
 use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
 use ndarray::{Array2, ArrayD, Axis, CowArray, Ix2, IxDyn};
@@ -70,81 +70,74 @@ impl ConvGeom {
     }
 }
 
-/// Where row `r` = (c, i, j) of the column matrix reads: channel c's plane,
-/// kernel offsets (i, j), the output columns whose source lies inside the
-/// image, and the source column of the first of them.
-struct RowTaps {
-    c: usize,
-    i: usize,
-    cols: std::ops::Range<usize>,
-    first_src: usize,
-}
+/// The padding's entry in the index tables below.
+const NONE: u32 = u32::MAX;
 
 impl ConvGeom {
-    fn taps(&self, r: usize) -> RowTaps {
-        let (c, i, j) = (r / (self.kh * self.kw), (r / self.kw) % self.kh, r % self.kw);
-        let cols = self.valid_cols(j);
-        let first_src = if cols.is_empty() { 0 } else { self.src_col(cols.start, j) };
-        RowTaps { c, i, cols, first_src }
-    }
-}
-
-/// Row `r` of the column matrix for one sample: `img` `[C,H,W]` → `out`
-/// `[OH·OW]`, which arrives zeroed, so the taps that overhang the padding
-/// are left alone. The taps are worked out once a row and the copy strides
-/// through the source row, so the short rows of small feature maps (4 or 8
-/// pixels) carry no index arithmetic; `tests::im2col_row_oracle` is the
-/// per-element form it matches.
-fn im2col_row<F: Float>(img: &[F], g: &ConvGeom, t: &RowTaps, out: &mut [F]) {
-    let (ow, hw) = (g.ow(), g.h * g.w);
-    let plane = &img[t.c * hw..][..hw];
-    for (y, dst) in out.chunks_exact_mut(ow).enumerate() {
-        if let Some(ih) = g.src_row(y, t.i) {
-            let src = &plane[ih * g.w + t.first_src..];
-            dst[t.cols.clone()].iter_mut().zip(src.iter().step_by(g.stride)).for_each(|(d, &s)| *d = s);
+    /// Where each tap reads: entry `(i·kw + j)·OH·OW + y·OW + x` is the index
+    /// in an `H×W` plane of the pixel that output (y, x) of tap (i, j) reads,
+    /// or [`NONE`] in the padding. Worked out once a call, so the copies carry
+    /// no index arithmetic: a row of W3's small maps is 4 to 16 pixels, where
+    /// per-row loops spent more on their bounds than on the copy.
+    fn tap_sources(&self) -> Vec<u32> {
+        let (px, ow) = (self.pixels(), self.ow());
+        assert!(self.h * self.w < NONE as usize, "conv2d: a {}×{} plane is too large to index", self.h, self.w);
+        let mut sources = vec![NONE; self.kh * self.kw * px];
+        for (tap, table) in sources.chunks_exact_mut(px).enumerate() {
+            let (i, j) = (tap / self.kw, tap % self.kw);
+            for y in 0..self.oh() {
+                let Some(ih) = self.src_row(y, i) else { continue };
+                for x in self.valid_cols(j) {
+                    table[y * ow + x] = (ih * self.w + self.src_col(x, j)) as u32;
+                }
+            }
         }
+        sources
     }
 }
 
-/// The adjoint of [`im2col_row`]: adds `row` `[OH·OW]` into `img` `[C,H,W]`,
-/// element by element in the oracle's order (`tests::col2im_row_oracle`),
-/// so the overlaps' sums round the same.
-fn col2im_row<F: Float>(row: &[F], g: &ConvGeom, t: &RowTaps, img: &mut [F]) {
-    let (ow, hw) = (g.ow(), g.h * g.w);
-    let plane = &mut img[t.c * hw..][..hw];
-    for (y, src) in row.chunks_exact(ow).enumerate() {
-        if let Some(ih) = g.src_row(y, t.i) {
-            let dst = &mut plane[ih * g.w + t.first_src..];
-            dst.iter_mut().step_by(g.stride).zip(&src[t.cols.clone()]).for_each(|(d, &s)| *d += s);
-        }
-    }
-}
-
-/// Unfolds `x` (`[N,C,H,W]`) into `[C·kh·kw, N·OH·OW]` (rows in parallel).
+/// Unfolds `x` (`[N,C,H,W]`) into `[C·kh·kw, N·OH·OW]` (rows in parallel):
+/// row (c, i, j), sample n, is tap (i, j)'s gather from channel c of sample n.
 pub fn im2col<F: Float>(x: &ArrayD<F>, g: ConvGeom) -> Array2<F> {
     let xs = x.as_standard_layout();
     let xs = xs.as_slice().expect("standard layout");
-    let (px, chw) = (g.pixels(), g.c * g.h * g.w);
-    let cols = par_filled(g.rows() * g.n * px, g.n * px, |r, row| {
-        let taps = g.taps(r);
-        for (n, seg) in row.chunks_mut(px).enumerate() {
-            im2col_row(&xs[n * chw..][..chw], &g, &taps, seg);
-        }
-    });
+    let (px, hw, taps) = (g.pixels(), g.h * g.w, g.kh * g.kw);
+    let sources = g.tap_sources();
+    // SAFETY: every element of each row is written.
+    let cols = unsafe {
+        par_written(g.rows() * g.n * px, g.n * px, |r, row| {
+            let (c, table) = (r / taps, &sources[(r % taps) * px..][..px]);
+            for (n, seg) in row.chunks_mut(px).enumerate() {
+                let plane = &xs[(n * g.c + c) * hw..][..hw];
+                // NONE lies outside every plane: the padding reads as zero.
+                for (o, &q) in seg.iter_mut().zip(table) {
+                    o.write(plane.get(q as usize).copied().unwrap_or(F::zero()));
+                }
+            }
+        })
+    };
     Array2::from_shape_vec((g.rows(), g.n * px), cols).expect("sized")
 }
 
 /// Folds `[C·kh·kw, N·OH·OW]` back into `[N,C,H,W]`, adding overlaps
-/// (samples in parallel): the adjoint of [`im2col`].
+/// (samples in parallel): the adjoint of [`im2col`]. Each row adds into its
+/// channel's plane through its tap's table, row after row, in the order of
+/// `tests::col2im_row_oracle`, so the overlaps' sums round the same.
 pub fn col2im<F: Float>(cols: &Array2<F>, g: ConvGeom) -> ArrayD<F> {
     let cs = cols.as_standard_layout();
     let cs = cs.as_slice().expect("standard layout");
-    let px = g.pixels();
-    let taps: Vec<RowTaps> = (0..g.rows()).map(|r| g.taps(r)).collect();
-    let chw = g.c * g.h * g.w;
-    let x = par_filled(g.n * chw, chw, |n, img| {
-        for (r, t) in taps.iter().enumerate() {
-            col2im_row(&cs[(r * g.n + n) * px..][..px], &g, t, img);
+    let (px, hw, taps) = (g.pixels(), g.h * g.w, g.kh * g.kw);
+    let sources = g.tap_sources();
+    let x = par_filled(g.n * g.c * hw, g.c * hw, |n, img| {
+        for (r, table) in (0..g.rows()).zip(sources.chunks_exact(px).cycle()) {
+            let plane = &mut img[(r / taps) * hw..][..hw];
+            let seg = &cs[(r * g.n + n) * px..][..px];
+            // NONE lies outside every plane: the padding's entries add nowhere.
+            for (&v, &q) in seg.iter().zip(table) {
+                if let Some(p) = plane.get_mut(q as usize) {
+                    *p += v;
+                }
+            }
         }
     });
     ArrayD::from_shape_vec(IxDyn(&[g.n, g.c, g.h, g.w]), x).expect("sized")
@@ -155,11 +148,14 @@ fn output_matrix<F: Float>(gy: &ArrayD<F>, o: usize, g: ConvGeom) -> Array2<F> {
     let gy = gy.as_standard_layout();
     let gs = gy.as_slice().expect("standard layout");
     let px = g.pixels();
-    let gm = par_filled(o * g.n * px, g.n * px, |oc, row| {
-        for (n, seg) in row.chunks_mut(px).enumerate() {
-            seg.copy_from_slice(&gs[(n * o + oc) * px..][..px]);
-        }
-    });
+    // SAFETY: every element of each row is written.
+    let gm = unsafe {
+        par_written(o * g.n * px, g.n * px, |oc, row| {
+            for (n, seg) in row.chunks_mut(px).enumerate() {
+                seg.iter_mut().zip(&gs[(n * o + oc) * px..][..px]).for_each(|(d, &s)| _ = d.write(s));
+            }
+        })
+    };
     Array2::from_shape_vec((o, g.n * px), gm).expect("sized")
 }
 
@@ -167,13 +163,16 @@ fn output_matrix<F: Float>(gy: &ArrayD<F>, o: usize, g: ConvGeom) -> Array2<F> {
 fn output_nchw<F: Float>(ym: &Array2<F>, g: ConvGeom, bias: Option<&[F]>) -> ArrayD<F> {
     let (o, px) = (ym.nrows(), g.pixels());
     let ys = ym.as_slice().expect("fresh");
-    let y = par_filled(g.n * o * px, o * px, |n, yn| {
-        for (oc, dst) in yn.chunks_mut(px).enumerate() {
-            let src = &ys[(oc * g.n + n) * px..][..px];
-            let b = bias.map_or(F::zero(), |b| b[oc]);
-            dst.iter_mut().zip(src).for_each(|(d, &s)| *d = s + b);
-        }
-    });
+    // SAFETY: every element of each sample is written.
+    let y = unsafe {
+        par_written(g.n * o * px, o * px, |n, yn| {
+            for (oc, dst) in yn.chunks_mut(px).enumerate() {
+                let src = &ys[(oc * g.n + n) * px..][..px];
+                let b = bias.map_or(F::zero(), |b| b[oc]);
+                dst.iter_mut().zip(src).for_each(|(d, &s)| _ = d.write(s + b));
+            }
+        })
+    };
     ArrayD::from_shape_vec(IxDyn(&[g.n, o, g.oh(), g.ow()]), y).expect("sized")
 }
 
@@ -320,7 +319,7 @@ mod tests {
     }
 
     /// Row `r` of one sample's column matrix, element by element: the
-    /// oracle of [`im2col_row`].
+    /// oracle of [`im2col`]'s tap tables.
     fn im2col_row_oracle(img: &[f64], g: &ConvGeom, r: usize, out: &mut [f64]) {
         for (e, o) in out.iter_mut().enumerate().take(g.pixels()) {
             *o = source_pixel(g, r, e / g.ow(), e % g.ow()).map_or(0.0, |p| img[p]);
@@ -328,7 +327,7 @@ mod tests {
     }
 
     /// The adjoint of [`im2col_row_oracle`], element by element, in the same
-    /// order as [`col2im_row`]: its oracle.
+    /// order as [`col2im`]: its oracle.
     fn col2im_row_oracle(row: &[f64], g: &ConvGeom, r: usize, img: &mut [f64]) {
         for (e, &v) in row.iter().enumerate().take(g.pixels()) {
             if let Some(p) = source_pixel(g, r, e / g.ow(), e % g.ow()) {
@@ -337,7 +336,7 @@ mod tests {
         }
     }
 
-    /// The strided row copies give the oracle's bits, in every geometry the
+    /// The tap tables give the oracle's bits, in every geometry the
     /// naive-loop test uses and some with overhangs wider than the kernel.
     #[test]
     fn im2col_and_col2im_match_their_oracles_bit_for_bit() {

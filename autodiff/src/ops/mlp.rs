@@ -136,9 +136,9 @@ fn trunk_backward_rows<F: Float>(
 /// order: the same bits without a second pass over ∂z and y.
 fn spans_in_block_pass<F: Float>(n: usize, ws: &[ArrayView2<F>]) -> bool {
     std::any::TypeId::of::<F>() == std::any::TypeId::of::<f32>()
-        && ws
-            .iter()
-            .all(|w| crate::gemm_thin::eligible(w.ncols(), n, 1.0, 1, 1, 1) && k_chunked(w.nrows(), w.ncols(), n))
+        && ws.iter().all(|w| {
+            crate::gemm_thin::eligible(w.nrows(), w.ncols(), n, 1.0, 1, 1, 1) && k_chunked(w.nrows(), w.ncols(), n)
+        })
 }
 
 /// One chunk's results in [`trunk_backward_chunked`]: each layer's ∂W over

@@ -79,6 +79,43 @@ pub(crate) fn par_filled<F: Float>(len: usize, chunk: usize, fill: impl Fn(usize
     v
 }
 
+/// [`par_filled`] for fills that write every element of their piece: no
+/// zeroing pass first.
+///
+/// # Safety
+/// `fill` gets its piece uninitialised and must `write` every element of it.
+pub(crate) unsafe fn par_written<F: Float>(
+    len: usize,
+    chunk: usize,
+    fill: impl Fn(usize, &mut [std::mem::MaybeUninit<F>]) + Sync,
+) -> Vec<F> {
+    use rayon::prelude::*;
+    let mut v: Vec<F> = Vec::with_capacity(len);
+    v.spare_capacity_mut()[..len].par_chunks_mut(chunk.max(1)).enumerate().for_each(|(i, piece)| fill(i, piece));
+    // SAFETY: the pieces cover all `len` elements, and each `fill` writes
+    // every element of its piece (the caller's contract).
+    unsafe { v.set_len(len) };
+    v
+}
+
+/// A copy of `a`, made by the workers in pieces when it is large: a
+/// parameter's value onto the tape each step (W3's weights are 2.7 MB), not
+/// one serial copy on the calling thread while the workers wait.
+pub(crate) fn par_clone<F: Float>(a: &ArrayD<F>) -> ArrayD<F> {
+    match a.as_slice() {
+        Some(src) if src.len() >= PAR_MIN => {
+            // SAFETY: every element of each piece is written.
+            let v = unsafe {
+                par_written(src.len(), PAR_MIN, |i, piece| {
+                    piece.iter_mut().zip(&src[i * PAR_MIN..]).for_each(|(d, &s)| _ = d.write(s));
+                })
+            };
+            ArrayD::from_shape_vec(a.raw_dim(), v).expect("same shape")
+        }
+        _ => a.clone(),
+    }
+}
+
 /// numpy broadcasting: align shapes on the right, a 1 stretches.
 #[track_caller]
 pub(crate) fn broadcast_shape(op: &str, a: &[usize], b: &[usize]) -> Vec<usize> {
