@@ -438,4 +438,14 @@ fn the_conv_tables_section_matches_its_files() {
         assert!(c > o, "{label}: keeping every transposed B off the wide path made W1 slower");
     }
     assert_peer_rows(&readme, "docs/bench/peers-w3-tables-avx512-20261220.jsonl", &[("disc", "W3 disc")]);
+    // The products' share of the step, round by round.
+    let share = bench_lines("w3-products-share-20261220.jsonl");
+    let round = |r: u64, kind: &'static str| share.iter().filter(move |x| x["round"] == r && x["kind"] == kind);
+    let products: Vec<f64> = (1..=3).map(|r| round(r, "product").map(|x| f(&x["fast_median_ms"])).sum()).collect();
+    let steps: Vec<f64> = (1..=3).map(|r| f(&round(r, "step").next().unwrap()["median_ms"])).collect();
+    assert!((1..=3).all(|r| round(r, "product").count() == 9), "nine products a round");
+    let ((p0, p1), (s0, s1)) = (min_max(&products), min_max(&steps));
+    says(format!("{p0:.2}–{p1:.2} ms of a {s0:.1}–{s1:.1} ms step"));
+    let shares: Vec<f64> = products.iter().zip(&steps).map(|(p, s)| p / s).collect();
+    assert!(shares.iter().all(|&x| (0.4..0.6).contains(&x)), "about half: {shares:?}");
 }
