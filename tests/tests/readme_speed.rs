@@ -394,6 +394,19 @@ fn the_conv_tables_section_matches_its_files() {
     let says = |text: String| assert!(flat.contains(&text), "README should say {text:?}");
     let has_row = |row: String| assert!(readme.contains(&row), "README should have the row {row:?}");
     let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let perf: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("docs/bench/w3-perf-7a8e753-20261220.json")).unwrap(),
+    )
+    .unwrap();
+    let self_share = |symbol: &str| {
+        let rows = perf["top_self"].as_array().unwrap();
+        f(&rows.iter().find(|r| r["symbol"] == symbol).unwrap_or_else(|| panic!("{symbol} in the profile"))
+            ["self_percent"])
+    };
+    says(format!("col2im's row loops took {:.1} % of the samples", self_share("autodiff::ops::conv::col2im_row")));
+    says(format!("and im2col's {:.1} %.", self_share("autodiff::ops::conv::im2col_row")));
+    says(format!("The wide path's tiles took {:.1} %", self_share("autodiff::gemm_thin::avx512::tile")));
+    says(format!("and memset {:.1} %.", self_share("__memset_avx512_unaligned_erms")));
     let unfold = bench_lines("unfold-tables-ab-20261220.jsonl");
     for (threads, label) in [(1, "one thread"), (2, "two threads")] {
         // Summed over the three convolutions: each map's median over the rounds.
