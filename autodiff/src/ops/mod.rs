@@ -63,20 +63,14 @@ pub(crate) const PAR_MIN: usize = 1 << 15;
 /// while the workers wait: 5–6 % of W3's samples on 2 threads. Here each
 /// worker zeroes the piece it is about to write, while it is in its cache.
 pub(crate) fn par_filled<F: Float>(len: usize, chunk: usize, fill: impl Fn(usize, &mut [F]) + Sync) -> Vec<F> {
-    use rayon::prelude::*;
-    let mut v: Vec<F> = Vec::with_capacity(len);
-    v.spare_capacity_mut()[..len].par_chunks_mut(chunk.max(1)).enumerate().for_each(|(i, piece)| {
-        piece.iter_mut().for_each(|e| {
-            e.write(F::zero());
-        });
-        // SAFETY: every element of `piece` was written just above, and
-        // MaybeUninit<F> has F's layout.
-        let piece = unsafe { &mut *(piece as *mut [std::mem::MaybeUninit<F>] as *mut [F]) };
-        fill(i, piece);
-    });
-    // SAFETY: the pieces cover all `len` elements, each written above.
-    unsafe { v.set_len(len) };
-    v
+    // SAFETY: each piece is zeroed whole before `fill` sees it, and
+    // MaybeUninit<F> has F's layout, so the cast reads initialised values.
+    unsafe {
+        par_written(len, chunk, |i, piece| {
+            piece.iter_mut().for_each(|e| _ = e.write(F::zero()));
+            fill(i, &mut *(piece as *mut [std::mem::MaybeUninit<F>] as *mut [F]));
+        })
+    }
 }
 
 /// [`par_filled`] for fills that write every element of their piece: no
