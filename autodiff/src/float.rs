@@ -93,6 +93,10 @@ impl Float for f32 {
         if crate::gemm_thin::eligible(m, n, k, alpha, rsa, csb, csc) {
             return crate::gemm_thin::sgemm_thin(m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
         }
+        #[cfg(target_arch = "x86_64")]
+        if crate::gemm_thin::packed_eligible(m, n, k, alpha, beta, csc) {
+            return crate::gemm_thin::sgemm_packed(m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc);
+        }
         matrixmultiply::sgemm(m, k, n, alpha, a, rsa, csa, b, rsb, csb, beta, c, rsc, csc)
     }
     fn from_le_bytes(bytes: &[u8]) -> f32 {

@@ -21,3 +21,18 @@ pub fn set_reference(on: bool) {
 pub fn reference() -> bool {
     REFERENCE.load(Ordering::Relaxed)
 }
+
+static NO_PACKED: AtomicBool = AtomicBool::new(false);
+
+/// Leaves the packed path (`gemm_thin::packed_eligible`) out (`false`)
+/// or lets it take its products (the default), for every thread: its
+/// results are matrixmultiply's bits, so a benchmark can alternate the two
+/// step by step in one training run (`gan/examples/packed_step_ab.rs`).
+pub fn set_packed(on: bool) {
+    NO_PACKED.store(!on, Ordering::Relaxed);
+}
+
+/// Whether the packed path may take products.
+pub fn packed() -> bool {
+    !NO_PACKED.load(Ordering::Relaxed)
+}

@@ -19,7 +19,7 @@ fn per_build(rows: &[serde_json::Value], rounds: usize, value: &dyn Fn(&serde_js
 }
 
 /// The smallest and largest of some values.
-fn min_max(v: &[f64]) -> (f64, f64) {
+pub(crate) fn min_max(v: &[f64]) -> (f64, f64) {
     v.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)))
 }
 

@@ -234,10 +234,25 @@ unsafe fn tile<const R: usize, const V: usize, const M: bool>(
             }
         }
     }
+    store::<R, V, M>(t, &acc, c, rsc)
+}
+
+/// A tile's accumulators added onto C (`t.load`) or written over it; with
+/// `M`, the last vector reads and writes only the lanes of `t.mask`.
+#[target_feature(enable = "avx512f")]
+#[inline]
+pub(super) unsafe fn store<const R: usize, const V: usize, const M: bool>(
+    t: &Tile,
+    acc: &[[__m512; V]; R],
+    c: *mut f32,
+    rsc: isize,
+) {
+    let masked = |v: usize| M && v + 1 == V;
     for (r, row) in acc.iter().enumerate() {
         for (v, x) in row.iter().enumerate() {
             let to = c.offset(r as isize * rsc).add(16 * v);
-            let sum = if t.load { _mm512_add_ps(load(to, v), *x) } else { *x };
+            let old = || if masked(v) { _mm512_maskz_loadu_ps(t.mask, to) } else { _mm512_loadu_ps(to) };
+            let sum = if t.load { _mm512_add_ps(old(), *x) } else { *x };
             if masked(v) {
                 _mm512_mask_storeu_ps(to, t.mask, sum)
             } else {

@@ -73,6 +73,21 @@ pub fn eligible(m: usize, n: usize, k: usize, alpha: f32, rsa: isize, csb: isize
         }
 }
 
+/// Whether [`sgemm_packed`] takes a product [`eligible`] left out: on
+/// AVX-512, any non-empty product with α = 1, β 0 or 1 and C's columns
+/// contiguous. It gives matrixmultiply's bits, faster (`packed.rs`).
+pub fn packed_eligible(m: usize, n: usize, k: usize, alpha: f32, beta: f32, csc: isize) -> bool {
+    !crate::kernels::reference()
+        && crate::kernels::packed()
+        && alpha == 1.0
+        && (beta == 0.0 || beta == 1.0)
+        && csc == 1
+        && m > 0
+        && n > 0
+        && k > 0
+        && isa() == Some(Isa::Avx512)
+}
+
 /// The vector instruction set the kernels use on this CPU.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Isa {
@@ -117,6 +132,31 @@ pub unsafe fn sgemm_thin(
 ) {
     let isa = isa().expect("sgemm_thin: `eligible` was not checked");
     thin(isa, m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc)
+}
+
+/// `C ← A·B + β·C`, β 0 or 1, through the packed path (`packed.rs`).
+///
+/// # Safety
+/// As [`sgemm_thin`], with [`packed_eligible`] holding, except that the
+/// probes call it with the reference kernels selected.
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn sgemm_packed(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    csb: isize,
+    beta: f32,
+    c: *mut f32,
+    rsc: isize,
+) {
+    assert!(beta == 0.0 || beta == 1.0, "sgemm_packed: β is 0 or 1");
+    packed::gemm(beta != 0.0, m, k, n, a, rsa, csa, b, rsb, csb, c, rsc)
 }
 
 /// [`sgemm_thin`] with the instruction set chosen (the tests run each one the CPU has).
@@ -381,6 +421,9 @@ mod avx2;
 
 #[cfg(target_arch = "x86_64")]
 mod wide;
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod packed;
 
 #[cfg(test)]
 mod tests;

@@ -248,3 +248,36 @@ fn the_wide_path_gives_matrixmultiplys_bits() {
         assert_eq!(eligible(m, n, k, 1.0, k as isize, 1, 1), small_b, "({m}, {k}, {n}) by rows");
     }
 }
+
+/// The packed path sums as matrixmultiply's AVX-512 kernel does, so it
+/// gives its bits: one k block and many, strips and panels with tails
+/// (rows not a multiple of 12, columns not of 32 or of 16), blocks of A
+/// and B past [`packed`]'s MC and NC, every layout of A and B, β 0 and 1.
+#[test]
+fn the_packed_path_gives_matrixmultiplys_bits() {
+    if isa() != Some(Isa::Avx512) {
+        eprintln!("no AVX-512 on this CPU: the packed path is never taken");
+        return;
+    }
+    let shapes =
+        [(1, 1, 1), (13, 7, 45), (12, 256, 32), (25, 257, 17), (250, 600, 531), (64, 96, 1024), (300, 1030, 70)];
+    for (case, &(m, k, n)) in shapes.iter().enumerate() {
+        for (ta, tb, beta) in [(false, false, 0.0), (true, false, 1.0), (false, true, 1.0), (true, true, 0.0)] {
+            let s = 2000 + 10 * case as u64;
+            let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, tb), random(m, n, s + 2, false));
+            let mut got = c0.clone();
+            let (sa, sb) = (a.strides(), b.strides());
+            unsafe {
+                let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), got.as_mut_ptr());
+                sgemm_packed(m, k, n, ap, sa[0], sa[1], bp, sb[0], sb[1], beta, cp, n as isize)
+            };
+            let want = oracle(&a, &b, beta, &c0);
+            let differ = got.iter().zip(&want).filter(|(g, w)| g.to_bits() != w.to_bits()).count();
+            assert_eq!(differ, 0, "({m}, {k}, {n}) ta {ta} tb {tb} β {beta}: {differ} of {} elements differ", m * n);
+        }
+    }
+    assert!(packed_eligible(64, 1024, 96, 1.0, 0.0, 1));
+    assert!(!packed_eligible(64, 1024, 96, 1.0, 0.5, 1), "β other than 0 or 1 stays with matrixmultiply");
+    assert!(!packed_eligible(64, 1024, 96, 2.0, 0.0, 1), "α other than 1 stays with matrixmultiply");
+    assert!(!packed_eligible(64, 1024, 0, 1.0, 0.0, 1), "an empty product stays with matrixmultiply");
+}

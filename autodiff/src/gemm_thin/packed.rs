@@ -1,0 +1,260 @@
+//! General products on AVX-512 with both operands packed, in GotoBLAS's
+//! loops: the convolutions' products (W3), the dense layers' `∂W = xᵀ·∂z`
+//! (W1) and any other product too wide or too long for the thin paths.
+//!
+//! Why: matrixmultiply's AVX-512 kernel holds a 16 × 16 tile, one vector
+//! of A and sixteen broadcasts of B a k step, and on a CPU with two
+//! 512-bit FMA units it ran at 76 GFLOP/s on one thread where PyTorch's
+//! ran at 131 (W4, 2026-12-22, Ice Lake). Here a tile is [`MR`] rows of C
+//! by [`V`] vectors of 16 (the wide path's [`avx512::tile`]), each
+//! panel of B (`KC × 16V` floats) sits in L1 while the strips of A stream
+//! past it from L2, and the packed A's broadcasts are contiguous whatever
+//! A's strides were.
+//!
+//! The sums are matrixmultiply's own, bit for bit
+//! (`tests::the_packed_path_gives_matrixmultiplys_bits`): each element of
+//! C is a chain of fused multiply-adds over each block of [`KC`] rows from
+//! zero, added onto C block after block. So taking a product here changes
+//! its speed, never its result, and no reference value moves.
+
+use super::avx512::{self, Tile};
+
+/// Rows of C a tile holds: `MR × V` = 24 of the 32 registers accumulate.
+const MR: usize = 12;
+/// Vectors of 16 columns in a tile, and in a panel of B.
+const V: usize = 2;
+/// Columns of B in a panel.
+const NR: usize = 16 * V;
+/// The inner dimension's block: matrixmultiply's for its AVX-512 kernel,
+/// which the bits require.
+const KC: usize = 256;
+/// Rows of A packed at a time (a multiple of [`MR`]): `MC × KC` floats
+/// stay in L2 while every panel of the B block runs against them.
+const MC: usize = 240;
+/// Columns of B packed at a time (a multiple of [`NR`]): `KC × NC` floats.
+const NC: usize = 512;
+
+/// `C (+)= A·B` for any strides of A and B (`load`: whether the first k
+/// block adds onto C; otherwise it overwrites C, which may be uninitialised).
+///
+/// # Safety
+/// As [`super::sgemm_thin`]; the CPU has AVX-512F; m, k, n > 0.
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn gemm(
+    load: bool,
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    csb: isize,
+    c: *mut f32,
+    rsc: isize,
+) {
+    BUFFERS.with(|buffers| {
+        let (buffer_a, buffer_b) = &mut *buffers.borrow_mut();
+        let packed_a = buffer_a.floats(KC.min(k) * MC.min(m.next_multiple_of(MR)));
+        let packed_b = buffer_b.floats(KC.min(k) * NC.min(n.next_multiple_of(NR)));
+        loops(load, [m, k, n], a, [rsa, csa], b, [rsb, csb], c, rsc, packed_a, packed_b)
+    })
+}
+
+/// [`gemm`]'s loops, with its packing buffers.
+#[allow(clippy::too_many_arguments)]
+unsafe fn loops(
+    load: bool,
+    [m, k, n]: [usize; 3],
+    a: *const f32,
+    [rsa, csa]: [isize; 2],
+    b: *const f32,
+    [rsb, csb]: [isize; 2],
+    c: *mut f32,
+    rsc: isize,
+    packed_a: &mut [f32],
+    packed_b: &mut [f32],
+) {
+    for j0 in (0..n).step_by(NC) {
+        let nc = NC.min(n - j0);
+        for p0 in (0..k).step_by(KC) {
+            let kc = KC.min(k - p0);
+            pack_b(kc, nc, b.offset(p0 as isize * rsb + j0 as isize * csb), rsb, csb, packed_b);
+            for i0 in (0..m).step_by(MC) {
+                let mc = MC.min(m - i0);
+                pack_a(kc, mc, a.offset(i0 as isize * rsa + p0 as isize * csa), rsa, csa, packed_a);
+                let c = c.offset(i0 as isize * rsc).add(j0);
+                block(load || p0 > 0, kc, mc, nc, packed_a, packed_b, c, rsc);
+            }
+        }
+    }
+}
+
+thread_local! {
+    /// Each thread's packing buffers for A and B, kept from product to
+    /// product: no allocation and no zero-fill a call. Their unused lanes
+    /// (a short strip's rows, a narrow panel's columns) may hold an earlier
+    /// product's values; the tiles never store those lanes.
+    static BUFFERS: std::cell::RefCell<(Lines, Lines)> = const { std::cell::RefCell::new((Lines(Vec::new()), Lines(Vec::new()))) };
+}
+
+/// A packing buffer on cache-line boundaries: a panel's vectors are then
+/// whole lines, where a vector across two lines costs two loads (a probe of
+/// the tile alone, one thread: about 5 % of its speed).
+struct Lines(Vec<Line>);
+
+#[derive(Clone, Copy)]
+#[repr(align(64))]
+struct Line(#[allow(dead_code)] [f32; 16]); // read through `Lines::floats`
+
+impl Lines {
+    /// The first `floats` floats, the buffer grown (zeroed) to hold them.
+    fn floats(&mut self, floats: usize) -> &mut [f32] {
+        let lines = floats.div_ceil(16);
+        if self.0.len() < lines {
+            self.0.resize(lines, Line([0.0; 16]));
+        }
+        // SAFETY: a Line is 16 f32s with no padding (64 bytes, align 64).
+        unsafe { std::slice::from_raw_parts_mut(self.0.as_mut_ptr() as *mut f32, lines * 16) }
+    }
+}
+
+/// `mc` rows of A's k block into strips of [`MR`] rows: strip `s` holds
+/// rows `MR·s..` (r of them) as `kc` groups of [`MR`] floats (the last
+/// `MR − r` unused), at offset `MR·s·kc`.
+unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
+    for (s, i0) in (0..mc).step_by(MR).enumerate() {
+        let r = MR.min(mc - i0);
+        let strip = &mut out[s * MR * kc..][..kc * MR];
+        let a = a.offset(i0 as isize * rsa);
+        if csa == 1 {
+            // Rows by rows: each read is contiguous.
+            for i in 0..r {
+                let row = std::slice::from_raw_parts(a.offset(i as isize * rsa), kc);
+                strip[i..].iter_mut().step_by(MR).zip(row).for_each(|(o, &v)| *o = v);
+            }
+        } else {
+            for (p, group) in strip.chunks_exact_mut(MR).enumerate() {
+                let col = a.offset(p as isize * csa);
+                group[..r].iter_mut().enumerate().for_each(|(i, o)| *o = *col.offset(i as isize * rsa));
+            }
+        }
+    }
+}
+
+/// `nc` columns of B's k block into panels of [`NR`]: panel `q` holds
+/// columns `NR·q..` (w of them) as `kc` rows of [`NR`] floats (the last
+/// `NR − w` unused), at offset `NR·q·kc`.
+unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
+    for (q, j0) in (0..nc).step_by(NR).enumerate() {
+        let w = NR.min(nc - j0);
+        let panel = &mut out[q * NR * kc..][..kc * NR];
+        let b = b.offset(j0 as isize * csb);
+        if csb == 1 {
+            for (p, row) in panel.chunks_exact_mut(NR).enumerate() {
+                row[..w].copy_from_slice(std::slice::from_raw_parts(b.offset(p as isize * rsb), w));
+            }
+        } else {
+            // B stored transposed: column by column, each read contiguous.
+            for j in 0..w {
+                let col = b.offset(j as isize * csb);
+                panel[j..].iter_mut().step_by(NR).enumerate().for_each(|(p, o)| *o = *col.offset(p as isize * rsb));
+            }
+        }
+    }
+}
+
+/// One packed block: strip after strip of A, each against every panel of B.
+/// A strip (`KC × MR`, the broadcast operand) stays in L1 while the panels
+/// (the vectors) stream from L2, as BLIS's loops keep its broadcast panel.
+#[allow(clippy::too_many_arguments)]
+unsafe fn block(load: bool, kc: usize, mc: usize, nc: usize, pa: &[f32], pb: &[f32], c: *mut f32, rsc: isize) {
+    for (s, i0) in (0..mc).step_by(MR).enumerate() {
+        let strip = pa.as_ptr().add(s * MR * kc);
+        let rows = MR.min(mc - i0);
+        for (q, j0) in (0..nc).step_by(NR).enumerate() {
+            let w = NR.min(nc - j0);
+            let mask = if w.is_multiple_of(16) { u16::MAX } else { (1u16 << (w % 16)) - 1 };
+            let t = Tile { load, kc, mask };
+            let panel = pb.as_ptr().add(q * NR * kc);
+            strip_tiles(&t, rows, w.div_ceil(16), strip, panel, c.offset(i0 as isize * rsc).add(j0), rsc);
+        }
+    }
+}
+
+/// The tiles of one strip of `r` rows against one panel: a full strip in
+/// one tile, a short one (the last) in tiles of 8, 4, 2 and 1 rows.
+unsafe fn strip_tiles(
+    t: &Tile,
+    r: usize,
+    vectors: usize,
+    strip: *const f32,
+    panel: *const f32,
+    c: *mut f32,
+    rsc: isize,
+) {
+    let mut i = 0;
+    for rows in [MR, 8, 4, 2, 1] {
+        while r - i >= rows {
+            let (a, c) = (strip.add(i), c.offset(i as isize * rsc));
+            match rows {
+                MR => row_tile::<MR>(t, vectors, a, panel, c, rsc),
+                8 => row_tile::<8>(t, vectors, a, panel, c, rsc),
+                4 => row_tile::<4>(t, vectors, a, panel, c, rsc),
+                2 => row_tile::<2>(t, vectors, a, panel, c, rsc),
+                _ => row_tile::<1>(t, vectors, a, panel, c, rsc),
+            }
+            i += rows;
+        }
+    }
+}
+
+/// One tile of R rows of a packed strip by `vectors` ≤ [`V`] vectors of a panel.
+#[inline]
+unsafe fn row_tile<const R: usize>(t: &Tile, vectors: usize, a: *const f32, b: *const f32, c: *mut f32, rsc: isize) {
+    let partial = t.mask != u16::MAX;
+    match (vectors, partial) {
+        (4, false) if V >= 4 => tile::<R, 4, false>(t, a, b, c, rsc),
+        (4, true) if V >= 4 => tile::<R, 4, true>(t, a, b, c, rsc),
+        (3, false) if V >= 3 => tile::<R, 3, false>(t, a, b, c, rsc),
+        (3, true) if V >= 3 => tile::<R, 3, true>(t, a, b, c, rsc),
+        (2, false) => tile::<R, 2, false>(t, a, b, c, rsc),
+        (2, true) => tile::<R, 2, true>(t, a, b, c, rsc),
+        (_, false) => tile::<R, 1, false>(t, a, b, c, rsc),
+        (_, true) => tile::<R, 1, true>(t, a, b, c, rsc),
+    }
+}
+
+/// `C[0..R, 0..16·W] (+)= A·B` over one k block, from a packed strip (k
+/// step [`MR`]) and panel (k step [`NR`]): [`avx512`]'s tile with the
+/// strides known when compiled, so that every operand's address is a
+/// constant offset from two pointers (with run-time strides, their
+/// arithmetic cost as many instructions as the broadcasts). The same
+/// chain of fused multiply-adds from zero per element.
+#[target_feature(enable = "avx512f")]
+unsafe fn tile<const R: usize, const W: usize, const M: bool>(
+    t: &Tile,
+    a: *const f32,
+    b: *const f32,
+    c: *mut f32,
+    rsc: isize,
+) {
+    use std::arch::x86_64::*;
+    let mut acc = [[_mm512_setzero_ps(); W]; R];
+    let (mut a, mut b) = (a, b);
+    for _ in 0..t.kc {
+        let mut bv = [_mm512_setzero_ps(); W];
+        for (v, x) in bv.iter_mut().enumerate() {
+            *x = _mm512_loadu_ps(b.add(16 * v));
+        }
+        for (r, row) in acc.iter_mut().enumerate() {
+            let ar = _mm512_set1_ps(*a.add(r));
+            for (x, &bvv) in row.iter_mut().zip(&bv) {
+                *x = _mm512_fmadd_ps(ar, bvv, *x);
+            }
+        }
+        (a, b) = (a.add(MR), b.add(NR));
+    }
+    avx512::store::<R, W, M>(t, &acc, c, rsc)
+}
