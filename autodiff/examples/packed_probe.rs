@@ -32,6 +32,10 @@ fn main() {
         ("W1 dW 256x8192x256", 256, 8192, 256, true, false),
     ];
 
+    if !autodiff::gemm_thin::packed_eligible(1, 1, 1, 1.0, 0.0, 1) {
+        eprintln!("packed_probe: no AVX-512 on this CPU, so the packed path is never taken");
+        return;
+    }
     let calls: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(40);
     for (name, m, k, n, ta, tb) in shapes {
         let (a, b) = (operand(m, k, ta), operand(k, n, tb));

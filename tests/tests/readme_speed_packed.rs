@@ -52,6 +52,40 @@ fn the_packed_products_section_matches_its_files() {
         let name = p["product"].as_str().unwrap();
         has_row(format!("| {name} | {mm:.3} ms | {packed:.3} ms | {:.2} |", packed / mm));
     }
+    // The packing by register transposes: the profiles and the alternated builds.
+    let perf: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("docs/bench/w3-perf-packing-20261222.json")).unwrap(),
+    )
+    .unwrap();
+    let share = |build: &str, symbol: &str| {
+        let rows = perf["builds"][build]["top_self"].as_array().unwrap();
+        f(&rows.iter().find(|r| r["symbol"] == symbol).unwrap_or_else(|| panic!("{symbol} at {build}"))["self_percent"])
+    };
+    let loops = share("fc833c3", "autodiff::gemm_thin::packed::loops");
+    says(format!("(inlined into `packed::loops`) {loops:.2} % of the samples"));
+    let (pa, pb) = (
+        share("transposes", "autodiff::gemm_thin::packed::pack_a"),
+        share("transposes", "autodiff::gemm_thin::packed::pack_b"),
+    );
+    says(format!("Afterwards `pack_a` took {pa:.2} % and `pack_b` {pb:.2} %."));
+    assert!(pa + pb < loops, "the packing's share fell");
+    let fp = perf["builds"]["transposes_frame_pointers"]["top_self"].as_array().unwrap();
+    let (col2im, im2col) = (f(&fp[0]["self_percent"]), f(&fp[1]["self_percent"]));
+    says(format!("col2im's scatter-add took {col2im:.2} % of W3's one-thread samples"));
+    says(format!("and im2col's gather {im2col:.2} %"));
+    let tr = lines("packed-transposes-ab-20261222.jsonl");
+    assert!(tr.iter().all(|r| r["first3_losses"] == tr[0]["first3_losses"]), "the same losses in every run");
+    for (t, threads) in [(1, "one thread"), (2, "two threads")] {
+        let of = |b: &str| {
+            let v: Vec<f64> =
+                tr.iter().filter(|r| r["threads"] == t && r["build"] == b).map(|r| f(&r["median_ms"])).collect();
+            assert_eq!(v.len(), 6, "{b} at {t} threads: rounds");
+            median(v)
+        };
+        let (o, n) = (of("fc8"), of("tr"));
+        has_row(format!("| W3, {threads} | {o:.2} ms | {n:.2} ms | {:.2} |", n / o));
+        assert!(n < o, "W3 {t}t: the transposes are faster");
+    }
     // The steps, both arms in one run, step by step.
     let steps = lines("packed-step-ab-20261222.jsonl");
     for (w, label, rounds) in [("disc", "W3", 3), ("nerf-coarse", "W1", 1)] {
@@ -73,8 +107,13 @@ fn the_packed_products_section_matches_its_files() {
     let passes = |fw: (&str, &str)| run_values(peers, fw, "disc", 1, "median_ms");
     let ((j0, j1), (s0, s1)) = (min_max(&passes(("jax", "jit"))), min_max(&passes(("svrf", "rust"))));
     says(format!("JAX's passes spread from {j0:.1} to {j1:.1} ms, and ours from {s0:.1} to {s1:.1} ms"));
+    assert_peer_rows(&readme, "docs/bench/peers-w3-transposes-icelake-20261222.jsonl", &[("disc", "W3 disc")]);
     let ours = median(passes(("svrf", "rust")));
+    let last = |fw: (&str, &str)| {
+        median(run_values("docs/bench/peers-w3-transposes-icelake-20261222.jsonl", fw, "disc", 1, "median_ms"))
+    };
     for torch in [("torch", "eager"), ("torch", "compile")] {
-        assert!(median(passes(torch)) > ours, "{torch:?} behind us on one thread");
+        assert!(median(passes(torch)) > ours, "{torch:?} behind us on one thread at fc833c3");
+        assert!(last(torch) < last(("svrf", "rust")), "{torch:?} ahead of us on one thread at the final build");
     }
 }

@@ -137,9 +137,8 @@ pub unsafe fn sgemm_thin(
 /// `C ← A·B + β·C`, β 0 or 1, through the packed path (`packed.rs`).
 ///
 /// # Safety
-/// As [`sgemm_thin`], with [`packed_eligible`] holding, except that the
-/// probes call it with the reference kernels selected.
-#[cfg(target_arch = "x86_64")]
+/// As [`sgemm_thin`], on a CPU with AVX-512F (where [`packed_eligible`]
+/// can hold), with m, k, n > 0.
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn sgemm_packed(
     m: usize,
@@ -156,6 +155,8 @@ pub unsafe fn sgemm_packed(
     rsc: isize,
 ) {
     assert!(beta == 0.0 || beta == 1.0, "sgemm_packed: β is 0 or 1");
+    assert!(isa() == Some(Isa::Avx512), "sgemm_packed: the packed path needs AVX-512");
+    #[cfg(target_arch = "x86_64")]
     packed::gemm(beta != 0.0, m, k, n, a, rsa, csa, b, rsb, csb, c, rsc)
 }
 

@@ -123,22 +123,21 @@ impl Lines {
 /// `mc` rows of A's k block into strips of [`MR`] rows: strip `s` holds
 /// rows `MR·s..` (r of them) as `kc` groups of [`MR`] floats (the last
 /// `MR − r` unused), at offset `MR·s·kc`.
+#[target_feature(enable = "avx512f")]
 unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
     for (s, i0) in (0..mc).step_by(MR).enumerate() {
         let r = MR.min(mc - i0);
-        let strip = &mut out[s * MR * kc..][..kc * MR];
+        let strip = out[s * MR * kc..][..kc * MR].as_mut_ptr();
         let a = a.offset(i0 as isize * rsa);
-        if csa == 1 {
-            // Rows by rows: each read is contiguous.
-            for i in 0..r {
-                let row = std::slice::from_raw_parts(a.offset(i as isize * rsa), kc);
-                strip[i..].iter_mut().step_by(MR).zip(row).for_each(|(o, &v)| *o = v);
-            }
-        } else {
-            for (p, group) in strip.chunks_exact_mut(MR).enumerate() {
-                let col = a.offset(p as isize * csa);
-                group[..r].iter_mut().enumerate().for_each(|(i, o)| *o = *col.offset(i as isize * rsa));
-            }
+        // Rows stored contiguously (a forward's weights, a ∂W's ∂z):
+        // 16 k steps of the r rows at a time, turned in registers.
+        let turned = if csa == 1 { kc - kc % 16 } else { 0 };
+        for p0 in (0..turned).step_by(16) {
+            transposed(r, |i| a.offset(i as isize * rsa).add(p0), strip.add(p0 * MR), MR);
+        }
+        for p in turned..kc {
+            let col = a.offset(p as isize * csa);
+            (0..r).for_each(|i| *strip.add(p * MR + i) = *col.offset(i as isize * rsa));
         }
     }
 }
@@ -146,6 +145,7 @@ unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, ou
 /// `nc` columns of B's k block into panels of [`NR`]: panel `q` holds
 /// columns `NR·q..` (w of them) as `kc` rows of [`NR`] floats (the last
 /// `NR − w` unused), at offset `NR·q·kc`.
+#[target_feature(enable = "avx512f")]
 unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
     for (q, j0) in (0..nc).step_by(NR).enumerate() {
         let w = NR.min(nc - j0);
@@ -155,13 +155,40 @@ unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, ou
             for (p, row) in panel.chunks_exact_mut(NR).enumerate() {
                 row[..w].copy_from_slice(std::slice::from_raw_parts(b.offset(p as isize * rsb), w));
             }
-        } else {
-            // B stored transposed: column by column, each read contiguous.
-            for j in 0..w {
-                let col = b.offset(j as isize * csb);
-                panel[j..].iter_mut().step_by(NR).enumerate().for_each(|(p, o)| *o = *col.offset(p as isize * rsb));
+            continue;
+        }
+        // Columns stored contiguously (a ∂W's columns matrix, transposed):
+        // 16 rows of up to 16 columns at a time, turned in registers.
+        let panel = panel.as_mut_ptr();
+        let turned = if rsb == 1 { kc - kc % 16 } else { 0 };
+        for j in (0..w).step_by(16) {
+            for p0 in (0..turned).step_by(16) {
+                transposed((w - j).min(16), |l| b.offset((j + l) as isize * csb).add(p0), panel.add(p0 * NR + j), NR);
             }
         }
+        for p in turned..kc {
+            (0..w).for_each(|j| *panel.add(p * NR + j) = *b.offset(p as isize * rsb + j as isize * csb));
+        }
+    }
+}
+
+/// Turns `lines` ≤ 16 runs of 16 contiguous floats (`line(l)`) into 16
+/// runs of `lines` floats, `stride` apart from `to`: run q holds element q
+/// of every line. One 16 × 16 register transpose; where the scalar copy
+/// wrote one float a cache line (a transposed B's panel, 128 bytes a row)
+/// this writes a vector a row (`perf`, W3 on one thread: the packing loops
+/// took 15.6 % of the samples before).
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn transposed(lines: usize, line: impl Fn(usize) -> *const f32, to: *mut f32, stride: usize) {
+    use std::arch::x86_64::*;
+    let mut rows = [_mm512_setzero_ps(); 16];
+    for (l, row) in rows.iter_mut().enumerate().take(lines) {
+        *row = _mm512_loadu_ps(line(l));
+    }
+    let mask = if lines == 16 { u16::MAX } else { (1u16 << lines) - 1 };
+    for (q, run) in avx512::transpose_16x16(rows).iter().enumerate() {
+        _mm512_mask_storeu_ps(to.add(q * stride), mask, *run);
     }
 }
 
