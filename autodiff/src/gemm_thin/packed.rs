@@ -237,15 +237,11 @@ unsafe fn strip_tiles(
     }
 }
 
-/// One tile of R rows of a packed strip by `vectors` ≤ [`V`] vectors of a panel.
+/// One tile of R rows of a packed strip by `vectors` (1 or [`V`] = 2) vectors of a panel.
 #[inline]
 unsafe fn row_tile<const R: usize>(t: &Tile, vectors: usize, a: *const f32, b: *const f32, c: *mut f32, rsc: isize) {
-    let partial = t.mask != u16::MAX;
-    match (vectors, partial) {
-        (4, false) if V >= 4 => tile::<R, 4, false>(t, a, b, c, rsc),
-        (4, true) if V >= 4 => tile::<R, 4, true>(t, a, b, c, rsc),
-        (3, false) if V >= 3 => tile::<R, 3, false>(t, a, b, c, rsc),
-        (3, true) if V >= 3 => tile::<R, 3, true>(t, a, b, c, rsc),
+    const _: () = assert!(V == 2, "row_tile dispatches one or two vectors");
+    match (vectors, t.mask != u16::MAX) {
         (2, false) => tile::<R, 2, false>(t, a, b, c, rsc),
         (2, true) => tile::<R, 2, true>(t, a, b, c, rsc),
         (_, false) => tile::<R, 1, false>(t, a, b, c, rsc),
