@@ -18,6 +18,31 @@ fn best<T>(mut f: impl FnMut() -> T) -> f64 {
     b
 }
 
+/// col2im's gather against its scatter-add, alternated call by call, each
+/// call just after the product that makes its input (as in a step): one
+/// JSON line with each form's fastest and median of 40 calls, in ms.
+fn col2im_ab(wm: &Array2<f32>, gm: &Array2<f32>, g: ConvGeom) {
+    use autodiff::kernels::{set_fast, Fast};
+    let mut times = [vec![], vec![]];
+    for i in 0..80 {
+        let gather = (i + i / 2) % 2 == 0;
+        set_fast(Fast::Col2imGather, gather);
+        let dcols = matmul2(wm.t(), gm.view());
+        let t = Instant::now();
+        std::hint::black_box(col2im(dcols.view(), g));
+        times[usize::from(!gather)].push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    set_fast(Fast::Col2imGather, true);
+    let [gather, scatter] = times.map(|mut t| {
+        t.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+        (t[0], t[t.len() / 2])
+    });
+    println!(
+        "{{\"col2im\":\"c{} h{}\",\"gather_min_ms\":{:.3},\"gather_median_ms\":{:.3},\"scatter_min_ms\":{:.3},\"scatter_median_ms\":{:.3}}}",
+        g.c, g.h, gather.0, gather.1, scatter.0, scatter.1
+    );
+}
+
 fn main() {
     autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(1));
     let mut tot = [0.0; 10];
@@ -36,7 +61,7 @@ fn main() {
             best(|| matmul2(wm.view(), cols.view())),
             best(|| matmul2(gm.view(), cols.t())),
             best(|| matmul2(wm.t(), gm.view())),
-            best(|| col2im(&dcols, g)),
+            best(|| col2im(dcols.view(), g)),
             best(|| matmul2(cols.t(), wm.t().as_standard_layout().view())),
             best(|| cols.t().as_standard_layout().into_owned()),
             best(|| matmul2(pt.view(), wt.view())),
@@ -44,6 +69,7 @@ fn main() {
             best(|| matmul2(gyt.view(), wm.view())),
         ];
         let macs = (o * g.rows() * g.n * g.pixels()) as f64;
+        col2im_ab(&wm, &gm, g);
         println!(
             "c{c} h{h} o{o}: im2col {:.2}  fwd {:.2} ({:.1} GF/s)  dW {:.2}  dcols {:.2}  col2im {:.2} | fwd^T {:.2}  transpose {:.2} | P·Wt {:.2} Pt·gYt {:.2} gYt·W {:.2}",
             t[0], t[1], 2.0 * macs / t[1] / 1e6, t[2], t[3], t[4], t[5], t[6], t[7], t[8], t[9]

@@ -22,17 +22,28 @@ pub fn reference() -> bool {
     REFERENCE.load(Ordering::Relaxed)
 }
 
-static NO_PACKED: AtomicBool = AtomicBool::new(false);
-
-/// Leaves the packed path (`gemm_thin::packed_eligible`) out (`false`)
-/// or lets it take its products (the default), for every thread: its
-/// results are matrixmultiply's bits, so a benchmark can alternate the two
-/// step by step in one training run (`gan/examples/packed_step_ab.rs`).
-pub fn set_packed(on: bool) {
-    NO_PACKED.store(!on, Ordering::Relaxed);
+/// A fast kernel that gives its fallback's bits, so that it can be left
+/// out and put back between two steps of one run: a benchmark then
+/// alternates the two step by step (`gan/examples/kernel_step_ab.rs`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fast {
+    /// Our packed products (`gemm_thin::packed_eligible`); the fallback is
+    /// matrixmultiply.
+    Packed,
+    /// col2im as an AVX-512 gather (`ops::conv`); the fallback is the
+    /// scatter-add.
+    Col2imGather,
 }
 
-/// Whether the packed path may take products.
-pub fn packed() -> bool {
-    !NO_PACKED.load(Ordering::Relaxed)
+static LEFT_OUT: [AtomicBool; 2] = [AtomicBool::new(false), AtomicBool::new(false)];
+
+/// Lets `kernel` run where it applies (`true`, the default) or leaves it
+/// out (`false`), for every thread of the process.
+pub fn set_fast(kernel: Fast, on: bool) {
+    LEFT_OUT[kernel as usize].store(!on, Ordering::Relaxed);
+}
+
+/// Whether `kernel` may run.
+pub fn fast(kernel: Fast) -> bool {
+    !LEFT_OUT[kernel as usize].load(Ordering::Relaxed)
 }

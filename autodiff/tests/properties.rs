@@ -139,7 +139,7 @@ proptest! {
         let r = autodiff::check::uniform(cols.shape(), -1.0, 1.0, seed ^ 6)
             .into_dimensionality::<ndarray::Ix2>().unwrap();
         let lhs = (&cols * &r).sum();
-        let rhs = (&x * &col2im(&r, g)).sum();
+        let rhs = (&x * &col2im(r.view(), g)).sum();
         prop_assert!((lhs - rhs).abs() <= 1e-12 * (1.0 + lhs.abs()), "{lhs} vs {rhs}");
     }
 

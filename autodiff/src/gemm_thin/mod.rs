@@ -78,7 +78,7 @@ pub fn eligible(m: usize, n: usize, k: usize, alpha: f32, rsa: isize, csb: isize
 /// contiguous. It gives matrixmultiply's bits, faster (`packed.rs`).
 pub fn packed_eligible(m: usize, n: usize, k: usize, alpha: f32, beta: f32, csc: isize) -> bool {
     !crate::kernels::reference()
-        && crate::kernels::packed()
+        && crate::kernels::fast(crate::kernels::Fast::Packed)
         && alpha == 1.0
         && (beta == 0.0 || beta == 1.0)
         && csc == 1

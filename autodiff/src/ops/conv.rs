@@ -18,7 +18,7 @@ use super::matmul::matmul2;
 use super::{par_filled, par_written};
 use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
-use ndarray::{Array2, ArrayD, Axis, CowArray, Ix2, IxDyn};
+use ndarray::{Array2, ArrayD, ArrayView2, Axis, CowArray, Ix2, IxDyn};
 
 /// The geometry of one conv2d: input `[N,C,H,W]`, kernel `kh×kw`, stride, padding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -71,7 +71,7 @@ impl ConvGeom {
 }
 
 /// The padding's entry in the index tables below.
-const NONE: u32 = u32::MAX;
+pub(super) const NONE: u32 = u32::MAX;
 
 impl ConvGeom {
     /// Where each tap reads: entry `(i·kw + j)·OH·OW + y·OW + x` is the index
@@ -93,6 +93,26 @@ impl ConvGeom {
             }
         }
         sources
+    }
+
+    /// The inverse of [`Self::tap_sources`], for [`col2im`]'s gather: entry
+    /// `slot·H·W + q` is the `slot`-th column-matrix entry that reads pixel
+    /// q of an `H×W` plane, in tap order, as `tap·ld + y·OW + x` past its
+    /// channel's tap-0 row of its sample (`ld` the rows' stride), or [`NONE`]
+    /// once q has no more. A pixel has at most ⌈kh/s⌉·⌈kw/s⌉ readers: 4
+    /// slots for W3's 4×4 stride-2 kernels, of 16 taps.
+    fn tap_sinks(&self, ld: usize) -> Vec<u32> {
+        let (px, hw) = (self.pixels(), self.h * self.w);
+        assert!(self.kh * self.kw * ld < i32::MAX as usize, "conv2d: {} columns are too many to index", ld);
+        let slots = self.kh.div_ceil(self.stride) * self.kw.div_ceil(self.stride);
+        let mut sinks = vec![NONE; slots * hw];
+        let mut filled = vec![0; hw];
+        for (k, &q) in self.tap_sources().iter().enumerate().filter(|(_, &q)| q != NONE) {
+            let (tap, e, q) = (k / px, k % px, q as usize);
+            sinks[filled[q] * hw + q] = (tap * ld + e) as u32;
+            filled[q] += 1;
+        }
+        sinks
     }
 }
 
@@ -119,19 +139,64 @@ pub fn im2col<F: Float>(x: &ArrayD<F>, g: ConvGeom) -> Array2<F> {
     Array2::from_shape_vec((g.rows(), g.n * px), cols).expect("sized")
 }
 
-/// Folds `[C·kh·kw, N·OH·OW]` back into `[N,C,H,W]`, adding overlaps
-/// (samples in parallel): the adjoint of [`im2col`]. Each row adds into its
-/// channel's plane through its tap's table, row after row, in the order of
-/// `tests::col2im_row_oracle`, so the overlaps' sums round the same.
-pub fn col2im<F: Float>(cols: &Array2<F>, g: ConvGeom) -> ArrayD<F> {
-    let cs = cols.as_standard_layout();
-    let cs = cs.as_slice().expect("standard layout");
+/// Folds `[C·kh·kw, N·OH·OW]` back into `[N,C,H,W]`, adding overlaps: the
+/// adjoint of [`im2col`]. Each pixel sums, from zero, the entries that read
+/// it, in the rows' order (that of `tests::col2im_row_oracle`), so every
+/// form below rounds the same.
+///
+/// In f32 on AVX-512 it is a gather that writes each pixel once
+/// ([`super::conv_gather`]); otherwise a scatter-add, row after row
+/// (`examples/conv_probe.rs` times the two; a scalar gather, with its
+/// per-pixel loop, measured slower than the scatter-add).
+pub fn col2im<F: Float>(cols: ArrayView2<F>, g: ConvGeom) -> ArrayD<F> {
+    let rows_apart = cols.strides()[1] == 1 && cols.strides()[0] >= cols.ncols() as isize;
+    let cols = if rows_apart { CowArray::from(cols) } else { cols.as_standard_layout() };
+    let ld = cols.strides()[0] as usize;
+    // SAFETY: unit column stride and rows ld ≥ N·OH·OW apart: the rows span
+    // (rows − 1)·ld + N·OH·OW elements from the first.
+    let cs = unsafe { std::slice::from_raw_parts(cols.as_ptr(), (cols.nrows() - 1) * ld + cols.ncols()) };
+    let x = match is_f32::<F>() && super::conv_gather::available() {
+        true => col2im_gather(cs, ld, g),
+        false => col2im_scatter(cs, ld, g),
+    };
+    ArrayD::from_shape_vec(IxDyn(&[g.n, g.c, g.h, g.w]), x).expect("sized")
+}
+
+/// col2im on AVX-512 (`cs` is f32): one piece of samples per worker,
+/// channel-outer inside it, so that channel c's rows, one contiguous block
+/// of the column matrix, are read block after block.
+fn col2im_gather<F: Float>(cs: &[F], ld: usize, g: ConvGeom) -> Vec<F> {
+    let (px, hw, taps) = (g.pixels(), g.h * g.w, g.kh * g.kw);
+    let sinks = g.tap_sinks(ld);
+    let samples = g.n.div_ceil(rayon::current_num_threads()).max(1);
+    // SAFETY: every pixel of each sample's planes is written.
+    unsafe {
+        par_written(g.n * g.c * hw, samples * g.c * hw, |piece, imgs| {
+            for c in 0..g.c {
+                for (k, img) in imgs.chunks_exact_mut(g.c * hw).enumerate() {
+                    // Row (c, tap 0) of sample n; tap t's row is t·ld further on.
+                    let rows = &cs[c * taps * ld + (piece * samples + k) * px..];
+                    let plane = img[c * hw..][..hw].as_mut_ptr() as *mut f32;
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: F is f32 and AVX-512F is there; the table's entries index `rows`.
+                    super::conv_gather::gather_sum(rows.as_ptr() as *const f32, &sinks, hw, plane);
+                    #[cfg(not(target_arch = "x86_64"))]
+                    unreachable!("{plane:?}: the gather is x86-64's");
+                }
+            }
+        })
+    }
+}
+
+/// col2im as a scatter-add (samples in parallel): each row adds into its
+/// channel's plane through its tap's table, row after row.
+fn col2im_scatter<F: Float>(cs: &[F], ld: usize, g: ConvGeom) -> Vec<F> {
     let (px, hw, taps) = (g.pixels(), g.h * g.w, g.kh * g.kw);
     let sources = g.tap_sources();
-    let x = par_filled(g.n * g.c * hw, g.c * hw, |n, img| {
+    par_filled(g.n * g.c * hw, g.c * hw, |n, img| {
         for (r, table) in (0..g.rows()).zip(sources.chunks_exact(px).cycle()) {
             let plane = &mut img[(r / taps) * hw..][..hw];
-            let seg = &cs[(r * g.n + n) * px..][..px];
+            let seg = &cs[r * ld + n * px..][..px];
             // NONE lies outside every plane: the padding's entries add nowhere.
             for (&v, &q) in seg.iter().zip(table) {
                 if let Some(p) = plane.get_mut(q as usize) {
@@ -139,8 +204,12 @@ pub fn col2im<F: Float>(cols: &Array2<F>, g: ConvGeom) -> ArrayD<F> {
                 }
             }
         }
-    });
-    ArrayD::from_shape_vec(IxDyn(&[g.n, g.c, g.h, g.w]), x).expect("sized")
+    })
+}
+
+/// Whether `F` is f32, the dtype of the AVX-512 loops.
+fn is_f32<F: Float>() -> bool {
+    std::any::TypeId::of::<F>() == std::any::TypeId::of::<f32>()
 }
 
 /// `∂Y` `[N,O,OH,OW]` as the gemm's `[O, N·OH·OW]`.
@@ -193,7 +262,7 @@ fn conv_of_cols<F: Float>(cols: &Array2<F>, w: &ArrayD<F>, g: ConvGeom, bias: Op
 
 /// `∂x = col2im(Wmᵀ · ∂Y)`: the adjoint of the convolution in x.
 fn conv_input_grad<F: Float>(gm: &Array2<F>, w: &ArrayD<F>, g: ConvGeom) -> ArrayD<F> {
-    col2im(&matmul2(weight_matrix(w, g).t(), gm.view()), g)
+    col2im(matmul2(weight_matrix(w, g).t(), gm.view()).view(), g)
 }
 
 /// `∂W = ∂Y · colsᵀ`: the adjoint of the convolution in W.
@@ -320,15 +389,15 @@ mod tests {
 
     /// Row `r` of one sample's column matrix, element by element: the
     /// oracle of [`im2col`]'s tap tables.
-    fn im2col_row_oracle(img: &[f64], g: &ConvGeom, r: usize, out: &mut [f64]) {
+    fn im2col_row_oracle<F: Float>(img: &[F], g: &ConvGeom, r: usize, out: &mut [F]) {
         for (e, o) in out.iter_mut().enumerate().take(g.pixels()) {
-            *o = source_pixel(g, r, e / g.ow(), e % g.ow()).map_or(0.0, |p| img[p]);
+            *o = source_pixel(g, r, e / g.ow(), e % g.ow()).map_or(F::zero(), |p| img[p]);
         }
     }
 
     /// The adjoint of [`im2col_row_oracle`], element by element, in the same
     /// order as [`col2im`]: its oracle.
-    fn col2im_row_oracle(row: &[f64], g: &ConvGeom, r: usize, img: &mut [f64]) {
+    fn col2im_row_oracle<F: Float>(row: &[F], g: &ConvGeom, r: usize, img: &mut [F]) {
         for (e, &v) in row.iter().enumerate().take(g.pixels()) {
             if let Some(p) = source_pixel(g, r, e / g.ow(), e % g.ow()) {
                 img[p] += v;
@@ -337,7 +406,9 @@ mod tests {
     }
 
     /// The tap tables give the oracle's bits, in every geometry the
-    /// naive-loop test uses and some with overhangs wider than the kernel.
+    /// naive-loop test uses and some with overhangs wider than the kernel:
+    /// in f64 and in f32, col2im in each of its forms (the gather wherever
+    /// the CPU has AVX-512) and on rows with a stride wider than they are.
     #[test]
     fn im2col_and_col2im_match_their_oracles_bit_for_bit() {
         for (s, p, k, h, w) in [
@@ -351,34 +422,48 @@ mod tests {
             (2, 1, 4, 4, 4),
             (1, 2, 1, 3, 3),
         ] {
-            let (n, c) = (2, 3);
-            let g = ConvGeom { n, c, h, w, kh: k, kw: k, stride: s, pad: p };
-            let x = uniform(&[n, c, h, w], -1.0, 1.0, 7);
-            let cols = im2col(&x, g);
-            let xs = x.as_slice().unwrap();
-            let px = g.pixels();
-            let mut want = vec![0.0; px];
-            let back = col2im(&cols, g);
-            let mut want_back = vec![0.0; n * c * h * w];
-            for r in 0..g.rows() {
-                for ni in 0..n {
-                    im2col_row_oracle(&xs[ni * c * h * w..][..c * h * w], &g, r, &mut want);
-                    let got = &cols.row(r).to_vec()[ni * px..][..px];
-                    assert!(
-                        got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
-                        "im2col s={s} p={p} k={k} r={r}"
-                    );
-                }
-            }
-            for ni in 0..n {
-                for r in 0..g.rows() {
-                    let row = cols.row(r).to_vec();
-                    col2im_row_oracle(&row[ni * px..][..px], &g, r, &mut want_back[ni * c * h * w..][..c * h * w]);
-                }
-            }
-            let bits_equal = back.iter().zip(&want_back).all(|(a, b)| a.to_bits() == b.to_bits());
-            assert!(bits_equal, "col2im s={s} p={p} k={k}");
+            let g = ConvGeom { n: 3, c: 3, h, w, kh: k, kw: k, stride: s, pad: p };
+            let x = uniform(&[g.n, g.c, h, w], -1.0, 1.0, 7);
+            // col2im's input, random: im2col's output repeats each pixel in
+            // all its taps, and a sum of equal terms rounds the same in any order.
+            let cols = uniform(&[g.rows(), g.n * g.pixels()], -1.0, 1.0, 8).into_dimensionality().unwrap();
+            unfold_and_fold_match_the_oracles(&x, &cols, g);
+            unfold_and_fold_match_the_oracles(&x.mapv(|v| v as f32), &cols.mapv(|v| v as f32), g);
         }
+    }
+
+    fn unfold_and_fold_match_the_oracles<F: Float>(x: &ArrayD<F>, folded: &Array2<F>, g: ConvGeom) {
+        let unfolded = im2col(x, g);
+        let (xs, px, chw) = (x.as_slice().unwrap(), g.pixels(), g.c * g.h * g.w);
+        let same = |a: &[F], b: &[F]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(a, b)| a.f64().to_bits() == b.f64().to_bits())
+        };
+        let mut want = vec![F::zero(); px];
+        for r in 0..g.rows() {
+            for n in 0..g.n {
+                im2col_row_oracle(&xs[n * chw..][..chw], &g, r, &mut want);
+                assert!(same(&unfolded.row(r).to_vec()[n * px..][..px], &want), "im2col {g:?} r={r}");
+            }
+        }
+        let mut want_back = vec![F::zero(); g.n * chw];
+        for n in 0..g.n {
+            for r in 0..g.rows() {
+                let row = folded.row(r).to_vec();
+                col2im_row_oracle(&row[n * px..][..px], &g, r, &mut want_back[n * chw..][..chw]);
+            }
+        }
+        let back = col2im(folded.view(), g);
+        assert!(same(back.as_slice().unwrap(), &want_back), "col2im {g:?}");
+        let mut wide = Array2::zeros((g.rows(), g.n * px + 5));
+        wide.slice_mut(ndarray::s![.., ..g.n * px]).assign(folded);
+        let ld = g.n * px + 5;
+        let cs = &wide.as_slice().unwrap()[..(g.rows() - 1) * ld + g.n * px];
+        assert!(same(&col2im_scatter(cs, ld, g), &want_back), "col2im's scatter-add {g:?}");
+        if is_f32::<F>() && super::super::conv_gather::available() {
+            assert!(same(&col2im_gather(cs, ld, g), &want_back), "col2im's gather {g:?}");
+        }
+        let strided = col2im(wide.slice(ndarray::s![.., ..g.n * px]), g);
+        assert!(same(strided.as_slice().unwrap(), &want_back), "col2im on strided rows {g:?}");
     }
 
     /// Direct 7-loop convolution: the slow oracle.

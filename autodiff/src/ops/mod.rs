@@ -10,6 +10,7 @@ pub mod activation;
 pub mod batchnorm;
 pub mod binary;
 pub mod conv;
+mod conv_gather;
 pub mod cumsum;
 pub mod encoding;
 pub mod hashgrid;
