@@ -14,6 +14,18 @@ use gan::workload::DiscWorkload;
 use nerf::workload::{NerfShape, NerfWorkload};
 use std::time::Instant;
 
+fn fast_fit() -> (nerf::train::Trainer, Vec<nerf::views::TrainView>) {
+    use nerf::config::{FitConfig, Preset};
+    use nerf::dataset::cars::{dataset_scene, render_view};
+    let scene = nerf::scene::render::PreparedMesh::new(nerf::scene::procedural::car(0, 0).1).expect("car 0");
+    let rig = nerf::rig::Rig::default();
+    let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.expect("an image");
+    let views = vec![nerf::views::TrainView::new(&rig.camera(0.0), &img, None).expect("a view")];
+    let mut cfg = FitConfig::preset(Preset::Fast);
+    cfg.train.rays_per_step = 1024;
+    (nerf::train::Trainer::new(cfg), views)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let kernel = match args.get(1).map(String::as_str).unwrap_or("packed") {
@@ -37,8 +49,23 @@ fn main() {
             let mut w = NerfWorkload::from_seed(NerfShape::coarse(), 0);
             Box::new(move || w.step() as f64)
         }
+        "fit-fast" => {
+            // `nerf --bench fit_step`'s `fast` row: 1024 rays of one 32×32 car view.
+            let (mut tr, views) = fast_fit();
+            let profile = std::env::var_os("SVRF_PROFILE_OPS").is_some();
+            tr.set_op_profiling(profile);
+            let mut steps = 0;
+            Box::new(move || {
+                let loss = tr.step(&views).expect("the fit step").loss as f64;
+                steps += 1;
+                if profile && steps % 20 == 0 {
+                    eprintln!("after {steps} steps:\n{}", tr.op_profile().expect("profiling is on"));
+                }
+                loss
+            })
+        }
         other => {
-            eprintln!("unknown workload {other:?}: disc, nerf-coarse");
+            eprintln!("unknown workload {other:?}: disc, nerf-coarse, fit-fast");
             std::process::exit(2);
         }
     };
