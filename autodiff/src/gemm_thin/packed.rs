@@ -125,6 +125,7 @@ impl Lines {
 /// `MR − r` unused), at offset `MR·s·kc`.
 #[target_feature(enable = "avx512f")]
 unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
+    use std::arch::x86_64::*;
     for (s, i0) in (0..mc).step_by(MR).enumerate() {
         let r = MR.min(mc - i0);
         let strip = out[s * MR * kc..][..kc * MR].as_mut_ptr();
@@ -134,6 +135,15 @@ unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, ou
         let turned = if csa == 1 { kc - kc % 16 } else { 0 };
         for p0 in (0..turned).step_by(16) {
             transposed(r, |i| a.offset(i as isize * rsa).add(p0), strip.add(p0 * MR), MR);
+        }
+        if rsa == 1 {
+            // Columns stored contiguously (a ∂x's transposed weights): one
+            // masked vector of the r rows a k step.
+            for p in turned..kc {
+                let col = _mm512_maskz_loadu_ps(lanes(r), a.offset(p as isize * csa));
+                _mm512_mask_storeu_ps(strip.add(p * MR), lanes(MR), col);
+            }
+            continue;
         }
         for p in turned..kc {
             let col = a.offset(p as isize * csa);
@@ -147,13 +157,22 @@ unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, ou
 /// `NR − w` unused), at offset `NR·q·kc`.
 #[target_feature(enable = "avx512f")]
 unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
+    use std::arch::x86_64::*;
     for (q, j0) in (0..nc).step_by(NR).enumerate() {
         let w = NR.min(nc - j0);
         let panel = &mut out[q * NR * kc..][..kc * NR];
         let b = b.offset(j0 as isize * csb);
         if csb == 1 {
+            // Rows stored contiguously (a forward's columns matrix): V
+            // masked vectors a row. `copy_from_slice` called `memcpy` for
+            // each 128-byte row, and the calls took 6.24 % of W3's
+            // one-thread samples (`perf --call-graph dwarf`).
+            let masks: [u16; V] = std::array::from_fn(|v| lanes(w.saturating_sub(16 * v)));
             for (p, row) in panel.chunks_exact_mut(NR).enumerate() {
-                row[..w].copy_from_slice(std::slice::from_raw_parts(b.offset(p as isize * rsb), w));
+                let src = b.offset(p as isize * rsb);
+                for (v, &mask) in masks.iter().enumerate() {
+                    _mm512_storeu_ps(row.as_mut_ptr().add(16 * v), _mm512_maskz_loadu_ps(mask, src.add(16 * v)));
+                }
             }
             continue;
         }
@@ -169,6 +188,16 @@ unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, ou
         for p in turned..kc {
             (0..w).for_each(|j| *panel.add(p * NR + j) = *b.offset(p as isize * rsb + j as isize * csb));
         }
+    }
+}
+
+/// The first `min(n, 16)` lanes.
+#[inline]
+fn lanes(n: usize) -> u16 {
+    if n >= 16 {
+        u16::MAX
+    } else {
+        (1u16 << n) - 1
     }
 }
 
