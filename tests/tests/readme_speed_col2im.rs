@@ -125,3 +125,41 @@ fn the_col2im_sections_profiles_and_w2_match_their_files() {
     let ((a, b), (c, d)) = (spread(1), spread(2));
     says(format!("Our passes spread from {a:.1} to {b:.1} ms on one thread, and from {c:.1} to {d:.1} ms on two"));
 }
+
+#[test]
+fn the_vector_copies_paragraph_matches_its_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let says = |text: String| assert!(flat.contains(&text), "README should say {text:?}");
+    let f = |v: &Value| v.as_f64().unwrap();
+    let perf: Value = serde_json::from_str(&raw("perf-col2im-fast-icelake-20261222.json")).unwrap();
+    let memmove = |run: &str| {
+        let rows = perf[run]["top_self"].as_array().unwrap();
+        f(&rows.iter().find(|r| r["symbol"] == "__memmove_evex_unaligned_erms").unwrap()["self_percent"])
+    };
+    let (before, after) = (memmove("w3_one_thread"), memmove("w3_one_thread_vector_copies"));
+    says(format!("`memmove` fell to {after:.2} % of the samples"));
+    assert!(after < before / 2.0, "memmove {before} → {after}");
+    let rows: Vec<Value> =
+        raw("pack-copies-ab-20261222.jsonl").lines().skip(1).map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(rows.iter().all(|r| r["first3_losses"] == rows[0]["first3_losses"]), "the same losses in every run");
+    for (t, threads) in [(1, "one thread"), (2, "two threads")] {
+        let of = |b: &str| {
+            let v: Vec<f64> =
+                rows.iter().filter(|r| r["threads"] == t && r["build"] == b).map(|r| f(&r["median_ms"])).collect();
+            assert_eq!(v.len(), 6, "{b} at {t} threads: rounds");
+            v
+        };
+        let (old, new) = (of("w_head"), of("w_pack"));
+        let (o, n) = (median(old.clone()), median(new.clone()));
+        assert!(readme.contains(&format!("| W3, {threads} | {o:.2} ms | {n:.2} ms | {:.2} |", n / o)), "W3 {t}t row");
+        assert!(n < o, "W3 {t}t: the vector copies are faster");
+        if t == 1 {
+            let all: Vec<f64> = old.iter().chain(&new).copied().collect();
+            let (lo, hi) = min_max(&all);
+            says(format!("The runs spread widely on one thread ({lo:.1} to {hi:.1} ms)"));
+            let slower = old.iter().zip(&new).filter(|(o, n)| n > o).count();
+            assert_eq!(slower, 1, "one round of six with the old build faster");
+        }
+    }
+}
