@@ -162,4 +162,5 @@ fn the_vector_copies_paragraph_matches_its_files() {
             assert_eq!(slower, 1, "one round of six with the old build faster");
         }
     }
+    assert_peer_rows(&readme, "docs/bench/peers-w3-copies-icelake-20261222.jsonl", &[("disc", "W3 disc")]);
 }
