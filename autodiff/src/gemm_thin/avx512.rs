@@ -3,6 +3,16 @@
 
 use std::arch::x86_64::*;
 
+/// The first `min(n, 16)` lanes of a mask.
+#[inline]
+pub(crate) fn lanes(n: usize) -> u16 {
+    if n >= 16 {
+        u16::MAX
+    } else {
+        (1u16 << n) - 1
+    }
+}
+
 /// `C = A·B` for B of n ≤ 4 columns and k ≤ KC rows, A's rows
 /// contiguous: the forward product of the field's heads (64 → 1, 64 → 3).
 /// The direct tiles would fill one lane in 16 per k step; here 16 rows of

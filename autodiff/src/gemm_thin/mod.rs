@@ -415,7 +415,7 @@ impl NextBlock {
 }
 
 #[cfg(target_arch = "x86_64")]
-mod avx512;
+pub(crate) mod avx512;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;

@@ -17,7 +17,7 @@
 //! zero, added onto C block after block. So taking a product here changes
 //! its speed, never its result, and no reference value moves.
 
-use super::avx512::{self, Tile};
+use super::avx512::{self, lanes, Tile};
 
 /// Rows of C a tile holds: `MR × V` = 24 of the 32 registers accumulate.
 const MR: usize = 12;
@@ -191,16 +191,6 @@ unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, ou
     }
 }
 
-/// The first `min(n, 16)` lanes.
-#[inline]
-fn lanes(n: usize) -> u16 {
-    if n >= 16 {
-        u16::MAX
-    } else {
-        (1u16 << n) - 1
-    }
-}
-
 /// Turns `lines` ≤ 16 runs of 16 contiguous floats (`line(l)`) into 16
 /// runs of `lines` floats, `stride` apart from `to`: run q holds element q
 /// of every line. One 16 × 16 register transpose; where the scalar copy
@@ -215,7 +205,7 @@ unsafe fn transposed(lines: usize, line: impl Fn(usize) -> *const f32, to: *mut 
     for (l, row) in rows.iter_mut().enumerate().take(lines) {
         *row = _mm512_loadu_ps(line(l));
     }
-    let mask = if lines == 16 { u16::MAX } else { (1u16 << lines) - 1 };
+    let mask = lanes(lines);
     for (q, run) in avx512::transpose_16x16(rows).iter().enumerate() {
         _mm512_mask_storeu_ps(to.add(q * stride), mask, *run);
     }

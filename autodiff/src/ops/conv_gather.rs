@@ -11,6 +11,8 @@
 //! the Ice Lake VM than its scalar table loop (`conv_probe`, 2026-12-22).
 
 use super::conv::NONE;
+#[cfg(target_arch = "x86_64")]
+use crate::gemm_thin::avx512::lanes;
 
 /// Whether the gather runs: on a CPU with AVX-512F, with the fast kernels
 /// selected ([`crate::kernels::set_reference`]) and this one not left out
@@ -38,23 +40,13 @@ pub(super) unsafe fn gather_sum(src: *const f32, table: &[u32], len: usize, out:
     use std::arch::x86_64::*;
     let none = _mm512_set1_epi32(NONE as i32);
     for start in (0..len).step_by(16) {
-        let lanes = tail_mask(len - start);
+        let tail = lanes(len - start);
         let mut sum = _mm512_setzero_ps();
         for slot in table.chunks_exact(len) {
-            let at = _mm512_maskz_loadu_epi32(lanes, slot.as_ptr().add(start) as *const i32);
-            let inside = _mm512_mask_cmpneq_epu32_mask(lanes, at, none);
+            let at = _mm512_maskz_loadu_epi32(tail, slot.as_ptr().add(start) as *const i32);
+            let inside = _mm512_mask_cmpneq_epu32_mask(tail, at, none);
             sum = _mm512_add_ps(sum, _mm512_mask_i32gather_ps::<4>(_mm512_setzero_ps(), inside, at, src));
         }
-        _mm512_mask_storeu_ps(out.add(start), lanes, sum);
-    }
-}
-
-/// The first `min(left, 16)` lanes.
-#[inline]
-fn tail_mask(left: usize) -> u16 {
-    if left >= 16 {
-        u16::MAX
-    } else {
-        (1u16 << left) - 1
+        _mm512_mask_storeu_ps(out.add(start), tail, sum);
     }
 }
