@@ -153,8 +153,9 @@ pub fn col2im<F: Float>(cols: ArrayView2<F>, g: ConvGeom) -> ArrayD<F> {
     let cols = if rows_apart { CowArray::from(cols) } else { cols.as_standard_layout() };
     let ld = cols.strides()[0] as usize;
     // SAFETY: unit column stride and rows ld ≥ N·OH·OW apart: the rows span
-    // (rows − 1)·ld + N·OH·OW elements from the first.
-    let cs = unsafe { std::slice::from_raw_parts(cols.as_ptr(), (cols.nrows() - 1) * ld + cols.ncols()) };
+    // (rows − 1)·ld + N·OH·OW elements from the first (none without rows).
+    let span = cols.nrows().checked_sub(1).map_or(0, |last| last * ld + cols.ncols());
+    let cs = unsafe { std::slice::from_raw_parts(cols.as_ptr(), span) };
     let x = match is_f32::<F>() && super::conv_gather::available() {
         true => col2im_gather(cs, ld, g),
         false => col2im_scatter(cs, ld, g),
