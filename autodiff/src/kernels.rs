@@ -33,9 +33,12 @@ pub enum Fast {
     /// col2im as an AVX-512 gather (`ops::conv`); the fallback is the
     /// scatter-add.
     Col2imGather,
+    /// A field's heads inside its trunk's node (`Tape::mlp_heads`, taken by
+    /// `nerf::field`); the fallback is a `linear` node a head.
+    FusedHeads,
 }
 
-static LEFT_OUT: [AtomicBool; 2] = [AtomicBool::new(false), AtomicBool::new(false)];
+static LEFT_OUT: [AtomicBool; 3] = [AtomicBool::new(false), AtomicBool::new(false), AtomicBool::new(false)];
 
 /// Lets `kernel` run where it applies (`true`, the default) or leaves it
 /// out (`false`), for every thread of the process.

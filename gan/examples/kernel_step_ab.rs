@@ -1,7 +1,9 @@
-//! W3's (`disc`) or W1's (`nerf-coarse`) training step with one fast
-//! kernel and without it, alternated step by step in one run
-//! (`autodiff::kernels::set_fast`): `packed` (our packed products against
-//! matrixmultiply) or `col2im` (col2im's gather against its scatter-add).
+//! W3's (`disc`), W1's (`nerf-coarse`) or the `fast` fit's (`fit-fast`)
+//! training step with one fast kernel and without it, alternated step by
+//! step in one run (`autodiff::kernels::set_fast`): `packed` (our packed
+//! products against matrixmultiply), `col2im` (col2im's gather against its
+//! scatter-add) or `heads` (the field's heads in the trunk's node against
+//! a `linear` node a head).
 //! Both arms give the same bits, so the run trains as either would alone,
 //! and the two share the host's noise. Prints one JSON line: each arm's
 //! median and fastest step (ms) and the run's first three losses.
@@ -31,8 +33,9 @@ fn main() {
     let kernel = match args.get(1).map(String::as_str).unwrap_or("packed") {
         "packed" => Fast::Packed,
         "col2im" => Fast::Col2imGather,
+        "heads" => Fast::FusedHeads,
         other => {
-            eprintln!("unknown kernel {other:?}: packed, col2im");
+            eprintln!("unknown kernel {other:?}: packed, col2im, heads");
             std::process::exit(2);
         }
     };

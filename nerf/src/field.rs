@@ -189,6 +189,14 @@ pub struct Field {
     rgb: Linear,
 }
 
+/// What the trunk gives the heads: its last hidden state, or (fused) the
+/// heads' outputs `[σ_raw | rgb]`.
+#[derive(Clone, Copy)]
+enum Top {
+    Hidden(Var),
+    Heads(Var),
+}
+
 /// Raw field outputs at N points.
 pub struct FieldOutput {
     /// σ ≥ 0, shape (N, 1).
@@ -248,8 +256,22 @@ impl Field {
                 tape.positional_encoding(p, self.cfg.l_xyz)
             }
         };
-        let (h, _) = self.trunk.forward(tape, store, x);
-        let mut raw = self.sigma.forward(tape, store, h, Activation::Identity);
+        // Without a view branch, the trunk and both heads are one fused node
+        // (the same bits as the heads' own `linear` nodes, without their
+        // passes over h through memory); with one, the heads read h apart.
+        let view_branch = self.bottleneck.as_ref().zip(self.view.as_ref());
+        let fuse = view_branch.is_none() && autodiff::kernels::fast(autodiff::kernels::Fast::FusedHeads);
+        let top = match fuse {
+            false => Top::Hidden(self.trunk.forward(tape, store, x).0),
+            true => {
+                let heads = [(&self.sigma, Activation::Identity), (&self.rgb, Activation::Sigmoid)];
+                Top::Heads(self.trunk.forward_heads(tape, store, x, &heads))
+            }
+        };
+        let mut raw = match top {
+            Top::Hidden(h) => self.sigma.forward(tape, store, h, Activation::Identity),
+            Top::Heads(out) => tape.slice(out, 1, 0, 1),
+        };
         if let (Some(rng), true) = (noise, self.cfg.density_noise > 0.0) {
             let std = self.cfg.density_noise as f64;
             let n = ArrayD::from_shape_simple_fn(tape.shape(raw).to_vec(), || {
@@ -263,8 +285,9 @@ impl Field {
             DensityActivation::Relu => tape.relu(raw),
             DensityActivation::Softplus => tape.softplus(raw),
         };
-        let rgb = match (&self.bottleneck, &self.view) {
-            (Some(b), Some(v)) => {
+        let rgb = match (top, view_branch) {
+            (Top::Heads(out), _) => tape.slice(out, 1, 1, 4),
+            (Top::Hidden(h), Some((b, v))) => {
                 let bott = b.forward(tape, store, h, Activation::Identity);
                 let d = tape.constant(dirs.clone().into_dyn());
                 let e = tape.positional_encoding(d, self.cfg.l_dir);
@@ -272,7 +295,7 @@ impl Field {
                 let hv = v.forward(tape, store, cat, Activation::Relu);
                 self.rgb.forward(tape, store, hv, Activation::Sigmoid)
             }
-            _ => self.rgb.forward(tape, store, h, Activation::Sigmoid),
+            (Top::Hidden(h), None) => self.rgb.forward(tape, store, h, Activation::Sigmoid),
         };
         FieldOutput { sigma, rgb }
     }

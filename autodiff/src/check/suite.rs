@@ -87,12 +87,23 @@ mod tests {
     /// Every public `Tape` method of `src/ops/` (read from the source, so a
     /// new op cannot be forgotten), by name.
     fn tape_methods() -> Vec<(String, String)> {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/src/ops");
-        let mut out = Vec::new();
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let path = entry.unwrap().path();
+        let root = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/src/ops"));
+        let (mut out, mut dirs, mut files) = (Vec::new(), vec![root.clone()], Vec::new());
+        // An op family may be a directory of files (`ops/mlp/`).
+        while let Some(dir) = dirs.pop() {
+            for entry in std::fs::read_dir(dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    dirs.push(path)
+                } else {
+                    files.push(path)
+                }
+            }
+        }
+        files.sort();
+        for path in files {
             let src = std::fs::read_to_string(&path).unwrap();
-            let file = path.file_name().unwrap().to_string_lossy().to_string();
+            let file = path.strip_prefix(&root).unwrap().to_string_lossy().to_string();
             for chunk in src.split("pub fn ").skip(1) {
                 let name: String = chunk.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
                 let args = chunk.split_once('(').map_or("", |(_, a)| a).trim_start();

@@ -117,7 +117,8 @@ pub(super) fn transpose_16x16(r: [__m512; 16]) -> [__m512; 16] {
     out
 }
 
-/// One block of `rows` ≤ 6 rows of C over one k block, in tiles of 64 columns.
+/// One block of `rows` ≤ 6 rows of C over one k block, in tiles of 64
+/// columns, each finished by `post` as it is stored.
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn row_block(
     load: bool,
@@ -131,23 +132,92 @@ pub(super) unsafe fn row_block(
     rsb: isize,
     c: *mut f32,
     rsc: isize,
+    post: Post,
 ) {
     let mut j = 0;
     while j < n {
         let cols = (n - j).min(64);
         let mask = if cols.is_multiple_of(16) { u16::MAX } else { (1u16 << (cols % 16)) - 1 };
-        let t = Tile { load, kc, mask };
+        let t = Tile { load, kc, mask, post: post.at(0, j) };
         t.run(rows, cols.div_ceil(16), a, rsa, csa, b.add(j), rsb, c.add(j), rsc);
         j += 64;
     }
 }
 
+/// A dense layer's piecewise-linear activation, as [`Post`] applies it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Act {
+    Identity,
+    Relu,
+    /// `z` for z > 0, else `α·z`.
+    Leaky(f32),
+}
+
+/// What a tile does to its sums as it stores them, in place of a pass over
+/// C afterwards: nothing; a dense layer's forward epilogue `act(c + b)`
+/// (b a row of bias); or its backward mask `c ⊙ act′(y)` (y a matrix of
+/// C's shape: the layer's output). Each is the element-wise arithmetic of
+/// `ops::linear`'s `epilogue` and `mask`, so the bits are the same.
+#[derive(Clone, Copy, Debug)]
+pub enum Post {
+    None,
+    BiasAct { bias: *const f32, act: Act },
+    Mask { y: *const f32, rsy: isize, act: Act },
+}
+
+impl Post {
+    /// The same finish for the part of C from row `r`, column `j` on.
+    pub(super) unsafe fn at(self, r: isize, j: usize) -> Post {
+        match self {
+            Post::None => Post::None,
+            Post::BiasAct { bias, act } => Post::BiasAct { bias: bias.add(j), act },
+            Post::Mask { y, rsy, act } => Post::Mask { y: y.offset(r * rsy).add(j), rsy, act },
+        }
+    }
+
+    /// Finishes the sums `c` of row `r`, columns `16v..16v + 16` (`lanes` in use).
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    unsafe fn apply(self, c: __m512, r: usize, v: usize, lanes: u16) -> __m512 {
+        let zero = _mm512_setzero_ps();
+        match self {
+            Post::None => c,
+            Post::BiasAct { bias, act } => {
+                let z = _mm512_add_ps(c, _mm512_maskz_loadu_ps(lanes, bias.add(16 * v)));
+                match act {
+                    Act::Identity => z,
+                    // `relu_nan_preserving`: z < 0 → 0, else z (−0 and NaN pass).
+                    Act::Relu => _mm512_mask_mov_ps(z, _mm512_cmp_ps_mask::<_CMP_LT_OQ>(z, zero), zero),
+                    // z > 0 → z, else α·z (NaN: α·NaN).
+                    Act::Leaky(a) => {
+                        let positive = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(z, zero);
+                        _mm512_mask_mov_ps(_mm512_mul_ps(_mm512_set1_ps(a), z), positive, z)
+                    }
+                }
+            }
+            Post::Mask { y, rsy, act } => {
+                let yv = _mm512_maskz_loadu_ps(lanes, y.offset(r as isize * rsy).add(16 * v));
+                let positive = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(yv, zero);
+                let below = match act {
+                    Act::Identity => return c,
+                    Act::Relu => zero,
+                    Act::Leaky(a) => _mm512_set1_ps(a),
+                };
+                _mm512_mul_ps(c, _mm512_mask_mov_ps(below, positive, _mm512_set1_ps(1.0)))
+            }
+        }
+    }
+}
+
 /// One tile's settings: add onto C (`load`) or overwrite it, the
-/// k block's length, and the lanes of the last column vector in use.
+/// k block's length, the lanes of the last column vector in use, and
+/// the finish of its sums.
+#[derive(Clone, Copy)]
 pub(super) struct Tile {
     pub load: bool,
     pub kc: usize,
     pub mask: u16,
+    pub post: Post,
 }
 
 impl Tile {
@@ -173,7 +243,8 @@ impl Tile {
             (6, false) => return self.columns::<6, false>(vectors, a, rsa, csa, b, rsb, c, rsc),
             (5, _) => {
                 self.run(4, vectors, a, rsa, csa, b, rsb, c, rsc);
-                return self.run(1, vectors, a.offset(4 * rsa), rsa, csa, b, rsb, c.offset(4 * rsc), rsc);
+                let rest = Tile { post: self.post.at(4, 0), ..*self };
+                return rest.run(1, vectors, a.offset(4 * rsa), rsa, csa, b, rsb, c.offset(4 * rsc), rsc);
             }
             (4, true) => return self.columns::<4, true>(vectors, a, rsa, csa, b, rsb, c, rsc),
             (4, false) => return self.columns::<4, false>(vectors, a, rsa, csa, b, rsb, c, rsc),
@@ -183,9 +254,10 @@ impl Tile {
         }
         for q in 0..rows as isize {
             let (a, c) = (a.offset(q * rsa), c.offset(q * rsc));
+            let row = Tile { post: self.post.at(q, 0), ..*self };
             match partial {
-                true => self.columns::<1, true>(vectors, a, rsa, csa, b, rsb, c, rsc),
-                false => self.columns::<1, false>(vectors, a, rsa, csa, b, rsb, c, rsc),
+                true => row.columns::<1, true>(vectors, a, rsa, csa, b, rsb, c, rsc),
+                false => row.columns::<1, false>(vectors, a, rsa, csa, b, rsb, c, rsc),
             }
         }
     }
@@ -263,6 +335,7 @@ pub(super) unsafe fn store<const R: usize, const V: usize, const M: bool>(
             let to = c.offset(r as isize * rsc).add(16 * v);
             let old = || if masked(v) { _mm512_maskz_loadu_ps(t.mask, to) } else { _mm512_loadu_ps(to) };
             let sum = if t.load { _mm512_add_ps(old(), *x) } else { *x };
+            let sum = t.post.apply(sum, r, v, if masked(v) { t.mask } else { u16::MAX });
             if masked(v) {
                 _mm512_mask_storeu_ps(to, t.mask, sum)
             } else {

@@ -28,12 +28,19 @@
 //! block of many rows) take a wide path (`wide.rs`) that packs B into
 //! panels and gives matrixmultiply's bits.
 
-/// Rows of C a tile holds in registers. Six, as the wide path's tiles have,
-/// bought nothing on the 64-wide products over 65,536 rows, which wait on
-/// memory (one thread: `x·W` 4.00 → 4.09 ms, `∂z·Wᵀ` 4.04 → 4.05), and took
-/// ∂W from 5.07 to 6.30 ms, whose 6-row blocks straddle the cache lines of
-/// A's rows (docs/bench/thin-six-rows-probe-20261220.jsonl).
+/// Rows of C a tile holds in registers with AVX2: four (16 columns).
 const MR: usize = 4;
+/// Rows of C a tile holds in registers with AVX-512 (64 columns): six do 24
+/// multiply-adds a k step against 10 loads, four 16 against 8. One thread,
+/// four rows → six (`examples/thin_block_probe.rs`, FMA peak 182 GFLOP/s):
+/// `x·W` of a 64-row block in L1, 121 → 149 GFLOP/s; ∂W over a 1024-row
+/// span in L2 (the fused trunk's), 64–93 → 109; ∂W over 65,536 rows from
+/// memory, 6.13–6.58 → 5.65–5.97 ms (`examples/thin_gemm_probe.rs`). On
+/// 2026-12-20, before ∂W's prefetch stepped through lines, six rows had
+/// taken that ∂W from 5.07 to 6.30 ms
+/// (docs/bench/thin-six-rows-probe-20261220.jsonl). Each element of C gets
+/// the same chain of multiply-adds whatever the tile's rows: the same bits.
+const MR_AVX512: usize = 6;
 /// The widest C (columns) of the narrow forms: the field's heads (1 and 3).
 const NARROW: usize = 4;
 /// The inner dimension's block.
@@ -44,8 +51,8 @@ const KC: usize = 64;
 /// k block (the `paper` field's 283 → 128 view layer over 32,768 rows, one
 /// thread: 56.6 → 22.4 ms, `examples/wide_probe.rs`). A multiple of [`MR`].
 /// A stored transposed (∂W = xᵀ·∂z, a long k) is one chunk, or B would
-/// stream from memory once a chunk.
-const MC: usize = 128;
+/// stream from memory once a chunk. A multiple of [`MR`] and [`MR_AVX512`].
+const MC: usize = 120;
 /// Rows of B summed onto C before a new partial product starts.
 pub(crate) const SPAN: usize = 1024;
 /// The widest B this path takes (columns).
@@ -193,7 +200,7 @@ unsafe fn thin(
     thin_tiles(isa, m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc)
 }
 
-/// The direct form of [`thin`]: C in tiles of up to [`MR`] rows, A's
+/// The direct form of [`thin`]: C in tiles of up to [`MR`] or [`MR_AVX512`] rows, A's
 /// elements broadcast, B's rows in vectors.
 #[allow(clippy::too_many_arguments)]
 unsafe fn thin_tiles(
@@ -256,12 +263,50 @@ unsafe fn thin_tiles(
         packed = (0..k * n).map(|e| *b.offset((e / n) as isize * rsb + (e % n) as isize * csb)).collect();
         (packed.as_ptr(), n as isize)
     };
-    blocked(isa, m, k, n, a, rsa, csa, b, rsb, beta, c, rsc);
+    blocked(isa, m, k, n, a, rsa, csa, b, rsb, beta, c, rsc, Finish::None);
+}
+
+/// Whether [`sgemm_thin_finished`] takes this `(m, k)·(k, n)` product: on
+/// AVX-512, a product [`eligible`] takes through its direct tiles (wider
+/// than the narrow forms, k within one span).
+pub fn finish_eligible(m: usize, n: usize, k: usize, rsa: isize, csb: isize, csc: isize) -> bool {
+    eligible(m, n, k, 1.0, rsa, csb, csc)
+        && isa() == Some(Isa::Avx512)
+        && (NARROW + 1..=MAX_N).contains(&n)
+        && (1..=SPAN).contains(&k)
+        && m > 0
+        && csb == 1
+}
+
+/// `C ← post(A·B)`: the product with β = 0, each tile finishing its sums
+/// as it stores them (a dense layer's bias and activation, or its
+/// backward mask: [`Finish`]), in place of a second pass over C. The same
+/// bits as the product followed by that element-wise pass.
+///
+/// # Safety
+/// As [`sgemm_thin`], with [`finish_eligible`]; `post`'s pointers must
+/// cover C's columns (bias) or C's shape (mask, with its row stride).
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn sgemm_thin_finished(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    c: *mut f32,
+    rsc: isize,
+    post: Finish,
+) {
+    assert!(finish_eligible(m, n, k, rsa, 1, 1), "sgemm_thin_finished: `finish_eligible` was not checked");
+    blocked(Isa::Avx512, m, k, n, a, rsa, csa, b, rsb, 0.0, c, rsc, post)
 }
 
 /// The loops of [`thin_tiles`] once B has contiguous rows: chunks of [`MC`]
 /// rows of C, each through every k block of [`KC`] in its row blocks of
-/// [`MR`]. Every element of C gets the same chain of multiply-adds in any
+/// [`MR`] (AVX2) or [`MR_AVX512`]. Every element of C gets the same chain of multiply-adds in any
 /// such order, so the chunks change speed only, never bits.
 #[allow(clippy::too_many_arguments)]
 unsafe fn blocked(
@@ -277,9 +322,10 @@ unsafe fn blocked(
     beta: f32,
     c: *mut f32,
     rsc: isize,
+    post: Finish,
 ) {
-    #[cfg(target_arch = "x86_64")]
     let mc = if rsa == 1 { m.max(1) } else { MC };
+    let mr = if isa == Isa::Avx512 { MR_AVX512 } else { MR };
     for i0 in (0..m).step_by(mc) {
         let chunk = i0..m.min(i0 + mc);
         for p0 in (0..k).step_by(KC) {
@@ -288,11 +334,15 @@ unsafe fn blocked(
             let (a, b) = (a.offset(p0 as isize * csa), b.offset(p0 as isize * rsb));
             let mut i = chunk.start;
             while i < chunk.end {
-                next.prefetch_share(i / MR, m.div_ceil(MR));
-                let rows = MR.min(chunk.end - i);
+                next.prefetch_share(i / mr, m.div_ceil(mr));
+                let rows = mr.min(chunk.end - i);
                 let (ai, ci) = (a.offset(i as isize * rsa), c.offset(i as isize * rsc));
                 match isa {
-                    Isa::Avx512 => avx512::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
+                    Isa::Avx512 => {
+                        // The finish belongs to the last k block's store.
+                        let post = if p0 + kc == k { post.at(i as isize, 0) } else { Finish::None };
+                        avx512::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc, post)
+                    }
                     Isa::Avx2Fma => avx2::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
                 }
                 i += rows;
@@ -416,6 +466,8 @@ impl NextBlock {
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx512;
+#[cfg(target_arch = "x86_64")]
+pub use avx512::{Act, Post as Finish};
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;

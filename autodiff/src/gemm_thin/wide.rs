@@ -126,7 +126,20 @@ unsafe fn sweep(
         let (w, panel) = (PANEL.min(n - j0), panels.add(j0 * kc));
         for i in (0..rows).step_by(MR) {
             let (ai, ci) = (a.offset(i as isize * rsa), c.offset(i as isize * rsc).add(j0));
-            avx512::row_block(load, kc, MR.min(rows - i), w, ai, rsa, csa, panel, w as isize, ci, rsc);
+            avx512::row_block(
+                load,
+                kc,
+                MR.min(rows - i),
+                w,
+                ai,
+                rsa,
+                csa,
+                panel,
+                w as isize,
+                ci,
+                rsc,
+                avx512::Post::None,
+            );
         }
     }
 }

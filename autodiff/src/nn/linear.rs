@@ -2,6 +2,7 @@
 //! concatenation (the NeRF trunk re-reads its input after layer 4).
 
 use super::{Init, ParamId, ParamStore};
+use crate::ops::mlp::Head;
 use crate::{Activation, Float, Tape, Var};
 use rand::Rng;
 
@@ -96,6 +97,37 @@ impl Mlp {
         }
         let out = self.output.as_ref().map(|(l, act)| l.forward(tape, store, h, *act));
         (h, out)
+    }
+
+    /// Runs the trunk and `heads` on its last hidden state, and returns the
+    /// heads' outputs side by side, `[o_1 | o_2 | …]`: the layers after the
+    /// skip and the heads are one [`Tape::mlp_heads`] node (bit for bit
+    /// `concat` of each head's `linear` node on [`Mlp::forward`]'s state).
+    /// The output layer, if any, is not run.
+    pub fn forward_heads<F: Float>(
+        &self,
+        tape: &mut Tape<F>,
+        store: &ParamStore<F>,
+        x: Var,
+        heads: &[(&Linear, Activation)],
+    ) -> Var {
+        let skip = self.skip_before.unwrap_or(usize::MAX).min(self.hidden.len());
+        let params = |tape: &mut Tape<F>, layers: &[Linear]| -> Vec<(Var, Var)> {
+            layers.iter().map(|l| (tape.param(store, l.w), tape.param(store, l.b))).collect()
+        };
+        let (mut h, mut rest) = (x, &self.hidden[..]);
+        if skip < self.hidden.len() {
+            let before = params(tape, &self.hidden[..skip]);
+            h = tape.mlp(x, &before, self.activation);
+            h = tape.concat(&[h, x], 1);
+            rest = &self.hidden[skip..];
+        }
+        let layers = params(tape, rest);
+        let heads: Vec<Head> = heads
+            .iter()
+            .map(|(l, act)| Head { w: tape.param(store, l.w), b: tape.param(store, l.b), act: *act })
+            .collect();
+        tape.mlp_heads(h, &layers, self.activation, &heads)
     }
 }
 

@@ -97,6 +97,86 @@ pub(super) fn mask<F: Float>(g: &mut ArrayViewMut2<F>, y: ArrayView2<F>, act: Ac
     }
 }
 
+/// The thin kernel's form of `act` for its finished stores (f32 on
+/// AVX-512; the sigmoid stays a pass of its own).
+#[cfg(target_arch = "x86_64")]
+fn finish_act(act: Activation) -> Option<crate::gemm_thin::Act> {
+    use crate::gemm_thin::Act;
+    match act {
+        Activation::Identity => Some(Act::Identity),
+        Activation::Relu => Some(Act::Relu),
+        // `F::c(α)` for f32: the same rounding as `as f32`.
+        Activation::LeakyRelu(a) => Some(Act::Leaky(a as f32)),
+        Activation::Sigmoid => None,
+    }
+}
+
+/// The thin kernel's finished product for this f32 block, if it takes it.
+#[cfg(target_arch = "x86_64")]
+fn finished<F: Float>(
+    a: ArrayView2<F>,
+    b: ArrayView2<F>,
+    c: &mut ArrayViewMut2<F>,
+    act: Activation,
+    post: impl FnOnce(crate::gemm_thin::Act) -> crate::gemm_thin::Finish,
+) -> bool {
+    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    let (Some(act), true) = (finish_act(act), F::NAME == "f32") else { return false };
+    let (sa, sb, sc) = (a.strides().to_vec(), b.strides().to_vec(), c.strides().to_vec());
+    if !crate::gemm_thin::finish_eligible(m, n, k, sa[0], sb[1], sc[1]) {
+        return false;
+    }
+    // SAFETY: F is f32 (checked by name); the views give valid shapes and
+    // strides, C is a unique view, and `post`'s pointers are the caller's.
+    unsafe {
+        let (pa, pb, pc) = (a.as_ptr() as *const f32, b.as_ptr() as *const f32, c.as_mut_ptr() as *mut f32);
+        crate::gemm_thin::sgemm_thin_finished(m, k, n, pa, sa[0], sa[1], pb, sb[0], pc, sc[0], post(act));
+    }
+    true
+}
+
+/// `y ← act(x·W + b)` over one block of rows: one product whose tiles add
+/// the bias and apply the activation as they store (f32 on AVX-512, the
+/// ReLU family), else the product, then [`epilogue`]. The same bits.
+pub(super) fn dense_block<F: Float>(
+    x: ArrayView2<F>,
+    w: ArrayView2<F>,
+    bias: &[F],
+    act: Activation,
+    y: &mut ArrayViewMut2<F>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if y.is_standard_layout()
+        && finished(x, w, y, act, |act| crate::gemm_thin::Finish::BiasAct { bias: bias.as_ptr() as *const f32, act })
+    {
+        return;
+    }
+    gemm_serial(F::one(), x, w, F::zero(), y);
+    epilogue(y.view_mut(), bias, act);
+}
+
+/// `∂y_below ← (∂z·Wᵀ) ⊙ act′(y_below)`: the gradient that reaches the
+/// layer below, already masked by that layer's activation. One product
+/// whose tiles mask as they store (as [`dense_block`]), else the product,
+/// then [`mask`]. The same bits.
+pub(super) fn masked_input_grad<F: Float>(
+    dz: ArrayView2<F>,
+    wt: ArrayView2<F>,
+    below: &mut ArrayViewMut2<F>,
+    y_below: ArrayView2<F>,
+    act: Activation,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if below.is_standard_layout() && y_below.is_standard_layout() && y_below.dim() == below.dim() {
+        let (y, rsy) = (y_below.as_ptr() as *const f32, y_below.strides()[0]);
+        if finished(dz, wt, below, act, |act| crate::gemm_thin::Finish::Mask { y, rsy, act }) {
+            return;
+        }
+    }
+    gemm_serial(F::one(), dz, wt, F::zero(), below);
+    mask(below, y_below, act);
+}
+
 /// `act(x·W + b)`. Thin layers (≤ 128 columns) go a block of rows at a
 /// time, blocks in parallel when large. Wider ones keep one product for
 /// the whole array (matrixmultiply packs W afresh for every call) and then
@@ -119,10 +199,7 @@ fn linear_forward<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>, bias: &[F], act:
                 blocks.for_each(epilogue);
             }
         } else {
-            let task = |(mut yb, xb): (ArrayViewMut2<F>, ArrayView2<F>)| {
-                gemm_serial(F::one(), xb, w, F::zero(), &mut yb);
-                epilogue(yb);
-            };
+            let task = |(mut yb, xb): (ArrayViewMut2<F>, ArrayView2<F>)| dense_block(xb, w, bias, act, &mut yb);
             let (ys, xs) =
                 (view.axis_chunks_iter_mut(Axis(0), FORWARD_ROWS), x.axis_chunks_iter(Axis(0), FORWARD_ROWS));
             if parallel {

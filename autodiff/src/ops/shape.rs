@@ -6,7 +6,7 @@
 use super::{axis_index, broadcast_shape, sum_to_shape};
 use crate::check::suite::{u, Case};
 use crate::{Float, Tape, Var};
-use ndarray::{ArrayD, Axis, IxDyn, Slice};
+use ndarray::{ArrayD, Axis, IxDyn};
 
 /// Rows of this many elements or more are copied in parallel.
 fn rows_per_task(width: usize) -> usize {
@@ -19,7 +19,7 @@ fn rows_per_task(width: usize) -> usize {
 /// `copy_from_slice` per part and row, rows in parallel.
 /// `ndarray::concatenate` walks a middle axis element by element on one
 /// thread: 12.9 % of W2's samples on 2 threads, all on the calling thread.
-/// `tests::concat_matches_ndarray` checks it against that oracle.
+/// `tests::concat_and_slice_match_ndarray` checks it against that oracle.
 fn concat_rows<F: Float>(parts: &[ndarray::ArrayViewD<'_, F>], axis: usize) -> ArrayD<F> {
     let mut shape = parts[0].shape().to_vec();
     shape[axis] = parts.iter().map(|p| p.shape()[axis]).sum();
@@ -59,6 +59,24 @@ fn block_rows<F: Float>(g: &ArrayD<F>, axis: usize, range: std::ops::Range<usize
         }
     });
     ArrayD::from_shape_vec(IxDyn(&shape), y).expect("sized")
+}
+
+/// `g` put at `range` along `axis` in zeros of `shape`: [`block_rows`]'s
+/// adjoint, row by row (ndarray's strided assign into an `IxDyn` array
+/// walks it element by element: 2.3 ms for the `fast` field's 65,536 × 1).
+fn embed_rows<F: Float>(g: &ArrayD<F>, shape: &[usize], axis: usize, range: std::ops::Range<usize>) -> ArrayD<F> {
+    let gs = g.as_standard_layout();
+    let gs = gs.as_slice().expect("standard layout");
+    let after: usize = shape[axis + 1..].iter().product();
+    let outer: usize = shape[..axis].iter().product();
+    let (width, w, start) = (shape[axis] * after, range.len() * after, range.start * after);
+    let rows = rows_per_task(width);
+    let y = super::par_filled(outer * width, rows * width, |task, out| {
+        for (r, row) in out.chunks_exact_mut(width.max(1)).enumerate() {
+            row[start..start + w].copy_from_slice(&gs[(task * rows + r) * w..][..w]);
+        }
+    });
+    ArrayD::from_shape_vec(IxDyn(shape), y).expect("sized")
 }
 
 impl<F: Float> Tape<F> {
@@ -176,12 +194,9 @@ impl<F: Float> Tape<F> {
             "slice: range {start}..{end} out of bounds for axis {ax} of {:?}",
             xv.shape()
         );
-        let y = xv.slice_axis(Axis(ax), Slice::from(start..end)).to_owned();
-        let v = self.push("slice", y, &[x], move |c| {
-            let mut g = ArrayD::zeros(c.inputs[0].shape());
-            g.slice_axis_mut(Axis(ax), Slice::from(start..end)).assign(&c.grad);
-            vec![Some(g)]
-        });
+        let y = block_rows(xv, ax, start..end);
+        let v =
+            self.push("slice", y, &[x], move |c| vec![Some(embed_rows(&c.grad, c.inputs[0].shape(), ax, start..end))]);
         // The embedding in zeros, as a concat with constant zero blocks.
         self.with_graph_rule(v, move |t, c| {
             let shape = t.shape(c.inputs[0]).to_vec();
@@ -304,7 +319,7 @@ mod tests {
     /// The row-wise join and its adjoint against ndarray's element-wise
     /// oracle, on every axis, small (one task) and large (many tasks).
     #[test]
-    fn concat_matches_ndarray() {
+    fn concat_and_slice_match_ndarray() {
         use ndarray::{Axis, Slice};
         for (rows, seed) in [(3, 5), (4099, 6)] {
             let a = uniform(&[rows, 3, 4], -1.0, 1.0, seed).mapv(|v| v as f32);
@@ -318,6 +333,9 @@ mod tests {
                 let n = a.shape()[axis];
                 let block = super::block_rows(&ours, axis, n..n + 2);
                 assert_eq!(block, ours.slice_axis(Axis(axis), Slice::from(n..n + 2)).to_owned(), "axis {axis}");
+                let mut embedded = ndarray::ArrayD::zeros(ours.shape());
+                embedded.slice_axis_mut(Axis(axis), Slice::from(n..n + 2)).assign(&block);
+                assert_eq!(super::embed_rows(&block, ours.shape(), axis, n..n + 2), embedded, "axis {axis}");
             }
         }
     }
