@@ -278,7 +278,7 @@ pub fn finish_eligible(m: usize, n: usize, k: usize, rsa: isize, csb: isize, csc
         && csb == 1
 }
 
-/// `C ← post(A·B)`: the product with β = 0, each tile finishing its sums
+/// `C ← post(A·B)`, or with `add` `C ← post(C + A·B)`: each tile finishing its sums
 /// as it stores them (a dense layer's bias and activation, or its
 /// backward mask: [`Finish`]), in place of a second pass over C. The same
 /// bits as the product followed by that element-wise pass.
@@ -296,12 +296,13 @@ pub unsafe fn sgemm_thin_finished(
     csa: isize,
     b: *const f32,
     rsb: isize,
+    add: bool,
     c: *mut f32,
     rsc: isize,
     post: Finish,
 ) {
     assert!(finish_eligible(m, n, k, rsa, 1, 1), "sgemm_thin_finished: `finish_eligible` was not checked");
-    blocked(Isa::Avx512, m, k, n, a, rsa, csa, b, rsb, 0.0, c, rsc, post)
+    blocked(Isa::Avx512, m, k, n, a, rsa, csa, b, rsb, if add { 1.0 } else { 0.0 }, c, rsc, post)
 }
 
 /// The loops of [`thin_tiles`] once B has contiguous rows: chunks of [`MC`]

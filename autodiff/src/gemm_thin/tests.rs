@@ -282,29 +282,62 @@ fn the_packed_path_gives_matrixmultiplys_bits() {
     assert!(!packed_eligible(64, 1024, 0, 1.0, 0.0, 1), "an empty product stays with matrixmultiply");
 }
 
+/// `C (+)= A·B` through the plain thin product, or with `post` through
+/// the finished one; C starts as `c0`, and A, B, C are contiguous but A may be stored by columns.
+fn product(a: &Array2<f32>, b: &Array2<f32>, c0: &Array2<f32>, add: bool, post: Option<Finish>) -> Array2<f32> {
+    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    let (mut c, sa, nn) = (c0.clone(), a.strides(), n as isize);
+    let (pa, pb, pc) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+    unsafe {
+        match post {
+            None => sgemm_thin(m, k, n, pa, sa[0], sa[1], pb, nn, 1, if add { 1.0 } else { 0.0 }, pc, nn),
+            Some(post) => sgemm_thin_finished(m, k, n, pa, sa[0], sa[1], pb, nn, add, pc, nn, post),
+        }
+    }
+    c
+}
+
+/// `ops::linear`'s `epilogue` and `mask`, element by element.
+fn finish_by_hand(act: Act, z: f32, bias: Option<f32>, y: f32) -> f32 {
+    match (bias, act) {
+        (Some(b), Act::Identity) => z + b,
+        (Some(b), Act::Relu) => {
+            if z + b < 0.0 {
+                0.0
+            } else {
+                z + b
+            }
+        }
+        (Some(b), Act::Leaky(al)) => {
+            if z + b > 0.0 {
+                z + b
+            } else {
+                al * (z + b)
+            }
+        }
+        (None, Act::Identity) => z,
+        (None, Act::Relu) => z * if y > 0.0 { 1.0 } else { 0.0 },
+        (None, Act::Leaky(al)) => z * if y > 0.0 { 1.0 } else { al },
+    }
+}
+
 /// The finished products (`sgemm_thin_finished`) are the product, then the
 /// element-wise pass of `ops::linear` (`act(c + b)`, or `c ⊙ act′(y)`), bit
 /// for bit: every activation, with NaN, ±0 and negative values where the
 /// finish branches, partial column vectors, row tails of the 6-row tiles,
-/// and k over several blocks (the finish belongs to the last one only).
+/// k over several blocks (the finish belongs to the last one only), and
+/// onto C (`add`) as well as over it.
 #[test]
 fn finished_products_are_the_product_then_the_pass() {
     if isa() != Some(Isa::Avx512) {
         eprintln!("no AVX-512: the finished products are never taken");
         return;
     }
-    let same = |a: &Array2<f32>, b: &Array2<f32>, what: &str| {
-        let differ = a.iter().zip(b).filter(|(p, q)| p.to_bits() != q.to_bits()).count();
-        assert_eq!(differ, 0, "{what}: {differ} elements differ");
-    };
-    let acts = [Act::Identity, Act::Relu, Act::Leaky(0.2)];
-    for (case, &(m, k, n, ta)) in
-        [(23, 64, 64, false), (17, 51, 64, false), (130, 200, 40, false), (11, 64, 100, true), (6, 7, 5, false)]
-            .iter()
-            .enumerate()
-    {
+    let shapes =
+        [(23, 64, 64, false), (17, 51, 64, false), (130, 200, 40, false), (11, 64, 100, true), (6, 7, 5, false)];
+    for (case, &(m, k, n, ta)) in shapes.iter().enumerate() {
         let s = 700 + 10 * case as u64;
-        let (a, b) = (random(m, k, s, ta), random(k, n, s + 1, false));
+        let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, false), random(m, n, s + 4, false));
         let mut bias = random(1, n, s + 2, false).into_shape_with_order(n).unwrap();
         let mut y = random(m, n, s + 3, false);
         // Where the finishes branch: zeros of both signs and NaN.
@@ -314,91 +347,19 @@ fn finished_products_are_the_product_then_the_pass() {
             assert!(n <= NARROW, "case {case}: ({m}, {k}, {n}) should be eligible");
             continue;
         }
-        // The plain thin product (β = 0); k > KC sums block after block, not as matrixmultiply does.
-        let mut product = Array2::<f32>::zeros((m, n));
-        let sa = a.strides();
-        unsafe {
-            sgemm_thin(
-                m,
-                k,
-                n,
-                a.as_ptr(),
-                sa[0],
-                sa[1],
-                b.as_ptr(),
-                n as isize,
-                1,
-                0.0,
-                product.as_mut_ptr(),
-                n as isize,
-            )
-        };
-        for act in acts {
-            let run = |post: Finish| {
-                let mut c = Array2::<f32>::from_elem((m, n), 7.0);
-                let (sa, cs) = (a.strides(), c.strides()[0]);
-                unsafe {
-                    sgemm_thin_finished(
-                        m,
-                        k,
-                        n,
-                        a.as_ptr(),
-                        sa[0],
-                        sa[1],
-                        b.as_ptr(),
-                        n as isize,
-                        c.as_mut_ptr(),
-                        cs,
-                        post,
-                    )
-                };
-                c
-            };
-            let apply = |z: f32| match act {
-                Act::Identity => z,
-                Act::Relu => {
-                    if z < 0.0 {
-                        0.0
-                    } else {
-                        z
-                    }
-                }
-                Act::Leaky(al) => {
-                    if z > 0.0 {
-                        z
-                    } else {
-                        al * z
-                    }
-                }
-            };
-            let want = ndarray::Zip::from(&product).and_broadcast(&bias).map_collect(|&z, &bb| apply(z + bb));
-            same(&run(Finish::BiasAct { bias: bias.as_ptr(), act }), &want, &format!("case {case}, {act:?}, bias"));
-            let slope = |yv: f32| match act {
-                Act::Identity => 1.0,
-                Act::Relu => {
-                    if yv > 0.0 {
-                        1.0
-                    } else {
-                        0.0
-                    }
-                }
-                Act::Leaky(al) => {
-                    if yv > 0.0 {
-                        1.0
-                    } else {
-                        al
-                    }
-                }
-            };
-            let want =
-                ndarray::Zip::from(&product)
-                    .and(&y)
-                    .map_collect(|&g, &yv| if act == Act::Identity { g } else { g * slope(yv) });
-            same(
-                &run(Finish::Mask { y: y.as_ptr(), rsy: n as isize, act }),
-                &want,
-                &format!("case {case}, {act:?}, mask"),
-            );
+        for (add, act) in
+            [false, true].into_iter().flat_map(|add| [Act::Identity, Act::Relu, Act::Leaky(0.2)].map(|a| (add, a)))
+        {
+            let plain = product(&a, &b, &c0, add, None);
+            let what = format!("case {case}, add {add}, {act:?}");
+            let got = product(&a, &b, &c0, add, Some(Finish::BiasAct { bias: bias.as_ptr(), act }));
+            let want = ndarray::Zip::from(&plain)
+                .and_broadcast(&bias)
+                .map_collect(|&z, &bb| finish_by_hand(act, z, Some(bb), 0.0));
+            assert!(got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits()), "{what}, bias");
+            let got = product(&a, &b, &c0, add, Some(Finish::Mask { y: y.as_ptr(), rsy: n as isize, act }));
+            let want = ndarray::Zip::from(&plain).and(&y).map_collect(|&g, &yv| finish_by_hand(act, g, None, yv));
+            assert!(got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits()), "{what}, mask");
         }
     }
 }

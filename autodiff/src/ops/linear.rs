@@ -117,6 +117,7 @@ fn finished<F: Float>(
     a: ArrayView2<F>,
     b: ArrayView2<F>,
     c: &mut ArrayViewMut2<F>,
+    add: bool,
     act: Activation,
     post: impl FnOnce(crate::gemm_thin::Act) -> crate::gemm_thin::Finish,
 ) -> bool {
@@ -130,7 +131,7 @@ fn finished<F: Float>(
     // strides, C is a unique view, and `post`'s pointers are the caller's.
     unsafe {
         let (pa, pb, pc) = (a.as_ptr() as *const f32, b.as_ptr() as *const f32, c.as_mut_ptr() as *mut f32);
-        crate::gemm_thin::sgemm_thin_finished(m, k, n, pa, sa[0], sa[1], pb, sb[0], pc, sc[0], post(act));
+        crate::gemm_thin::sgemm_thin_finished(m, k, n, pa, sa[0], sa[1], pb, sb[0], add, pc, sc[0], post(act));
     }
     true
 }
@@ -147,7 +148,10 @@ pub(super) fn dense_block<F: Float>(
 ) {
     #[cfg(target_arch = "x86_64")]
     if y.is_standard_layout()
-        && finished(x, w, y, act, |act| crate::gemm_thin::Finish::BiasAct { bias: bias.as_ptr() as *const f32, act })
+        && finished(x, w, y, false, act, |act| crate::gemm_thin::Finish::BiasAct {
+            bias: bias.as_ptr() as *const f32,
+            act,
+        })
     {
         return;
     }
@@ -155,7 +159,8 @@ pub(super) fn dense_block<F: Float>(
     epilogue(y.view_mut(), bias, act);
 }
 
-/// `∂y_below ← (∂z·Wᵀ) ⊙ act′(y_below)`: the gradient that reaches the
+/// `∂y_below ← (∂z·Wᵀ) ⊙ act′(y_below)`, or with `add`,
+/// `(∂y_below + ∂z·Wᵀ) ⊙ act′(y_below)`: the gradient that reaches the
 /// layer below, already masked by that layer's activation. One product
 /// whose tiles mask as they store (as [`dense_block`]), else the product,
 /// then [`mask`]. The same bits.
@@ -163,17 +168,18 @@ pub(super) fn masked_input_grad<F: Float>(
     dz: ArrayView2<F>,
     wt: ArrayView2<F>,
     below: &mut ArrayViewMut2<F>,
+    add: bool,
     y_below: ArrayView2<F>,
     act: Activation,
 ) {
     #[cfg(target_arch = "x86_64")]
     if below.is_standard_layout() && y_below.is_standard_layout() && y_below.dim() == below.dim() {
         let (y, rsy) = (y_below.as_ptr() as *const f32, y_below.strides()[0]);
-        if finished(dz, wt, below, act, |act| crate::gemm_thin::Finish::Mask { y, rsy, act }) {
+        if finished(dz, wt, below, add, act, |act| crate::gemm_thin::Finish::Mask { y, rsy, act }) {
             return;
         }
     }
-    gemm_serial(F::one(), dz, wt, F::zero(), below);
+    gemm_serial(F::one(), dz, wt, if add { F::one() } else { F::zero() }, below);
     mask(below, y_below, act);
 }
 

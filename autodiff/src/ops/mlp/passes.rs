@@ -114,23 +114,30 @@ impl<F: Float> HeadsBack<'_, F> {
     /// One block of rows, from the last head to the first (the order in
     /// which the tape accumulates the ∂x of a chain of `linear` heads):
     /// each head's `∂z_j = ∂out_j ⊙ act′(out_j)` into `dz[j]`, its bias
-    /// sums, and `∂y_L = Σ_j ∂z_j·W_jᵀ` into `dy`.
-    fn block(&self, r0: usize, dz: &mut [ArrayViewMut2<F>], dy: &mut ArrayViewMut2<F>) -> Vec<Array1<F>> {
+    /// sums, and `∂z_L = (Σ_j ∂z_j·W_jᵀ) ⊙ act′(y_L)` into `dy`: each
+    /// product after the first adds onto `dy` as it stores, and the last
+    /// one masks it too.
+    fn block(
+        &self,
+        r0: usize,
+        dz: &mut [ArrayViewMut2<F>],
+        dy: &mut ArrayViewMut2<F>,
+        trunk: &Trunk<F>,
+    ) -> Vec<Array1<F>> {
         let rows = dy.nrows();
         let mut sums = vec![Array1::zeros(0); self.heads.len()];
-        let mut term: Option<Array2<F>> = None;
         for (j, (wt, act, col)) in self.heads.iter().enumerate().rev() {
             let cols = s![r0..r0 + rows, *col..*col + wt.nrows()];
             let g = &mut dz[j];
             g.assign(&self.grad.slice(cols));
             mask(g, self.out.slice(cols).as_standard_layout().view(), *act);
             sums[j] = g.sum_axis(Axis(0));
-            if j + 1 == self.heads.len() {
-                gemm_serial(F::one(), g.view(), wt.view(), F::zero(), dy);
+            let add = j + 1 < self.heads.len();
+            if j == 0 {
+                let y_top = trunk.ys[trunk.ys.len() - 1].slice(s![r0..r0 + rows, ..]);
+                masked_input_grad(g.view(), wt.view(), dy, add, y_top, trunk.act);
             } else {
-                let t = term.get_or_insert_with(|| fresh_one(rows, dy.ncols()));
-                gemm_serial(F::one(), g.view(), wt.view(), F::zero(), &mut t.view_mut());
-                *dy += &*t;
+                gemm_serial(F::one(), g.view(), wt.view(), if add { F::one() } else { F::zero() }, dy);
             }
         }
         sums
@@ -165,11 +172,13 @@ impl<'a, F: Float> Trunk<'a, F> {
     /// each layer's bias sums (into `sums[l]`), `on_dz(l, ∂z_l)`, and ∂z of
     /// the layer below into `below(l)` (∂x for l = 0, if wanted): its ∂y
     /// masked by its activation as the product stores it. Only the top
-    /// layer's mask is a pass of its own.
+    /// layer's mask is a pass of its own, unless its ∂y came `masked`.
+    #[allow(clippy::too_many_arguments)]
     fn down<'b>(
         &self,
         r0: usize,
         rows: usize,
+        masked: bool,
         sums: &mut [Array1<F>],
         mut layer_grad: impl FnMut(usize) -> ArrayViewMut2<'b, F>,
         mut below: impl FnMut(usize) -> Option<ArrayViewMut2<'b, F>>,
@@ -178,14 +187,16 @@ impl<'a, F: Float> Trunk<'a, F> {
         let y_block = |l: usize| self.ys[l].slice(s![r0..r0 + rows, ..]);
         for l in (0..self.ys.len()).rev() {
             let mut g = layer_grad(l);
-            if l + 1 == self.ys.len() {
+            if l + 1 == self.ys.len() && !masked {
                 mask(&mut g, y_block(l), self.act);
             }
             sums[l] = g.sum_axis(Axis(0));
             on_dz(l, g.view());
             match (below(l), l) {
                 (Some(mut b), 0) => gemm_serial(F::one(), g.view(), self.wts[0].view(), F::zero(), &mut b),
-                (Some(mut b), _) => masked_input_grad(g.view(), self.wts[l].view(), &mut b, y_block(l - 1), self.act),
+                (Some(mut b), _) => {
+                    masked_input_grad(g.view(), self.wts[l].view(), &mut b, false, y_block(l - 1), self.act)
+                }
                 (None, _) => {}
             }
         }
@@ -220,11 +231,12 @@ pub(super) fn backward_rows<F: Float>(top: Top<F>, trunk: &Trunk<F>, want_dx: bo
         // SAFETY (every block_mut here): this task alone touches rows r0.. of each ∂z and of ∂x.
         let head_sums = heads.as_ref().map(|h| {
             let mut dzh: Vec<_> = head_rows.iter().map(|d| unsafe { d.block_mut(r0, rows) }).collect();
-            h.block(r0, &mut dzh, &mut unsafe { dz_rows[depth - 1].block_mut(r0, rows) })
+            h.block(r0, &mut dzh, &mut unsafe { dz_rows[depth - 1].block_mut(r0, rows) }, trunk)
         });
         let below =
             |l: usize| if l > 0 { Some(dz_rows[l - 1]) } else { dx_rows }.map(|d| unsafe { d.block_mut(r0, rows) });
-        trunk.down(r0, rows, &mut sums, |l| unsafe { dz_rows[l].block_mut(r0, rows) }, below, |_, _| {});
+        let layer_grad = |l: usize| unsafe { dz_rows[l].block_mut(r0, rows) };
+        trunk.down(r0, rows, heads.is_some(), &mut sums, layer_grad, below, |_, _| {});
         sums.extend(head_sums.into_iter().flatten());
         sums
     });
@@ -305,7 +317,7 @@ pub(super) fn backward_chunked<F: Float>(
             let mut head_sums = Vec::new();
             if let Some(h) = &heads {
                 let mut dzh: Vec<_> = dz_heads.iter_mut().map(|d| d.slice_mut(s![..rows, ..])).collect();
-                head_sums = h.block(r0, &mut dzh, &mut grads[depth - 1].slice_mut(s![..rows, ..]));
+                head_sums = h.block(r0, &mut dzh, &mut grads[depth - 1].slice_mut(s![..rows, ..]), trunk);
                 for (j, g) in dzh.iter().enumerate() {
                     if want_dw[depth + j] {
                         let input = trunk.ys[depth - 1].slice(s![r0..r0 + rows, ..]);
@@ -331,7 +343,7 @@ pub(super) fn backward_chunked<F: Float>(
                     add_spans(&mut dws[l], &mut parts[l], input, g);
                 }
             };
-            trunk.down(r0, rows, &mut block_sums, layer_grad, below, on_dz);
+            trunk.down(r0, rows, heads.is_some(), &mut block_sums, layer_grad, below, on_dz);
             block_sums.extend(head_sums);
             sums.push(block_sums);
         }
