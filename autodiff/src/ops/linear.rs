@@ -97,6 +97,24 @@ pub(super) fn mask<F: Float>(g: &mut ArrayViewMut2<F>, y: ArrayView2<F>, act: Ac
     }
 }
 
+/// `Σ_rows g` for one block: each column summed row after row from zero,
+/// the order of `sum_axis(Axis(0))` on a row-major block (its path that
+/// adds one row array at a time), in one loop instead of an array call a
+/// row (those calls took 3.5 % of the `fast` fit step's samples). The
+/// same bits (tested). One column keeps `sum_axis`, whose order differs there.
+pub(super) fn column_sums<F: Float>(g: ArrayView2<F>) -> Array1<F> {
+    match g.as_slice() {
+        Some(rows) if g.ncols() > 1 => {
+            let mut acc = vec![F::zero(); g.ncols()];
+            for row in rows.chunks_exact(g.ncols()) {
+                acc.iter_mut().zip(row).for_each(|(a, &x)| *a += x);
+            }
+            Array1::from(acc)
+        }
+        _ => g.sum_axis(Axis(0)),
+    }
+}
+
 /// The thin kernel's form of `act` for its finished stores (f32 on
 /// AVX-512; the sigmoid stays a pass of its own).
 #[cfg(target_arch = "x86_64")]
@@ -251,7 +269,7 @@ fn mask_sums_and_input_grad<F: Float>(
         if let (Some(mut d), Some(wt)) = (dxb, &wt) {
             gemm_serial(F::one(), g.view(), wt.view(), F::zero(), &mut d);
         }
-        g.sum_axis(Axis(0))
+        column_sums(g.view())
     };
     let partials: Vec<Array1<F>> = if n * out >= PAR_MIN {
         blocks.into_par_iter().map(task).collect()
@@ -353,6 +371,19 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
 mod tests {
     use super::*;
     use crate::check::{gradcheck, max_abs_diff, uniform, GradcheckOptions};
+
+    /// `column_sums` is `sum_axis(Axis(0))` bit for bit, on blocks with
+    /// signed zeros, large and small terms, and one, two or 64 columns.
+    #[test]
+    fn column_sums_are_sum_axis_bit_for_bit() {
+        for (rows, cols, seed) in [(2048, 64, 1), (37, 3, 2), (1, 64, 3), (500, 1, 4), (64, 2, 5)] {
+            let mut g = uniform(&[rows, cols], -1.0, 1.0, seed).mapv(|v| (v * 1e4f64.powf(v)) as f32);
+            g.iter_mut().step_by(7).for_each(|v| *v = -0.0);
+            let g = g.into_dimensionality::<Ix2>().unwrap();
+            let (ours, theirs) = (column_sums(g.view()), g.sum_axis(Axis(0)));
+            assert!(ours.iter().zip(&theirs).all(|(a, b)| a.to_bits() == b.to_bits()), "{rows} × {cols}");
+        }
+    }
 
     #[test]
     fn gradcheck_fused_linear_every_activation() {

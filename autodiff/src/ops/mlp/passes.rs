@@ -1,12 +1,14 @@
 //! The fused trunk's block passes: forward, and the two forms of the
 //! backward (∂W after the pass, or ∂W's spans inside it).
 
-use super::super::linear::{dense_block, epilogue, mask, masked_input_grad, Activation, BACKWARD_ROWS, FORWARD_ROWS};
+use super::super::linear::{
+    column_sums, dense_block, epilogue, mask, masked_input_grad, Activation, BACKWARD_ROWS, FORWARD_ROWS,
+};
 use super::super::matmul::{gemm_serial, k_chunked, matmul2, K_CHUNK};
 use super::super::PAR_MIN;
 use crate::gemm_thin::SPAN;
 use crate::Float;
-use ndarray::{s, Array1, Array2, ArrayView2, ArrayViewMut2, Axis};
+use ndarray::{s, Array1, Array2, ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;
 
 /// A row-major array's base pointer, shared by tasks that touch disjoint rows.
@@ -131,7 +133,7 @@ impl<F: Float> HeadsBack<'_, F> {
             let g = &mut dz[j];
             g.assign(&self.grad.slice(cols));
             mask(g, self.out.slice(cols).as_standard_layout().view(), *act);
-            sums[j] = g.sum_axis(Axis(0));
+            sums[j] = column_sums(g.view());
             let add = j + 1 < self.heads.len();
             if j == 0 {
                 let y_top = trunk.ys[trunk.ys.len() - 1].slice(s![r0..r0 + rows, ..]);
@@ -190,7 +192,7 @@ impl<'a, F: Float> Trunk<'a, F> {
             if l + 1 == self.ys.len() && !masked {
                 mask(&mut g, y_block(l), self.act);
             }
-            sums[l] = g.sum_axis(Axis(0));
+            sums[l] = column_sums(g.view());
             on_dz(l, g.view());
             match (below(l), l) {
                 (Some(mut b), 0) => gemm_serial(F::one(), g.view(), self.wts[0].view(), F::zero(), &mut b),
