@@ -15,6 +15,7 @@ mod readme_numbers;
 mod readme_prior;
 mod readme_speed;
 mod readme_speed_col2im;
+mod readme_speed_fused;
 mod readme_speed_packed;
 mod readme_sweep;
 mod shipped_priors;
