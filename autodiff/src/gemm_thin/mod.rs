@@ -35,9 +35,9 @@ const MR: usize = 4;
 /// four rows → six (`examples/thin_block_probe.rs`, FMA peak 182 GFLOP/s):
 /// `x·W` of a 64-row block in L1, 121 → 149 GFLOP/s; ∂W over a 1024-row
 /// span in L2 (the fused trunk's), 64–93 → 109; ∂W over 65,536 rows from
-/// memory, 6.13–6.58 → 5.65–5.97 ms (`examples/thin_gemm_probe.rs`). On
-/// 2026-12-20, before ∂W's prefetch stepped through lines, six rows had
-/// taken that ∂W from 5.07 to 6.30 ms
+/// memory, 6.13–6.58 → 5.65–5.97 ms (`examples/thin_gemm_probe.rs`;
+/// docs/bench/thin-tiles-six-rows-20261222.json). On the AVX-512 VM of
+/// 2026-12-20, six rows had taken that ∂W from 5.07 to 6.30 ms
 /// (docs/bench/thin-six-rows-probe-20261220.jsonl). Each element of C gets
 /// the same chain of multiply-adds whatever the tile's rows: the same bits.
 const MR_AVX512: usize = 6;
