@@ -141,7 +141,8 @@ fn finished<F: Float>(
 ) -> bool {
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
     let (Some(act), true) = (finish_act(act), F::NAME == "f32") else { return false };
-    let (sa, sb, sc) = (a.strides().to_vec(), b.strides().to_vec(), c.strides().to_vec());
+    let (sa, sb, sc) =
+        ([a.strides()[0], a.strides()[1]], [b.strides()[0], b.strides()[1]], [c.strides()[0], c.strides()[1]]);
     if !crate::gemm_thin::finish_eligible(m, n, k, sa[0], sb[1], sc[1]) {
         return false;
     }
