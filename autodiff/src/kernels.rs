@@ -36,9 +36,15 @@ pub enum Fast {
     /// A field's heads inside its trunk's node (`Tape::mlp_heads`, taken by
     /// `nerf::field`); the fallback is a `linear` node a head.
     FusedHeads,
+    /// Thin products that finish their sums as they store them (a dense
+    /// layer's bias and activation, or its backward mask:
+    /// `gemm_thin::sgemm_thin_finished`); the fallback is the product,
+    /// then a pass over C.
+    FinishedStores,
 }
 
-static LEFT_OUT: [AtomicBool; 3] = [AtomicBool::new(false), AtomicBool::new(false), AtomicBool::new(false)];
+static LEFT_OUT: [AtomicBool; 4] =
+    [AtomicBool::new(false), AtomicBool::new(false), AtomicBool::new(false), AtomicBool::new(false)];
 
 /// Lets `kernel` run where it applies (`true`, the default) or leaves it
 /// out (`false`), for every thread of the process.

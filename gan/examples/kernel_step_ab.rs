@@ -2,8 +2,9 @@
 //! training step with one fast kernel and without it, alternated step by
 //! step in one run (`autodiff::kernels::set_fast`): `packed` (our packed
 //! products against matrixmultiply), `col2im` (col2im's gather against its
-//! scatter-add) or `heads` (the field's heads in the trunk's node against
-//! a `linear` node a head).
+//! scatter-add), `heads` (the field's heads in the trunk's node against
+//! a `linear` node a head) or `finish` (thin products that finish their
+//! sums as they store, against the product and then a pass).
 //! Both arms give the same bits, so the run trains as either would alone,
 //! and the two share the host's noise. Prints one JSON line: each arm's
 //! median and fastest step (ms) and the run's first three losses.
@@ -34,8 +35,9 @@ fn main() {
         "packed" => Fast::Packed,
         "col2im" => Fast::Col2imGather,
         "heads" => Fast::FusedHeads,
+        "finish" => Fast::FinishedStores,
         other => {
-            eprintln!("unknown kernel {other:?}: packed, col2im, heads");
+            eprintln!("unknown kernel {other:?}: packed, col2im, heads, finish");
             std::process::exit(2);
         }
     };

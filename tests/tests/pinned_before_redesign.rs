@@ -3,13 +3,14 @@
 //!
 //! The pins ([`PINS`]) were first taken before the refactor (commit 64a4b0a, 2026-12-14,
 //! this repo's 2-core x86_64 CI machine) by running this very test with
-//! `SVRF_PRINT_PINS=1`. The bits depend on the sgemm kernel the CPU selects
-//! ([`gemm_kernel`]: AVX-512 also turns on `autodiff::gemm_thin`), so each
-//! kernel we have run on has its own pins, and each is checked bit for bit.
-//! On any other kernel the pixel run's weight sums must agree with the
-//! AVX-512 pins to 1e-4 (relative; AVX2 lands 2.4e-5 away) and the
-//! adversarial run's first losses, before any update, to 1e-5 (five D steps
-//! amplify rounding far beyond any useful tolerance).
+//! `SVRF_PRINT_PINS=1`. The bits depend on the instruction set the CPU has
+//! ([`gemm_kernel`]): each set of pins lists the kernels it holds for, and is
+//! checked bit for bit there. Since 2026-12-23 AVX-512 and AVX2 + FMA share
+//! one set (`autodiff::gemm_thin` takes the same products on both, with the
+//! same sums). On any other kernel the pixel run's weight sums must agree
+//! with the pins to 1e-4 (relative; matrixmultiply's AVX2 kernel landed
+//! 2.4e-5 away) and the adversarial run's first losses, before any update,
+//! to 1e-5 (five D steps amplify rounding far beyond any useful tolerance).
 
 use gan::config::AdvConfig;
 use gan::reals::RealView;
@@ -41,9 +42,9 @@ fn gemm_kernel() -> &'static str {
     "other"
 }
 
-/// One kernel's pins: checkpoint fingerprints and per-step loss bits.
+/// The pins of the kernels in `kernels`: checkpoint fingerprints and per-step loss bits.
 struct Pins {
-    kernel: &'static str,
+    kernels: &'static [&'static str],
     pixel: (u64, f64, f64),
     pixel_losses: [u32; 20],
     adversarial: (u64, f64, f64),
@@ -54,7 +55,7 @@ struct Pins {
 
 /// The pins of the CPU's kernel, if we have them.
 fn pins_for_this_cpu() -> Option<&'static Pins> {
-    PINS.iter().find(|p| p.kernel == gemm_kernel())
+    PINS.iter().find(|p| p.kernels.contains(&gemm_kernel()))
 }
 
 fn render(seed: u64, i: usize, a: f32) -> Image {
@@ -108,9 +109,14 @@ fn check(run: Run, got: (u64, f64, f64), losses: &[f32]) {
             Run::Adversarial => (pins.adversarial, &pins.adversarial_losses),
         };
         assert_eq!(
-            got.0, want.0,
+            got.0,
+            want.0,
             "{what}: weights differ from the pinned run (bits, kernel {}); sums {} / {} vs {} / {}",
-            pins.kernel, got.1, got.2, want.1, want.2
+            gemm_kernel(),
+            got.1,
+            got.2,
+            want.1,
+            want.2
         );
         assert_eq!(&bits[..], &want_losses[..], "{what}: per-step losses differ from the pinned run");
         return;
@@ -242,52 +248,34 @@ fn five_adversarial_steps_match_the_pinned_run() {
 // adversarial ones by at most 0.19 % (a generator loss, where five D steps
 // amplify the rounding). Under `kernels::set_reference(true)` the
 // arithmetic is the old one (the shipped priors' replay shows it exactly).
-/// The pins, one entry a kernel; the first (AVX-512) is the reference for
+// From 2026-12-17 to 2026-12-23 AVX2 had pins of its own: its thin
+// kernel took only products with k ≤ 1024, so ∂W over a batch went through
+// matrixmultiply, which sums in another order (the adversarial weight sum
+// came out 0.07 % away from the AVX-512 pins; 18 % before the AVX2 thin
+// kernel). Now the AVX2 kernel takes long products too, in the same spans
+// and blocks as AVX-512's, and a 2-core AMD EPYC (Zen 3) reproduced every
+// AVX-512 pin below bit for bit, pixel, adversarial and resumed runs.
+/// The pins, one entry per set of kernels; the first is the reference for
 /// kernels we have no pins for.
-const PINS: [Pins; 2] = [
-    Pins {
-        kernel: "avx512f",
-        pixel: (0x19f3_ed4f_8496_76d9, -9.299398971839823e0, 1.7468483004185932e3),
-        pixel_losses: [
-            0x3d12f033, 0x3cd585ec, 0x3ce4e2bd, 0x3cd04624, 0x3cbd7074, 0x3cb32e0f, 0x3cb092cd, 0x3ca7b891, 0x3c9bc9a4,
-            0x3cac6277, 0x3ca60b84, 0x3c8dd7a3, 0x3ca7935d, 0x3c982b46, 0x3c9688ff, 0x3c99151f, 0x3c9a85a7, 0x3c9a0b06,
-            0x3c985059, 0x3c9b701d,
-        ],
-        // (pixel, generator, discriminator, R1) per iteration; the first has no D step (NaN).
-        adversarial: (0xbf4f_913e_fa62_9828, 1.9726593839494392e3, 2.3618725458294802e5),
-        adversarial_losses: [
-            0x3d11614a, 0x3e6d15a0, 0x7fc00000, 0x7fc00000, 0x3ce0d987, 0x3ea37338, 0x4003f4d7, 0x40ff1dac, 0x3cd7a430,
-            0x3ee5b11a, 0x3fe00094, 0x40567a30, 0x3cda57fd, 0x3f20e27f, 0x3fe7f3e6, 0x3e822e26, 0x3cd6c7cd, 0x3f6ca5f4,
-            0x3fa2c595, 0x3fa87e54,
-        ],
-        // Re-pinned with the index draw (issue 13), like the pixel pins.
-        resume_losses: [0x3c969225, 0x3c91913e, 0x3ca46acf, 0x3c94bd93, 0x3c976587],
-        resume_param_sum: -1.0504481308931645e1,
-    },
-    // Taken on 2026-12-17 on a 2-core AMD EPYC (Zen 3: AVX2, no AVX-512),
-    // with `gemm_thin`'s AVX2 kernel. Before it, every product went through
-    // matrixmultiply's fma+avx2 kernel and the adversarial weight sum came
-    // out 18 % away from the AVX-512 pins; with it, 0.07 %. The pixel run's
-    // products all have k ≤ 64, where the thin kernel's sums are
-    // matrixmultiply's bit for bit, so its pins did not move.
-    Pins {
-        kernel: "fma+avx2",
-        pixel: (0x72aa_f1cb_cf85_a5c9, -9.299625104596572e0, 1.746848212433052e3),
-        pixel_losses: [
-            0x3d12f033, 0x3cd585ec, 0x3ce4e2c0, 0x3cd04625, 0x3cbd7074, 0x3cb32e10, 0x3cb092cc, 0x3ca7b893, 0x3c9bc9a6,
-            0x3cac6277, 0x3ca60b87, 0x3c8dd7a8, 0x3ca79360, 0x3c982b4b, 0x3c968903, 0x3c991522, 0x3c9a85a9, 0x3c9a0b08,
-            0x3c985054, 0x3c9b701e,
-        ],
-        adversarial: (0xd7cd_cba7_1e3a_5649, 1.974064991985789e3, 2.3621023429844234e5),
-        adversarial_losses: [
-            0x3d11614a, 0x3e6d159c, 0x7fc00000, 0x7fc00000, 0x3ce0d988, 0x3ea37462, 0x4003f4d8, 0x40ff1cca, 0x3cd7a430,
-            0x3ee5b265, 0x3fdfffb9, 0x40567bd1, 0x3cda57fc, 0x3f20e267, 0x3fe7f33c, 0x3e823766, 0x3cd6c7ce, 0x3f6ca46d,
-            0x3fa2c5a7, 0x3fa88b08,
-        ],
-        resume_losses: [0x3c969225, 0x3c91913e, 0x3ca46acf, 0x3c94bd93, 0x3c976587],
-        resume_param_sum: -1.0504481268795644e1,
-    },
-];
+const PINS: [Pins; 1] = [Pins {
+    kernels: &["avx512f", "fma+avx2"],
+    pixel: (0x19f3_ed4f_8496_76d9, -9.299398971839823e0, 1.7468483004185932e3),
+    pixel_losses: [
+        0x3d12f033, 0x3cd585ec, 0x3ce4e2bd, 0x3cd04624, 0x3cbd7074, 0x3cb32e0f, 0x3cb092cd, 0x3ca7b891, 0x3c9bc9a4,
+        0x3cac6277, 0x3ca60b84, 0x3c8dd7a3, 0x3ca7935d, 0x3c982b46, 0x3c9688ff, 0x3c99151f, 0x3c9a85a7, 0x3c9a0b06,
+        0x3c985059, 0x3c9b701d,
+    ],
+    // (pixel, generator, discriminator, R1) per iteration; the first has no D step (NaN).
+    adversarial: (0xbf4f_913e_fa62_9828, 1.9726593839494392e3, 2.3618725458294802e5),
+    adversarial_losses: [
+        0x3d11614a, 0x3e6d15a0, 0x7fc00000, 0x7fc00000, 0x3ce0d987, 0x3ea37338, 0x4003f4d7, 0x40ff1dac, 0x3cd7a430,
+        0x3ee5b11a, 0x3fe00094, 0x40567a30, 0x3cda57fd, 0x3f20e27f, 0x3fe7f3e6, 0x3e822e26, 0x3cd6c7cd, 0x3f6ca5f4,
+        0x3fa2c595, 0x3fa87e54,
+    ],
+    // Re-pinned with the index draw (issue 13), like the pixel pins.
+    resume_losses: [0x3c969225, 0x3c91913e, 0x3ca46acf, 0x3c94bd93, 0x3c976587],
+    resume_param_sum: -1.0504481308931645e1,
+}];
 
 /// The 20-step checkpoint above, written by the code before the redesign
 /// (`SVRF_KEEP_PINNED_CHECKPOINT`), still loads, renders and resumes.

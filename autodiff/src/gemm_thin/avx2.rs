@@ -1,9 +1,11 @@
 //! The AVX2 + FMA form of the AVX-512 kernels: 8 lanes, so a tile is at
-//! most 4 rows × 2 vectors (8 accumulators, enough to cover the FMA's
-//! latency; with 3 vectors the 16 registers overflow and one accumulator
-//! round-trips through the stack every step), and tails use
-//! `maskload`/`maskstore`. Same sums, same order.
+//! most 6 rows × 2 vectors (12 accumulators, two vectors of B and a
+//! broadcast fill 15 of the 16 registers; 4 rows × 3 vectors overflowed
+//! them, and one accumulator round-tripped through the stack every step), and tails use
+//! `maskload`/`maskstore`. Same sums, same order, and the same finishes
+//! ([`Post`]) on 8 lanes.
 
+use super::finish::{Act, Post};
 use std::arch::x86_64::*;
 
 /// Columns a tile covers.
@@ -116,7 +118,8 @@ pub(super) fn transpose_8x8(r: [__m256; 8]) -> [__m256; 8] {
     out
 }
 
-/// One block of `rows` ≤ 4 rows of C over one k block, in tiles of 16 columns.
+/// One block of `rows` ≤ 6 rows of C over one k block, in tiles of 16
+/// columns, each finished by `post` as it is stored.
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn row_block(
     load: bool,
@@ -130,41 +133,77 @@ pub(super) unsafe fn row_block(
     rsb: isize,
     c: *mut f32,
     rsc: isize,
+    post: Post,
 ) {
     let mut j = 0;
     while j < n {
         let cols = (n - j).min(TILE);
         let rem = cols % 8;
         let lanes: [i32; 8] = std::array::from_fn(|l| if rem == 0 || l < rem { -1 } else { 0 });
-        let t = Tile { load, kc, lanes };
+        let t = Tile { load, kc, lanes, post: post.at(0, j) };
         let (b, c) = (b.add(j), c.add(j));
-        match (rows, cols.div_ceil(8), rem != 0) {
-            (4, 2, false) => tile::<4, 2, false>(&t, a, rsa, csa, b, rsb, c, rsc),
-            (4, 2, true) => tile::<4, 2, true>(&t, a, rsa, csa, b, rsb, c, rsc),
-            (4, _, false) => tile::<4, 1, false>(&t, a, rsa, csa, b, rsb, c, rsc),
-            (4, _, true) => tile::<4, 1, true>(&t, a, rsa, csa, b, rsb, c, rsc),
-            (_, v, masked) => {
-                for r in 0..rows as isize {
-                    let (a, c) = (a.offset(r * rsa), c.offset(r * rsc));
-                    match (v, masked) {
-                        (2, false) => tile::<1, 2, false>(&t, a, rsa, csa, b, rsb, c, rsc),
-                        (2, true) => tile::<1, 2, true>(&t, a, rsa, csa, b, rsb, c, rsc),
-                        (_, false) => tile::<1, 1, false>(&t, a, rsa, csa, b, rsb, c, rsc),
-                        (_, true) => tile::<1, 1, true>(&t, a, rsa, csa, b, rsb, c, rsc),
-                    }
-                }
-            }
-        }
+        t.run(rows, cols.div_ceil(8), rem != 0, a, rsa, csa, b, rsb, c, rsc);
         j += TILE;
     }
 }
 
 /// A tile's settings: add onto C or overwrite it, the k block's length,
-/// and the lanes of the last column vector in use (all ones if full).
+/// the lanes of the last column vector in use (all ones if full), and the
+/// finish of its sums.
+#[derive(Clone, Copy)]
 struct Tile {
     load: bool,
     kc: usize,
     lanes: [i32; 8],
+    post: Post,
+}
+
+impl Tile {
+    /// [`tile`] for `rows` ≤ 6 rows and `vectors` ≤ 2 column vectors of 8,
+    /// the last partial if `masked`. A short block (the last of a product)
+    /// is cut into tiles of 4 and 1 rows.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn run(
+        &self,
+        rows: usize,
+        vectors: usize,
+        masked: bool,
+        a: *const f32,
+        rsa: isize,
+        csa: isize,
+        b: *const f32,
+        rsb: isize,
+        c: *mut f32,
+        rsc: isize,
+    ) {
+        let t = self;
+        match (rows, vectors, masked) {
+            (6, 2, false) => return tile::<6, 2, false>(t, a, rsa, csa, b, rsb, c, rsc),
+            (6, 2, true) => return tile::<6, 2, true>(t, a, rsa, csa, b, rsb, c, rsc),
+            (6, _, false) => return tile::<6, 1, false>(t, a, rsa, csa, b, rsb, c, rsc),
+            (6, _, true) => return tile::<6, 1, true>(t, a, rsa, csa, b, rsb, c, rsc),
+            (4, 2, false) => return tile::<4, 2, false>(t, a, rsa, csa, b, rsb, c, rsc),
+            (4, 2, true) => return tile::<4, 2, true>(t, a, rsa, csa, b, rsb, c, rsc),
+            (4, _, false) => return tile::<4, 1, false>(t, a, rsa, csa, b, rsb, c, rsc),
+            (4, _, true) => return tile::<4, 1, true>(t, a, rsa, csa, b, rsb, c, rsc),
+            (5, ..) => {
+                t.run(4, vectors, masked, a, rsa, csa, b, rsb, c, rsc);
+                let rest = Tile { post: t.post.at(4, 0), ..*t };
+                return rest.run(1, vectors, masked, a.offset(4 * rsa), rsa, csa, b, rsb, c.offset(4 * rsc), rsc);
+            }
+            _ => {}
+        }
+        for r in 0..rows as isize {
+            let (a, c) = (a.offset(r * rsa), c.offset(r * rsc));
+            let t = Tile { post: t.post.at(r, 0), ..*t };
+            match (vectors, masked) {
+                (2, false) => tile::<1, 2, false>(&t, a, rsa, csa, b, rsb, c, rsc),
+                (2, true) => tile::<1, 2, true>(&t, a, rsa, csa, b, rsb, c, rsc),
+                (_, false) => tile::<1, 1, false>(&t, a, rsa, csa, b, rsb, c, rsc),
+                (_, true) => tile::<1, 1, true>(&t, a, rsa, csa, b, rsb, c, rsc),
+            }
+        }
+    }
 }
 
 /// `C[0..R, 0..8·V] (+)= A[0..R, 0..kc] · B[0..kc, 0..8·V]`, as
@@ -203,10 +242,48 @@ unsafe fn tile<const R: usize, const V: usize, const M: bool>(
         for (v, x) in row.iter().enumerate() {
             let to = c.offset(r as isize * rsc).add(8 * v);
             let sum = if t.load { _mm256_add_ps(load(to, v), *x) } else { *x };
+            let sum = t.post.apply_avx2(sum, r, v, |p| load(p, v));
             if masked(v) {
                 _mm256_maskstore_ps(to, mask, sum)
             } else {
                 _mm256_storeu_ps(to, sum)
+            }
+        }
+    }
+}
+
+impl Post {
+    /// Finishes the sums `c` of row `r`, columns `8v..8v + 8`; `load` reads
+    /// 8 floats of the bias or y from there (masked where C's vector is),
+    /// as `apply_avx512` does on 16 lanes: the same IEEE operations.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn apply_avx2(self, c: __m256, r: usize, v: usize, load: impl Fn(*const f32) -> __m256) -> __m256 {
+        let zero = _mm256_setzero_ps();
+        match self {
+            Post::None => c,
+            Post::BiasAct { bias, act } => {
+                let z = _mm256_add_ps(c, load(bias.add(8 * v)));
+                match act {
+                    Act::Identity => z,
+                    // `relu_nan_preserving`: z < 0 → 0, else z (−0 and NaN pass).
+                    Act::Relu => _mm256_blendv_ps(z, zero, _mm256_cmp_ps::<_CMP_LT_OQ>(z, zero)),
+                    // z > 0 → z, else α·z (NaN: α·NaN).
+                    Act::Leaky(a) => {
+                        let positive = _mm256_cmp_ps::<_CMP_GT_OQ>(z, zero);
+                        _mm256_blendv_ps(_mm256_mul_ps(_mm256_set1_ps(a), z), z, positive)
+                    }
+                }
+            }
+            Post::Mask { y, rsy, act } => {
+                let below = match act {
+                    Act::Identity => return c,
+                    Act::Relu => zero,
+                    Act::Leaky(a) => _mm256_set1_ps(a),
+                };
+                let yv = load(y.offset(r as isize * rsy).add(8 * v));
+                let positive = _mm256_cmp_ps::<_CMP_GT_OQ>(yv, zero);
+                _mm256_mul_ps(c, _mm256_blendv_ps(below, _mm256_set1_ps(1.0), positive))
             }
         }
     }

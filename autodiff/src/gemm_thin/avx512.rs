@@ -1,6 +1,7 @@
 //! The AVX-512 kernels of the thin products: 16 lanes, masked tails, up
 //! to 4 rows × 64 columns a tile; and the heads' narrow forward.
 
+use super::finish::{Act, Post};
 use std::arch::x86_64::*;
 
 /// The first `min(n, 16)` lanes of a mask.
@@ -144,41 +145,11 @@ pub(super) unsafe fn row_block(
     }
 }
 
-/// A dense layer's piecewise-linear activation, as [`Post`] applies it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Act {
-    Identity,
-    Relu,
-    /// `z` for z > 0, else `α·z`.
-    Leaky(f32),
-}
-
-/// What a tile does to its sums as it stores them, in place of a pass over
-/// C afterwards: nothing; a dense layer's forward epilogue `act(c + b)`
-/// (b a row of bias); or its backward mask `c ⊙ act′(y)` (y a matrix of
-/// C's shape: the layer's output). Each is the element-wise arithmetic of
-/// `ops::linear`'s `epilogue` and `mask`, so the bits are the same.
-#[derive(Clone, Copy, Debug)]
-pub enum Post {
-    None,
-    BiasAct { bias: *const f32, act: Act },
-    Mask { y: *const f32, rsy: isize, act: Act },
-}
-
 impl Post {
-    /// The same finish for the part of C from row `r`, column `j` on.
-    pub(super) unsafe fn at(self, r: isize, j: usize) -> Post {
-        match self {
-            Post::None => Post::None,
-            Post::BiasAct { bias, act } => Post::BiasAct { bias: bias.add(j), act },
-            Post::Mask { y, rsy, act } => Post::Mask { y: y.offset(r * rsy).add(j), rsy, act },
-        }
-    }
-
     /// Finishes the sums `c` of row `r`, columns `16v..16v + 16` (`lanes` in use).
     #[target_feature(enable = "avx512f")]
     #[inline]
-    unsafe fn apply(self, c: __m512, r: usize, v: usize, lanes: u16) -> __m512 {
+    unsafe fn apply_avx512(self, c: __m512, r: usize, v: usize, lanes: u16) -> __m512 {
         let zero = _mm512_setzero_ps();
         match self {
             Post::None => c,
@@ -335,7 +306,7 @@ pub(super) unsafe fn store<const R: usize, const V: usize, const M: bool>(
             let to = c.offset(r as isize * rsc).add(16 * v);
             let old = || if masked(v) { _mm512_maskz_loadu_ps(t.mask, to) } else { _mm512_loadu_ps(to) };
             let sum = if t.load { _mm512_add_ps(old(), *x) } else { *x };
-            let sum = t.post.apply(sum, r, v, if masked(v) { t.mask } else { u16::MAX });
+            let sum = t.post.apply_avx512(sum, r, v, if masked(v) { t.mask } else { u16::MAX });
             if masked(v) {
                 _mm512_mask_storeu_ps(to, t.mask, sum)
             } else {

@@ -6,7 +6,7 @@
 //! n = 64 each element of A takes part in only 64 multiply-adds, so the
 //! packing pass over A costs about as much as the product itself (a profile
 //! of the `fast` fit step: kernel 37 %, packing 22 %). Here A is never
-//! copied: its elements are broadcast straight from memory, four rows at a
+//! copied: its elements are broadcast straight from memory, six rows at a
 //! time (AVX-512, or AVX2 with FMA), against rows of B held in registers' reach (B is read in place
 //! when its rows are contiguous, and packed otherwise, which is cheap: it
 //! is at most k × 128). The inner dimension runs in blocks of [`KC`] rows,
@@ -28,19 +28,23 @@
 //! block of many rows) take a wide path (`wide.rs`) that packs B into
 //! panels and gives matrixmultiply's bits.
 
-/// Rows of C a tile holds in registers with AVX2: four (16 columns).
-const MR: usize = 4;
-/// Rows of C a tile holds in registers with AVX-512 (64 columns): six do 24
-/// multiply-adds a k step against 10 loads, four 16 against 8. One thread,
-/// four rows → six (`examples/thin_block_probe.rs`, FMA peak 182 GFLOP/s):
-/// `x·W` of a 64-row block in L1, 121 → 149 GFLOP/s; ∂W over a 1024-row
-/// span in L2 (the fused trunk's), 64–93 → 109; ∂W over 65,536 rows from
-/// memory, 6.13–6.58 → 5.65–5.97 ms (`examples/thin_gemm_probe.rs`;
+/// Rows of C a tile holds in registers, on both instruction sets. With
+/// AVX-512 (64 columns) six rows do 24 multiply-adds a k step against 10
+/// loads, four 16 against 8. One thread, four rows → six
+/// (`examples/thin_block_probe.rs`, FMA peak 182 GFLOP/s): `x·W` of a
+/// 64-row block in L1, 121 → 149 GFLOP/s; ∂W over a 1024-row span in L2
+/// (the fused trunk's), 64–93 → 109; ∂W over 65,536 rows from memory,
+/// 6.13–6.58 → 5.65–5.97 ms (`examples/thin_gemm_probe.rs`;
 /// docs/bench/thin-tiles-six-rows-20261222.json). On the AVX-512 VM of
 /// 2026-12-20, six rows had taken that ∂W from 5.07 to 6.30 ms
-/// (docs/bench/thin-six-rows-probe-20261220.jsonl). Each element of C gets
-/// the same chain of multiply-adds whatever the tile's rows: the same bits.
-const MR_AVX512: usize = 6;
+/// (docs/bench/thin-six-rows-probe-20261220.jsonl). With AVX2 (16
+/// columns), six rows hold 12 accumulators, two vectors of B and a
+/// broadcast: 15 of the 16 registers. On a Zen 3 core (FMA peak 97–103
+/// GFLOP/s), four rows → six: ∂W over a span 70–72 → 74–75 GFLOP/s, `x·W`
+/// of a block 87–90 → 90–93 (docs/bench/avx2-six-rows-20261223.json). Each
+/// element of C gets the same chain of multiply-adds whatever the tile's
+/// rows: the same bits.
+const MR: usize = 6;
 /// The widest C (columns) of the narrow forms: the field's heads (1 and 3).
 const NARROW: usize = 4;
 /// The inner dimension's block.
@@ -51,7 +55,7 @@ const KC: usize = 64;
 /// k block (the `paper` field's 283 → 128 view layer over 32,768 rows, one
 /// thread: 56.6 → 22.4 ms, `examples/wide_probe.rs`). A multiple of [`MR`].
 /// A stored transposed (∂W = xᵀ·∂z, a long k) is one chunk, or B would
-/// stream from memory once a chunk. A multiple of [`MR`] and [`MR_AVX512`].
+/// stream from memory once a chunk.
 const MC: usize = 120;
 /// Rows of B summed onto C before a new partial product starts.
 pub(crate) const SPAN: usize = 1024;
@@ -72,10 +76,15 @@ pub fn eligible(m: usize, n: usize, k: usize, alpha: f32, rsa: isize, csb: isize
                 rsa != 1 && (csb == 1 || m >= wide::MIN_ROWS_TRANSPOSED) && k * n <= wide::MAX_B
             }
             Some(Isa::Avx512) => csb == 1 || k * n <= MAX_PACK,
-            // ∂W over long batches (k > SPAN) streams A and B from memory once,
-            // and matrixmultiply's packed kernel was 5–8 % faster there
-            // (`examples/thin_gemm_probe.rs`); shorter products are 0.6–0.8×.
-            Some(Isa::Avx2Fma) => n <= MAX_N && (csb == 1 || k * n <= MAX_PACK) && k <= SPAN,
+            // ∂W over long batches (k > SPAN) too: with `NextBlock`'s prefetch
+            // it is 0.95× matrixmultiply's time over 65,536 rows, and inside the
+            // fused trunk's block pass its spans read rows still in cache
+            // (one thread, Zen 3; `examples/thin_gemm_probe.rs`). Before the
+            // prefetch matrixmultiply was 5–8 % faster there, and AVX2 left it
+            // those products. Now every product of at most MAX_N columns takes
+            // the thin path on both, with the same sums, so the same bits (the
+            // pins of `tests/tests/pinned_before_redesign.rs` hold on both).
+            Some(Isa::Avx2Fma) => n <= MAX_N && (csb == 1 || k * n <= MAX_PACK),
             None => false,
         }
 }
@@ -98,9 +107,9 @@ pub fn packed_eligible(m: usize, n: usize, k: usize, alpha: f32, beta: f32, csc:
 /// The vector instruction set the kernels use on this CPU.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Isa {
-    /// 16 lanes, masked tails: up to 4 rows × 64 columns a tile (6 on the wide path).
+    /// 16 lanes, masked tails: up to 6 rows × 64 columns a tile.
     Avx512,
-    /// 8 lanes with fused multiply-add: up to 4 rows × 16 columns a tile.
+    /// 8 lanes with fused multiply-add: up to 6 rows × 16 columns a tile.
     Avx2Fma,
 }
 
@@ -200,7 +209,7 @@ unsafe fn thin(
     thin_tiles(isa, m, k, n, a, rsa, csa, b, rsb, csb, beta, c, rsc)
 }
 
-/// The direct form of [`thin`]: C in tiles of up to [`MR`] or [`MR_AVX512`] rows, A's
+/// The direct form of [`thin`]: C in tiles of up to [`MR`] rows, A's
 /// elements broadcast, B's rows in vectors.
 #[allow(clippy::too_many_arguments)]
 unsafe fn thin_tiles(
@@ -266,12 +275,13 @@ unsafe fn thin_tiles(
     blocked(isa, m, k, n, a, rsa, csa, b, rsb, beta, c, rsc, Finish::None);
 }
 
-/// Whether [`sgemm_thin_finished`] takes this `(m, k)·(k, n)` product: on
-/// AVX-512, a product [`eligible`] takes through its direct tiles (wider
-/// than the narrow forms, k within one span).
+/// Whether [`sgemm_thin_finished`] takes this `(m, k)·(k, n)` product: a
+/// product [`eligible`] takes through its direct tiles (wider than the
+/// narrow forms, at most [`MAX_N`] columns, k within one span), on either
+/// instruction set, unless `kernels::Fast::FinishedStores` is left out.
 pub fn finish_eligible(m: usize, n: usize, k: usize, rsa: isize, csb: isize, csc: isize) -> bool {
-    eligible(m, n, k, 1.0, rsa, csb, csc)
-        && isa() == Some(Isa::Avx512)
+    crate::kernels::fast(crate::kernels::Fast::FinishedStores)
+        && eligible(m, n, k, 1.0, rsa, csb, csc)
         && (NARROW + 1..=MAX_N).contains(&n)
         && (1..=SPAN).contains(&k)
         && m > 0
@@ -302,12 +312,33 @@ pub unsafe fn sgemm_thin_finished(
     post: Finish,
 ) {
     assert!(finish_eligible(m, n, k, rsa, 1, 1), "sgemm_thin_finished: `finish_eligible` was not checked");
-    blocked(Isa::Avx512, m, k, n, a, rsa, csa, b, rsb, if add { 1.0 } else { 0.0 }, c, rsc, post)
+    let isa = isa().expect("finish_eligible holds only with a vector instruction set");
+    thin_finished(isa, m, k, n, a, rsa, csa, b, rsb, add, c, rsc, post)
+}
+
+/// [`sgemm_thin_finished`] on `isa` (the tests run each one the CPU has).
+#[allow(clippy::too_many_arguments)]
+unsafe fn thin_finished(
+    isa: Isa,
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    rsa: isize,
+    csa: isize,
+    b: *const f32,
+    rsb: isize,
+    add: bool,
+    c: *mut f32,
+    rsc: isize,
+    post: Finish,
+) {
+    blocked(isa, m, k, n, a, rsa, csa, b, rsb, if add { 1.0 } else { 0.0 }, c, rsc, post)
 }
 
 /// The loops of [`thin_tiles`] once B has contiguous rows: chunks of [`MC`]
 /// rows of C, each through every k block of [`KC`] in its row blocks of
-/// [`MR`] (AVX2) or [`MR_AVX512`]. Every element of C gets the same chain of multiply-adds in any
+/// [`MR`]. Every element of C gets the same chain of multiply-adds in any
 /// such order, so the chunks change speed only, never bits.
 #[allow(clippy::too_many_arguments)]
 unsafe fn blocked(
@@ -326,7 +357,6 @@ unsafe fn blocked(
     post: Finish,
 ) {
     let mc = if rsa == 1 { m.max(1) } else { MC };
-    let mr = if isa == Isa::Avx512 { MR_AVX512 } else { MR };
     for i0 in (0..m).step_by(mc) {
         let chunk = i0..m.min(i0 + mc);
         for p0 in (0..k).step_by(KC) {
@@ -335,16 +365,14 @@ unsafe fn blocked(
             let (a, b) = (a.offset(p0 as isize * csa), b.offset(p0 as isize * rsb));
             let mut i = chunk.start;
             while i < chunk.end {
-                next.prefetch_share(i / mr, m.div_ceil(mr));
-                let rows = mr.min(chunk.end - i);
+                next.prefetch_share(i / MR, m.div_ceil(MR));
+                let rows = MR.min(chunk.end - i);
                 let (ai, ci) = (a.offset(i as isize * rsa), c.offset(i as isize * rsc));
+                // The finish belongs to the last k block's store.
+                let post = if p0 + kc == k { post.at(i as isize, 0) } else { Finish::None };
                 match isa {
-                    Isa::Avx512 => {
-                        // The finish belongs to the last k block's store.
-                        let post = if p0 + kc == k { post.at(i as isize, 0) } else { Finish::None };
-                        avx512::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc, post)
-                    }
-                    Isa::Avx2Fma => avx2::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc),
+                    Isa::Avx512 => avx512::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc, post),
+                    Isa::Avx2Fma => avx2::row_block(load, kc, rows, n, ai, rsa, csa, b, rsb, ci, rsc, post),
                 }
                 i += rows;
             }
@@ -465,10 +493,11 @@ impl NextBlock {
     }
 }
 
+mod finish;
+pub use finish::{Act, Post as Finish};
+
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx512;
-#[cfg(target_arch = "x86_64")]
-pub use avx512::{Act, Post as Finish};
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;

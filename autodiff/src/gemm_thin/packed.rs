@@ -18,6 +18,7 @@
 //! its speed, never its result, and no reference value moves.
 
 use super::avx512::{self, lanes, Tile};
+use super::Finish;
 
 /// Rows of C a tile holds: `MR × V` = 24 of the 32 registers accumulate.
 const MR: usize = 12;
@@ -222,7 +223,7 @@ unsafe fn block(load: bool, kc: usize, mc: usize, nc: usize, pa: &[f32], pb: &[f
         for (q, j0) in (0..nc).step_by(NR).enumerate() {
             let w = NR.min(nc - j0);
             let mask = if w.is_multiple_of(16) { u16::MAX } else { (1u16 << (w % 16)) - 1 };
-            let t = Tile { load, kc, mask, post: avx512::Post::None };
+            let t = Tile { load, kc, mask, post: Finish::None };
             let panel = pb.as_ptr().add(q * NR * kc);
             strip_tiles(&t, rows, w.div_ceil(16), strip, panel, c.offset(i0 as isize * rsc).add(j0), rsc);
         }

@@ -117,6 +117,29 @@ fn the_tile_height_changes_no_bit() {
     }
 }
 
+/// AVX-512 and AVX2 + FMA give the same bits on every thin product (at
+/// most [`MAX_N`] columns): the same chain of multiply-adds per element, in
+/// the same blocks and spans, whatever the lanes. The pins of
+/// `tests/tests/pinned_before_redesign.rs` rest on this. Runs only where the
+/// CPU has AVX-512 (AVX2 machines have one instruction set to compare).
+#[test]
+fn the_instruction_sets_give_the_same_bits() {
+    if isa() != Some(Isa::Avx512) {
+        return eprintln!("no AVX-512: one instruction set, nothing to compare");
+    }
+    let shapes = [(23, 200, 64), (17, 64, 128), (130, 96, 40), (11, 1100, 64), (7, 51, 3), (64, 2100, 1), (5, 9, 7)];
+    for (case, &(m, k, n)) in shapes.iter().enumerate() {
+        for (ta, beta) in [(false, 0.0), (true, 0.0), (false, 1.0), (true, 1.0)] {
+            let s = 900 + 10 * case as u64;
+            let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, false), random(m, n, s + 2, false));
+            let (wide, narrow) =
+                (run(Isa::Avx512, false, &a, &b, beta, &c0), run(Isa::Avx2Fma, false, &a, &b, beta, &c0));
+            let same = wide.iter().zip(&narrow).all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(same, "({m}, {k}, {n}) ta {ta} β {beta}: AVX-512 and AVX2 differ");
+        }
+    }
+}
+
 /// `thin` on `isa`, or its direct form `thin_tiles`, into a copy of `c0`.
 fn run(isa: Isa, direct: bool, a: &Array2<f32>, b: &Array2<f32>, beta: f32, c0: &Array2<f32>) -> Array2<f32> {
     let mut c = c0.clone();
@@ -282,16 +305,23 @@ fn the_packed_path_gives_matrixmultiplys_bits() {
     assert!(!packed_eligible(64, 1024, 0, 1.0, 0.0, 1), "an empty product stays with matrixmultiply");
 }
 
-/// `C (+)= A·B` through the plain thin product, or with `post` through
+/// `C (+)= A·B` on `isa` through the plain thin product, or with `post` through
 /// the finished one; C starts as `c0`, and A, B, C are contiguous but A may be stored by columns.
-fn product(a: &Array2<f32>, b: &Array2<f32>, c0: &Array2<f32>, add: bool, post: Option<Finish>) -> Array2<f32> {
+fn product(
+    isa: Isa,
+    a: &Array2<f32>,
+    b: &Array2<f32>,
+    c0: &Array2<f32>,
+    add: bool,
+    post: Option<Finish>,
+) -> Array2<f32> {
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
     let (mut c, sa, nn) = (c0.clone(), a.strides(), n as isize);
     let (pa, pb, pc) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
     unsafe {
         match post {
-            None => sgemm_thin(m, k, n, pa, sa[0], sa[1], pb, nn, 1, if add { 1.0 } else { 0.0 }, pc, nn),
-            Some(post) => sgemm_thin_finished(m, k, n, pa, sa[0], sa[1], pb, nn, add, pc, nn, post),
+            None => thin(isa, m, k, n, pa, sa[0], sa[1], pb, nn, 1, if add { 1.0 } else { 0.0 }, pc, nn),
+            Some(post) => thin_finished(isa, m, k, n, pa, sa[0], sa[1], pb, nn, add, pc, nn, post),
         }
     }
     c
@@ -324,15 +354,23 @@ fn finish_by_hand(act: Act, z: f32, bias: Option<f32>, y: f32) -> f32 {
 /// The finished products (`sgemm_thin_finished`) are the product, then the
 /// element-wise pass of `ops::linear` (`act(c + b)`, or `c ⊙ act′(y)`), bit
 /// for bit: every activation, with NaN, ±0 and negative values where the
-/// finish branches, partial column vectors, row tails of the 6-row tiles,
-/// k over several blocks (the finish belongs to the last one only), and
-/// onto C (`add`) as well as over it.
+/// finish branches, partial column vectors, row tails of the 6-row (AVX-512)
+/// and 4-row (AVX2) tiles, k over several blocks (the finish belongs to the
+/// last one only), and onto C (`add`) as well as over it; on every
+/// instruction set the CPU has.
 #[test]
 fn finished_products_are_the_product_then_the_pass() {
-    if isa() != Some(Isa::Avx512) {
-        eprintln!("no AVX-512: the finished products are never taken");
-        return;
+    let isas: Vec<Isa> = match isa() {
+        Some(Isa::Avx512) => vec![Isa::Avx512, Isa::Avx2Fma],
+        Some(Isa::Avx2Fma) => vec![Isa::Avx2Fma],
+        None => return eprintln!("no AVX2 + FMA: the finished products are never taken"),
+    };
+    for isa in isas {
+        finished_on(isa);
     }
+}
+
+fn finished_on(isa: Isa) {
     let shapes =
         [(23, 64, 64, false), (17, 51, 64, false), (130, 200, 40, false), (11, 64, 100, true), (6, 7, 5, false)];
     for (case, &(m, k, n, ta)) in shapes.iter().enumerate() {
@@ -350,14 +388,14 @@ fn finished_products_are_the_product_then_the_pass() {
         for (add, act) in
             [false, true].into_iter().flat_map(|add| [Act::Identity, Act::Relu, Act::Leaky(0.2)].map(|a| (add, a)))
         {
-            let plain = product(&a, &b, &c0, add, None);
-            let what = format!("case {case}, add {add}, {act:?}");
-            let got = product(&a, &b, &c0, add, Some(Finish::BiasAct { bias: bias.as_ptr(), act }));
+            let plain = product(isa, &a, &b, &c0, add, None);
+            let what = format!("{isa:?}, case {case}, add {add}, {act:?}");
+            let got = product(isa, &a, &b, &c0, add, Some(Finish::BiasAct { bias: bias.as_ptr(), act }));
             let want = ndarray::Zip::from(&plain)
                 .and_broadcast(&bias)
                 .map_collect(|&z, &bb| finish_by_hand(act, z, Some(bb), 0.0));
             assert!(got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits()), "{what}, bias");
-            let got = product(&a, &b, &c0, add, Some(Finish::Mask { y: y.as_ptr(), rsy: n as isize, act }));
+            let got = product(isa, &a, &b, &c0, add, Some(Finish::Mask { y: y.as_ptr(), rsy: n as isize, act }));
             let want = ndarray::Zip::from(&plain).and(&y).map_collect(|&g, &yv| finish_by_hand(act, g, None, yv));
             assert!(got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits()), "{what}, mask");
         }

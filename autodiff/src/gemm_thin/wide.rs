@@ -30,6 +30,7 @@
 //! product here changes its speed, never its result.
 
 use super::avx512;
+use super::Finish;
 
 /// Rows of C a tile holds in registers: 6 × 4 vectors of 16 (24 of the 32
 /// registers). With the thin path's 4, the tile loads one vector for every
@@ -126,20 +127,7 @@ unsafe fn sweep(
         let (w, panel) = (PANEL.min(n - j0), panels.add(j0 * kc));
         for i in (0..rows).step_by(MR) {
             let (ai, ci) = (a.offset(i as isize * rsa), c.offset(i as isize * rsc).add(j0));
-            avx512::row_block(
-                load,
-                kc,
-                MR.min(rows - i),
-                w,
-                ai,
-                rsa,
-                csa,
-                panel,
-                w as isize,
-                ci,
-                rsc,
-                avx512::Post::None,
-            );
+            avx512::row_block(load, kc, MR.min(rows - i), w, ai, rsa, csa, panel, w as isize, ci, rsc, Finish::None);
         }
     }
 }

@@ -115,8 +115,8 @@ pub(super) fn column_sums<F: Float>(g: ArrayView2<F>) -> Array1<F> {
     }
 }
 
-/// The thin kernel's form of `act` for its finished stores (f32 on
-/// AVX-512; the sigmoid stays a pass of its own).
+/// The thin kernel's form of `act` for its finished stores (f32, on
+/// AVX-512 or AVX2 + FMA; the sigmoid stays a pass of its own).
 #[cfg(target_arch = "x86_64")]
 fn finish_act(act: Activation) -> Option<crate::gemm_thin::Act> {
     use crate::gemm_thin::Act;
@@ -156,8 +156,8 @@ fn finished<F: Float>(
 }
 
 /// `y ← act(x·W + b)` over one block of rows: one product whose tiles add
-/// the bias and apply the activation as they store (f32 on AVX-512, the
-/// ReLU family), else the product, then [`epilogue`]. The same bits.
+/// the bias and apply the activation as they store (f32 with AVX-512 or
+/// AVX2 + FMA, the ReLU family), else the product, then [`epilogue`]. The same bits.
 pub(super) fn dense_block<F: Float>(
     x: ArrayView2<F>,
     w: ArrayView2<F>,
