@@ -14,6 +14,7 @@ mod readme_ci;
 mod readme_numbers;
 mod readme_prior;
 mod readme_speed;
+mod readme_speed_avx2;
 mod readme_speed_col2im;
 mod readme_speed_fused;
 mod readme_speed_packed;
