@@ -201,13 +201,27 @@ fn the_avx2_peer_table_of_2026_12_23_matches_its_raw_lines() {
     let rss = super::readme_numbers::svrf_values(file, "nerf-coarse", 1, "peak_rss_kb");
     let want = format!("W1's peak memory is {:.0} MB on one thread", median(rss) / 1024.0);
     assert!(readme.contains(&want), "README should say {want:?}");
+    // The `paper` step: two fits of 6 steps, each over 6 s a step.
+    let paper: Vec<Value> =
+        text("paper-step-avx2-20261223.jsonl").lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let secs: Vec<f64> = paper[1..].iter().map(|p| f(&p["fit_seconds"])).collect();
+    let (lo, hi) = min_max(&secs);
+    let says_paper = format!(
+        "6 steps in {:.1} and {:.1} s, the first step included ({:.1}–{:.1} s",
+        secs[0].min(secs[1]),
+        secs[0].max(secs[1]),
+        lo / 6.0,
+        hi / 6.0
+    );
+    let (flat, _) = flat_readme();
+    assert!(flat.contains(&says_paper), "README should say {says_paper:?}");
+    assert!(lo / 6.0 > 6.0, "the paper step is reported as over its 6 s target");
     // The AVX2 gather that did not land: slower than the scatter-add on W3's first layer.
     let gather: Vec<Value> =
         text("col2im-gather-avx2-20261223.jsonl").lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     let first = gather.iter().find(|g| g["col2im"] == "c6 h32" && g["run"] == 1).unwrap();
     let (g, sc) = (f(&first["gather_median_ms"]), f(&first["scatter_median_ms"]));
     assert!(g > sc, "the AVX2 gather lost on the first layer");
-    let (flat, _) = flat_readme();
     let says = format!("(median {g:.3} against {sc:.3} ms, one thread)");
     assert!(flat.contains(&says), "README should say {says:?}");
 }
