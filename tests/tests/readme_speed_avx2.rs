@@ -119,6 +119,7 @@ fn the_avx2_section_matches_its_ab_runs() {
         wins(&old_adv, &new_adv)
     ));
     assert_eq!(wins(&old_adv, &new_adv), 5, "the adversarial step is faster in every round");
+    says(format!("gave a median step of {n:.3} s, against {o:.3} s before that day's changes"));
     says(format!("long batches: {:.3} → {:.3} s a step", median(old_back), median(new_back)));
     for (workload, label) in [("nerf-coarse", "W1 nerf-coarse"), ("nerf-tiny", "W2 nerf-tiny"), ("disc", "W3 disc")] {
         for (threads, name) in [(1, "one thread"), (2, "two threads")] {
