@@ -313,26 +313,6 @@ pub unsafe fn sgemm_thin_finished(
 ) {
     assert!(finish_eligible(m, n, k, rsa, 1, 1), "sgemm_thin_finished: `finish_eligible` was not checked");
     let isa = isa().expect("finish_eligible holds only with a vector instruction set");
-    thin_finished(isa, m, k, n, a, rsa, csa, b, rsb, add, c, rsc, post)
-}
-
-/// [`sgemm_thin_finished`] on `isa` (the tests run each one the CPU has).
-#[allow(clippy::too_many_arguments)]
-unsafe fn thin_finished(
-    isa: Isa,
-    m: usize,
-    k: usize,
-    n: usize,
-    a: *const f32,
-    rsa: isize,
-    csa: isize,
-    b: *const f32,
-    rsb: isize,
-    add: bool,
-    c: *mut f32,
-    rsc: isize,
-    post: Finish,
-) {
     blocked(isa, m, k, n, a, rsa, csa, b, rsb, if add { 1.0 } else { 0.0 }, c, rsc, post)
 }
 

@@ -321,7 +321,8 @@ fn product(
     unsafe {
         match post {
             None => thin(isa, m, k, n, pa, sa[0], sa[1], pb, nn, 1, if add { 1.0 } else { 0.0 }, pc, nn),
-            Some(post) => thin_finished(isa, m, k, n, pa, sa[0], sa[1], pb, nn, add, pc, nn, post),
+            // `sgemm_thin_finished`'s loops, on the instruction set given.
+            Some(post) => blocked(isa, m, k, n, pa, sa[0], sa[1], pb, nn, if add { 1.0 } else { 0.0 }, pc, nn, post),
         }
     }
     c
