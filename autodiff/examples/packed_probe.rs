@@ -3,7 +3,7 @@
 //! W3's convolution products (each whole, as in `conv2d`) and a W1 ∂W,
 //! with the thin path's time too where it would take the product; one JSON
 //! line a product (ms, best and median of the calls):
-//! `cargo run --release -p autodiff --example packed_probe`.
+//! `cargo run --release -p autodiff --example packed_probe [calls] [name filter]`.
 use ndarray::{Array2, ShapeBuilder};
 use std::time::Instant;
 
@@ -33,11 +33,13 @@ fn main() {
     ];
 
     if !autodiff::gemm_thin::packed_eligible(1, 1, 1, 1.0, 0.0, 1) {
-        eprintln!("packed_probe: no AVX-512 on this CPU, so the packed path is never taken");
+        eprintln!("packed_probe: no AVX-512 or AVX2 + FMA on this CPU, so the packed path is never taken");
         return;
     }
     let calls: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(40);
-    for (name, m, k, n, ta, tb) in shapes {
+    // An optional second argument keeps the products whose names contain it.
+    let only = std::env::args().nth(2).unwrap_or_default();
+    for (name, m, k, n, ta, tb) in shapes.into_iter().filter(|s| s.0.contains(&only)) {
         let (a, b) = (operand(m, k, ta), operand(k, n, tb));
         let (sa, sb) = (a.strides().to_vec(), b.strides().to_vec());
         let thin = autodiff::gemm_thin::eligible(m, n, k, 1.0, sa[0], sb[1], 1);

@@ -43,6 +43,21 @@ pub enum Fast {
     FinishedStores,
 }
 
+impl std::str::FromStr for Fast {
+    type Err = String;
+
+    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`.
+    fn from_str(name: &str) -> Result<Fast, String> {
+        match name {
+            "packed" => Ok(Fast::Packed),
+            "col2im" => Ok(Fast::Col2imGather),
+            "heads" => Ok(Fast::FusedHeads),
+            "finish" => Ok(Fast::FinishedStores),
+            other => Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish")),
+        }
+    }
+}
+
 static LEFT_OUT: [AtomicBool; 4] =
     [AtomicBool::new(false), AtomicBool::new(false), AtomicBool::new(false), AtomicBool::new(false)];
 

@@ -1,5 +1,8 @@
 //! Times a few adversarial iterations at batch 16 (a quick look before the
 //! criterion bench): `cargo run --release -p gan --example adv_step_time -- fast 5`.
+//! A third argument names a fast kernel (`packed`, `finish`, …:
+//! `autodiff::kernels::Fast`) to leave out every other step, in pairs whose
+//! order alternates (both arms give the same bits); each line says its arm.
 use gan::config::AdvConfig;
 use gan::reals::RealView;
 use gan::train::AdversarialTrainer;
@@ -16,6 +19,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let preset = args.get(1).map(String::as_str).unwrap_or("fast");
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
+    let ab: Option<autodiff::kernels::Fast> = args.get(3).map(|k| k.parse().unwrap());
     let rig = Rig::default();
     let render = |i: usize, a: f32| {
         let s = PreparedMesh::new(car(0, i).1).unwrap();
@@ -30,11 +34,16 @@ fn main() {
     let mut tr =
         AdversarialTrainer::new(FitConfig::preset(preset.parse::<Preset>().unwrap()), AdvConfig::default()).unwrap();
     for k in 0..n {
+        let on = ab.is_none() || (k + k / 2) % 2 == 0;
+        if let Some(kernel) = ab {
+            autodiff::kernels::set_fast(kernel, on);
+        }
         let t = std::time::Instant::now();
         let s = tr.step(&canonical, &reals).unwrap();
         let p = s.times;
         println!(
-            "step {k}: {:.3} s (D steps {:.3}, G forward {:.3}, G backward {:.3})  pixel {:.4} G {:.3} D {:.3}",
+            "step {k}{}: {:.3} s (D steps {:.3}, G forward {:.3}, G backward {:.3})  pixel {:.4} G {:.3} D {:.3}",
+            if on { "" } else { " (left out)" },
             t.elapsed().as_secs_f64(),
             p.d_steps,
             p.g_forward,

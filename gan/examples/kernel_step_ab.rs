@@ -1,4 +1,5 @@
-//! W3's (`disc`), W1's (`nerf-coarse`) or the `fast` fit's (`fit-fast`)
+//! W3's (`disc`), W1's (`nerf-coarse`), the `fast` fit's (`fit-fast`) or
+//! the `paper` fit's (`fit-paper`)
 //! training step with one fast kernel and without it, alternated step by
 //! step in one run (`autodiff::kernels::set_fast`): `packed` (our packed
 //! products against matrixmultiply), `col2im` (col2im's gather against its
@@ -17,30 +18,25 @@ use gan::workload::DiscWorkload;
 use nerf::workload::{NerfShape, NerfWorkload};
 use std::time::Instant;
 
-fn fast_fit() -> (nerf::train::Trainer, Vec<nerf::views::TrainView>) {
-    use nerf::config::{FitConfig, Preset};
+/// A fit of one 32×32 car view with `preset`'s field, 1024 rays a step.
+fn car_fit(preset: nerf::config::Preset) -> (nerf::train::Trainer, Vec<nerf::views::TrainView>) {
+    use nerf::config::FitConfig;
     use nerf::dataset::cars::{dataset_scene, render_view};
     let scene = nerf::scene::render::PreparedMesh::new(nerf::scene::procedural::car(0, 0).1).expect("car 0");
     let rig = nerf::rig::Rig::default();
     let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.expect("an image");
     let views = vec![nerf::views::TrainView::new(&rig.camera(0.0), &img, None).expect("a view")];
-    let mut cfg = FitConfig::preset(Preset::Fast);
+    let mut cfg = FitConfig::preset(preset);
     cfg.train.rays_per_step = 1024;
     (nerf::train::Trainer::new(cfg), views)
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let kernel = match args.get(1).map(String::as_str).unwrap_or("packed") {
-        "packed" => Fast::Packed,
-        "col2im" => Fast::Col2imGather,
-        "heads" => Fast::FusedHeads,
-        "finish" => Fast::FinishedStores,
-        other => {
-            eprintln!("unknown kernel {other:?}: packed, col2im, heads, finish");
-            std::process::exit(2);
-        }
-    };
+    let kernel: Fast = args.get(1).map(String::as_str).unwrap_or("packed").parse().unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2);
+    });
     let name = args.get(2).map(String::as_str).unwrap_or("disc");
     let pairs: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(50);
     let threads: usize = std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2);
@@ -54,9 +50,11 @@ fn main() {
             let mut w = NerfWorkload::from_seed(NerfShape::coarse(), 0);
             Box::new(move || w.step() as f64)
         }
-        "fit-fast" => {
-            // `nerf --bench fit_step`'s `fast` row: 1024 rays of one 32×32 car view.
-            let (mut tr, views) = fast_fit();
+        "fit-fast" | "fit-paper" => {
+            // `nerf --bench fit_step`'s `fast` row: 1024 rays of one 32×32
+            // car view; or the same with the `paper` preset's fields.
+            let preset = if name == "fit-fast" { nerf::config::Preset::Fast } else { nerf::config::Preset::Paper };
+            let (mut tr, views) = car_fit(preset);
             let profile = std::env::var_os("SVRF_PROFILE_OPS").is_some();
             tr.set_op_profiling(profile);
             let mut steps = 0;
@@ -70,7 +68,7 @@ fn main() {
             })
         }
         other => {
-            eprintln!("unknown workload {other:?}: disc, nerf-coarse, fit-fast");
+            eprintln!("unknown workload {other:?}: disc, nerf-coarse, fit-fast, fit-paper");
             std::process::exit(2);
         }
     };

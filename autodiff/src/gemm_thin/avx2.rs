@@ -151,11 +151,11 @@ pub(super) unsafe fn row_block(
 /// the lanes of the last column vector in use (all ones if full), and the
 /// finish of its sums.
 #[derive(Clone, Copy)]
-struct Tile {
-    load: bool,
-    kc: usize,
-    lanes: [i32; 8],
-    post: Post,
+pub(super) struct Tile {
+    pub load: bool,
+    pub kc: usize,
+    pub lanes: [i32; 8],
+    pub post: Post,
 }
 
 impl Tile {
@@ -238,6 +238,25 @@ unsafe fn tile<const R: usize, const V: usize, const M: bool>(
             }
         }
     }
+    store::<R, V, M>(t, &acc, c, rsc)
+}
+
+/// A tile's accumulators added onto C (`t.load`) or written over it, then
+/// finished by `t.post`; with `M`, the last vector reads and writes only
+/// the lanes of `t.lanes`.
+// No `target_feature` of its own: `inline(always)` puts it into its
+// callers' AVX2 code (out of line, the packed tile's accumulators went
+// through the stack).
+#[inline(always)]
+pub(super) unsafe fn store<const R: usize, const V: usize, const M: bool>(
+    t: &Tile,
+    acc: &[[__m256; V]; R],
+    c: *mut f32,
+    rsc: isize,
+) {
+    let mask = _mm256_loadu_si256(t.lanes.as_ptr() as *const __m256i);
+    let masked = |v: usize| M && v + 1 == V;
+    let load = |p: *const f32, v: usize| if masked(v) { _mm256_maskload_ps(p, mask) } else { _mm256_loadu_ps(p) };
     for (r, row) in acc.iter().enumerate() {
         for (v, x) in row.iter().enumerate() {
             let to = c.offset(r as isize * rsc).add(8 * v);

@@ -26,7 +26,10 @@
 //! With AVX-512, products wider than [`MAX_N`] whose A is stored by rows
 //! and whose B is a weight matrix (the forward `x·W`, and `∂z·Wᵀ` over a
 //! block of many rows) take a wide path (`wide.rs`) that packs B into
-//! panels and gives matrixmultiply's bits.
+//! panels and gives matrixmultiply's bits. On both instruction sets, the
+//! products neither takes go through the packed path ([`sgemm_packed`]:
+//! GotoBLAS's loops with our tiles, `packed.rs` and `packed_avx2.rs`),
+//! which gives matrixmultiply's bits too.
 
 /// Rows of C a tile holds in registers, on both instruction sets. With
 /// AVX-512 (64 columns) six rows do 24 multiply-adds a k step against 10
@@ -89,9 +92,10 @@ pub fn eligible(m: usize, n: usize, k: usize, alpha: f32, rsa: isize, csb: isize
         }
 }
 
-/// Whether [`sgemm_packed`] takes a product [`eligible`] left out: on
-/// AVX-512, any non-empty product with α = 1, β 0 or 1 and C's columns
-/// contiguous. It gives matrixmultiply's bits, faster (`packed.rs`).
+/// Whether [`sgemm_packed`] takes a product [`eligible`] left out: with
+/// AVX-512 or AVX2 + FMA, any non-empty product with α = 1, β 0 or 1 and
+/// C's columns contiguous. It gives matrixmultiply's bits, faster
+/// (`packed.rs`, `packed_avx2.rs`).
 pub fn packed_eligible(m: usize, n: usize, k: usize, alpha: f32, beta: f32, csc: isize) -> bool {
     !crate::kernels::reference()
         && crate::kernels::fast(crate::kernels::Fast::Packed)
@@ -101,7 +105,7 @@ pub fn packed_eligible(m: usize, n: usize, k: usize, alpha: f32, beta: f32, csc:
         && m > 0
         && n > 0
         && k > 0
-        && isa() == Some(Isa::Avx512)
+        && isa().is_some()
 }
 
 /// The vector instruction set the kernels use on this CPU.
@@ -153,8 +157,8 @@ pub unsafe fn sgemm_thin(
 /// `C ← A·B + β·C`, β 0 or 1, through the packed path (`packed.rs`).
 ///
 /// # Safety
-/// As [`sgemm_thin`], on a CPU with AVX-512F (where [`packed_eligible`]
-/// can hold), with m, k, n > 0.
+/// As [`sgemm_thin`], on a CPU with AVX-512F or AVX2 + FMA (where
+/// [`packed_eligible`] can hold), with m, k, n > 0.
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn sgemm_packed(
     m: usize,
@@ -171,9 +175,53 @@ pub unsafe fn sgemm_packed(
     rsc: isize,
 ) {
     assert!(beta == 0.0 || beta == 1.0, "sgemm_packed: β is 0 or 1");
-    assert!(isa() == Some(Isa::Avx512), "sgemm_packed: the packed path needs AVX-512");
+    let isa = isa().expect("sgemm_packed: the packed path needs AVX-512 or AVX2 + FMA");
+    packed(isa, beta != 0.0, [m, k, n], (a, rsa, csa), (b, rsb, csb), (c, rsc, Finish::None))
+}
+
+/// Whether [`sgemm_packed_finished`] takes this product: one
+/// [`packed_eligible`] takes, unless `kernels::Fast::FinishedStores` is left out.
+pub fn packed_finish_eligible(m: usize, n: usize, k: usize, csc: isize) -> bool {
+    crate::kernels::fast(crate::kernels::Fast::FinishedStores) && packed_eligible(m, n, k, 1.0, 0.0, csc)
+}
+
+/// [`sgemm_packed`] whose tiles finish their sums as they store them
+/// (`C ← post(A·B)`, or with `add` `C ← post(C + A·B)`), as
+/// [`sgemm_thin_finished`] does: the same bits as the product, then the pass.
+///
+/// # Safety
+/// As [`sgemm_packed`], with [`packed_finish_eligible`]; `post`'s pointers
+/// must cover C's columns (bias) or C's shape (mask, with its row stride).
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn sgemm_packed_finished(
+    m: usize,
+    k: usize,
+    n: usize,
+    (a, rsa, csa): (*const f32, isize, isize),
+    (b, rsb, csb): (*const f32, isize, isize),
+    add: bool,
+    (c, rsc): (*mut f32, isize),
+    post: Finish,
+) {
+    assert!(packed_finish_eligible(m, n, k, 1), "sgemm_packed_finished: `packed_finish_eligible` was not checked");
+    let isa = isa().expect("packed_finish_eligible holds only with a vector instruction set");
+    packed(isa, add, [m, k, n], (a, rsa, csa), (b, rsb, csb), (c, rsc, post))
+}
+
+/// [`sgemm_packed`] with the instruction set chosen (the tests run each one the CPU has).
+unsafe fn packed(
+    isa: Isa,
+    load: bool,
+    [m, k, n]: [usize; 3],
+    (a, rsa, csa): (*const f32, isize, isize),
+    (b, rsb, csb): (*const f32, isize, isize),
+    (c, rsc, post): (*mut f32, isize, Finish),
+) {
     #[cfg(target_arch = "x86_64")]
-    packed::gemm(beta != 0.0, m, k, n, a, rsa, csa, b, rsb, csb, c, rsc)
+    match isa {
+        Isa::Avx512 => packed::gemm::<packed::Avx512>(load, m, k, n, a, rsa, csa, b, rsb, csb, c, rsc, post),
+        Isa::Avx2Fma => packed::gemm::<packed_avx2::Avx2>(load, m, k, n, a, rsa, csa, b, rsb, csb, c, rsc, post),
+    }
 }
 
 /// [`sgemm_thin`] with the instruction set chosen (the tests run each one the CPU has).
@@ -487,6 +535,9 @@ mod wide;
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod packed;
+
+#[cfg(target_arch = "x86_64")]
+mod packed_avx2;
 
 #[cfg(test)]
 mod tests;

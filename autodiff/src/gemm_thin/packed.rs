@@ -26,22 +26,61 @@ const MR: usize = 12;
 const V: usize = 2;
 /// Columns of B in a panel.
 const NR: usize = 16 * V;
-/// The inner dimension's block: matrixmultiply's for its AVX-512 kernel,
-/// which the bits require.
-const KC: usize = 256;
+/// The inner dimension's block, on both instruction sets: matrixmultiply's
+/// (for its AVX-512 and AVX2 kernels alike), which the bits require.
+pub(super) const KC: usize = 256;
 /// Rows of A packed at a time (a multiple of [`MR`]): `MC × KC` floats
 /// stay in L2 while every panel of the B block runs against them.
 const MC: usize = 240;
 /// Columns of B packed at a time (a multiple of [`NR`]): `KC × NC` floats.
 const NC: usize = 512;
 
+/// One instruction set's half of the packed path: its tile's shape, its
+/// blocks, its packing and its loop over a packed block. The loops around
+/// them ([`gemm`]) are shared.
+pub(super) trait Kernel {
+    /// Rows of a strip of packed A (a tile's rows).
+    const MR: usize;
+    /// Columns of a panel of packed B (a tile's columns).
+    const NR: usize;
+    /// Rows of A packed at a time (a multiple of `MR`).
+    const MC: usize;
+    /// Columns of B packed at a time (a multiple of `NR`).
+    const NC: usize;
+    /// `mc` rows of A's k block into strips of `MR` rows: strip `s` holds
+    /// rows `MR·s..` as `kc` groups of `MR` floats, at offset `MR·s·kc`.
+    unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]);
+    /// `nc` columns of B's k block into panels of `NR`: panel `q` holds
+    /// columns `NR·q..` as `kc` rows of `NR` floats, at offset `NR·q·kc`.
+    unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]);
+    /// One packed block, `C[0..mc, 0..nc] (+)= A·B` over `kc`, in tiles,
+    /// each finished by `post` (at the tile's row and column) as it stores.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn block(
+        load: bool,
+        kc: usize,
+        mc: usize,
+        nc: usize,
+        pa: &[f32],
+        pb: &[f32],
+        c: *mut f32,
+        rsc: isize,
+        post: Finish,
+    );
+}
+
+/// The AVX-512 kernel: tiles of [`MR`] × [`NR`].
+pub(super) struct Avx512;
+
 /// `C (+)= A·B` for any strides of A and B (`load`: whether the first k
-/// block adds onto C; otherwise it overwrites C, which may be uninitialised).
+/// block adds onto C; otherwise it overwrites C, which may be uninitialised),
+/// finished by `post` as the last k block stores.
 ///
 /// # Safety
-/// As [`super::sgemm_thin`]; the CPU has AVX-512F; m, k, n > 0.
+/// As [`super::sgemm_thin`]; the CPU has `K`'s instruction set; m, k, n > 0;
+/// `post`'s pointers cover C's columns (bias) or C's shape (mask).
 #[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn gemm(
+pub(super) unsafe fn gemm<K: Kernel>(
     load: bool,
     m: usize,
     k: usize,
@@ -54,39 +93,43 @@ pub(super) unsafe fn gemm(
     csb: isize,
     c: *mut f32,
     rsc: isize,
+    post: Finish,
 ) {
     BUFFERS.with(|buffers| {
         let (buffer_a, buffer_b) = &mut *buffers.borrow_mut();
-        let packed_a = buffer_a.floats(KC.min(k) * MC.min(m.next_multiple_of(MR)));
-        let packed_b = buffer_b.floats(KC.min(k) * NC.min(n.next_multiple_of(NR)));
-        loops(load, [m, k, n], a, [rsa, csa], b, [rsb, csb], c, rsc, packed_a, packed_b)
+        // A strip's packing may store a vector past its last group (AVX2's
+        // groups of 6 by vectors of 8): a line of slack.
+        let packed_a = buffer_a.floats(KC.min(k) * K::MC.min(m.next_multiple_of(K::MR)) + 16);
+        let packed_b = buffer_b.floats(KC.min(k) * K::NC.min(n.next_multiple_of(K::NR)));
+        loops::<K>(load, [m, k, n], a, [rsa, csa], b, [rsb, csb], (c, rsc, post), packed_a, packed_b)
     })
 }
 
 /// [`gemm`]'s loops, with its packing buffers.
 #[allow(clippy::too_many_arguments)]
-unsafe fn loops(
+unsafe fn loops<K: Kernel>(
     load: bool,
     [m, k, n]: [usize; 3],
     a: *const f32,
     [rsa, csa]: [isize; 2],
     b: *const f32,
     [rsb, csb]: [isize; 2],
-    c: *mut f32,
-    rsc: isize,
+    (c, rsc, post): (*mut f32, isize, Finish),
     packed_a: &mut [f32],
     packed_b: &mut [f32],
 ) {
-    for j0 in (0..n).step_by(NC) {
-        let nc = NC.min(n - j0);
+    for j0 in (0..n).step_by(K::NC) {
+        let nc = K::NC.min(n - j0);
         for p0 in (0..k).step_by(KC) {
             let kc = KC.min(k - p0);
-            pack_b(kc, nc, b.offset(p0 as isize * rsb + j0 as isize * csb), rsb, csb, packed_b);
-            for i0 in (0..m).step_by(MC) {
-                let mc = MC.min(m - i0);
-                pack_a(kc, mc, a.offset(i0 as isize * rsa + p0 as isize * csa), rsa, csa, packed_a);
+            K::pack_b(kc, nc, b.offset(p0 as isize * rsb + j0 as isize * csb), rsb, csb, packed_b);
+            for i0 in (0..m).step_by(K::MC) {
+                let mc = K::MC.min(m - i0);
+                K::pack_a(kc, mc, a.offset(i0 as isize * rsa + p0 as isize * csa), rsa, csa, packed_a);
                 let c = c.offset(i0 as isize * rsc).add(j0);
-                block(load || p0 > 0, kc, mc, nc, packed_a, packed_b, c, rsc);
+                // The finish belongs to the last k block's store.
+                let post = if p0 + kc == k { post.at(i0 as isize, j0) } else { Finish::None };
+                K::block(load || p0 > 0, kc, mc, nc, packed_a, packed_b, c, rsc, post);
             }
         }
     }
@@ -121,9 +164,34 @@ impl Lines {
     }
 }
 
-/// `mc` rows of A's k block into strips of [`MR`] rows: strip `s` holds
-/// rows `MR·s..` (r of them) as `kc` groups of [`MR`] floats (the last
-/// `MR − r` unused), at offset `MR·s·kc`.
+impl Kernel for Avx512 {
+    const MR: usize = MR;
+    const NR: usize = NR;
+    const MC: usize = MC;
+    const NC: usize = NC;
+    unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
+        pack_a(kc, mc, a, rsa, csa, out)
+    }
+    unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
+        pack_b(kc, nc, b, rsb, csb, out)
+    }
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn block(
+        load: bool,
+        kc: usize,
+        mc: usize,
+        nc: usize,
+        pa: &[f32],
+        pb: &[f32],
+        c: *mut f32,
+        rsc: isize,
+        post: Finish,
+    ) {
+        block(load, kc, mc, nc, pa, pb, (c, rsc), post)
+    }
+}
+
+/// [`Kernel::pack_a`] for [`MR`] rows (a short strip's last `MR − r` unused).
 #[target_feature(enable = "avx512f")]
 unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
     use std::arch::x86_64::*;
@@ -153,9 +221,7 @@ unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, ou
     }
 }
 
-/// `nc` columns of B's k block into panels of [`NR`]: panel `q` holds
-/// columns `NR·q..` (w of them) as `kc` rows of [`NR`] floats (the last
-/// `NR − w` unused), at offset `NR·q·kc`.
+/// [`Kernel::pack_b`] for [`NR`] columns (a narrow panel's last `NR − w` unused).
 #[target_feature(enable = "avx512f")]
 unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
     use std::arch::x86_64::*;
@@ -216,14 +282,23 @@ unsafe fn transposed(lines: usize, line: impl Fn(usize) -> *const f32, to: *mut 
 /// A strip (`KC × MR`, the broadcast operand) stays in L1 while the panels
 /// (the vectors) stream from L2, as BLIS's loops keep its broadcast panel.
 #[allow(clippy::too_many_arguments)]
-unsafe fn block(load: bool, kc: usize, mc: usize, nc: usize, pa: &[f32], pb: &[f32], c: *mut f32, rsc: isize) {
+unsafe fn block(
+    load: bool,
+    kc: usize,
+    mc: usize,
+    nc: usize,
+    pa: &[f32],
+    pb: &[f32],
+    (c, rsc): (*mut f32, isize),
+    post: Finish,
+) {
     for (s, i0) in (0..mc).step_by(MR).enumerate() {
         let strip = pa.as_ptr().add(s * MR * kc);
         let rows = MR.min(mc - i0);
         for (q, j0) in (0..nc).step_by(NR).enumerate() {
             let w = NR.min(nc - j0);
             let mask = if w.is_multiple_of(16) { u16::MAX } else { (1u16 << (w % 16)) - 1 };
-            let t = Tile { load, kc, mask, post: Finish::None };
+            let t = Tile { load, kc, mask, post: post.at(i0 as isize, j0) };
             let panel = pb.as_ptr().add(q * NR * kc);
             strip_tiles(&t, rows, w.div_ceil(16), strip, panel, c.offset(i0 as isize * rsc).add(j0), rsc);
         }
@@ -245,6 +320,7 @@ unsafe fn strip_tiles(
     for rows in [MR, 8, 4, 2, 1] {
         while r - i >= rows {
             let (a, c) = (strip.add(i), c.offset(i as isize * rsc));
+            let t = &Tile { post: t.post.at(i as isize, 0), ..*t };
             match rows {
                 MR => row_tile::<MR>(t, vectors, a, panel, c, rsc),
                 8 => row_tile::<8>(t, vectors, a, panel, c, rsc),

@@ -272,31 +272,44 @@ fn the_wide_path_gives_matrixmultiplys_bits() {
     }
 }
 
-/// The packed path sums as matrixmultiply's AVX-512 kernel does, so it
-/// gives its bits: one k block and many, strips and panels with tails
-/// (rows not a multiple of 12, columns not of 32 or of 16), blocks of A
-/// and B past [`packed`]'s MC and NC, every layout of A and B, β 0 and 1.
+/// The packed path sums as matrixmultiply's kernels do, so it gives its
+/// bits on every instruction set the CPU has: one k block and many, strips
+/// and panels with tails (rows not a multiple of 12 or 6, columns not of
+/// 32 or of 16), blocks of A and B past [`packed`]'s MC and NC (and
+/// `packed_avx2`'s), every layout of A and B, β 0 and 1.
 #[test]
 fn the_packed_path_gives_matrixmultiplys_bits() {
-    if isa() != Some(Isa::Avx512) {
-        eprintln!("no AVX-512 on this CPU: the packed path is never taken");
-        return;
-    }
-    let shapes =
-        [(1, 1, 1), (13, 7, 45), (12, 256, 32), (25, 257, 17), (250, 600, 531), (64, 96, 1024), (300, 1030, 70)];
-    for (case, &(m, k, n)) in shapes.iter().enumerate() {
-        for (ta, tb, beta) in [(false, false, 0.0), (true, false, 1.0), (false, true, 1.0), (true, true, 0.0)] {
-            let s = 2000 + 10 * case as u64;
-            let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, tb), random(m, n, s + 2, false));
-            let mut got = c0.clone();
-            let (sa, sb) = (a.strides(), b.strides());
-            unsafe {
-                let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), got.as_mut_ptr());
-                sgemm_packed(m, k, n, ap, sa[0], sa[1], bp, sb[0], sb[1], beta, cp, n as isize)
-            };
-            let want = oracle(&a, &b, beta, &c0);
-            let differ = got.iter().zip(&want).filter(|(g, w)| g.to_bits() != w.to_bits()).count();
-            assert_eq!(differ, 0, "({m}, {k}, {n}) ta {ta} tb {tb} β {beta}: {differ} of {} elements differ", m * n);
+    let isas = match isa() {
+        Some(Isa::Avx512) => vec![Isa::Avx512, Isa::Avx2Fma],
+        Some(Isa::Avx2Fma) => vec![Isa::Avx2Fma],
+        None => return eprintln!("no AVX2 on this CPU: the packed path is never taken"),
+    };
+    let shapes = [
+        (1, 1, 1),
+        (13, 7, 45),
+        (12, 256, 32),
+        (25, 257, 17),
+        (250, 600, 531),
+        (64, 96, 1024),
+        (300, 1030, 70),
+        (151, 300, 1100),
+    ];
+    for isa in isas {
+        for (case, &(m, k, n)) in shapes.iter().enumerate() {
+            for (ta, tb, beta) in [(false, false, 0.0), (true, false, 1.0), (false, true, 1.0), (true, true, 0.0)] {
+                let s = 2000 + 10 * case as u64;
+                let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, tb), random(m, n, s + 2, false));
+                let mut got = c0.clone();
+                let (sa, sb) = (a.strides(), b.strides());
+                unsafe {
+                    let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), got.as_mut_ptr());
+                    let c = (cp, n as isize, Finish::None);
+                    packed(isa, beta != 0.0, [m, k, n], (ap, sa[0], sa[1]), (bp, sb[0], sb[1]), c)
+                };
+                let want = oracle(&a, &b, beta, &c0);
+                let differ = got.iter().zip(&want).filter(|(g, w)| g.to_bits() != w.to_bits()).count();
+                assert_eq!(differ, 0, "{isa:?} ({m}, {k}, {n}) ta {ta} tb {tb} β {beta}: {differ} of {} differ", m * n);
+            }
         }
     }
     assert!(packed_eligible(64, 1024, 96, 1.0, 0.0, 1));
@@ -306,9 +319,11 @@ fn the_packed_path_gives_matrixmultiplys_bits() {
 }
 
 /// `C (+)= A·B` on `isa` through the plain thin product, or with `post` through
-/// the finished one; C starts as `c0`, and A, B, C are contiguous but A may be stored by columns.
+/// the finished one; or, with `packed`, through the packed path with
+/// `post` or none. C starts as `c0`, and A, B, C are contiguous but A may be
+/// stored by columns.
 fn product(
-    isa: Isa,
+    (isa, packed_path): (Isa, bool),
     a: &Array2<f32>,
     b: &Array2<f32>,
     c0: &Array2<f32>,
@@ -318,11 +333,16 @@ fn product(
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
     let (mut c, sa, nn) = (c0.clone(), a.strides(), n as isize);
     let (pa, pb, pc) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+    let beta = if add { 1.0 } else { 0.0 };
     unsafe {
         match post {
-            None => thin(isa, m, k, n, pa, sa[0], sa[1], pb, nn, 1, if add { 1.0 } else { 0.0 }, pc, nn),
+            _ if packed_path => {
+                let (a, b) = ((pa, sa[0], sa[1]), (pb, nn, 1));
+                packed(isa, add, [m, k, n], a, b, (pc, nn, post.unwrap_or(Finish::None)))
+            }
+            None => thin(isa, m, k, n, pa, sa[0], sa[1], pb, nn, 1, beta, pc, nn),
             // `sgemm_thin_finished`'s loops, on the instruction set given.
-            Some(post) => blocked(isa, m, k, n, pa, sa[0], sa[1], pb, nn, if add { 1.0 } else { 0.0 }, pc, nn, post),
+            Some(post) => blocked(isa, m, k, n, pa, sa[0], sa[1], pb, nn, beta, pc, nn, post),
         }
     }
     c
@@ -352,13 +372,13 @@ fn finish_by_hand(act: Act, z: f32, bias: Option<f32>, y: f32) -> f32 {
     }
 }
 
-/// The finished products (`sgemm_thin_finished`) are the product, then the
-/// element-wise pass of `ops::linear` (`act(c + b)`, or `c ⊙ act′(y)`), bit
-/// for bit: every activation, with NaN, ±0 and negative values where the
-/// finish branches, partial column vectors, row tails of the 6-row (AVX-512)
-/// and 4-row (AVX2) tiles, k over several blocks (the finish belongs to the
-/// last one only), and onto C (`add`) as well as over it; on every
-/// instruction set the CPU has.
+/// The finished products (`sgemm_thin_finished`, `sgemm_packed_finished`)
+/// are the product, then the element-wise pass of `ops::linear`
+/// (`act(c + b)`, or `c ⊙ act′(y)`), bit for bit: every activation, with
+/// NaN, ±0 and negative values where the finish branches, partial column
+/// vectors, row tails of every tile, k over several blocks (the finish
+/// belongs to the last one only), and onto C (`add`) as well as over it; on
+/// every instruction set the CPU has, through the thin and the packed path.
 #[test]
 fn finished_products_are_the_product_then_the_pass() {
     let isas: Vec<Isa> = match isa() {
@@ -367,13 +387,18 @@ fn finished_products_are_the_product_then_the_pass() {
         None => return eprintln!("no AVX2 + FMA: the finished products are never taken"),
     };
     for isa in isas {
-        finished_on(isa);
+        finished_on(isa, false);
+        finished_on(isa, true);
     }
 }
 
-fn finished_on(isa: Isa) {
-    let shapes =
+fn finished_on(isa: Isa, packed_path: bool) {
+    let thin_shapes =
         [(23, 64, 64, false), (17, 51, 64, false), (130, 200, 40, false), (11, 64, 100, true), (6, 7, 5, false)];
+    // The packed blocks: strips of 12 or 6 rows and panels of 32 or 16
+    // columns with tails, and k over two blocks of 256.
+    let packed_shapes = [(151, 300, 270, false), (37, 100, 200, true), (13, 7, 45, false), (250, 600, 531, true)];
+    let shapes: &[_] = if packed_path { &packed_shapes } else { &thin_shapes };
     for (case, &(m, k, n, ta)) in shapes.iter().enumerate() {
         let s = 700 + 10 * case as u64;
         let (a, b, c0) = (random(m, k, s, ta), random(k, n, s + 1, false), random(m, n, s + 4, false));
@@ -382,21 +407,24 @@ fn finished_on(isa: Isa) {
         // Where the finishes branch: zeros of both signs and NaN.
         (bias[0], bias[n - 1]) = (f32::NAN, -0.0);
         (y[[0, 0]], y[[m - 1, n - 1]], y[[m / 2, 1]]) = (0.0, -0.0, f32::NAN);
-        if !finish_eligible(m, n, k, a.strides()[0], 1, 1) {
+        if packed_path {
+            assert!(packed_finish_eligible(m, n, k, 1), "case {case}: ({m}, {k}, {n}) should be eligible");
+        } else if !finish_eligible(m, n, k, a.strides()[0], 1, 1) {
             assert!(n <= NARROW, "case {case}: ({m}, {k}, {n}) should be eligible");
             continue;
         }
+        let path = (isa, packed_path);
         for (add, act) in
             [false, true].into_iter().flat_map(|add| [Act::Identity, Act::Relu, Act::Leaky(0.2)].map(|a| (add, a)))
         {
-            let plain = product(isa, &a, &b, &c0, add, None);
-            let what = format!("{isa:?}, case {case}, add {add}, {act:?}");
-            let got = product(isa, &a, &b, &c0, add, Some(Finish::BiasAct { bias: bias.as_ptr(), act }));
+            let plain = product(path, &a, &b, &c0, add, None);
+            let what = format!("{isa:?}, packed {packed_path}, case {case}, add {add}, {act:?}");
+            let got = product(path, &a, &b, &c0, add, Some(Finish::BiasAct { bias: bias.as_ptr(), act }));
             let want = ndarray::Zip::from(&plain)
                 .and_broadcast(&bias)
                 .map_collect(|&z, &bb| finish_by_hand(act, z, Some(bb), 0.0));
             assert!(got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits()), "{what}, bias");
-            let got = product(isa, &a, &b, &c0, add, Some(Finish::Mask { y: y.as_ptr(), rsy: n as isize, act }));
+            let got = product(path, &a, &b, &c0, add, Some(Finish::Mask { y: y.as_ptr(), rsy: n as isize, act }));
             let want = ndarray::Zip::from(&plain).and(&y).map_collect(|&g, &yv| finish_by_hand(act, g, None, yv));
             assert!(got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits()), "{what}, mask");
         }

@@ -129,7 +129,8 @@ fn finish_act(act: Activation) -> Option<crate::gemm_thin::Act> {
     }
 }
 
-/// The thin kernel's finished product for this f32 block, if it takes it.
+/// The thin kernel's finished product for this f32 block, or the packed
+/// path's, if one takes it.
 #[cfg(target_arch = "x86_64")]
 fn finished<F: Float>(
     a: ArrayView2<F>,
@@ -143,14 +144,23 @@ fn finished<F: Float>(
     let (Some(act), true) = (finish_act(act), F::NAME == "f32") else { return false };
     let (sa, sb, sc) =
         ([a.strides()[0], a.strides()[1]], [b.strides()[0], b.strides()[1]], [c.strides()[0], c.strides()[1]]);
-    if !crate::gemm_thin::finish_eligible(m, n, k, sa[0], sb[1], sc[1]) {
+    let thin = crate::gemm_thin::finish_eligible(m, n, k, sa[0], sb[1], sc[1]);
+    // The products the thin path leaves out (wider than 128 columns) go packed.
+    let packed = !crate::gemm_thin::eligible(m, n, k, 1.0, sa[0], sb[1], sc[1])
+        && crate::gemm_thin::packed_finish_eligible(m, n, k, sc[1]);
+    if !thin && !packed {
         return false;
     }
     // SAFETY: F is f32 (checked by name); the views give valid shapes and
     // strides, C is a unique view, and `post`'s pointers are the caller's.
     unsafe {
         let (pa, pb, pc) = (a.as_ptr() as *const f32, b.as_ptr() as *const f32, c.as_mut_ptr() as *mut f32);
-        crate::gemm_thin::sgemm_thin_finished(m, k, n, pa, sa[0], sa[1], pb, sb[0], add, pc, sc[0], post(act));
+        if thin {
+            crate::gemm_thin::sgemm_thin_finished(m, k, n, pa, sa[0], sa[1], pb, sb[0], add, pc, sc[0], post(act));
+        } else {
+            let (a, b, c) = ((pa, sa[0], sa[1]), (pb, sb[0], sb[1]), (pc, sc[0]));
+            crate::gemm_thin::sgemm_packed_finished(m, k, n, a, b, add, c, post(act));
+        }
     }
     true
 }
@@ -202,10 +212,30 @@ pub(super) fn masked_input_grad<F: Float>(
     mask(below, y_below, act);
 }
 
+/// Whether a wide layer's forward `x·W` is a packed product whose tiles can
+/// add the bias and apply the activation (f32, a CPU with the packed path,
+/// the finish not left out); the activation is checked by [`dense_block`].
+fn packed_finishes<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let (m, k, n) = (x.nrows(), x.ncols(), w.ncols());
+        F::NAME == "f32"
+            && m > 0
+            && !crate::gemm_thin::eligible(m, n, k, 1.0, x.strides()[0], w.strides()[1], 1)
+            && crate::gemm_thin::packed_finish_eligible(m, n, k, 1)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (x, w);
+        false
+    }
+}
+
 /// `act(x·W + b)`. Thin layers (≤ 128 columns) go a block of rows at a
 /// time, blocks in parallel when large. Wider ones keep one product for
-/// the whole array (matrixmultiply packs W afresh for every call) and then
-/// one pass for bias and activation.
+/// the whole array (matrixmultiply packs W afresh for every call), or one
+/// for each thread's share of the rows, and then one pass for bias and
+/// activation, unless the packed path's tiles finish them as they store.
 fn linear_forward<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>, bias: &[F], act: Activation) -> Array2<F> {
     let (n, out) = (x.nrows(), w.ncols());
     let epilogue = |y: ArrayViewMut2<F>| epilogue(y, bias, act);
@@ -215,7 +245,14 @@ fn linear_forward<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>, bias: &[F], act:
     // β = 0, which writes each element of its C without reading it.
     unsafe {
         let mut view = ArrayViewMut2::from_shape_ptr(y.raw_dim(), y.as_mut_ptr() as *mut F);
-        if out > crate::gemm_thin::MAX_N {
+        if out > crate::gemm_thin::MAX_N && packed_finishes(x, w) {
+            // One packed product a thread's share of the rows (as `gemm`
+            // splits them), its tiles finishing as they store.
+            let rows = if parallel { n.div_ceil(2 * rayon::current_num_threads()).max(8) } else { n.max(1) };
+            let task = |(mut yb, xb): (ArrayViewMut2<F>, ArrayView2<F>)| dense_block(xb, w, bias, act, &mut yb);
+            let (ys, xs) = (view.axis_chunks_iter_mut(Axis(0), rows), x.axis_chunks_iter(Axis(0), rows));
+            ys.into_par_iter().zip(xs.into_par_iter()).for_each(task);
+        } else if out > crate::gemm_thin::MAX_N {
             gemm(F::one(), x, w, F::zero(), &mut view);
             let blocks = view.axis_chunks_iter_mut(Axis(0), FORWARD_ROWS);
             if parallel {

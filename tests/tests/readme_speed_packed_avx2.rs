@@ -1,0 +1,104 @@
+//! The README's "Our packed products on AVX2" section (2026-12-23, later)
+//! against its files: the probe of single products, the steps with the
+//! packed path and the finished stores in and out, and the peer table.
+
+use super::readme_numbers::{median, root};
+use serde_json::Value;
+
+fn lines(file: &str) -> Vec<Value> {
+    std::fs::read_to_string(root().join("docs/bench").join(file))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+fn readme() -> String {
+    std::fs::read_to_string(root().join("README.md")).unwrap()
+}
+
+#[test]
+fn the_packed_avx2_probe_rows_match_their_file() {
+    let (readme, probe) = (readme(), lines("packed-avx2-probe-20261223.jsonl"));
+    assert!(probe.iter().all(|l| l["same_bits"] == true), "the packed path gives matrixmultiply's bits");
+    let products: Vec<&str> =
+        probe.iter().filter(|l| l["round"] == 1).map(|l| l["product"].as_str().unwrap()).collect();
+    assert_eq!(products.len(), 11, "eleven products a round");
+    let mut ratios = vec![];
+    for product in products {
+        let of = |key: &str| -> f64 {
+            let v: Vec<f64> = probe.iter().filter(|l| l["product"] == product).map(|l| f(&l[key])).collect();
+            assert_eq!(v.len(), 3, "{product}: three rounds");
+            median(v)
+        };
+        let (ours, mm) = (of("packed_median_ms"), of("mm_median_ms"));
+        ratios.push(ours / mm);
+        let row = format!("| {product} | {ours:.3} ms | {mm:.3} ms | {:.2} |", ours / mm);
+        assert!(readme.contains(&row), "README should have the probe row {row:?}");
+    }
+    let faster = ratios.iter().filter(|&&r| r < 1.0).count();
+    let says = format!("faster on {faster} of the 11 products");
+    assert!(readme.split_whitespace().collect::<Vec<_>>().join(" ").contains(&says), "README should say {says:?}");
+}
+
+/// The first build's probe, the AVX2 store called out of line: 6 rounds.
+#[test]
+fn the_out_of_line_store_sentence_matches_its_probe() {
+    let probe = lines("packed-avx2-probe-store-out-of-line-20261223.jsonl");
+    let ratio = |product: &str| -> f64 {
+        let of = |key: &str| -> f64 {
+            let v: Vec<f64> = probe.iter().filter(|l| l["product"] == product).map(|l| f(&l[key])).collect();
+            assert_eq!(v.len(), 6, "{product}: six rounds");
+            median(v)
+        };
+        of("packed_median_ms") / of("mm_median_ms")
+    };
+    let (w4, square) = (ratio("W4 sgemm 65536x256x256"), ratio("square 1024x1024x1024"));
+    let says = format!("W4's product took {w4:.2}× matrixmultiply's time, and the 1024³ product {square:.2}×");
+    let flat = readme().split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat.contains(&says), "README should say {says:?}");
+}
+
+#[test]
+fn the_packed_avx2_step_rows_match_their_ab_runs() {
+    let (readme, runs) = (readme(), lines("packed-avx2-step-ab-20261223.jsonl"));
+    assert!(runs[0]["meta"]["machine"].as_str().unwrap().contains("Zen 3"), "the file says its machine");
+    let runs = &runs[1..];
+    for (kernel, workload, label) in [
+        ("Packed", "disc", "W3 disc"),
+        ("Packed", "nerf-coarse", "W1 nerf-coarse"),
+        ("Packed", "fit-paper", "`paper` fit step"),
+        ("FinishedStores", "fit-paper", "`paper` fit step"),
+    ] {
+        let of: Vec<&Value> = runs.iter().filter(|l| l["kernel"] == kernel && l["workload"] == workload).collect();
+        assert_eq!(of.len(), 2, "{kernel} {workload}: two rounds");
+        assert!(of.iter().all(|l| l["first3_losses"] == of[0]["first3_losses"]), "{kernel} {workload}: deterministic");
+        let (on, off) = (
+            median(of.iter().map(|l| f(&l["on_median_ms"])).collect()),
+            median(of.iter().map(|l| f(&l["off_median_ms"])).collect()),
+        );
+        let row = format!("| {label} | `{kernel}` | {off:.1} ms | {on:.1} ms | {:.2} |", on / off);
+        assert!(readme.contains(&row), "README should have the step row {row:?}");
+        if (kernel, workload) == ("Packed", "fit-paper") {
+            let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+            let says = format!("takes {on:.1} ms with our packed products");
+            assert!(flat.contains(&says), "README should say {says:?}");
+            assert!(on > 6000.0, "the ≤ 6 s target is reported as not met");
+            let says = format!("**not met** on this CPU: {:.2}× the target", on / 6000.0);
+            assert!(flat.contains(&says), "README should say {says:?}");
+        }
+    }
+}
+
+#[test]
+fn the_packed_avx2_peer_table_matches_its_raw_lines() {
+    super::readme_numbers::assert_peer_rows(
+        &readme(),
+        "docs/bench/peers-packed-avx2-20261223.jsonl",
+        &[("disc", "W3 disc"), ("sgemm", "W4 sgemm")],
+    );
+}
