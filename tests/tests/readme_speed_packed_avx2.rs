@@ -90,6 +90,7 @@ fn the_packed_avx2_step_rows_match_their_ab_runs() {
             assert!(on > 6000.0, "the ≤ 6 s target is reported as not met");
             let says = format!("**not met** on this CPU: {:.2}× the target", on / 6000.0);
             assert!(flat.contains(&says), "README should say {says:?}");
+            paper_profile_says(&flat, on);
         }
     }
 }
@@ -101,4 +102,39 @@ fn the_packed_avx2_peer_table_matches_its_raw_lines() {
         "docs/bench/peers-packed-avx2-20261223.jsonl",
         &[("disc", "W3 disc"), ("sgemm", "W4 sgemm")],
     );
+}
+
+/// The `paper` step's profile, and what its shares mean at `step_ms` a step.
+fn paper_profile_says(flat: &str, step_ms: f64) {
+    let perf: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("docs/bench/perf-paper-avx2-20261223.json")).unwrap(),
+    )
+    .unwrap();
+    let share = |symbols: &[&str]| -> f64 {
+        let top = perf["top"].as_array().unwrap();
+        top.iter().filter(|t| symbols.contains(&t["symbol"].as_str().unwrap())).map(|t| f(&t["percent"])).sum()
+    };
+    let packed_tile = share(&["autodiff::gemm_thin::packed_avx2::tile"]);
+    let thin = share(&["autodiff::gemm_thin::avx2::tile"]);
+    let (pa, pb) =
+        (share(&["autodiff::gemm_thin::packed_avx2::pack_a"]), share(&["autodiff::gemm_thin::packed_avx2::pack_b"]));
+    let block = share(&["<autodiff::gemm_thin::packed_avx2::Avx2 as autodiff::gemm_thin::packed::Kernel>::block"]);
+    let pages = share(&["clear_page_erms"]);
+    let passes = share(&["autodiff::ops::linear::mask", "autodiff::ops::linear::column_sums"]);
+    let tile_s = packed_tile / 100.0 * step_ms / 1e3;
+    for says in [
+        format!("packed tile takes {packed_tile:.2} % of the samples and the thin tiles {thin:.2} %"),
+        format!("Packing takes {:.2} % (A {pa:.2} %, B {pb:.2} %, the block loop {block:.2} %)", pa + pb + block),
+        format!(
+            "(`clear_page_erms`) take {pages:.2} %, and the wide layers' backward mask and column sums {passes:.2} %"
+        ),
+        format!("At {step_ms:.1} ms a step, the packed tile alone is {tile_s:.2} s"),
+        format!(
+            "would leave {:.2} s for everything else, which takes {:.2} s now",
+            6.0 - tile_s,
+            step_ms / 1e3 - tile_s
+        ),
+    ] {
+        assert!(flat.contains(&says), "README should say {says:?}");
+    }
 }
