@@ -169,12 +169,82 @@ impl Kernel for Avx512 {
     const NR: usize = NR;
     const MC: usize = MC;
     const NC: usize = NC;
+
+    /// [`Kernel::pack_a`] for [`MR`] rows (a short strip's last `MR − r` unused).
+    #[target_feature(enable = "avx512f")]
     unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
-        pack_a(kc, mc, a, rsa, csa, out)
+        use std::arch::x86_64::*;
+        for (s, i0) in (0..mc).step_by(MR).enumerate() {
+            let r = MR.min(mc - i0);
+            let strip = out[s * MR * kc..][..kc * MR].as_mut_ptr();
+            let a = a.offset(i0 as isize * rsa);
+            // Rows stored contiguously (a forward's weights, a ∂W's ∂z):
+            // 16 k steps of the r rows at a time, turned in registers.
+            let turned = if csa == 1 { kc - kc % 16 } else { 0 };
+            for p0 in (0..turned).step_by(16) {
+                transposed(r, |i| a.offset(i as isize * rsa).add(p0), strip.add(p0 * MR), MR);
+            }
+            if rsa == 1 {
+                // Columns stored contiguously (a ∂x's transposed weights): one
+                // masked vector of the r rows a k step.
+                for p in turned..kc {
+                    let col = _mm512_maskz_loadu_ps(lanes(r), a.offset(p as isize * csa));
+                    _mm512_mask_storeu_ps(strip.add(p * MR), lanes(MR), col);
+                }
+                continue;
+            }
+            for p in turned..kc {
+                let col = a.offset(p as isize * csa);
+                (0..r).for_each(|i| *strip.add(p * MR + i) = *col.offset(i as isize * rsa));
+            }
+        }
     }
+
+    /// [`Kernel::pack_b`] for [`NR`] columns (a narrow panel's last `NR − w` unused).
+    #[target_feature(enable = "avx512f")]
     unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
-        pack_b(kc, nc, b, rsb, csb, out)
+        use std::arch::x86_64::*;
+        for (q, j0) in (0..nc).step_by(NR).enumerate() {
+            let w = NR.min(nc - j0);
+            let panel = &mut out[q * NR * kc..][..kc * NR];
+            let b = b.offset(j0 as isize * csb);
+            if csb == 1 {
+                // Rows stored contiguously (a forward's columns matrix): V
+                // masked vectors a row. `copy_from_slice` called `memcpy` for
+                // each 128-byte row, and the calls took 6.24 % of W3's
+                // one-thread samples (`perf --call-graph dwarf`).
+                let masks: [u16; V] = std::array::from_fn(|v| lanes(w.saturating_sub(16 * v)));
+                for (p, row) in panel.chunks_exact_mut(NR).enumerate() {
+                    let src = b.offset(p as isize * rsb);
+                    for (v, &mask) in masks.iter().enumerate() {
+                        _mm512_storeu_ps(row.as_mut_ptr().add(16 * v), _mm512_maskz_loadu_ps(mask, src.add(16 * v)));
+                    }
+                }
+                continue;
+            }
+            // Columns stored contiguously (a ∂W's columns matrix, transposed):
+            // 16 rows of up to 16 columns at a time, turned in registers.
+            let panel = panel.as_mut_ptr();
+            let turned = if rsb == 1 { kc - kc % 16 } else { 0 };
+            for j in (0..w).step_by(16) {
+                for p0 in (0..turned).step_by(16) {
+                    transposed(
+                        (w - j).min(16),
+                        |l| b.offset((j + l) as isize * csb).add(p0),
+                        panel.add(p0 * NR + j),
+                        NR,
+                    );
+                }
+            }
+            for p in turned..kc {
+                (0..w).for_each(|j| *panel.add(p * NR + j) = *b.offset(p as isize * rsb + j as isize * csb));
+            }
+        }
     }
+
+    /// One packed block: strip after strip of A, each against every panel of B.
+    /// A strip (`KC × MR`, the broadcast operand) stays in L1 while the panels
+    /// (the vectors) stream from L2, as BLIS's loops keep its broadcast panel.
     #[allow(clippy::too_many_arguments)]
     unsafe fn block(
         load: bool,
@@ -187,73 +257,16 @@ impl Kernel for Avx512 {
         rsc: isize,
         post: Finish,
     ) {
-        block(load, kc, mc, nc, pa, pb, (c, rsc), post)
-    }
-}
-
-/// [`Kernel::pack_a`] for [`MR`] rows (a short strip's last `MR − r` unused).
-#[target_feature(enable = "avx512f")]
-unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
-    use std::arch::x86_64::*;
-    for (s, i0) in (0..mc).step_by(MR).enumerate() {
-        let r = MR.min(mc - i0);
-        let strip = out[s * MR * kc..][..kc * MR].as_mut_ptr();
-        let a = a.offset(i0 as isize * rsa);
-        // Rows stored contiguously (a forward's weights, a ∂W's ∂z):
-        // 16 k steps of the r rows at a time, turned in registers.
-        let turned = if csa == 1 { kc - kc % 16 } else { 0 };
-        for p0 in (0..turned).step_by(16) {
-            transposed(r, |i| a.offset(i as isize * rsa).add(p0), strip.add(p0 * MR), MR);
-        }
-        if rsa == 1 {
-            // Columns stored contiguously (a ∂x's transposed weights): one
-            // masked vector of the r rows a k step.
-            for p in turned..kc {
-                let col = _mm512_maskz_loadu_ps(lanes(r), a.offset(p as isize * csa));
-                _mm512_mask_storeu_ps(strip.add(p * MR), lanes(MR), col);
+        for (s, i0) in (0..mc).step_by(MR).enumerate() {
+            let strip = pa.as_ptr().add(s * MR * kc);
+            let rows = MR.min(mc - i0);
+            for (q, j0) in (0..nc).step_by(NR).enumerate() {
+                let w = NR.min(nc - j0);
+                let mask = if w.is_multiple_of(16) { u16::MAX } else { (1u16 << (w % 16)) - 1 };
+                let t = Tile { load, kc, mask, post: post.at(i0 as isize, j0) };
+                let panel = pb.as_ptr().add(q * NR * kc);
+                strip_tiles(&t, rows, w.div_ceil(16), strip, panel, c.offset(i0 as isize * rsc).add(j0), rsc);
             }
-            continue;
-        }
-        for p in turned..kc {
-            let col = a.offset(p as isize * csa);
-            (0..r).for_each(|i| *strip.add(p * MR + i) = *col.offset(i as isize * rsa));
-        }
-    }
-}
-
-/// [`Kernel::pack_b`] for [`NR`] columns (a narrow panel's last `NR − w` unused).
-#[target_feature(enable = "avx512f")]
-unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
-    use std::arch::x86_64::*;
-    for (q, j0) in (0..nc).step_by(NR).enumerate() {
-        let w = NR.min(nc - j0);
-        let panel = &mut out[q * NR * kc..][..kc * NR];
-        let b = b.offset(j0 as isize * csb);
-        if csb == 1 {
-            // Rows stored contiguously (a forward's columns matrix): V
-            // masked vectors a row. `copy_from_slice` called `memcpy` for
-            // each 128-byte row, and the calls took 6.24 % of W3's
-            // one-thread samples (`perf --call-graph dwarf`).
-            let masks: [u16; V] = std::array::from_fn(|v| lanes(w.saturating_sub(16 * v)));
-            for (p, row) in panel.chunks_exact_mut(NR).enumerate() {
-                let src = b.offset(p as isize * rsb);
-                for (v, &mask) in masks.iter().enumerate() {
-                    _mm512_storeu_ps(row.as_mut_ptr().add(16 * v), _mm512_maskz_loadu_ps(mask, src.add(16 * v)));
-                }
-            }
-            continue;
-        }
-        // Columns stored contiguously (a ∂W's columns matrix, transposed):
-        // 16 rows of up to 16 columns at a time, turned in registers.
-        let panel = panel.as_mut_ptr();
-        let turned = if rsb == 1 { kc - kc % 16 } else { 0 };
-        for j in (0..w).step_by(16) {
-            for p0 in (0..turned).step_by(16) {
-                transposed((w - j).min(16), |l| b.offset((j + l) as isize * csb).add(p0), panel.add(p0 * NR + j), NR);
-            }
-        }
-        for p in turned..kc {
-            (0..w).for_each(|j| *panel.add(p * NR + j) = *b.offset(p as isize * rsb + j as isize * csb));
         }
     }
 }
@@ -275,33 +288,6 @@ unsafe fn transposed(lines: usize, line: impl Fn(usize) -> *const f32, to: *mut 
     let mask = lanes(lines);
     for (q, run) in avx512::transpose_16x16(rows).iter().enumerate() {
         _mm512_mask_storeu_ps(to.add(q * stride), mask, *run);
-    }
-}
-
-/// One packed block: strip after strip of A, each against every panel of B.
-/// A strip (`KC × MR`, the broadcast operand) stays in L1 while the panels
-/// (the vectors) stream from L2, as BLIS's loops keep its broadcast panel.
-#[allow(clippy::too_many_arguments)]
-unsafe fn block(
-    load: bool,
-    kc: usize,
-    mc: usize,
-    nc: usize,
-    pa: &[f32],
-    pb: &[f32],
-    (c, rsc): (*mut f32, isize),
-    post: Finish,
-) {
-    for (s, i0) in (0..mc).step_by(MR).enumerate() {
-        let strip = pa.as_ptr().add(s * MR * kc);
-        let rows = MR.min(mc - i0);
-        for (q, j0) in (0..nc).step_by(NR).enumerate() {
-            let w = NR.min(nc - j0);
-            let mask = if w.is_multiple_of(16) { u16::MAX } else { (1u16 << (w % 16)) - 1 };
-            let t = Tile { load, kc, mask, post: post.at(i0 as isize, j0) };
-            let panel = pb.as_ptr().add(q * NR * kc);
-            strip_tiles(&t, rows, w.div_ceil(16), strip, panel, c.offset(i0 as isize * rsc).add(j0), rsc);
-        }
     }
 }
 

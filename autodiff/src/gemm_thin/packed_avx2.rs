@@ -44,12 +44,85 @@ impl Kernel for Avx2 {
     const MC: usize = MC;
     const NC: usize = NC;
 
+    /// [`Kernel::pack_a`] for strips of 6 rows. A short strip's lanes past its
+    /// `r` rows hold copies of its last row (never stored), and a k step's
+    /// group may be stored as a whole vector, its two extra floats overwritten
+    /// by the next group, or landing in the next strip's first group before
+    /// that strip is written, or in the buffer's slack.
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
-        pack_a(kc, mc, a, rsa, csa, out)
+        let strips = mc.div_ceil(MR);
+        assert!(out.len() >= strips * MR * kc + 2, "packed A's buffer has its slack");
+        let out = out.as_mut_ptr();
+        let full = mc / MR;
+        if rsa == 1 && csa != 1 {
+            // Columns stored contiguously (∂W's xᵀ, ∂x's Wᵀ): a k step's rows
+            // are adjacent floats. (Taken k step by k step across the strips,
+            // or eight k steps at a time, W1's ∂W, 256 × 8192 by 256, went from
+            // 0.95–0.97× matrixmultiply's time to 0.99–1.08×.)
+            let six = _mm256_setr_epi32(-1, -1, -1, -1, -1, -1, 0, 0);
+            for s in 0..full {
+                for p in 0..kc {
+                    let to = out.add((s * kc + p) * MR);
+                    let group = _mm256_maskload_ps(a.offset(p as isize * csa).add(s * MR), six);
+                    _mm256_storeu_ps(to, group)
+                }
+            }
+            return pack_a_scalar(kc, mc, full, a, rsa, csa, out);
+        }
+        for s in 0..full {
+            let (strip, rows) = (out.add(s * MR * kc), a.offset((s * MR) as isize * rsa));
+            if csa == 1 {
+                // Rows stored contiguously (a forward's x): 8 k steps of the
+                // rows at a time, turned in registers (lanes 6 and 7 unused).
+                for p in (0..kc - kc % 8).step_by(8) {
+                    let block =
+                        std::array::from_fn(|i| _mm256_loadu_ps(rows.offset(i.min(MR - 1) as isize * rsa).add(p)));
+                    for (q, column) in transpose_8x8(block).iter().enumerate() {
+                        _mm256_storeu_ps(strip.add((p + q) * MR), *column);
+                    }
+                }
+            }
+        }
+        pack_a_scalar(kc, mc, full, a, rsa, csa, out)
     }
 
+    /// [`Kernel::pack_b`] for panels of 16 columns (a narrow panel's last
+    /// lanes unused).
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
-        pack_b(kc, nc, b, rsb, csb, out)
+        for (q, j0) in (0..nc).step_by(NR).enumerate() {
+            let w = NR.min(nc - j0);
+            let panel = out[q * NR * kc..][..kc * NR].as_mut_ptr();
+            let b = b.offset(j0 as isize * csb);
+            if csb == 1 && w == NR {
+                // Rows stored contiguously (a forward's weights, a ∂W's ∂z).
+                for p in 0..kc {
+                    let src = b.offset(p as isize * rsb);
+                    _mm256_storeu_ps(panel.add(p * NR), _mm256_loadu_ps(src));
+                    _mm256_storeu_ps(panel.add(p * NR + 8), _mm256_loadu_ps(src.add(8)));
+                }
+                continue;
+            }
+            let mut p = 0;
+            if rsb == 1 {
+                // Columns stored contiguously (a transposed B): 8 k steps of 8
+                // columns at a time, turned in registers.
+                let column = |j: usize| b.offset(j.min(w - 1) as isize * csb);
+                while p + 8 <= kc {
+                    for j in (0..w).step_by(8) {
+                        let block = std::array::from_fn(|l| _mm256_loadu_ps(column(j + l).add(p)));
+                        for (q, run) in transpose_8x8(block).iter().enumerate() {
+                            _mm256_storeu_ps(panel.add((p + q) * NR + j), *run);
+                        }
+                    }
+                    p += 8;
+                }
+            }
+            for p in p..kc {
+                (0..w).for_each(|j| *panel.add(p * NR + j) = *b.offset(p as isize * rsb + j as isize * csb));
+            }
+        }
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -79,49 +152,7 @@ impl Kernel for Avx2 {
     }
 }
 
-/// [`Kernel::pack_a`] for strips of 6 rows. A short strip's lanes past its
-/// `r` rows hold copies of its last row (never stored), and a k step's
-/// group may be stored as a whole vector, its two extra floats overwritten
-/// by the next group, or landing in the next strip's first group before
-/// that strip is written, or in the buffer's slack.
-#[target_feature(enable = "avx2,fma")]
-unsafe fn pack_a(kc: usize, mc: usize, a: *const f32, rsa: isize, csa: isize, out: &mut [f32]) {
-    let strips = mc.div_ceil(MR);
-    assert!(out.len() >= strips * MR * kc + 2, "packed A's buffer has its slack");
-    let out = out.as_mut_ptr();
-    let full = mc / MR;
-    if rsa == 1 && csa != 1 {
-        // Columns stored contiguously (∂W's xᵀ, ∂x's Wᵀ): a k step's rows
-        // are adjacent floats. (Taken k step by k step across the strips,
-        // or eight k steps at a time, W1's ∂W, 256 × 8192 by 256, went from
-        // 0.95–0.97× matrixmultiply's time to 0.99–1.08×.)
-        let six = _mm256_setr_epi32(-1, -1, -1, -1, -1, -1, 0, 0);
-        for s in 0..full {
-            for p in 0..kc {
-                let to = out.add((s * kc + p) * MR);
-                let group = _mm256_maskload_ps(a.offset(p as isize * csa).add(s * MR), six);
-                _mm256_storeu_ps(to, group)
-            }
-        }
-        return pack_a_scalar(kc, mc, full, a, rsa, csa, out);
-    }
-    for s in 0..full {
-        let (strip, rows) = (out.add(s * MR * kc), a.offset((s * MR) as isize * rsa));
-        if csa == 1 {
-            // Rows stored contiguously (a forward's x): 8 k steps of the
-            // rows at a time, turned in registers (lanes 6 and 7 unused).
-            for p in (0..kc - kc % 8).step_by(8) {
-                let block = std::array::from_fn(|i| _mm256_loadu_ps(rows.offset(i.min(MR - 1) as isize * rsa).add(p)));
-                for (q, column) in transpose_8x8(block).iter().enumerate() {
-                    _mm256_storeu_ps(strip.add((p + q) * MR), *column);
-                }
-            }
-        }
-    }
-    pack_a_scalar(kc, mc, full, a, rsa, csa, out)
-}
-
-/// What [`pack_a`]'s vectors left: every k step of a short last strip, and
+/// What [`Avx2`]'s `pack_a` vectors left: every k step of a short last strip, and
 /// of the full strips those past the last 8 when A's rows are contiguous,
 /// or all of them when neither of A's strides is 1.
 unsafe fn pack_a_scalar(kc: usize, mc: usize, full: usize, a: *const f32, rsa: isize, csa: isize, out: *mut f32) {
@@ -136,44 +167,6 @@ unsafe fn pack_a_scalar(kc: usize, mc: usize, full: usize, a: *const f32, rsa: i
         let (strip, rows) = (out.add(s * MR * kc), a.offset((s * MR) as isize * rsa));
         for p in first..kc {
             (0..MR).for_each(|i| *strip.add(p * MR + i) = *rows.offset(i.min(r - 1) as isize * rsa + p as isize * csa));
-        }
-    }
-}
-
-/// [`Kernel::pack_b`] for panels of 16 columns (a narrow panel's last
-/// lanes unused).
-#[target_feature(enable = "avx2,fma")]
-unsafe fn pack_b(kc: usize, nc: usize, b: *const f32, rsb: isize, csb: isize, out: &mut [f32]) {
-    for (q, j0) in (0..nc).step_by(NR).enumerate() {
-        let w = NR.min(nc - j0);
-        let panel = out[q * NR * kc..][..kc * NR].as_mut_ptr();
-        let b = b.offset(j0 as isize * csb);
-        if csb == 1 && w == NR {
-            // Rows stored contiguously (a forward's weights, a ∂W's ∂z).
-            for p in 0..kc {
-                let src = b.offset(p as isize * rsb);
-                _mm256_storeu_ps(panel.add(p * NR), _mm256_loadu_ps(src));
-                _mm256_storeu_ps(panel.add(p * NR + 8), _mm256_loadu_ps(src.add(8)));
-            }
-            continue;
-        }
-        let mut p = 0;
-        if rsb == 1 {
-            // Columns stored contiguously (a transposed B): 8 k steps of 8
-            // columns at a time, turned in registers.
-            let column = |j: usize| b.offset(j.min(w - 1) as isize * csb);
-            while p + 8 <= kc {
-                for j in (0..w).step_by(8) {
-                    let block = std::array::from_fn(|l| _mm256_loadu_ps(column(j + l).add(p)));
-                    for (q, run) in transpose_8x8(block).iter().enumerate() {
-                        _mm256_storeu_ps(panel.add((p + q) * NR + j), *run);
-                    }
-                }
-                p += 8;
-            }
-        }
-        for p in p..kc {
-            (0..w).for_each(|j| *panel.add(p * NR + j) = *b.offset(p as isize * rsb + j as isize * csb));
         }
     }
 }
