@@ -138,3 +138,52 @@ fn paper_profile_says(flat: &str, step_ms: f64) {
         assert!(flat.contains(&says), "README should say {says:?}");
     }
 }
+
+fn json(file: &str) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap()).unwrap()
+}
+
+/// The paper step's page faults with 2 and 4 timed steps, and the look-ahead
+/// that was tried and dropped, as their files have them.
+#[test]
+fn the_page_faults_and_the_dropped_look_ahead_match_their_files() {
+    let flat = readme().split_whitespace().collect::<Vec<_>>().join(" ");
+    let faults = json("paper-step-page-faults-20261223.json");
+    let runs = faults["runs"].as_array().unwrap();
+    let (few, more) = (f(&runs[0]["page_faults"]), f(&runs[1]["page_faults"]));
+    let per_step = (more - few) / (f(&runs[1]["steps"]) - f(&runs[0]["steps"]));
+    assert!(per_step < 100.0, "a steady step should map almost nothing new: {per_step} faults");
+    let says = format!("took {few:.0} and {more:.0} page faults, {per_step:.0} a step");
+    assert!(flat.contains(&says), "README should say {says:?}");
+
+    let ahead = json("look-ahead-dropped-20261223.json");
+    let perf = &ahead["paper_step_perf"];
+    let (with, without) = (&perf["percent_with"], &perf["percent_without (docs/bench/perf-paper-avx2-20261223.json)"]);
+    let (pa_with, block_with) = (f(&with["pack_a"]), f(&with["Kernel::block (holds the touches)"]));
+    let (pa_without, block_without) = (f(&without["pack_a"]), f(&without["Kernel::block"]));
+    assert!(pa_with < pa_without && pa_with + block_with >= pa_without + block_without, "the reading holds");
+    let ab = &ahead["paper_step_ab"];
+    let w4 = ahead["probe"]["next A block only"].as_array().unwrap()[0].as_array().unwrap()[3].as_f64().unwrap();
+    let conv1: Vec<f64> = ahead["probe"]["next A and next B blocks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r[0].as_str().unwrap().contains("conv1"))
+        .map(|r| f(&r[3]))
+        .collect();
+    let (lo, hi) = (conv1.iter().cloned().fold(f64::MAX, f64::min), conv1.iter().cloned().fold(0.0, f64::max));
+    for says in [
+        format!("`pack_a` fell from {pa_without:.2} % to {pa_with:.2} % of the samples"),
+        format!("rose from {block_without:.2} % to {block_with:.2} %"),
+        format!("({:.2} % without, {:.2} % with)", pa_without + block_without, pa_with + block_with),
+        format!(
+            "The step took {:.1} ms with it and {:.1} ms without",
+            f(&ab["with_median_ms"]),
+            f(&ab["without_median_ms"])
+        ),
+        format!("W4's product alone took {w4:.3}× as long"),
+        format!("conv1 products {lo:.2}–{hi:.2}× slower"),
+    ] {
+        assert!(flat.contains(&says), "README should say {says:?}");
+    }
+}
