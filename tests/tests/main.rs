@@ -19,6 +19,7 @@ mod readme_speed_col2im;
 mod readme_speed_fused;
 mod readme_speed_packed;
 mod readme_speed_packed_avx2;
+mod readme_standing;
 mod readme_sweep;
 mod shipped_priors;
 mod sketch_prior_learns;

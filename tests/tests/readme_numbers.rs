@@ -231,35 +231,39 @@ fn the_issue_13_speed_table_matches_its_raw_runs() {
 /// the row `| label | threads | svrf ms | fastest peer ms | ratio |` of the
 /// raw lines in `file`: the median over passes of svrf and of each peer.
 pub(crate) fn assert_peer_rows(readme: &str, file: &str, workloads: &[(&str, &str)]) {
-    let raw = std::fs::read_to_string(root().join(file)).unwrap();
-    let rows: Vec<serde_json::Value> = raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     for &(workload, label) in workloads {
         for threads in [1u64, 2] {
-            let of = |fw: &str, mode: &str| -> Vec<f64> {
-                rows.iter()
-                    .filter(|r| {
-                        r["workload"] == workload
-                            && r["threads"] == threads
-                            && r["framework"] == fw
-                            && r["mode"] == mode
-                    })
-                    .filter_map(|r| r["median_ms"].as_f64())
-                    .collect()
-            };
-            let ours = median(of("svrf", "rust"));
-            let (name, best) =
-                [("torch compile", "torch", "compile"), ("torch eager", "torch", "eager"), ("jax jit", "jax", "jit")]
-                    .iter()
-                    .filter_map(|&(n, f, m)| {
-                        let v = of(f, m);
-                        (v.len() >= 3).then(|| (n, median(v)))
-                    })
-                    .min_by(|a, b| a.1.total_cmp(&b.1))
-                    .unwrap();
+            let (ours, name, best) = best_peer(file, workload, threads);
             let want = format!("| {label} | {threads} | {ours:.1} ms | {name} {best:.1} ms | {:.2} |", ours / best);
             assert!(readme.contains(&want), "README lacks {want:?} ({file})");
         }
     }
+}
+
+/// svrf's median step of `workload` at `threads` in a peer-run file, and
+/// the fastest peer's (its name and median) among those with 3 passes or more.
+pub(crate) fn best_peer(file: &str, workload: &str, threads: u64) -> (f64, &'static str, f64) {
+    let raw = std::fs::read_to_string(root().join(file)).unwrap();
+    let rows: Vec<serde_json::Value> = raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let of = |fw: &str, mode: &str| -> Vec<f64> {
+        rows.iter()
+            .filter(|r| {
+                r["workload"] == workload && r["threads"] == threads && r["framework"] == fw && r["mode"] == mode
+            })
+            .filter_map(|r| r["median_ms"].as_f64())
+            .collect()
+    };
+    let ours = median(of("svrf", "rust"));
+    let (name, best) =
+        [("torch compile", "torch", "compile"), ("torch eager", "torch", "eager"), ("jax jit", "jax", "jit")]
+            .iter()
+            .filter_map(|&(n, f, m)| {
+                let v = of(f, m);
+                (v.len() >= 3).then(|| (n, median(v)))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+    (ours, name, best)
 }
 
 /// svrf's `field` in every pass of `workload` at `threads` in a peer-run file.

@@ -4,13 +4,17 @@
 use super::readme_numbers::{assert_peer_rows, median, result, root};
 
 /// The raw lines of a docs/bench JSONL file.
-fn bench_lines(file: &str) -> Vec<serde_json::Value> {
+pub(super) fn bench_lines(file: &str) -> Vec<serde_json::Value> {
     let raw = std::fs::read_to_string(root().join("docs/bench").join(file)).unwrap();
     raw.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
 }
 
 /// Medians of the "old" and "new" builds' values, with the expected number of rounds each.
-fn per_build(rows: &[serde_json::Value], rounds: usize, value: &dyn Fn(&serde_json::Value) -> f64) -> [f64; 2] {
+pub(super) fn per_build(
+    rows: &[serde_json::Value],
+    rounds: usize,
+    value: &dyn Fn(&serde_json::Value) -> f64,
+) -> [f64; 2] {
     ["old", "new"].map(|b| {
         let v: Vec<f64> = rows.iter().filter(|r| r["build"] == b).map(value).collect();
         assert_eq!(v.len(), rounds, "{b}: rounds");

@@ -25,7 +25,7 @@ fn flat_readme() -> (String, String) {
 }
 
 /// One run of the A/B script: its lines after the meta line.
-fn run(tag: &str) -> Vec<Value> {
+pub(super) fn run(tag: &str) -> Vec<Value> {
     let all: Vec<Value> = text(&format!("avx2-thin-long-k-20261223{tag}.jsonl"))
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
@@ -45,7 +45,7 @@ fn fit(lines: &[Value], build: &str) -> Vec<f64> {
 
 /// Each round's median adversarial step (the first step of a run left
 /// out), and every such step's G backward, of `build`.
-fn adversarial(lines: &[Value], build: &str) -> (Vec<f64>, Vec<f64>) {
+pub(super) fn adversarial(lines: &[Value], build: &str) -> (Vec<f64>, Vec<f64>) {
     let mut rounds: Vec<(u64, Vec<f64>)> = Vec::new();
     let mut backward = Vec::new();
     for l in lines.iter().filter(|l| l["build"] == build && l["run"] == "adversarial fast") {

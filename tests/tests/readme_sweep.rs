@@ -58,12 +58,12 @@ fn the_occupancy_table_matches_its_result_file() {
 }
 
 /// One row of sweep.csv by knob and value.
-struct Row {
-    knob: String,
-    value: String,
-    seconds: f64,
-    canonical: f64,
-    novel: f64,
+pub(super) struct Row {
+    pub knob: String,
+    pub value: String,
+    pub seconds: f64,
+    pub canonical: f64,
+    pub novel: f64,
 }
 
 /// The cells of one CSV line; quoted cells may hold commas.
@@ -80,11 +80,11 @@ fn split_csv(line: &str) -> Vec<String> {
     cells
 }
 
-fn sweep_rows() -> Vec<Row> {
+pub(super) fn sweep_rows() -> Vec<Row> {
     csv_rows("docs/sweep/sweep.csv")
 }
 
-fn csv_rows(file: &str) -> Vec<Row> {
+pub(super) fn csv_rows(file: &str) -> Vec<Row> {
     let csv = std::fs::read_to_string(root().join(file)).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();

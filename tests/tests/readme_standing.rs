@@ -1,0 +1,226 @@
+//! The README's "Where issue 13's targets stand" table, and its list of why
+//! the steps miss on Zen 3, against the files each cell comes from: every
+//! number is recomputed here as the section that first reported it computes it.
+
+use super::readme_numbers::{best_peer, median, root};
+use super::readme_speed::{bench_lines, per_build};
+use super::readme_speed_avx2::{adversarial, run};
+use super::readme_sweep::{csv_rows, sweep_rows};
+use serde_json::Value;
+
+fn json(path: &str) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(root().join(path)).unwrap()).unwrap()
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+/// The section, its whitespace runs made single spaces.
+fn standing() -> String {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let start = readme.find("### Where issue 13's targets stand").expect("the standing section");
+    let rest = &readme[start + 4..];
+    let section = &rest[..rest.find("\n### ").unwrap_or(rest.len())];
+    section.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+fn says(text: &str, what: &str) {
+    assert!(text.contains(what), "the standing section should say {what:?}");
+}
+
+const AVX512_PEERS: [(&str, &str); 3] = [
+    ("nerf-coarse", "docs/bench/peers-w1-avx512-20261220.jsonl"),
+    ("nerf-tiny", "docs/bench/peers-w2-icelake-20261222.jsonl"),
+    ("disc", "docs/bench/peers-w3-col2im-icelake-20261222.jsonl"),
+];
+const ZEN3_PEERS: [(&str, &str); 3] = [
+    ("nerf-coarse", "docs/bench/peers-avx2-20261223.jsonl"),
+    ("nerf-tiny", "docs/bench/peers-avx2-20261223.jsonl"),
+    ("disc", "docs/bench/peers-packed-avx2-20261223.jsonl"),
+];
+
+#[test]
+fn the_peer_rows_stand_as_their_files_say() {
+    let text = standing();
+    let ratio = |file: &str, workload: &str, threads: u64| {
+        let (ours, _, best) = best_peer(file, workload, threads);
+        ours / best
+    };
+    let mut moonshot = 0;
+    for (i, label) in ["W1 ≤ 1.0× the fastest peer", "W2 ≤ 1.0×", "W3 ≤ 1.0×"].iter().enumerate() {
+        let cells = [AVX512_PEERS[i], ZEN3_PEERS[i]].map(|(workload, file)| {
+            let r = [1, 2].map(|t| ratio(file, workload, t));
+            assert!(r.iter().all(|&x| x <= 1.0), "{label} {file}: {r:?} is reported as met");
+            moonshot += r.iter().filter(|&&x| x <= 0.8).count();
+            format!("{:.2} / {:.2} ([file]({file}))", r[0], r[1])
+        });
+        says(&text, &format!("| {label}, 1 / 2 threads | {} | {} |", cells[0], cells[1]));
+    }
+    says(&text, &format!("| met (moonshot ≤ 0.8 in {moonshot} of 12 cells) |"));
+    // W1's peak memory: svrf's largest pass against the smallest peer's.
+    let memory = |file: &str| {
+        let rows: Vec<Value> = std::fs::read_to_string(root().join(file))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .filter(|r: &Value| r["workload"] == "nerf-coarse")
+            .collect();
+        let ours = rows.iter().filter(|r| r["framework"] == "svrf").map(|r| f(&r["peak_rss_kb"]) / 1024.0);
+        let peers = rows.iter().filter(|r| r["framework"] != "svrf").filter_map(|r| r["peak_rss_mb"].as_f64());
+        let (ours, peers) = (ours.fold(0.0, f64::max), peers.fold(f64::MAX, f64::min));
+        assert!(ours < peers, "{file}: {ours} MB against {peers} MB");
+        format!("{ours:.0} MB, peers ≥ {:.0} MB", peers.floor())
+    };
+    says(
+        &text,
+        &format!("| W1 peak memory ≤ the peers' | {} | {} | met |", memory(AVX512_PEERS[0].1), memory(ZEN3_PEERS[0].1)),
+    );
+}
+
+#[test]
+fn the_step_rows_stand_as_their_files_say() {
+    let text = standing();
+    // `fast`: the median of three criterion runs' medians on each CPU.
+    let fast_avx512 = json("docs/bench/fast-step-fused-profile-20261222.json");
+    let fast_avx512 =
+        median(fast_avx512["criterion"]["runs"].as_array().unwrap().iter().map(|r| f(&r["median_ms"])).collect());
+    let fast_zen3 = json("docs/bench/fast-step-avx2-20261223.json");
+    let fast_zen3 = median(fast_zen3["runs"].as_array().unwrap().iter().map(|r| f(&r["median_ms"])).collect());
+    assert!(fast_avx512 > 40.0 && fast_zen3 > 40.0, "reported as not met");
+    says(
+        &text,
+        &format!(
+            "| `fast` fit step ≤ 40 ms | {fast_avx512:.3} ms ([file](docs/bench/fast-step-fused-profile-20261222.json)) | {fast_zen3:.3} ms ([file](docs/bench/fast-step-avx2-20261223.json)) | not met: {:.2}× and {:.2}× |",
+            fast_avx512 / 40.0,
+            fast_zen3 / 40.0
+        ),
+    );
+    // The adversarial step: criterion on AVX-512, `adv_step_time` rounds on Zen 3.
+    let adv_avx512 =
+        per_build(&bench_lines("mlp-fused-criterion-20261220.jsonl"), 2, &|r| f(&r["criterion_median_s"]))[1];
+    let adv_zen3 = median(adversarial(&run("b"), "new").0);
+    assert!(adv_avx512 <= 1.0 && adv_zen3 > 1.0, "met on AVX-512 only");
+    says(
+        &text,
+        &format!(
+            "{adv_avx512:.3} s ([file](docs/bench/mlp-fused-criterion-20261220.jsonl)) | {adv_zen3:.3} s ([file](docs/bench/avx2-thin-long-k-20261223b.jsonl)) | met on AVX-512 (by {:.0} %), not on Zen 3 ({:.2}×) |",
+            (1.0 - adv_avx512) * 100.0,
+            adv_zen3
+        ),
+    );
+    // The `paper` step: a 6-step fit's seconds a step on AVX-512, the A/B's packed arm on Zen 3.
+    let paper_avx512 =
+        per_build(&bench_lines("wide-paper-ab-20261220.jsonl"), 3, &|r| f(&r["fit_seconds"]) / f(&r["steps"]))[1];
+    let ab = bench_lines("packed-avx2-step-ab-20261223.jsonl");
+    let paper_zen3 = median(
+        ab[1..]
+            .iter()
+            .filter(|l| l["kernel"] == "Packed" && l["workload"] == "fit-paper")
+            .map(|l| f(&l["on_median_ms"]) / 1e3)
+            .collect(),
+    );
+    assert!(paper_avx512 <= 6.0 && paper_zen3 > 6.0, "met on AVX-512 only");
+    says(
+        &text,
+        &format!(
+            "| `paper` fit step ≤ 6 s | {paper_avx512:.2} s ([file](docs/bench/wide-paper-ab-20261220.jsonl)) | {paper_zen3:.2} s ([file](docs/bench/packed-avx2-step-ab-20261223.jsonl)) | met on AVX-512 in a quiet hour, not on Zen 3 ({:.2}×) |",
+            paper_zen3 / 6.0
+        ),
+    );
+}
+
+#[test]
+fn the_sampling_and_views_rows_stand_as_their_files_say() {
+    let text = standing();
+    let row = |rows: Vec<super::readme_sweep::Row>, knob: &str, value: &str| {
+        rows.into_iter().find(|r| r.knob == knob && r.value == value).unwrap()
+    };
+    // `fast` at 1000 steps is the sweep's steps row of that value.
+    let (instant, fast) = (row(sweep_rows(), "preset", "instant"), row(sweep_rows(), "steps", "1000"));
+    let timed = row(csv_rows("docs/results/sweep-presets-20261215/sweep.csv"), "preset", "instant");
+    assert!(instant.canonical >= 38.0 && fast.novel - instant.novel <= 0.5 && timed.seconds <= 15.0, "met");
+    says(
+        &text,
+        &format!(
+            "| {:.2} dB; {:.2} against {:.2} dB; {:.1} s | — | met |",
+            instant.canonical, instant.novel, fast.novel, timed.seconds
+        ),
+    );
+    let occupancy = json("docs/results/occupancy-five-views-20261215.json");
+    let rows = occupancy["rows"].as_array().unwrap();
+    let fewer = f(&rows[0]["train_samples_per_ray"]) / f(&rows[1]["train_samples_per_ray"]);
+    let gain = f(&rows[1]["held_out_psnr"]) - f(&rows[0]["held_out_psnr"]);
+    assert!(fewer >= 4.0 && gain >= -0.2, "met, moonshot too");
+    says(&text, &format!("| {fewer:.1}× fewer, {gain:+.2} dB | — | met, and the 4× moonshot |"));
+    let views = json("docs/results/bench-issue13-20261215.json");
+    let after = |bench: &str| f(&views["median_of_passes"][bench]["after"]);
+    let (big, small) =
+        (after("fit step, 1024 rays from 5 views/800x800"), after("fit step, 1024 rays from 5 views/32x32"));
+    assert!(big <= 1.05 * small, "met: {big} against {small} ms");
+    says(&text, &format!("| {big:.1} against {small:.1} ms | — | met |"));
+}
+
+#[test]
+fn the_reasons_for_zen_3_match_their_profiles() {
+    let text = standing();
+    let six = json("docs/bench/avx2-six-rows-20261223.json");
+    let in_cache: Vec<f64> = six["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["tile_rows"] == 6)
+        .map(|r| f(&r["gflops"]["block_a_by_rows"]))
+        .collect();
+    let (lo, hi) = (in_cache.iter().cloned().fold(f64::MAX, f64::min), in_cache.iter().cloned().fold(0.0, f64::max));
+    says(&text, &format!("{lo:.1}–{hi:.1} GFLOP/s for our thin tile on a block in cache"));
+    let p = json("docs/bench/perf-adv-callers-avx2-20261223.json");
+    let row = |caller: &str| {
+        let rows = p["rows"].as_array().unwrap();
+        rows.iter().find(|r| r["caller"].as_str().unwrap().starts_with(caller)).unwrap().clone()
+    };
+    let tile = |caller: &str| f(&row(caller)["tile_percent"]);
+    let (dw, fwd, dx, heads) = (tile("∂W in"), tile("forward"), tile("∂x"), tile("heads'"));
+    let thin = dw + fwd + dx + heads;
+    let flop: f64 = ["forward", "dW", "dx"].iter().map(|k| f(&p["flop_per_row"][k])).sum();
+    let rows = f(&p["rows_per_step"]);
+    let gflop = rows * flop / 1e9;
+    let cpu_s = thin / 100.0 * f(&p["samples"]) * f(&p["sample_ms"]) / 1e3;
+    let rate = f(&p["steps"]) * gflop / cpu_s;
+    for what in [
+        format!("G's products are {gflop:.1} GFLOP a step ({rows:.0} rows, {flop:.0} FLOP a row"),
+        format!("charges {thin:.2} % of the samples to thin tiles (∂W in the block pass {dw:.2} %, the forward {fwd:.2} %, ∂x {dx:.2} %)"),
+        format!("and {:.2} % to D's packed products", tile("packed")),
+        format!("That is {rate:.1} GFLOP/s a core"),
+        format!("G's products alone would take {:.2}–{:.2} s of the 1.0 s", gflop / (2.0 * hi), gflop / (2.0 * lo)),
+    ] {
+        says(&text, &what);
+    }
+}
+
+#[test]
+fn the_dropped_streamed_stores_match_their_file() {
+    let text = standing();
+    let d = json("docs/bench/streamed-stores-dropped-20261223.json");
+    let steps = d["adversarial_ab"]["steps"].as_array().unwrap();
+    let forward = |streamed: bool| -> Vec<f64> {
+        steps.iter().filter(|s| s["streamed"] == streamed && f(&s["step"]) > 0.0).map(|s| f(&s["g_forward"])).collect()
+    };
+    let (on, off) = (forward(true), forward(false));
+    let (n_on, n_off) = (on.len(), off.len());
+    let (on, off) = (median(on), median(off));
+    let fits: Vec<String> = d["fit_fast_ab"]["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| format!("{:.2}×", f(&r["streamed_median_ms"]) / f(&r["ordinary_median_ms"])))
+        .collect();
+    says(
+        &text,
+        &format!(
+            "G's forward took {:.2}× as long ({on:.3} against {off:.3} s, medians of {n_on} and {n_off} steps",
+            on / off
+        ),
+    );
+    says(&text, &format!("`fast` step {} and {} in two A/B runs", fits[0], fits[1]));
+}
