@@ -224,3 +224,32 @@ fn the_dropped_streamed_stores_match_their_file() {
     );
     says(&text, &format!("`fast` step {} and {} in two A/B runs", fits[0], fits[1]));
 }
+
+#[test]
+fn the_dropped_sub_blocks_match_their_file() {
+    let text = standing();
+    let d = json("docs/bench/sub-blocks-dropped-20261223.json");
+    let fits: Vec<String> = d["fit_fast"]["rounds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| format!("{:.2}×", f(&r["on_median_ms"]) / f(&r["off_median_ms"])))
+        .collect();
+    let steps = d["adversarial"]["steps"].as_array().unwrap();
+    let backward: Vec<String> = (1..=3)
+        .map(|round| {
+            let of = |on: bool| -> f64 {
+                median(
+                    steps
+                        .iter()
+                        .filter(|s| s["round"] == round && s["sub_blocks"] == on && f(&s["step"]) > 0.0)
+                        .map(|s| f(&s["g_backward"]))
+                        .collect(),
+                )
+            };
+            format!("{:.2}×", of(true) / of(false))
+        })
+        .collect();
+    says(&text, &format!("took {}, {} and {} as long in three A/B runs", fits[0], fits[1], fits[2]));
+    says(&text, &format!("G's backward {}, {} and {}:", backward[0], backward[1], backward[2]));
+}
