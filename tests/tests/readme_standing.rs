@@ -253,3 +253,34 @@ fn the_dropped_sub_blocks_match_their_file() {
     says(&text, &format!("took {}, {} and {} as long in three A/B runs", fits[0], fits[1], fits[2]));
     says(&text, &format!("G's backward {}, {} and {}:", backward[0], backward[1], backward[2]));
 }
+
+/// The `paper` generator's adversarial steps of 2026-12-23 and the
+/// experiment's time computed from them ("Speed", under the paper's method).
+#[test]
+fn the_paper_adversarial_steps_and_the_estimate_match_their_files() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let d = json("docs/results/adv-step-paper-avx2-20261223.json");
+    let steps = d["steps"].as_array().unwrap();
+    let (first, second) = (f(&steps[0]["seconds"]), f(&steps[1]["seconds"]));
+    assert!(f(&steps[0]["d_steps"]) == 0.0 && f(&steps[1]["d_steps"]) > 0.0, "only the second step has its D step");
+    let gib = f(&d["peak_rss_kb"]) / (1024.0 * 1024.0);
+    says(&flat, &format!("took **{first:.1} s** for the first step and **{second:.1} s** for the second"));
+    says(&flat, &format!("peak RSS {gib:.1} GiB"));
+    let ab = bench_lines("packed-avx2-step-ab-20261223.jsonl");
+    let fit = median(
+        ab[1..]
+            .iter()
+            .filter(|l| l["kernel"] == "Packed" && l["workload"] == "fit-paper")
+            .map(|l| f(&l["on_median_ms"]) / 1e3)
+            .collect(),
+    );
+    let (pixel_h, adv_h) = (2400.0 * fit / 3600.0, 400.0 * second / 3600.0);
+    says(
+        &flat,
+        &format!(
+            "≈ {:.1} h (pixel and control 2400 × {fit:.2} s = {pixel_h:.1} h, adversarial 400 × {second:.1} s = {adv_h:.1} h)",
+            pixel_h + adv_h
+        ),
+    );
+}
