@@ -29,6 +29,19 @@ fn says(text: &str, what: &str) {
     assert!(text.contains(what), "the standing section should say {what:?}");
 }
 
+/// The `paper` fit step on Zen 3, in seconds: the median of the packed
+/// arm's medians in the A/B of "Our packed products on AVX2".
+fn paper_step_zen3_s() -> f64 {
+    let ab = bench_lines("packed-avx2-step-ab-20261223.jsonl");
+    median(
+        ab[1..]
+            .iter()
+            .filter(|l| l["kernel"] == "Packed" && l["workload"] == "fit-paper")
+            .map(|l| f(&l["on_median_ms"]) / 1e3)
+            .collect(),
+    )
+}
+
 const AVX512_PEERS: [(&str, &str); 3] = [
     ("nerf-coarse", "docs/bench/peers-w1-avx512-20261220.jsonl"),
     ("nerf-tiny", "docs/bench/peers-w2-icelake-20261222.jsonl"),
@@ -112,14 +125,7 @@ fn the_step_rows_stand_as_their_files_say() {
     // The `paper` step: a 6-step fit's seconds a step on AVX-512, the A/B's packed arm on Zen 3.
     let paper_avx512 =
         per_build(&bench_lines("wide-paper-ab-20261220.jsonl"), 3, &|r| f(&r["fit_seconds"]) / f(&r["steps"]))[1];
-    let ab = bench_lines("packed-avx2-step-ab-20261223.jsonl");
-    let paper_zen3 = median(
-        ab[1..]
-            .iter()
-            .filter(|l| l["kernel"] == "Packed" && l["workload"] == "fit-paper")
-            .map(|l| f(&l["on_median_ms"]) / 1e3)
-            .collect(),
-    );
+    let paper_zen3 = paper_step_zen3_s();
     assert!(paper_avx512 <= 6.0 && paper_zen3 > 6.0, "met on AVX-512 only");
     says(
         &text,
@@ -267,14 +273,7 @@ fn the_paper_adversarial_steps_and_the_estimate_match_their_files() {
     let gib = f(&d["peak_rss_kb"]) / (1024.0 * 1024.0);
     says(&flat, &format!("took **{first:.1} s** for the first step and **{second:.1} s** for the second"));
     says(&flat, &format!("peak RSS {gib:.1} GiB"));
-    let ab = bench_lines("packed-avx2-step-ab-20261223.jsonl");
-    let fit = median(
-        ab[1..]
-            .iter()
-            .filter(|l| l["kernel"] == "Packed" && l["workload"] == "fit-paper")
-            .map(|l| f(&l["on_median_ms"]) / 1e3)
-            .collect(),
-    );
+    let fit = paper_step_zen3_s();
     let (pixel_h, adv_h) = (2400.0 * fit / 3600.0, 400.0 * second / 3600.0);
     says(
         &flat,
