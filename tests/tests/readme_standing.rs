@@ -283,3 +283,88 @@ fn the_paper_adversarial_steps_and_the_estimate_match_their_files() {
         ),
     );
 }
+
+/// The chunk trace of the adversarial bullet's last part: how unevenly the
+/// two workers' equal chunks end, recomputed from the raw chunk times.
+#[test]
+fn the_chunk_trace_matches_its_file() {
+    let text = standing();
+    let d = json("docs/bench/backward-balance-dropped-20261223.json");
+    let chunks = |call: &Value| call["chunks"].as_array().unwrap().clone();
+    let span = |c: &Value| f(&c["end_ms"]) - f(&c["start_ms"]);
+    let calls = d["chunk_trace"]["calls"].as_array().unwrap();
+    let (mut slow, mut fast, mut idle, mut total) = (Vec::new(), Vec::new(), 0.0, 0.0);
+    for call in calls {
+        let mean = |w: i64| {
+            let t: Vec<f64> = chunks(call).iter().filter(|c| c["worker"] == w).map(span).collect();
+            t.iter().sum::<f64>() / t.len() as f64
+        };
+        let (a, b) = (mean(0), mean(1));
+        slow.push(a.max(b));
+        fast.push(a.min(b));
+        let wall = chunks(call).iter().map(|c| f(&c["end_ms"])).fold(0.0, f64::max);
+        idle += 2.0 * wall - chunks(call).iter().map(span).sum::<f64>();
+        total += 2.0 * wall;
+    }
+    let uneven = slow.iter().zip(&fast).filter(|(s, q)| **s >= 1.2 * **q).count();
+    let ratio = median(slow.iter().zip(&fast).map(|(s, q)| s / q).collect());
+    says(&text, &format!("In {uneven} of {} calls one worker's chunks took at least 1.2×", calls.len()));
+    says(&text, &format!("(median {ratio:.2}×: {:.2} against {:.2} ms)", median(slow), median(fast)));
+    says(&text, &format!("sat idle for {:.1} % of those calls' time", 100.0 * idle / total));
+}
+
+/// Finer chunks: the traced A/B's idle and call time, and the step's A/B.
+#[test]
+fn the_dropped_finer_chunks_match_their_file() {
+    let text = standing();
+    let d = json("docs/bench/backward-balance-dropped-20261223.json");
+    let traced = d["finer_chunks_traced"]["steps"].as_array().unwrap();
+    let arm = |rows: i64| -> (f64, f64) {
+        let steps: Vec<&Value> = traced.iter().filter(|s| s["chunk_rows"] == rows).collect();
+        let calls: Vec<&Value> = steps.iter().flat_map(|s| s["calls"].as_array().unwrap()).collect();
+        let busy: f64 = calls.iter().map(|c| f(&c["busy_ms"])).sum();
+        let wall: f64 = calls.iter().map(|c| f(&c["wall_ms"])).sum();
+        (100.0 * (1.0 - busy / (2.0 * wall)), wall / steps.len() as f64)
+    };
+    let ((fine_idle, fine_wall), (coarse_idle, coarse_wall)) = (arm(4096), arm(16384));
+    says(&text, &format!("cut the idle to {fine_idle:.2} % from {coarse_idle:.2} %"));
+    says(&text, &format!("({fine_wall:.1} against {coarse_wall:.1} ms a step)"));
+    let steps: Vec<&Value> =
+        d["finer_chunks_ab"]["steps"].as_array().unwrap().iter().filter(|s| f(&s["step"]) > 0.0).collect();
+    let quads: Vec<f64> = steps
+        .chunks_exact(4)
+        .map(|q| {
+            let sum = |fine: bool| q.iter().filter(|s| s["fine"] == fine).map(|s| f(&s["seconds"])).sum::<f64>();
+            sum(true) / sum(false)
+        })
+        .collect();
+    says(&text, &format!("median ratio over alternating pairs was {:.2}", median(quads)));
+}
+
+/// Pinning (`perf sched` CPU time) and one render for all views (G's forward).
+#[test]
+fn the_dropped_pinning_and_one_render_match_their_file() {
+    let text = standing();
+    let d = json("docs/bench/backward-balance-dropped-20261223.json");
+    let idle_pct = |k: &str| {
+        let p = &d["pinning_sched"][k];
+        100.0 * f(&p["idle_cpu_s"]) / (f(&p["idle_cpu_s"]) + f(&p["svrf_cpu_s"]) + f(&p["other_cpu_s"]))
+    };
+    says(
+        &text,
+        &format!(
+            "left {:.1} % of the CPU time idle, against {:.1} % unpinned",
+            idle_pct("pinned"),
+            idle_pct("unpinned")
+        ),
+    );
+
+    let renders = d["one_render_ab"]["steps"].as_array().unwrap();
+    let forward = |one: bool| -> Vec<f64> {
+        renders.iter().filter(|s| s["one_render"] == one && f(&s["step"]) > 0.0).map(|s| f(&s["g_forward"])).collect()
+    };
+    let (one, per_view) = (forward(true), forward(false));
+    assert_eq!(one.len(), per_view.len());
+    let n = one.len();
+    says(&text, &format!("{:.3} against {:.3} s, medians of {n} steps each", median(one), median(per_view)));
+}
