@@ -139,32 +139,46 @@ fn the_step_rows_stand_as_their_files_say() {
 #[test]
 fn the_sampling_and_views_rows_stand_as_their_files_say() {
     let text = standing();
-    let row = |rows: Vec<super::readme_sweep::Row>, knob: &str, value: &str| {
-        rows.into_iter().find(|r| r.knob == knob && r.value == value).unwrap()
+    let row = |rows: &[super::readme_sweep::Row], knob: &str, value: &str| {
+        rows.iter().find(|r| r.knob == knob && r.value == value).unwrap().clone()
     };
-    // `fast` at 1000 steps is the sweep's steps row of that value.
-    let (instant, fast) = (row(sweep_rows(), "preset", "instant"), row(sweep_rows(), "steps", "1000"));
-    let timed = row(csv_rows("docs/results/sweep-presets-20261215/sweep.csv"), "preset", "instant");
-    assert!(instant.canonical >= 38.0 && fast.novel - instant.novel <= 0.5 && timed.seconds <= 15.0, "met");
-    says(
-        &text,
-        &format!(
-            "| {:.2} dB; {:.2} against {:.2} dB; {:.1} s | — | met |",
-            instant.canonical, instant.novel, fast.novel, timed.seconds
-        ),
-    );
-    let occupancy = json("docs/results/occupancy-five-views-20261215.json");
-    let rows = occupancy["rows"].as_array().unwrap();
-    let fewer = f(&rows[0]["train_samples_per_ray"]) / f(&rows[1]["train_samples_per_ray"]);
-    let gain = f(&rows[1]["held_out_psnr"]) - f(&rows[0]["held_out_psnr"]);
-    assert!(fewer >= 4.0 && gain >= -0.2, "met, moonshot too");
-    says(&text, &format!("| {fewer:.1}× fewer, {gain:+.2} dB | — | met, and the 4× moonshot |"));
-    let views = json("docs/results/bench-issue13-20261215.json");
-    let after = |bench: &str| f(&views["median_of_passes"][bench]["after"]);
-    let (big, small) =
-        (after("fit step, 1024 rays from 5 views/800x800"), after("fit step, 1024 rays from 5 views/32x32"));
-    assert!(big <= 1.05 * small, "met: {big} against {small} ms");
-    says(&text, &format!("| {big:.1} against {small:.1} ms | — | met |"));
+    // `fast` at 1000 steps is the sweep's steps row of that value; on Zen 3
+    // one sweep of the presets and the steps gives all three numbers.
+    let cell = |instant: super::readme_sweep::Row, fast: super::readme_sweep::Row, seconds: f64| {
+        assert!(instant.canonical >= 38.0 && fast.novel - instant.novel <= 0.5 && seconds <= 15.0, "met");
+        format!("{:.2} dB; {:.2} against {:.2} dB; {seconds:.1} s", instant.canonical, instant.novel, fast.novel)
+    };
+    let sweep = sweep_rows();
+    let timed = row(&csv_rows("docs/results/sweep-presets-20261215/sweep.csv"), "preset", "instant");
+    let avx512 = cell(row(&sweep, "preset", "instant"), row(&sweep, "steps", "1000"), timed.seconds);
+    let zen3 = csv_rows("docs/results/sweep-presets-steps-zen3-20261223/sweep.csv");
+    let zen3_instant = row(&zen3, "preset", "instant");
+    let zen3 = cell(zen3_instant.clone(), row(&zen3, "steps", "1000"), zen3_instant.seconds);
+    says(&text, &format!("| {avx512} | {zen3} ([file]"));
+
+    let occupancy = |file: &str| {
+        let d = json(file);
+        let rows = d["rows"].as_array().unwrap().clone();
+        let fewer = f(&rows[0]["train_samples_per_ray"]) / f(&rows[1]["train_samples_per_ray"]);
+        let gain = f(&rows[1]["held_out_psnr"]) - f(&rows[0]["held_out_psnr"]);
+        assert!(fewer >= 4.0 && gain >= -0.2, "met, moonshot too");
+        (format!("{fewer:.1}× fewer, {gain:+.2} dB"), f(&rows[0]["fit_seconds"]), f(&rows[1]["fit_seconds"]))
+    };
+    let (avx512, ..) = occupancy("docs/results/occupancy-five-views-20261215.json");
+    let (zen3, every, grid) = occupancy("docs/results/occupancy-five-views-zen3-20261223.json");
+    says(&text, &format!("| {avx512} | {zen3}; the fit {every:.1} → {grid:.1} s ([file]"));
+
+    let views = |file: &str| {
+        let d = json(file);
+        let after = |bench: &str| f(&d["median_of_passes"][bench]["after"]);
+        let (big, small) =
+            (after("fit step, 1024 rays from 5 views/800x800"), after("fit step, 1024 rays from 5 views/32x32"));
+        assert!(big <= 1.05 * small, "met: {big} against {small} ms");
+        format!("{big:.1} against {small:.1} ms")
+    };
+    let (avx512, zen3) =
+        (views("docs/results/bench-issue13-20261215.json"), views("docs/bench/fit-views-zen3-20261223.json"));
+    says(&text, &format!("| {avx512} | {zen3} ([file]"));
 }
 
 #[test]

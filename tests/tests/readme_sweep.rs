@@ -58,6 +58,7 @@ fn the_occupancy_table_matches_its_result_file() {
 }
 
 /// One row of sweep.csv by knob and value.
+#[derive(Clone)]
 pub(super) struct Row {
     pub knob: String,
     pub value: String,
