@@ -29,6 +29,16 @@ fn says(text: &str, what: &str) {
     assert!(text.contains(what), "the standing section should say {what:?}");
 }
 
+/// `field` of every timed step (step 0 warms up) of one A/B arm: those whose `arm` key is `on`.
+fn arm_values(steps: &[Value], arm: &str, on: bool, field: &str) -> Vec<f64> {
+    steps.iter().filter(|s| s[arm] == on && f(&s["step"]) > 0.0).map(|s| f(&s[field])).collect()
+}
+
+/// Each run's ratio of its two medians, `on_key` over `off_key`, as the README prints it ("1.05×").
+fn run_ratios(runs: &Value, on_key: &str, off_key: &str) -> Vec<String> {
+    runs.as_array().unwrap().iter().map(|r| format!("{:.2}×", f(&r[on_key]) / f(&r[off_key]))).collect()
+}
+
 /// The `paper` fit step on Zen 3, in seconds: the median of the packed
 /// arm's medians in the A/B of "Our packed products on AVX2".
 fn paper_step_zen3_s() -> f64 {
@@ -223,18 +233,11 @@ fn the_dropped_streamed_stores_match_their_file() {
     let text = standing();
     let d = json("docs/bench/streamed-stores-dropped-20261223.json");
     let steps = d["adversarial_ab"]["steps"].as_array().unwrap();
-    let forward = |streamed: bool| -> Vec<f64> {
-        steps.iter().filter(|s| s["streamed"] == streamed && f(&s["step"]) > 0.0).map(|s| f(&s["g_forward"])).collect()
-    };
-    let (on, off) = (forward(true), forward(false));
+    let (on, off) =
+        (arm_values(steps, "streamed", true, "g_forward"), arm_values(steps, "streamed", false, "g_forward"));
     let (n_on, n_off) = (on.len(), off.len());
     let (on, off) = (median(on), median(off));
-    let fits: Vec<String> = d["fit_fast_ab"]["runs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| format!("{:.2}×", f(&r["streamed_median_ms"]) / f(&r["ordinary_median_ms"])))
-        .collect();
+    let fits = run_ratios(&d["fit_fast_ab"]["runs"], "streamed_median_ms", "ordinary_median_ms");
     says(
         &text,
         &format!(
@@ -249,12 +252,7 @@ fn the_dropped_streamed_stores_match_their_file() {
 fn the_dropped_sub_blocks_match_their_file() {
     let text = standing();
     let d = json("docs/bench/sub-blocks-dropped-20261223.json");
-    let fits: Vec<String> = d["fit_fast"]["rounds"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| format!("{:.2}×", f(&r["on_median_ms"]) / f(&r["off_median_ms"])))
-        .collect();
+    let fits = run_ratios(&d["fit_fast"]["rounds"], "on_median_ms", "off_median_ms");
     let steps = d["adversarial"]["steps"].as_array().unwrap();
     let backward: Vec<String> = (1..=3)
         .map(|round| {
@@ -374,10 +372,8 @@ fn the_dropped_pinning_and_one_render_match_their_file() {
     );
 
     let renders = d["one_render_ab"]["steps"].as_array().unwrap();
-    let forward = |one: bool| -> Vec<f64> {
-        renders.iter().filter(|s| s["one_render"] == one && f(&s["step"]) > 0.0).map(|s| f(&s["g_forward"])).collect()
-    };
-    let (one, per_view) = (forward(true), forward(false));
+    let (one, per_view) =
+        (arm_values(renders, "one_render", true, "g_forward"), arm_values(renders, "one_render", false, "g_forward"));
     assert_eq!(one.len(), per_view.len());
     let n = one.len();
     says(&text, &format!("{:.3} against {:.3} s, medians of {n} steps each", median(one), median(per_view)));
