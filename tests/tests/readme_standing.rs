@@ -163,7 +163,12 @@ fn the_sampling_and_views_rows_stand_as_their_files_say() {
     let avx512 = cell(row(&sweep, "preset", "instant"), row(&sweep, "steps", "1000"), timed.seconds);
     let zen3 = csv_rows("docs/results/sweep-presets-steps-zen3-20261223/sweep.csv");
     let zen3_instant = row(&zen3, "preset", "instant");
-    let zen3 = cell(zen3_instant.clone(), row(&zen3, "steps", "1000"), zen3_instant.seconds);
+    let zen3_fast = row(&zen3, "steps", "1000");
+    // "Their PSNRs … came out the same to every printed digit on both."
+    let printed = |r: &super::readme_sweep::Row| format!("{:.4} {:.4}", r.canonical, r.novel);
+    assert_eq!(printed(&zen3_instant), printed(&row(&sweep, "preset", "instant")));
+    assert_eq!(printed(&zen3_fast), printed(&row(&sweep, "steps", "1000")));
+    let zen3 = cell(zen3_instant.clone(), zen3_fast, zen3_instant.seconds);
     says(&text, &format!("| {avx512} | {zen3} ([file]"));
 
     let occupancy = |file: &str| {
@@ -176,6 +181,7 @@ fn the_sampling_and_views_rows_stand_as_their_files_say() {
     };
     let (avx512, ..) = occupancy("docs/results/occupancy-five-views-20261215.json");
     let (zen3, every, grid) = occupancy("docs/results/occupancy-five-views-zen3-20261223.json");
+    assert_eq!(avx512, zen3, "the same sample counts and PSNRs on both CPUs");
     says(&text, &format!("| {avx512} | {zen3}; the fit {every:.1} → {grid:.1} s ([file]"));
 
     let views = |file: &str| {
