@@ -41,25 +41,28 @@ pub enum Fast {
     /// `gemm_thin::sgemm_thin_finished`); the fallback is the product,
     /// then a pass over C.
     FinishedStores,
+    /// The fused trunk's backward over only the rows that carry a gradient
+    /// (`ops/mlp/live.rs`); the fallback takes every row.
+    DeadRows,
 }
 
 impl std::str::FromStr for Fast {
     type Err = String;
 
-    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`.
+    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`, `dead`.
     fn from_str(name: &str) -> Result<Fast, String> {
         match name {
             "packed" => Ok(Fast::Packed),
             "col2im" => Ok(Fast::Col2imGather),
             "heads" => Ok(Fast::FusedHeads),
             "finish" => Ok(Fast::FinishedStores),
-            other => Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish")),
+            "dead" => Ok(Fast::DeadRows),
+            other => Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish, dead")),
         }
     }
 }
 
-static LEFT_OUT: [AtomicBool; 4] =
-    [AtomicBool::new(false), AtomicBool::new(false), AtomicBool::new(false), AtomicBool::new(false)];
+static LEFT_OUT: [AtomicBool; 5] = [const { AtomicBool::new(false) }; 5];
 
 /// Lets `kernel` run where it applies (`true`, the default) or leaves it
 /// out (`false`), for every thread of the process.

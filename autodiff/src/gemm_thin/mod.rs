@@ -51,7 +51,7 @@ const MR: usize = 6;
 /// The widest C (columns) of the narrow forms: the field's heads (1 and 3).
 const NARROW: usize = 4;
 /// The inner dimension's block.
-const KC: usize = 64;
+pub(crate) const KC: usize = 64;
 /// Rows of C that go through every k block before the next rows start, when
 /// A is stored by rows (a forward `x·W` or `∂z·Wᵀ` over many rows): their
 /// slice of C then stays in cache, instead of streaming from memory once a
@@ -384,11 +384,52 @@ unsafe fn blocked(
     rsc: isize,
     post: Finish,
 ) {
+    blocked_in(isa, [m, k, n], (a, rsa, csa), (b, rsb), beta, (c, rsc, post), KBlocks::Even)
+}
+
+/// The k blocks of a product: [`KC`] rows each (the last one shorter), or
+/// the given lengths, each at most [`KC`] (`k_blocks.rs`: a span's blocks
+/// with the rows that carry no gradient left out; an empty block is skipped).
+#[derive(Clone, Copy)]
+enum KBlocks<'a> {
+    Even,
+    Given(&'a [usize]),
+}
+
+impl<'a> KBlocks<'a> {
+    /// Each non-empty block's first row and length.
+    fn iter(self, k: usize) -> impl Iterator<Item = (usize, usize)> + 'a {
+        let lengths: Box<dyn Iterator<Item = usize> + 'a> = match self {
+            KBlocks::Even => Box::new((0..k).step_by(KC).map(move |p0| KC.min(k - p0))),
+            KBlocks::Given(l) => Box::new(l.iter().copied()),
+        };
+        lengths
+            .scan(0, |p0, kc| {
+                let at = *p0;
+                *p0 += kc;
+                Some((at, kc))
+            })
+            .filter(|&(_, kc)| kc > 0)
+    }
+}
+
+/// [`blocked`] over the k blocks `kb`: the first block overwrites C unless
+/// β ≠ 0, and every later one adds onto it, as the blocks of a product
+/// whose skipped rows were zeros would.
+unsafe fn blocked_in(
+    isa: Isa,
+    [m, k, n]: [usize; 3],
+    (a, rsa, csa): (*const f32, isize, isize),
+    (b, rsb): (*const f32, isize),
+    beta: f32,
+    (c, rsc, post): (*mut f32, isize, Finish),
+    kb: KBlocks,
+) {
     let mc = if rsa == 1 { m.max(1) } else { MC };
     for i0 in (0..m).step_by(mc) {
         let chunk = i0..m.min(i0 + mc);
-        for p0 in (0..k).step_by(KC) {
-            let (kc, load) = (KC.min(k - p0), p0 > 0 || beta != 0.0);
+        for (block, (p0, kc)) in kb.iter(k).enumerate() {
+            let load = block > 0 || beta != 0.0;
             let next = NextBlock::new(m, k, n, p0 + AHEAD * KC, a, rsa, csa, b, rsb);
             let (a, b) = (a.offset(p0 as isize * csa), b.offset(p0 as isize * rsb));
             let mut i = chunk.start;
@@ -532,6 +573,9 @@ mod avx2;
 
 #[cfg(target_arch = "x86_64")]
 mod wide;
+
+mod k_blocks;
+pub use k_blocks::{k_blocks_eligible, sgemm_thin_k_blocks};
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod packed;

@@ -27,6 +27,8 @@
 //! ∂V, writes its ∂h, and the tape adds the heads' ∂h in one more pass. In
 //! the `fast` fit step those passes cost as much as a 64-wide layer.
 
+mod chunked;
+mod live;
 mod passes;
 #[cfg(test)]
 mod tests;
@@ -180,8 +182,8 @@ fn trunk_grads<F: Float>(
     let trunk = Trunk { x: as2("mlp", c.inputs[0]), ys, wts: ws[..depth].iter().map(transposed).collect(), act };
     let want_dw: Vec<bool> = (0..ws.len()).map(|l| c.needs_grad[1 + 2 * l]).collect();
     let shapes: Vec<(usize, usize)> = ws.iter().map(|w| w.dim()).collect();
-    let (dws, sums, dx) = if passes::spans_in_block_pass::<F>(trunk.x.nrows(), &shapes) {
-        passes::backward_chunked(top, &trunk, c.needs_grad[0], &want_dw)
+    let (dws, sums, dx) = if chunked::spans_in_block_pass::<F>(trunk.x.nrows(), &shapes) {
+        chunked::backward_chunked(top, &trunk, c.needs_grad[0], &want_dw)
     } else {
         passes::backward_rows(top, &trunk, c.needs_grad[0], &want_dw)
     };

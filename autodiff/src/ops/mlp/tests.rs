@@ -7,14 +7,14 @@ type HeadSpec = [(usize, Activation)];
 
 /// The output and every gradient of the trunk (fused, or the oracle: the
 /// chain of `linear` nodes, each head a `linear` node, concatenated) for
-/// x `(n, widths[0])` through `widths[1..]`, then `heads`.
+/// x `(n, widths[0])` through `widths[1..]`, then `heads`, with a random
+/// cotangent that is zero on the rows `dead` picks.
 fn run<F: Float>(
-    n: usize,
-    widths: &[usize],
-    act: Activation,
+    (n, widths, act): (usize, &[usize], Activation),
     heads: &HeadSpec,
     fused: bool,
     seed: u64,
+    dead: &dyn Fn(usize) -> bool,
 ) -> Vec<ArrayD<F>> {
     let cast = |a: ArrayD<f64>| a.mapv(F::c);
     let mut t = Tape::<F>::new();
@@ -41,7 +41,12 @@ fn run<F: Float>(
         (true, false) => t.mlp_heads(x, &layers, act, &tops),
         (false, _) => composed(&mut t, x, &layers, act, &tops),
     };
-    let cot = cast(uniform(t.shape(y), -1.0, 1.0, seed + 99));
+    let mut cot = cast(uniform(t.shape(y), -1.0, 1.0, seed + 99));
+    for (r, mut row) in cot.outer_iter_mut().enumerate() {
+        if dead(r) {
+            row.fill(F::zero());
+        }
+    }
     let mut out = vec![t.value(y).clone()];
     let g = t.backward_with(y, cot);
     out.extend(g.get(x).cloned());
@@ -70,10 +75,10 @@ fn fused_matches_the_oracle(cases: &[(usize, Vec<usize>, Activation)], heads: &H
     for (k, (n, widths, act)) in cases.iter().enumerate() {
         let seed = seed0 + 11 * k as u64;
         let what = format!("n {n}, widths {widths:?}, {act:?}, heads {heads:?}");
-        let run32 = |fused| run::<f32>(*n, widths, *act, heads, fused, seed);
+        let run32 = |fused| run::<f32>((*n, widths, *act), heads, fused, seed, &|_| false);
         same_bits(&run32(true), &run32(false), &what);
         if *n <= 5000 {
-            let run64 = |fused| run::<f64>(*n, widths, *act, heads, fused, seed);
+            let run64 = |fused| run::<f64>((*n, widths, *act), heads, fused, seed, &|_| false);
             same_bits(&run64(true), &run64(false), &what);
         }
     }
@@ -117,6 +122,38 @@ fn fused_heads_give_the_bits_of_linear_heads() {
     let three = [(2, Activation::Sigmoid), (1, Activation::Identity), (5, Activation::Relu)];
     fused_matches_the_oracle(&cases[..3], &three, 500);
     fused_matches_the_oracle(&[(70_000, vec![32, 64], Activation::Relu)], &three, 600);
+}
+
+/// Rows whose cotangent is all zeros carry no gradient, and the block pass
+/// leaves them out (`live.rs`): the same bits as the chain over every row.
+/// The patterns: whole blocks of 2048 rows, a whole chunk of 16,384, whole
+/// spans, whole k blocks of 64 and rows scattered at random, about as many
+/// as a `fast` fit leaves dead (80 %), and fewer (so that some blocks take
+/// every row); with and without heads, with and without ∂x; and every row
+/// dead, where ∂W is zeros.
+#[test]
+fn rows_without_gradient_are_left_out_with_the_same_bits() {
+    let fast = [(1, Activation::Identity), (3, Activation::Sigmoid)];
+    let hash = |r: usize| (r as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+    let patterns: [(&str, &dyn Fn(usize) -> bool); 5] = [
+        ("scattered 80 %", &|r| hash(r) % 10 < 8),
+        ("scattered 40 %", &|r| hash(r) % 10 < 4),
+        ("rays of 64", &|r| (r / 64) % 4 != 1 || hash(r) % 3 == 0),
+        ("blocks, spans and a chunk", &|r| r < 16_384 || (r / 2048) % 3 == 1 || (r / 1024) % 5 == 2),
+        ("every row", &|_| true),
+    ];
+    let shapes = [(65_536, vec![51, 64, 64, 64, 64], Activation::Relu), (40_000, vec![32, 64, 16], Activation::Relu)];
+    for (k, (name, dead)) in patterns.iter().enumerate() {
+        for (s, (n, widths, act)) in shapes.iter().enumerate() {
+            for (h, heads) in [&fast[..], &[]].into_iter().enumerate() {
+                // Odd seeds leave ∂x out.
+                let seed = 700 + 4 * (k * 4 + s * 2 + h) as u64 + (k + s + h) as u64 % 2;
+                let run32 = |fused| run::<f32>((*n, widths, *act), heads, fused, seed, dead);
+                let what = format!("{name}: n {n}, widths {widths:?}, heads {heads:?}, seed {seed}");
+                same_bits(&run32(true), &run32(false), &what);
+            }
+        }
+    }
 }
 
 /// A layer wider than the thin products, or a single layer without
