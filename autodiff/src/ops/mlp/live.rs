@@ -17,7 +17,7 @@
 //! read, so an infinite activation there no longer turns ∂W into NaN
 //! through `∞·0`.
 
-use super::passes::{HeadsBack, Trunk};
+use super::passes::{fresh_one, HeadsBack, Trunk};
 use crate::gemm_thin::{k_blocks_eligible, sgemm_thin_k_blocks, KC, SPAN};
 use crate::ops::linear::{column_sums, BACKWARD_ROWS};
 use crate::Float;
@@ -169,13 +169,14 @@ pub(super) struct Gathered<'c, F> {
 }
 
 impl<F: Float> Compact<F> {
+    /// Uninitialised blocks: a block's gather writes every row it reads after.
     pub fn new(trunk: &Trunk<F>, heads: Option<&HeadsBack<F>>) -> Self {
         let outs = heads.map_or(0, |h| h.grad.ncols());
         Compact {
-            x: Array2::zeros((BACKWARD_ROWS, trunk.x.ncols())),
-            ys: trunk.ys.iter().map(|y| Array2::zeros((BACKWARD_ROWS, y.ncols()))).collect(),
-            grad: Array2::zeros((BACKWARD_ROWS, outs)),
-            out: Array2::zeros((BACKWARD_ROWS, outs)),
+            x: fresh_one(BACKWARD_ROWS, trunk.x.ncols()),
+            ys: trunk.ys.iter().map(|y| fresh_one(BACKWARD_ROWS, y.ncols())).collect(),
+            grad: fresh_one(BACKWARD_ROWS, outs),
+            out: fresh_one(BACKWARD_ROWS, outs),
         }
     }
 
