@@ -11,6 +11,7 @@ mod export_round_trip;
 mod pinned_before_redesign;
 mod prior_learns;
 mod readme_ci;
+mod readme_dead_rows;
 mod readme_demo_rerun;
 mod readme_numbers;
 mod readme_prior;

@@ -108,13 +108,14 @@ fn the_step_rows_stand_as_their_files_say() {
     let fast_avx512 = json("docs/bench/fast-step-fused-profile-20261222.json");
     let fast_avx512 =
         median(fast_avx512["criterion"]["runs"].as_array().unwrap().iter().map(|r| f(&r["median_ms"])).collect());
-    let fast_zen3 = json("docs/bench/fast-step-avx2-20261223.json");
-    let fast_zen3 = median(fast_zen3["runs"].as_array().unwrap().iter().map(|r| f(&r["median_ms"])).collect());
+    // On Zen 3 since the dead rows are left out: the median of three sets' nine runs.
+    let fast_zen3 = super::readme_dead_rows::criterion_medians().concat();
+    let fast_zen3 = median(fast_zen3);
     assert!(fast_avx512 > 40.0 && fast_zen3 > 40.0, "reported as not met");
     says(
         &text,
         &format!(
-            "| `fast` fit step ≤ 40 ms | {fast_avx512:.3} ms ([file](docs/bench/fast-step-fused-profile-20261222.json)) | {fast_zen3:.3} ms ([file](docs/bench/fast-step-avx2-20261223.json)) | not met: {:.2}× and {:.2}× |",
+            "| `fast` fit step ≤ 40 ms | {fast_avx512:.3} ms ([file](docs/bench/fast-step-fused-profile-20261222.json)) | {fast_zen3:.3} ms on 2026-12-24, with the dead rows left out ([file](docs/bench/fast-step-dead-rows-zen3-20261224.json)) | not met: {:.2}× and {:.2}× |",
             fast_avx512 / 40.0,
             fast_zen3 / 40.0
         ),
