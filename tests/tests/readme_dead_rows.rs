@@ -5,27 +5,11 @@
 
 use super::readme_numbers::{median, root};
 use super::readme_speed::bench_lines;
+use super::readme_standing::{f, json, says};
 use serde_json::Value;
 
-fn json(path: &str) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(root().join(path)).unwrap()).unwrap()
-}
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap()
-}
-
-/// The section, its whitespace runs made single spaces.
 fn section() -> String {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let start = readme.find("### Rows that carry no gradient, left out of the backward").expect("the section");
-    let rest = &readme[start + 4..];
-    let body = &rest[..rest.find("\n### ").unwrap_or(rest.len())];
-    body.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
-fn says(text: &str, what: &str) {
-    assert!(text.contains(what), "the section should say {what:?}");
+    super::readme_standing::section("### Rows that carry no gradient, left out of the backward")
 }
 
 /// Each criterion set's three run medians (ms).

@@ -8,25 +8,30 @@ use super::readme_speed_avx2::{adversarial, run};
 use super::readme_sweep::{csv_rows, sweep_rows};
 use serde_json::Value;
 
-fn json(path: &str) -> Value {
+pub(super) fn json(path: &str) -> Value {
     serde_json::from_str(&std::fs::read_to_string(root().join(path)).unwrap()).unwrap()
 }
 
-fn f(v: &Value) -> f64 {
+pub(super) fn f(v: &Value) -> f64 {
     v.as_f64().unwrap()
 }
 
-/// The section, its whitespace runs made single spaces.
-fn standing() -> String {
+/// The README section under `heading` (to the next `###`), its whitespace runs made single spaces.
+pub(super) fn section(heading: &str) -> String {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let start = readme.find("### Where issue 13's targets stand").expect("the standing section");
+    let start = readme.find(heading).unwrap_or_else(|| panic!("the section {heading:?}"));
     let rest = &readme[start + 4..];
-    let section = &rest[..rest.find("\n### ").unwrap_or(rest.len())];
-    section.split_whitespace().collect::<Vec<_>>().join(" ")
+    let body = &rest[..rest.find("\n### ").unwrap_or(rest.len())];
+    body.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-fn says(text: &str, what: &str) {
-    assert!(text.contains(what), "the standing section should say {what:?}");
+/// The standing section.
+fn standing() -> String {
+    section("### Where issue 13's targets stand")
+}
+
+pub(super) fn says(text: &str, what: &str) {
+    assert!(text.contains(what), "the section should say {what:?}");
 }
 
 /// `field` of every timed step (step 0 warms up) of one A/B arm: those whose `arm` key is `on`.
