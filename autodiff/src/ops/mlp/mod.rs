@@ -14,7 +14,9 @@
 //! `∂y_{l−1} = ∂z_l·W_lᵀ`, which is the next layer's ∂y while still in
 //! cache; `∂W_l = y_{l−1}ᵀ·∂z_l` (and `∂V_j = y_Lᵀ·∂z_j`) over all rows are
 //! the products [`Tape::linear`] takes, summed inside the block pass where
-//! their order allows (`passes.rs`).
+//! their order allows (`passes.rs`, `chunked.rs`). There, a block whose rows
+//! mostly carry no gradient (a NeRF field's samples of zero density) runs
+//! on the other rows only, with the same bits (`live.rs`).
 //!
 //! Each value goes through the same kernels, blocks and order of sums as
 //! in the chain of [`Tape::linear`] nodes it replaces (and, with heads, a
