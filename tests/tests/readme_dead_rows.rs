@@ -136,3 +136,22 @@ fn the_profile_shares_are_the_file() {
     let standing = format!("and the encoding ({:.2} % of the samples;", encode + sincos);
     assert!(readme.contains(&standing), "the standing section should say {standing:?}");
 }
+
+#[test]
+fn the_paper_count_is_the_file() {
+    let text = section();
+    let c = json("docs/bench/dead-rows-paper-count-20261224.json");
+    let steps: Vec<&Value> = c["by_step"].as_array().unwrap().iter().filter(|s| f(&s["step"]) >= 2.0).collect();
+    let range = |key: &str, rows: f64| {
+        let v: Vec<f64> = steps.iter().map(|s| 100.0 * f(&s[key]) / rows).collect();
+        let (lo, hi) = v.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+        format!("{lo:.1}–{hi:.1} %")
+    };
+    let (fine, coarse) = (f(&c["rows"]["fine"]), f(&c["rows"]["coarse"]));
+    says(
+        &text,
+        &format!("{} of the fine field's 196,608 rows in steps 2–{}", range("fine_dead_rows", fine), steps.len() + 1),
+    );
+    says(&text, &format!("and {} of the coarse field's 65,536", range("coarse_dead_rows", coarse)));
+    assert_eq!((fine, coarse), (196_608.0, 65_536.0));
+}
