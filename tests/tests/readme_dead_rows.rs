@@ -155,3 +155,12 @@ fn the_paper_count_is_the_file() {
     says(&text, &format!("and {} of the coarse field's 65,536", range("coarse_dead_rows", coarse)));
     assert_eq!((fine, coarse), (196_608.0, 65_536.0));
 }
+
+#[test]
+fn the_adversarial_criterion_runs_are_the_file() {
+    let text = section();
+    let c = json("docs/bench/adv-criterion-zen3-20261224.json");
+    let m: Vec<String> = c["runs"].as_array().unwrap().iter().map(|r| format!("{:.4}", f(&r["median_s"]))).collect();
+    says(&text, &format!("gave medians of {}, {} and {} s", m[0], m[1], m[2]));
+    assert!(m.iter().all(|v| v.parse::<f64>().unwrap() > 1.079), "slower than 2026-12-23's 1.079 s");
+}
