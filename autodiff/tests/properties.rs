@@ -1,7 +1,8 @@
 //! Property tests over random shapes and values (kept away from kinks):
 //! gradients match finite differences, broadcasting backward returns the
 //! input's shape, backward is linear in the cotangent, im2col and col2im
-//! are adjoint, and the f32 forward matches the f64 forward.
+//! are adjoint, the f32 forward matches the f64 forward, and rows without
+//! gradient change no bit of the fused trunk's gradients.
 
 use autodiff::check::{gradcheck, GradcheckOptions};
 use autodiff::ops::conv::{col2im, im2col, ConvGeom};
@@ -180,4 +181,72 @@ fn broadcast(a: &[usize], b: &[usize]) -> Vec<usize> {
             da.max(db)
         })
         .collect()
+}
+
+/// The fused trunk's output gradients (∂x if `with_dx`, then each ∂W and
+/// ∂b), or the chain of `linear` nodes', in f32 bits, for a cotangent that
+/// is zero on the rows `dead` picks.
+fn trunk_grad_bits(x: &ArrayD<f64>, layers: &[ArrayD<f64>], dead: &[bool], with_dx: bool, fused: bool) -> Vec<u32> {
+    let mut t = Tape::<f32>::new();
+    let x = if with_dx { t.leaf(x.mapv(|v| v as f32)) } else { t.constant(x.mapv(|v| v as f32)) };
+    let params: Vec<(Var, Var)> = layers
+        .iter()
+        .map(|w| {
+            let b = ArrayD::from_elem(vec![w.shape()[1]], 0.01f32);
+            (t.leaf(w.mapv(|v| v as f32)), t.leaf(b))
+        })
+        .collect();
+    let y = if fused {
+        t.mlp(x, &params, Activation::Relu)
+    } else {
+        params.iter().fold(x, |h, &(w, b)| t.linear(h, w, b, Activation::Relu))
+    };
+    let mut cot = autodiff::check::uniform(t.shape(y), -1.0, 1.0, 3).mapv(|v| v as f32);
+    for (mut row, &d) in cot.outer_iter_mut().zip(dead) {
+        if d {
+            row.fill(0.0);
+        }
+    }
+    let g = t.backward_with(y, cot);
+    let mut bits: Vec<u32> = Vec::new();
+    if with_dx {
+        bits.extend(g.get(x).unwrap().iter().map(|v| v.to_bits()));
+    }
+    for (w, b) in params {
+        bits.extend(g.get(w).unwrap().iter().chain(g.get(b).unwrap().iter()).map(|v| v.to_bits()));
+    }
+    bits
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(6))]
+
+    /// Rows whose cotangent is zero, at any share and in any pattern, leave
+    /// the fused trunk's gradients the chain's, bit for bit: the backward
+    /// leaves those rows out (`ops/mlp/live.rs`) on more than 32,768 rows.
+    #[test]
+    fn rows_without_gradient_change_no_bit_of_the_trunk(
+        extra in 1usize..6000,
+        widths in proptest::collection::vec(8usize..=96, 3..=4),
+        share in 0.0f64..1.0,
+        runs in 1usize..200,
+        with_dx in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let n = 32_768 + extra;
+        let x = autodiff::check::uniform(&[n, widths[0]], -1.0, 1.0, seed);
+        let layers: Vec<ArrayD<f64>> = widths
+            .windows(2)
+            .enumerate()
+            .map(|(i, io)| autodiff::check::uniform(&[io[0], io[1]], -0.4, 0.4, seed ^ (i as u64 + 1)))
+            .collect();
+        // Runs of `runs` rows, each dead with probability `share`.
+        let coin = autodiff::check::uniform(&[n.div_ceil(runs)], 0.0, 1.0, seed ^ 99);
+        let dead: Vec<bool> = (0..n).map(|r| coin[[r / runs]] < share).collect();
+        let fused = trunk_grad_bits(&x, &layers, &dead, with_dx, true);
+        let chain = trunk_grad_bits(&x, &layers, &dead, with_dx, false);
+        prop_assert_eq!(fused.len(), chain.len());
+        let differ = fused.iter().zip(&chain).filter(|(a, b)| a != b).count();
+        prop_assert_eq!(differ, 0, "{} of {} gradient values differ", differ, fused.len());
+    }
 }
