@@ -397,15 +397,20 @@ enum KBlocks<'a> {
 }
 
 impl<'a> KBlocks<'a> {
-    /// Each non-empty block's first row and length.
+    /// Each non-empty block's first row and length (no allocation: this
+    /// runs in every thin product).
     fn iter(self, k: usize) -> impl Iterator<Item = (usize, usize)> + 'a {
-        let lengths: Box<dyn Iterator<Item = usize> + 'a> = match self {
-            KBlocks::Even => Box::new((0..k).step_by(KC).map(move |p0| KC.min(k - p0))),
-            KBlocks::Given(l) => Box::new(l.iter().copied()),
+        let count = match self {
+            KBlocks::Even => k.div_ceil(KC),
+            KBlocks::Given(l) => l.len(),
         };
-        lengths
-            .scan(0, |p0, kc| {
-                let at = *p0;
+        let length = move |i: usize| match self {
+            KBlocks::Even => KC.min(k - i * KC),
+            KBlocks::Given(l) => l[i],
+        };
+        (0..count)
+            .scan(0, move |p0, i| {
+                let (at, kc) = (*p0, length(i));
                 *p0 += kc;
                 Some((at, kc))
             })

@@ -54,6 +54,8 @@ struct Pass<'p, 'a, F> {
     dx_rows: Option<Rows<F>>,
     /// Whether blocks may leave out the rows that carry no gradient.
     skip_dead: bool,
+    /// Each dense layer's output width: the layers, then the heads.
+    widths: Vec<usize>,
 }
 
 /// One chunk task's scratch blocks and results.
@@ -76,16 +78,13 @@ impl<F: Float> Pass<'_, '_, F> {
         self.trunk.ys.len()
     }
 
-    fn head_widths(&self) -> Vec<usize> {
-        self.heads.iter().flat_map(|h| h.heads.iter().map(|(wt, ..)| wt.nrows())).collect()
+    fn head_widths(&self) -> &[usize] {
+        &self.widths[self.depth()..]
     }
 
     /// Dense layer i's output width: the layers, then the heads.
     fn out_width(&self, i: usize) -> usize {
-        match i.checked_sub(self.depth()) {
-            None => self.trunk.ys[i].ncols(),
-            Some(j) => self.head_widths()[j],
-        }
+        self.widths[i]
     }
 
     fn chunk(&self, c0: usize) -> Chunk<F> {
@@ -93,7 +92,7 @@ impl<F: Float> Pass<'_, '_, F> {
         let units = self.want_dw.len();
         let mut ch = Chunk {
             grads: fresh::<F>(BACKWARD_ROWS, self.trunk.ys.iter().map(|y| y.ncols())),
-            dz_heads: fresh::<F>(BACKWARD_ROWS, self.head_widths().into_iter()),
+            dz_heads: fresh::<F>(BACKWARD_ROWS, self.head_widths().iter().copied()),
             parts: (0..units).map(|i| Array2::zeros((self.trunk.input(i).ncols(), self.out_width(i)))).collect(),
             dws: vec![None; units],
             sums: Vec::new(),
@@ -238,15 +237,18 @@ pub(super) fn backward_chunked<'a, F: Float>(
         Top::Heads(h) => (Some(h), None),
     };
     let mut dx = want_dx.then(|| fresh_one::<F>(n, trunk.wts[0].ncols()));
+    let head_widths = heads.iter().flat_map(|h| h.heads.iter().map(|(wt, ..)| wt.nrows()));
+    let widths: Vec<usize> = trunk.ys.iter().map(|y| y.ncols()).chain(head_widths).collect();
+    let shapes: Vec<(usize, usize)> = widths.iter().enumerate().map(|(i, &w)| (trunk.input(i).ncols(), w)).collect();
     let pass = Pass {
         heads: heads.as_ref(),
         trunk,
         want_dw,
         top_rows: top.as_mut().map(Rows::of),
         dx_rows: dx.as_mut().map(Rows::of),
-        skip_dead: false,
+        skip_dead: super::live::applies(&shapes),
+        widths,
     };
-    let pass = Pass { skip_dead: super::live::applies(&pass.shapes()), ..pass };
     let chunks: Vec<Chunk<F>> = (0..n.div_ceil(K_CHUNK)).into_par_iter().map(|j| pass.chunk(j * K_CHUNK)).collect();
     let mut dws: Vec<Option<Array2<F>>> = vec![None; want_dw.len()];
     let mut sums = Vec::new();
@@ -266,11 +268,4 @@ pub(super) fn backward_chunked<'a, F: Float>(
         }
     }
     (dws, sums, dx)
-}
-
-impl<F: Float> Pass<'_, '_, F> {
-    /// Each dense layer's W shape `(in, out)`: the layers, then the heads.
-    fn shapes(&self) -> Vec<(usize, usize)> {
-        (0..self.want_dw.len()).map(|i| (self.trunk.input(i).ncols(), self.out_width(i))).collect()
-    }
 }
