@@ -44,12 +44,15 @@ pub enum Fast {
     /// The fused trunk's backward over only the rows that carry a gradient
     /// (`ops/mlp/live.rs`); the fallback takes every row.
     DeadRows,
+    /// Volume rendering as one op (`Tape::volume_render`, taken by
+    /// `nerf::composite`); the fallback is the chain of ops it equals.
+    FusedComposite,
 }
 
 impl std::str::FromStr for Fast {
     type Err = String;
 
-    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`, `dead`.
+    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`, `dead`, `composite`.
     fn from_str(name: &str) -> Result<Fast, String> {
         match name {
             "packed" => Ok(Fast::Packed),
@@ -57,12 +60,13 @@ impl std::str::FromStr for Fast {
             "heads" => Ok(Fast::FusedHeads),
             "finish" => Ok(Fast::FinishedStores),
             "dead" => Ok(Fast::DeadRows),
-            other => Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish, dead")),
+            "composite" => Ok(Fast::FusedComposite),
+            other => Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish, dead, composite")),
         }
     }
 }
 
-static LEFT_OUT: [AtomicBool; 5] = [const { AtomicBool::new(false) }; 5];
+static LEFT_OUT: [AtomicBool; 6] = [const { AtomicBool::new(false) }; 6];
 
 /// Lets `kernel` run where it applies (`true`, the default) or leaves it
 /// out (`false`), for every thread of the process.

@@ -1,8 +1,9 @@
 //! Property tests over random shapes and values (kept away from kinks):
 //! gradients match finite differences, broadcasting backward returns the
 //! input's shape, backward is linear in the cotangent, im2col and col2im
-//! are adjoint, the f32 forward matches the f64 forward, and rows without
-//! gradient change no bit of the fused trunk's gradients.
+//! are adjoint, the f32 forward matches the f64 forward, rows without
+//! gradient change no bit of the fused trunk's gradients, and the fused
+//! volume rendering equals its chain of ops.
 
 use autodiff::check::{gradcheck, GradcheckOptions};
 use autodiff::ops::conv::{col2im, im2col, ConvGeom};
@@ -248,5 +249,74 @@ proptest! {
         prop_assert_eq!(fused.len(), chain.len());
         let differ = fused.iter().zip(&chain).filter(|(a, b)| a != b).count();
         prop_assert_eq!(differ, 0, "{} of {} gradient values differ", differ, fused.len());
+    }
+}
+
+/// Volume rendering's value and (∂σ, ∂rgb) for cotangent `cot` on the
+/// packed `[C | a | z | w]`, fused or as the chain, in f32.
+fn rendered(
+    sigma: &ArrayD<f32>,
+    rgb: &ArrayD<f32>,
+    consts: [&ndarray::Array2<f32>; 3],
+    cot: &ArrayD<f32>,
+    fused: bool,
+) -> Vec<f32> {
+    use autodiff::ops::volume::{composed, packed};
+    let [delta, depth, bg] = consts;
+    let mut t = Tape::<f32>::new();
+    let (s, c) = (t.leaf(sigma.clone()), t.leaf(rgb.clone()));
+    let y = if fused {
+        t.volume_render(s, c, delta.clone(), depth.clone(), bg.clone())
+    } else {
+        let (d, z) = (t.constant(delta.clone().into_dyn()), t.constant(depth.clone().into_dyn()));
+        let b = bg.iter().any(|&v| v != 0.0).then(|| t.constant(bg.clone().into_dyn()));
+        let parts = composed(&mut t, s, c, d, z, b);
+        packed(&mut t, &parts)
+    };
+    let mut out: Vec<f32> = t.value(y).iter().copied().collect();
+    let g = t.backward_with(y, cot.clone());
+    out.extend(g.get(s).unwrap().iter().chain(g.get(c).unwrap().iter()));
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// The fused op's value and gradients equal the chain's (as numbers) for
+    /// any rays, samples, share of empty and of opaque samples, background,
+    /// and a cotangent on the colour alone (the pixel loss) or on every column.
+    #[test]
+    fn fused_volume_rendering_equals_its_chain(
+        rays in 1usize..150,
+        samples in 1usize..80,
+        empty in 0.0f64..1.0,
+        opaque in 0.0f64..0.3,
+        background in 0usize..3,
+        colour_only in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let u = |shape: &[usize], lo: f64, hi: f64, k: u64| autodiff::check::uniform(shape, lo, hi, seed ^ k).mapv(|v| v as f32);
+        let coin = u(&[rays * samples, 1], 0.0, 1.0, 1);
+        let sigma = u(&[rays * samples, 1], 0.0, 40.0, 2);
+        let sigma = ndarray::Zip::from(&sigma).and(&coin).map_collect(|&s, &c| {
+            if (c as f64) < empty { 0.0 } else if (c as f64) < empty + opaque { 1e6 } else { s }
+        });
+        let rgb = u(&[rays * samples, 3], 0.0, 1.0, 3);
+        let two = |a: ArrayD<f32>| a.into_dimensionality::<ndarray::Ix2>().unwrap();
+        let delta = two(u(&[rays, samples], 0.001, 0.2, 4));
+        let depth = two(u(&[rays, samples], 2.0, 6.0, 5));
+        let bg = match background {
+            0 => ndarray::Array2::zeros((1, 3)),
+            1 => two(u(&[1, 3], 0.0, 1.0, 6)),
+            _ => two(u(&[rays, 3], 0.0, 1.0, 6)),
+        };
+        let mut cot = u(&[rays, 5 + samples], -1.0, 1.0, 7);
+        if colour_only {
+            cot.slice_mut(ndarray::s![.., 3..]).fill(0.0);
+        }
+        let fused = rendered(&sigma, &rgb, [&delta, &depth, &bg], &cot, true);
+        let chain = rendered(&sigma, &rgb, [&delta, &depth, &bg], &cot, false);
+        let differ = fused.iter().zip(&chain).filter(|(a, b)| a != b).count();
+        prop_assert_eq!(differ, 0, "{} of {} values differ", differ, fused.len());
     }
 }

@@ -5,11 +5,16 @@
 //! δᵢ = t_{i+1} − tᵢ is scaled by ‖d‖ to a distance; the last δ is 1e10 (the
 //! ray continues to infinity) or, for a fit, the distance to the far bound.
 //! The weights `wᵢ = Tᵢ·αᵢ`, `Tᵢ = exp(−Σ_{j<i} σⱼδⱼ)`, `αᵢ = −expm1(−σᵢδᵢ)`
-//! are autodiff's [`Tape::volume_weights`], stable for any σδ ≥ 0.
+//! are autodiff's [`Tape::volume_weights`], stable for any σδ ≥ 0. The
+//! renderer records them, the colour, opacity and depth as one op
+//! ([`Tape::volume_render`], equal to the chain it fuses), or as that chain
+//! under [`autodiff::kernels::reference`].
 
 use crate::rays::Rays;
+use autodiff::kernels;
+use autodiff::ops::volume::{self, Rendering};
 use autodiff::{Float, Tape, Var};
-use ndarray::{Array2, ArrayD};
+use ndarray::Array2;
 
 /// What compositing produces, all on the tape.
 pub struct Composite {
@@ -39,23 +44,8 @@ pub fn composite<F: Float>(
 
 /// The core of volume rendering: σ `(R·S, 1)` and rgb `(R·S, 3)` with
 /// distances δ `(R, S)` give the colour `Σ wᵢcᵢ` `(R, 3)` and the weights
-/// `(R, S)` ([`Tape::volume_weights`] of σδ).
-pub fn weighted_colour<F: Float>(
-    tape: &mut Tape<F>,
-    sigma: Var,
-    rgb: Var,
-    delta: Var,
-    r: usize,
-    s: usize,
-) -> (Var, Var) {
-    let sigma = tape.reshape(sigma, &[r, s]);
-    let sd = tape.mul(sigma, delta);
-    let weights = tape.volume_weights(sd);
-    let w3 = tape.reshape(weights, &[r, s, 1]);
-    let rgb = tape.reshape(rgb, &[r, s, 3]);
-    let wc = tape.mul(w3, rgb);
-    (tape.sum_axes(wc, &[1], false), weights)
-}
+/// `(R, S)` (autodiff's composed chain; the peers' W2 workload records it).
+pub use autodiff::ops::volume::weighted_colour;
 
 /// JaxNeRF's last δ: the ray continues to infinity behind its last sample.
 pub const LAST_DELTA: f32 = 1e10;
@@ -103,7 +93,7 @@ pub fn composite_over<F: Float>(
     last_delta: LastDelta,
 ) -> Composite {
     let (r, s) = t.dim();
-    let mut delta = ArrayD::<F>::zeros(vec![r, s]);
+    let mut delta = Array2::<F>::zeros((r, s));
     for ray in 0..r {
         let d = rays.dirs.row(ray);
         let norm = d.dot(&d).sqrt();
@@ -113,22 +103,18 @@ pub fn composite_over<F: Float>(
             delta[[ray, k]] = F::c((dt * norm) as f64);
         }
     }
-    let delta = tape.constant(delta);
-    let (color, weights) = weighted_colour(tape, sigma, rgb, delta, r, s);
-    let opacity = tape.sum_axes(weights, &[1], false);
-    let tt = tape.constant(t.mapv(|v| F::c(v as f64)).into_dyn());
-    let wt = tape.mul(weights, tt);
-    let depth = tape.sum_axes(wt, &[1], false);
-    let color = if background.iter().any(|&b| b != 0.0) {
-        // C + (1 − acc)·bg
-        let o = tape.reshape(opacity, &[r, 1]);
-        let inv = tape.rsub_scalar(F::one(), o);
-        let bg = tape.constant(background.mapv(|b| F::c(b as f64)).into_dyn());
-        let term = tape.mul(inv, bg);
-        tape.add(color, term)
+    let tt = t.mapv(|v| F::c(v as f64));
+    let bg = background.mapv(|b| F::c(b as f64));
+    let parts = if kernels::fast(kernels::Fast::FusedComposite) && !kernels::reference() {
+        let packed = tape.volume_render(sigma, rgb, delta, tt, bg);
+        Rendering::of_packed(tape, packed)
     } else {
-        color
+        let delta = tape.constant(delta.into_dyn());
+        let tt = tape.constant(tt.into_dyn());
+        let bg = background.iter().any(|&b| b != 0.0).then(|| tape.constant(bg.into_dyn()));
+        volume::composed(tape, sigma, rgb, delta, tt, bg)
     };
+    let Rendering { color, opacity, depth, weights } = parts;
     Composite { color, opacity, depth, weights }
 }
 
@@ -136,6 +122,7 @@ pub fn composite_over<F: Float>(
 mod tests {
     use super::*;
     use crate::sampling::stratified;
+    use ndarray::ArrayD;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

@@ -22,6 +22,7 @@ pub mod reduce;
 pub mod sample;
 pub mod shape;
 pub mod unary;
+pub mod volume;
 
 use crate::check::suite::Case;
 use crate::float::Float;
@@ -45,6 +46,7 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
         sample::gradcheck_cases,
         shape::gradcheck_cases,
         unary::gradcheck_cases,
+        volume::gradcheck_cases,
     ]
     .iter()
     .flat_map(|f| f())
