@@ -197,4 +197,41 @@ mod tests {
         );
         assert!(r.passed(), "{r}");
     }
+
+    /// A coarse + fine fit (the `paper` preset's two passes, shrunk: the fine
+    /// pass's merged depths come column-major) trains to the same weights,
+    /// bit for bit, with the fused op as with the chain of ops.
+    #[test]
+    fn a_coarse_and_fine_fit_is_the_same_with_the_fused_op_and_the_chain() {
+        use crate::config::{FitConfig, Preset};
+        use crate::dataset::cars::{dataset_scene, render_view};
+        use crate::field::FieldConfig;
+        use crate::rig::Rig;
+        use crate::scene::{procedural::car, render::PreparedMesh};
+        use crate::train::Trainer;
+        use crate::views::TrainView;
+        use autodiff::kernels::{set_fast, Fast};
+        let scene = PreparedMesh::new(car(0, 0).1).unwrap();
+        let rig = Rig::default();
+        let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();
+        let views = vec![TrainView::new(&rig.camera(0.0), &img, None).unwrap()];
+        let mut cfg = FitConfig::preset(Preset::Paper);
+        cfg.model.field = FieldConfig { depth: 2, width: 32, skip: None, ..cfg.model.field };
+        (cfg.model.coarse_samples, cfg.model.fine_samples, cfg.train.rays_per_step) = (16, 16, 128);
+        let (mut fused, mut chain) = (Trainer::new(cfg.clone()), Trainer::new(cfg));
+        let mut losses = Vec::new();
+        for _ in 0..3 {
+            let a = fused.step(&views).unwrap().loss;
+            set_fast(Fast::FusedComposite, false);
+            let b = chain.step(&views);
+            set_fast(Fast::FusedComposite, true);
+            losses.push((a.to_bits(), b.unwrap().loss.to_bits()));
+        }
+        assert!(losses.iter().all(|(a, b)| a == b), "losses differ: {losses:?}");
+        for id in fused.model.params.ids() {
+            let name = fused.model.params.name(id);
+            let (a, b) = (fused.model.params.value(id), chain.model.params.value(chain.model.params.id(name).unwrap()));
+            assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()), "{name} differs");
+        }
+    }
 }

@@ -85,7 +85,9 @@ impl<F: Float> Tape<F> {
         let (r, s) = delta.dim();
         check_shapes(self, sigma, rgb, &delta, &t, &background);
         let background = background.iter().any(|&b| b != F::zero()).then_some(background);
-        let consts = Consts { delta, t, background };
+        // Rows are read as slices (a fine pass's merged depths come column-major).
+        let standard = |a: Array2<F>| if a.is_standard_layout() { a } else { a.as_standard_layout().into_owned() };
+        let consts = Consts { delta: standard(delta), t: standard(t), background };
         let (out, trans, em) = {
             let (sig, col) = (self.value(sigma).as_standard_layout(), self.value(rgb).as_standard_layout());
             forward_rays(&consts, sig.as_slice().expect("standard"), col.as_slice().expect("standard"))

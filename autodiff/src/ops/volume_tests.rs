@@ -130,6 +130,19 @@ fn the_fused_op_equals_the_composed_chain_in_f64() {
     fused_equals_composed::<f64>();
 }
 
+/// δ and t in any memory order (a fine pass's merged depths come
+/// column-major): the same values as in row-major order.
+#[test]
+fn column_major_spacings_and_depths_give_the_same_rendering() {
+    let b = batch::<f32>(70, 9, 1, false, 3);
+    let (row_major, ..) = run(&b, Reads::Everything, true);
+    let column_major = |a: &Array2<f32>| a.t().as_standard_layout().into_owned().reversed_axes();
+    let c = Batch { delta: column_major(&b.delta), t: column_major(&b.t), ..b };
+    assert!(!c.t.is_standard_layout());
+    let (got, ..) = run(&c, Reads::Everything, true);
+    assert_equal("column-major δ and t", &got, &row_major);
+}
+
 /// The gradient check of the suite's case, at a batch wide enough for the
 /// parallel path (≥ 64 rays).
 #[test]
