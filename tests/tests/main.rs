@@ -23,5 +23,6 @@ mod readme_speed_packed;
 mod readme_speed_packed_avx2;
 mod readme_standing;
 mod readme_sweep;
+mod readme_volume_op;
 mod shipped_priors;
 mod sketch_prior_learns;

@@ -111,11 +111,11 @@ fn the_discriminator_findings_match_their_result_files() {
     }
 }
 
-/// The README's gradcheck counts against docs/results/gradcheck-20261215b.md.
+/// The README's gradcheck counts against docs/results/gradcheck-20261224.md.
 #[test]
 fn the_gradcheck_counts_match_their_result_file() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let out = std::fs::read_to_string(root().join("docs/results/gradcheck-20261215b.md")).unwrap();
+    let out = std::fs::read_to_string(root().join("docs/results/gradcheck-20261224.md")).unwrap();
     for prefix in ["cases over", "second-order cases over"] {
         let line = out.lines().find(|l| l.contains(prefix) && l.contains("passed")).unwrap();
         let (counts, passed) = line.split_once(':').unwrap();

@@ -4,7 +4,6 @@
 
 use super::readme_numbers::{best_peer, median, root};
 use super::readme_speed::{bench_lines, per_build};
-use super::readme_speed_avx2::{adversarial, run};
 use super::readme_sweep::{csv_rows, sweep_rows};
 use serde_json::Value;
 
@@ -109,33 +108,32 @@ fn the_peer_rows_stand_as_their_files_say() {
 #[test]
 fn the_step_rows_stand_as_their_files_say() {
     let text = standing();
-    // `fast`: the median of three criterion runs' medians on each CPU.
+    // `fast` on AVX-512: the median of three criterion runs' medians.
     let fast_avx512 = json("docs/bench/fast-step-fused-profile-20261222.json");
     let fast_avx512 =
         median(fast_avx512["criterion"]["runs"].as_array().unwrap().iter().map(|r| f(&r["median_ms"])).collect());
-    // On Zen 3 since the dead rows are left out: the median of three sets' nine runs.
-    let fast_zen3 = super::readme_dead_rows::criterion_medians().concat();
-    let fast_zen3 = median(fast_zen3);
-    assert!(fast_avx512 > 40.0 && fast_zen3 > 40.0, "reported as not met");
+    // On Zen 3 since volume rendering is one op: the final commit's nine
+    // criterion runs, and its three adversarial runs.
+    let (fast_zen3, adv_zen3) = super::readme_volume_op::standing_zen3();
+    assert!(fast_avx512 > 40.0 && fast_zen3 <= 40.0, "met on Zen 3 only");
     says(
         &text,
         &format!(
-            "| `fast` fit step ≤ 40 ms | {fast_avx512:.3} ms ([file](docs/bench/fast-step-fused-profile-20261222.json)) | {fast_zen3:.3} ms on 2026-12-24, with the dead rows left out ([file](docs/bench/fast-step-dead-rows-zen3-20261224.json)) | not met: {:.2}× and {:.2}× |",
-            fast_avx512 / 40.0,
-            fast_zen3 / 40.0
+            "| `fast` fit step ≤ 40 ms | {fast_avx512:.3} ms ([file](docs/bench/fast-step-fused-profile-20261222.json)) | {fast_zen3:.3} ms on 2026-12-24, with volume rendering as one op ([file](docs/bench/volume-op-criterion-zen3-20261224.json)) | met on Zen 3 ({:.2}×); the AVX-512 cell ({:.2}×) predates the last two changes |",
+            fast_zen3 / 40.0,
+            fast_avx512 / 40.0
         ),
     );
-    // The adversarial step: criterion on AVX-512, `adv_step_time` rounds on Zen 3.
+    // The adversarial step: criterion on both CPUs.
     let adv_avx512 =
         per_build(&bench_lines("mlp-fused-criterion-20261220.jsonl"), 2, &|r| f(&r["criterion_median_s"]))[1];
-    let adv_zen3 = median(adversarial(&run("b"), "new").0);
-    assert!(adv_avx512 <= 1.0 && adv_zen3 > 1.0, "met on AVX-512 only");
+    assert!(adv_avx512 <= 1.0 && adv_zen3 <= 1.0, "met on both");
     says(
         &text,
         &format!(
-            "{adv_avx512:.3} s ([file](docs/bench/mlp-fused-criterion-20261220.jsonl)) | {adv_zen3:.3} s ([file](docs/bench/avx2-thin-long-k-20261223b.jsonl)) | met on AVX-512 (by {:.0} %), not on Zen 3 ({:.2}×) |",
+            "{adv_avx512:.3} s ([file](docs/bench/mlp-fused-criterion-20261220.jsonl)) | {adv_zen3:.3} s on 2026-12-24, criterion ([file](docs/bench/volume-op-criterion-zen3-20261224.json)) | met on both (by {:.0} % and {:.0} %) |",
             (1.0 - adv_avx512) * 100.0,
-            adv_zen3
+            (1.0 - adv_zen3) * 100.0
         ),
     );
     // The `paper` step: a 6-step fit's seconds a step on AVX-512, the A/B's packed arm on Zen 3.
