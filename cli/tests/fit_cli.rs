@@ -106,14 +106,16 @@ fn a_photo_on_a_plain_background_is_detected_and_cropped() {
     assert!(text.contains("background colour 1.00 1.00 1.00") && text.contains("cropped to the object"), "{text}");
     // --profile-ops: the `fast` field's trunk (four dense layers) and its two heads are one
     // fused `mlp` node a step, whose output the field slices into σ and rgb (two `slice`
-    // nodes a step, and no `linear` node); three steps; and a total line.
+    // nodes a step, and no `linear` node); compositing is one `volume_render` node, sliced
+    // into colour, opacity, depth and weights (four more); three steps; and a total line.
     let row = |op: &str| text.lines().find(|l| l.starts_with(&format!("{op} ")));
     let calls = |op: &str| {
         let row = row(op).unwrap_or_else(|| panic!("no {op} row: {text}"));
         row.split_whitespace().nth(1).map(str::to_owned)
     };
     assert_eq!(calls("mlp").as_deref(), Some("3"), "{text}");
-    assert_eq!(calls("slice").as_deref(), Some("6"), "{text}");
+    assert_eq!(calls("volume_render").as_deref(), Some("3"), "{text}");
+    assert_eq!(calls("slice").as_deref(), Some("18"), "{text}");
     assert!(row("linear").is_none(), "the heads are inside the mlp node: {text}");
     assert!(text.lines().any(|l| l.starts_with("total ") && l.trim_end().ends_with("100.0%")), "{text}");
     std::fs::remove_dir_all(&d).unwrap();
