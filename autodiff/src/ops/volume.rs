@@ -28,7 +28,7 @@
 
 use crate::check::suite::{pos, u, Case};
 use crate::{Float, Tape, Var};
-use ndarray::{aview1, Array2, ArrayD, ArrayView2, Ix2};
+use ndarray::{aview1, Array2, ArrayD, Ix2};
 use rayon::prelude::*;
 
 /// Columns of the op's value: the colour over the background,
@@ -52,10 +52,20 @@ struct Consts<F> {
 }
 
 impl<F: Float> Consts<F> {
-    fn background_of(&self, ray: usize) -> Option<[F; 3]> {
-        let b = self.background.as_ref()?;
-        let row = b.row(if b.nrows() == 1 { 0 } else { ray });
-        Some([row[0], row[1], row[2]])
+    /// Ray `i`'s inputs, from every ray's σ `(R·S)` and colours `(R·S·3)`.
+    fn ray<'a>(&'a self, i: usize, sigma: &'a [F], rgb: &'a [F]) -> Ray<'a, F> {
+        let s = self.delta.ncols();
+        let background = self.background.as_ref().map(|b| {
+            let row = b.row(if b.nrows() == 1 { 0 } else { i });
+            [row[0], row[1], row[2]]
+        });
+        Ray {
+            sigma: &sigma[i * s..(i + 1) * s],
+            rgb: &rgb[3 * i * s..3 * (i + 1) * s],
+            delta: self.delta.row(i).to_slice().expect("standard"),
+            t: self.t.row(i).to_slice().expect("standard"),
+            background,
+        }
     }
 }
 
@@ -99,8 +109,9 @@ impl<F: Float> Tape<F> {
             let g = c.grad.as_standard_layout();
             let g = g.as_slice().expect("standard");
             let w = c.output.as_slice().expect("standard");
-            let col = c.inputs[1].as_standard_layout();
-            let (gs, gc) = backward_rays(&consts, g, w, col.as_slice().expect("standard"), &trans, &em);
+            let (sig, col) = (c.inputs[0].as_standard_layout(), c.inputs[1].as_standard_layout());
+            let inputs = (sig.as_slice().expect("standard"), col.as_slice().expect("standard"));
+            let (gs, gc) = backward_rays(&consts, g, w, inputs, (&trans, &em));
             vec![
                 c.needs_grad[0].then(|| ArrayD::from_shape_vec(c.inputs[0].shape(), gs).expect("sized")),
                 c.needs_grad[1].then(|| ArrayD::from_shape_vec(c.inputs[1].shape(), gc).expect("sized")),
@@ -127,18 +138,11 @@ fn forward_rays<F: Float>(c: &Consts<F>, sig: &[F], col: &[F]) -> (Vec<F>, Vec<F
     let mut out = vec![F::zero(); r * (WEIGHTS + s)];
     let mut trans = vec![F::zero(); r * s];
     let mut em = vec![F::zero(); r * s];
-    let ray = |i: usize| Ray {
-        sigma: &sig[i * s..(i + 1) * s],
-        rgb: &col[3 * i * s..3 * (i + 1) * s],
-        delta: c.delta.row(i).to_slice().expect("standard"),
-        t: c.t.row(i).to_slice().expect("standard"),
-        background: c.background_of(i),
-    };
     let task = |first: usize, out: &mut [F], trans: &mut [F], em: &mut [F]| {
         let mut wt = vec![F::zero(); s];
         let rows = out.chunks_mut(WEIGHTS + s).zip(trans.chunks_mut(s)).zip(em.chunks_mut(s));
         for (k, ((o, tr), e)) in rows.enumerate() {
-            forward_ray(&ray(first + k), o, tr, e, &mut wt);
+            forward_ray(&c.ray(first + k, sig, col), o, tr, e, &mut wt);
         }
     };
     let per = RAYS_PER_TASK;
@@ -181,7 +185,14 @@ fn forward_ray<F: Float>(ray: &Ray<'_, F>, out: &mut [F], trans: &mut [F], em: &
 }
 
 /// The backward of every ray: ∂σ `(R·S)` and ∂rgb `(R·S·3)`.
-fn backward_rays<F: Float>(c: &Consts<F>, g: &[F], out: &[F], rgb: &[F], trans: &[F], em: &[F]) -> (Vec<F>, Vec<F>) {
+fn backward_rays<F: Float>(
+    c: &Consts<F>,
+    g: &[F],
+    out: &[F],
+    (sig, rgb): (&[F], &[F]),
+    kept: (&[F], &[F]),
+) -> (Vec<F>, Vec<F>) {
+    let (trans, em) = kept;
     let (r, s) = c.delta.dim();
     let width = WEIGHTS + s;
     let mut gs = vec![F::zero(); r * s];
@@ -190,13 +201,7 @@ fn backward_rays<F: Float>(c: &Consts<F>, g: &[F], out: &[F], rgb: &[F], trans: 
         let mut scratch = vec![F::zero(); 2 * s];
         for (k, (gs, gc)) in gs.chunks_mut(s).zip(gc.chunks_mut(3 * s)).enumerate() {
             let i = first + k;
-            let ray = Ray {
-                sigma: &[],
-                rgb: &rgb[3 * i * s..3 * (i + 1) * s],
-                delta: c.delta.row(i).to_slice().expect("standard"),
-                t: c.t.row(i).to_slice().expect("standard"),
-                background: c.background_of(i),
-            };
+            let ray = c.ray(i, sig, rgb);
             let span = i * s..(i + 1) * s;
             let fwd = (&out[i * width..(i + 1) * width], &trans[span.clone()], &em[span]);
             backward_ray(&ray, &g[i * width..(i + 1) * width], fwd, gs, gc, &mut scratch);
@@ -333,11 +338,6 @@ pub fn weighted_colour<F: Float>(
     let rgb = tape.reshape(rgb, &[r, s, 3]);
     let wc = tape.mul(w3, rgb);
     (tape.sum_axes(wc, &[1], false), weights)
-}
-
-/// A view of a `(R, S)` array as 2-D (for callers holding `ArrayD`s).
-pub fn as_rays<F: Float>(a: &ArrayD<F>) -> ArrayView2<'_, F> {
-    a.view().into_dimensionality::<Ix2>().expect("(R, S)")
 }
 
 /// This file's gradient-check cases (`svrf gradcheck` and the suite run them).

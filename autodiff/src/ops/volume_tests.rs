@@ -169,7 +169,7 @@ fn empty_and_opaque_rays_give_the_background_and_the_first_sample() {
     let t = Array2::from_shape_fn((2, 4), |(_, k)| 2.0 + k as f64);
     let bg = ndarray::arr2(&[[1.0, 0.0, 0.25]]);
     let v = tape.volume_render(sigma, rgb, delta, t, bg);
-    let v = as_rays(tape.value(v));
+    let v = tape.value(v).view().into_dimensionality::<ndarray::Ix2>().unwrap();
     // Ray 0 sees nothing: the background, opacity 0, depth 0.
     assert_eq!(v.row(0).to_vec()[..5], [1.0, 0.0, 0.25, 0.0, 0.0]);
     // Ray 1 is solid at its first sample.
