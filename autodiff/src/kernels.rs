@@ -41,18 +41,23 @@ pub enum Fast {
     /// `gemm_thin::sgemm_thin_finished`); the fallback is the product,
     /// then a pass over C.
     FinishedStores,
-    /// The fused trunk's backward over only the rows that carry a gradient
-    /// (`ops/mlp/live.rs`); the fallback takes every row.
+    /// The backward over only the rows that carry a gradient, in the fused
+    /// trunk (`ops/mlp/live.rs`) and in wide `linear` nodes
+    /// (`ops/linear_live.rs`); the fallback takes every row.
     DeadRows,
     /// Volume rendering as one op (`Tape::volume_render`, taken by
     /// `nerf::composite`); the fallback is the chain of ops it equals.
     FusedComposite,
+    /// A dense layer on a concatenation without forming it
+    /// (`Tape::linear_cat`: the NeRF trunk's skip and view layers); the
+    /// fallback is `concat`, then `linear`.
+    SplitConcat,
 }
 
 impl std::str::FromStr for Fast {
     type Err = String;
 
-    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`, `dead`, `composite`.
+    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`, `dead`, `composite`, `cat`.
     fn from_str(name: &str) -> Result<Fast, String> {
         match name {
             "packed" => Ok(Fast::Packed),
@@ -61,12 +66,13 @@ impl std::str::FromStr for Fast {
             "finish" => Ok(Fast::FinishedStores),
             "dead" => Ok(Fast::DeadRows),
             "composite" => Ok(Fast::FusedComposite),
-            other => Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish, dead, composite")),
+            "cat" => Ok(Fast::SplitConcat),
+            other => Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish, dead, composite, cat")),
         }
     }
 }
 
-static LEFT_OUT: [AtomicBool; 6] = [const { AtomicBool::new(false) }; 6];
+static LEFT_OUT: [AtomicBool; 7] = [const { AtomicBool::new(false) }; 7];
 
 /// Lets `kernel` run where it applies (`true`, the default) or leaves it
 /// out (`false`), for every thread of the process.

@@ -291,8 +291,7 @@ impl Field {
                 let bott = b.forward(tape, store, h, Activation::Identity);
                 let d = tape.constant(dirs.clone().into_dyn());
                 let e = tape.positional_encoding(d, self.cfg.l_dir);
-                let cat = tape.concat(&[bott, e], 1);
-                let hv = v.forward(tape, store, cat, Activation::Relu);
+                let hv = v.forward_cat(tape, store, &[bott, e], Activation::Relu);
                 self.rgb.forward(tape, store, hv, Activation::Sigmoid)
             }
             (Top::Hidden(h), None) => self.rgb.forward(tape, store, h, Activation::Sigmoid),
@@ -331,6 +330,48 @@ mod tests {
             assert_eq!(t.shape(out.rgb), &[10, 3]);
             assert!(t.value(out.sigma).iter().all(|v| *v >= 0.0));
             assert!(t.value(out.rgb).iter().all(|v| *v > 0.0 && *v < 1.0));
+        }
+    }
+
+    /// A `paper`-layout fit (256 wide, the skip and the view branch; fewer
+    /// layers and rays) trains to the same weights, bit for bit, with the
+    /// wide layers' dead rows left out and their concatenations split
+    /// (`Tape::linear_cat`) as with each left out. Its fine pass has 49,152
+    /// rows, enough for the long-∂W path, and its first step leaves out most.
+    #[test]
+    fn a_paper_layout_fit_is_the_same_with_dead_rows_and_split_concatenations_left_out() {
+        use crate::config::{FitConfig, Preset};
+        use crate::dataset::cars::{dataset_scene, render_view};
+        use crate::rig::Rig;
+        use crate::scene::{procedural::car, render::PreparedMesh};
+        use crate::train::Trainer;
+        use crate::views::TrainView;
+        use autodiff::kernels::{set_fast, Fast};
+        let scene = PreparedMesh::new(car(0, 0).1).unwrap();
+        let rig = Rig::default();
+        let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();
+        let views = vec![TrainView::new(&rig.camera(0.0), &img, None).unwrap()];
+        let mut cfg = FitConfig::preset(Preset::Paper);
+        cfg.model.field = FieldConfig { depth: 4, skip: Some(3), ..cfg.model.field };
+        cfg.train.rays_per_step = 256;
+        let mut trainers: Vec<Trainer> = (0..3).map(|_| Trainer::new(cfg.clone())).collect();
+        let mut losses = vec![Vec::new(); 3];
+        for _ in 0..3 {
+            for (arm, (tr, l)) in trainers.iter_mut().zip(&mut losses).enumerate() {
+                let kernel = [None, Some(Fast::DeadRows), Some(Fast::SplitConcat)][arm];
+                kernel.into_iter().for_each(|k| set_fast(k, false));
+                l.push(tr.step(&views).unwrap().loss.to_bits());
+                kernel.into_iter().for_each(|k| set_fast(k, true));
+            }
+        }
+        assert!(losses.iter().all(|l| *l == losses[0]), "losses differ: {losses:?}");
+        let first = &trainers[0].model.params;
+        for other in &trainers[1..] {
+            for id in first.ids() {
+                let name = first.name(id);
+                let (a, b) = (first.value(id), other.model.params.value(other.model.params.id(name).unwrap()));
+                assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()), "{name} differs");
+            }
         }
     }
 }

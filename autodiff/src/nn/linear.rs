@@ -35,6 +35,19 @@ impl Linear {
         let (w, b) = (tape.param(store, self.w), tape.param(store, self.b));
         tape.linear(x, w, b, act)
     }
+
+    /// Applies the layer to `[x₁ | x₂ | …]` without forming it
+    /// ([`Tape::linear_cat`]; the same bits as `concat`, then [`Linear::forward`]).
+    pub fn forward_cat<F: Float>(
+        &self,
+        tape: &mut Tape<F>,
+        store: &ParamStore<F>,
+        parts: &[Var],
+        act: Activation,
+    ) -> Var {
+        let (w, b) = (tape.param(store, self.w), tape.param(store, self.b));
+        tape.linear_cat(parts, w, b, act)
+    }
 }
 
 /// A stack of dense layers with one activation, an optional skip that
@@ -90,8 +103,12 @@ impl Mlp {
             tape.mlp(h, &params, self.activation)
         };
         let mut h = stack(tape, x, &self.hidden[..skip]);
-        if skip < self.hidden.len() {
-            // JaxNeRF order: [hidden, input].
+        if skip < self.hidden.len() && self.hidden_width() > crate::gemm_thin::MAX_N {
+            // JaxNeRF order: [hidden, input]. Wide layers are `linear` nodes
+            // anyway, and the first reads the two parts where they are.
+            h = self.hidden[skip].forward_cat(tape, store, &[h, x], self.activation);
+            h = stack(tape, h, &self.hidden[skip + 1..]);
+        } else if skip < self.hidden.len() {
             h = tape.concat(&[h, x], 1);
             h = stack(tape, h, &self.hidden[skip..]);
         }

@@ -27,7 +27,7 @@ pub(super) const FORWARD_ROWS: usize = 256;
 pub(super) const BACKWARD_ROWS: usize = 2048;
 
 /// One backward block: its ∂y rows (∂z after the mask), its y rows, and its ∂x rows if wanted.
-type BackwardBlock<'a, F> = ((ArrayViewMut2<'a, F>, ArrayView2<'a, F>), Option<ArrayViewMut2<'a, F>>);
+pub(super) type BackwardBlock<'a, F> = ((ArrayViewMut2<'a, F>, ArrayView2<'a, F>), Option<ArrayViewMut2<'a, F>>);
 
 /// The activation fused into [`Tape::linear`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -175,16 +175,34 @@ pub(super) fn dense_block<F: Float>(
     act: Activation,
     y: &mut ArrayViewMut2<F>,
 ) {
+    dense_block_parts(&[(x, w)], bias, act, y)
+}
+
+/// [`dense_block`] of `[x₁ | x₂ | …]·W` for parts `(xᵢ, Wᵢ)`, Wᵢ W's rows
+/// for xᵢ's columns: `x₁·W₁`, then each next product added onto it, the
+/// last one finishing the sums as it stores (`ops/linear_cat.rs` says when
+/// that is the concatenation's bits).
+pub(super) fn dense_block_parts<F: Float>(
+    parts: &[(ArrayView2<F>, ArrayView2<F>)],
+    bias: &[F],
+    act: Activation,
+    y: &mut ArrayViewMut2<F>,
+) {
+    let (&(x, w), leading) = parts.split_last().expect("a layer has an input");
+    for (i, &(xi, wi)) in leading.iter().enumerate() {
+        gemm_serial(F::one(), xi, wi, if i == 0 { F::zero() } else { F::one() }, y);
+    }
+    let add = !leading.is_empty();
     #[cfg(target_arch = "x86_64")]
     if y.is_standard_layout()
-        && finished(x, w, y, false, act, |act| crate::gemm_thin::Finish::BiasAct {
+        && finished(x, w, y, add, act, |act| crate::gemm_thin::Finish::BiasAct {
             bias: bias.as_ptr() as *const f32,
             act,
         })
     {
         return;
     }
-    gemm_serial(F::one(), x, w, F::zero(), y);
+    gemm_serial(F::one(), x, w, if add { F::one() } else { F::zero() }, y);
     epilogue(y.view_mut(), bias, act);
 }
 
@@ -212,48 +230,77 @@ pub(super) fn masked_input_grad<F: Float>(
     mask(below, y_below, act);
 }
 
-/// Whether a wide layer's forward `x·W` is a packed product whose tiles can
-/// add the bias and apply the activation (f32, a CPU with the packed path,
-/// the finish not left out); the activation is checked by [`dense_block`].
-fn packed_finishes<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>) -> bool {
+/// Whether a wide layer's forward `x·W` (`(m, k)·(k, n)`, x's rows `rsx`
+/// apart) is a packed product whose tiles can add the bias and apply the
+/// activation (f32, a CPU with the packed path, the finish not left out);
+/// the activation is checked by [`dense_block`].
+fn packed_finishes<F: Float>([m, k, n]: [usize; 3], rsx: isize) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        let (m, k, n) = (x.nrows(), x.ncols(), w.ncols());
         F::NAME == "f32"
             && m > 0
-            && !crate::gemm_thin::eligible(m, n, k, 1.0, x.strides()[0], w.strides()[1], 1)
+            && !crate::gemm_thin::eligible(m, n, k, 1.0, rsx, 1, 1)
             && crate::gemm_thin::packed_finish_eligible(m, n, k, 1)
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (x, w);
+        let _ = ([m, k, n], rsx);
         false
     }
 }
 
-/// `act(x·W + b)`. Thin layers (≤ 128 columns) go a block of rows at a
-/// time, blocks in parallel when large. Wider ones keep one product for
-/// the whole array (matrixmultiply packs W afresh for every call), or one
-/// for each thread's share of the rows, and then one pass for bias and
-/// activation, unless the packed path's tiles finish them as they store.
-fn linear_forward<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>, bias: &[F], act: Activation) -> Array2<F> {
-    let (n, out) = (x.nrows(), w.ncols());
+/// The parts' rows `r0..r1`, each beside its rows of W.
+fn rows_of<'a, F>(
+    parts: &[(ArrayView2<'a, F>, ArrayView2<'a, F>)],
+    r0: usize,
+    r1: usize,
+) -> Vec<(ArrayView2<'a, F>, ArrayView2<'a, F>)> {
+    parts.iter().map(|&(x, w)| (x.slice_move(ndarray::s![r0..r1, ..]), w)).collect()
+}
+
+/// `act([x₁ | x₂ | …]·W + b)` for parts `(xᵢ, Wᵢ)` (one part: `act(x·W + b)`).
+/// Thin layers (≤ 128 columns) go a block of rows at a time, blocks in
+/// parallel when large. Wider ones keep one product for the whole array
+/// (matrixmultiply packs W afresh for every call), or one for each
+/// thread's share of the rows, and then one pass for bias and activation,
+/// unless the packed path's tiles finish them as they store.
+pub(super) fn linear_forward<F: Float>(
+    parts: &[(ArrayView2<F>, ArrayView2<F>)],
+    bias: &[F],
+    act: Activation,
+) -> Array2<F> {
+    let (x0, w0) = parts[0];
+    let (n, out) = (x0.nrows(), w0.ncols());
+    let k: usize = parts.iter().map(|(x, _)| x.ncols()).sum();
     let epilogue = |y: ArrayViewMut2<F>| epilogue(y, bias, act);
     let parallel = n * out >= PAR_MIN;
     let mut y = Array2::<F>::uninit((n, out));
+    // Row blocks of `rows`, each through `dense_block_parts`.
+    let in_blocks = |view: &mut ArrayViewMut2<F>, rows: usize, parallel: bool| {
+        let task = |(i, mut yb): (usize, ArrayViewMut2<F>)| {
+            let r0 = i * rows;
+            dense_block_parts(&rows_of(parts, r0, r0 + yb.nrows()), bias, act, &mut yb)
+        };
+        let blocks = view.axis_chunks_iter_mut(Axis(0), rows);
+        if parallel {
+            blocks.into_par_iter().enumerate().for_each(task);
+        } else {
+            blocks.enumerate().for_each(task);
+        }
+    };
     // SAFETY: MaybeUninit<F> has F's layout, and every gemm below runs with
-    // β = 0, which writes each element of its C without reading it.
+    // β = 0 first, which writes each element of its C without reading it.
     unsafe {
         let mut view = ArrayViewMut2::from_shape_ptr(y.raw_dim(), y.as_mut_ptr() as *mut F);
-        if out > crate::gemm_thin::MAX_N && packed_finishes(x, w) {
+        if out > crate::gemm_thin::MAX_N && packed_finishes::<F>([n, k, out], x0.strides()[0]) {
             // One packed product a thread's share of the rows (as `gemm`
             // splits them), its tiles finishing as they store.
             let rows = if parallel { n.div_ceil(2 * rayon::current_num_threads()).max(8) } else { n.max(1) };
-            let task = |(mut yb, xb): (ArrayViewMut2<F>, ArrayView2<F>)| dense_block(xb, w, bias, act, &mut yb);
-            let (ys, xs) = (view.axis_chunks_iter_mut(Axis(0), rows), x.axis_chunks_iter(Axis(0), rows));
-            ys.into_par_iter().zip(xs.into_par_iter()).for_each(task);
+            in_blocks(&mut view, rows, parallel);
         } else if out > crate::gemm_thin::MAX_N {
-            gemm(F::one(), x, w, F::zero(), &mut view);
+            for (i, &(x, w)) in parts.iter().enumerate() {
+                gemm(F::one(), x, w, if i == 0 { F::zero() } else { F::one() }, &mut view);
+            }
             let blocks = view.axis_chunks_iter_mut(Axis(0), FORWARD_ROWS);
             if parallel {
                 blocks.into_par_iter().for_each(epilogue);
@@ -261,14 +308,7 @@ fn linear_forward<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>, bias: &[F], act:
                 blocks.for_each(epilogue);
             }
         } else {
-            let task = |(mut yb, xb): (ArrayViewMut2<F>, ArrayView2<F>)| dense_block(xb, w, bias, act, &mut yb);
-            let (ys, xs) =
-                (view.axis_chunks_iter_mut(Axis(0), FORWARD_ROWS), x.axis_chunks_iter(Axis(0), FORWARD_ROWS));
-            if parallel {
-                ys.into_par_iter().zip(xs.into_par_iter()).for_each(task);
-            } else {
-                ys.zip(xs).for_each(task);
-            }
+            in_blocks(&mut view, FORWARD_ROWS, parallel);
         }
         y.assume_init()
     }
@@ -278,7 +318,7 @@ fn linear_forward<F: Float>(x: ArrayView2<F>, w: ArrayView2<F>, bias: &[F], act:
 /// (each block of [`BACKWARD_ROWS`] summed in order, then the blocks), and,
 /// if `want_dx`, `∂x = ∂z·Wᵀ`: a block at a time while its ∂z is in cache
 /// when ∂x is thin (≤ 128 columns), else as one product afterwards.
-fn mask_sums_and_input_grad<F: Float>(
+pub(super) fn mask_sums_and_input_grad<F: Float>(
     dz: &mut Array2<F>,
     y: ArrayView2<F>,
     w: ArrayView2<F>,
@@ -342,16 +382,22 @@ impl<F: Float> Tape<F> {
             bv.shape()
         );
         let bias = bv.view().into_dimensionality::<Ix1>().expect("1-D");
-        let y = linear_forward(xv, wv, bias.as_slice().expect("contiguous bias"), act);
+        let y = linear_forward(&[(xv, wv)], bias.as_slice().expect("contiguous bias"), act);
         let v = self.push("linear", y.into_dyn(), &[x, w, b], move |c| {
             let (xv, wv, y) = (as2("linear", c.inputs[0]), as2("linear", c.inputs[1]), as2("linear", c.output));
             let mut dz = c.grad.into_dimensionality::<Ix2>().expect("2-D");
             if !dz.is_standard_layout() {
                 dz = dz.as_standard_layout().into_owned();
             }
-            let (dx, db) = mask_sums_and_input_grad(&mut dz, y, wv, act, c.needs_grad[0]);
-            let dw = c.needs_grad[1].then(|| matmul2(xv.t(), dz.view()).into_dyn());
-            vec![dx.map(|d| d.into_dyn()), dw, c.needs_grad[2].then(|| db.into_dyn())]
+            let (dx, dw, db) = if super::linear_live::applies::<F>(dz.nrows(), wv.nrows(), wv.ncols()) {
+                let wx = c.needs_grad[0].then_some(wv);
+                let (dx, dw, db) = super::linear_live::backward(&mut dz, y, &[xv], wx, act, c.needs_grad[1]);
+                (dx, dw.map(|mut d| d.remove(0)), db)
+            } else {
+                let (dx, db) = mask_sums_and_input_grad(&mut dz, y, wv, act, c.needs_grad[0]);
+                (dx, c.needs_grad[1].then(|| matmul2(xv.t(), dz.view())), db)
+            };
+            vec![dx.map(|d| d.into_dyn()), dw.map(|d| d.into_dyn()), c.needs_grad[2].then(|| db.into_dyn())]
         });
         self.with_graph_rule(v, move |t, c| t.linear_graph_rule(c, act))
     }

@@ -28,19 +28,35 @@ pub(crate) fn k_chunked(m: usize, n: usize, k: usize) -> bool {
 /// inner dimension dominates (∂W = xᵀ∂z), by fixed chunks of k.
 #[track_caller]
 pub fn gemm<F: Float>(alpha: F, a: ArrayView2<F>, b: ArrayView2<F>, beta: F, c: &mut ArrayViewMut2<F>) {
+    gemm_as_rows_of(a.nrows(), alpha, a, b, beta, c)
+}
+
+/// [`gemm`] of rows of a taller product, `rows` rows in all (`linear_cat`'s
+/// ∂W, a part at a time): split as [`gemm`] splits the taller one, so that
+/// every piece takes the gemm path, and so gets the bits, it would there
+/// (a path may sum a long k differently: the thin one by spans).
+#[track_caller]
+pub(crate) fn gemm_as_rows_of<F: Float>(
+    rows: usize,
+    alpha: F,
+    a: ArrayView2<F>,
+    b: ArrayView2<F>,
+    beta: F,
+    c: &mut ArrayViewMut2<F>,
+) {
     let (m, k) = a.dim();
     let (k2, n) = b.dim();
     assert!(
-        k == k2 && c.dim() == (m, n),
+        k == k2 && c.dim() == (m, n) && m <= rows,
         "gemm: shapes {:?} · {:?} → {:?} do not agree",
         a.shape(),
         b.shape(),
         c.shape()
     );
-    if m * n * k < PAR_WORK {
+    if rows * n * k < PAR_WORK {
         return gemm_serial(alpha, a, b, beta, c);
     }
-    if k_chunked(m, n, k) {
+    if k_chunked(rows, n, k) {
         let partials: Vec<Array2<F>> = (0..k.div_ceil(K_CHUNK))
             .into_par_iter()
             .map(|i| {
@@ -58,8 +74,8 @@ pub fn gemm<F: Float>(alpha: F, a: ArrayView2<F>, b: ArrayView2<F>, beta: F, c: 
         return;
     }
     let parts = rayon::current_num_threads().max(1) * 2;
-    if m >= n {
-        let rows = m.div_ceil(parts).max(8);
+    if rows >= n {
+        let rows = rows.div_ceil(parts).max(8);
         c.axis_chunks_iter_mut(Axis(0), rows)
             .into_par_iter()
             .zip(a.axis_chunks_iter(Axis(0), rows).into_par_iter())

@@ -15,6 +15,8 @@ pub mod cumsum;
 pub mod encoding;
 pub mod hashgrid;
 pub mod linear;
+mod linear_cat;
+mod linear_live;
 pub mod loss;
 pub mod matmul;
 pub mod mlp;
@@ -39,6 +41,7 @@ pub(crate) fn gradcheck_cases() -> Vec<Case> {
         encoding::gradcheck_cases,
         hashgrid::gradcheck_cases,
         linear::gradcheck_cases,
+        linear_cat::gradcheck_cases,
         mlp::gradcheck_cases,
         loss::gradcheck_cases,
         matmul::gradcheck_cases,

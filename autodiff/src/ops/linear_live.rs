@@ -1,0 +1,253 @@
+//! A wide dense layer's backward over only the rows that carry a gradient.
+//!
+//! In a NeRF field, a sample whose density the ReLU clamps to zero has a
+//! compositing weight of exactly 0, so neither its density nor its colour
+//! gets a gradient: its row of ∂z is zeros in every layer. The `paper`
+//! field's layers are 256 wide, too wide for the fused trunk that leaves
+//! such rows out (`ops/mlp/live.rs`), so its `linear` nodes leave them out
+//! here, in the two products of the backward:
+//!
+//! - `∂x = ∂z·Wᵀ`: each row of ∂x is its own chain of multiply-adds, so a
+//!   block of rows gathers its live rows of ∂z, takes the product over
+//!   them, and puts each result back in its row. A zero row of ∂z gives
+//!   `Σ ±0·w = +0` (the chain starts at +0), which the left-out rows get.
+//! - `∂W = xᵀ·∂z`: every gemm path sums each element of C over each block
+//!   of [`KC`] rows from zero and adds the block onto C, block after block
+//!   (`gemm_thin/packed.rs`), and the long product is cut into chunks of
+//!   [`K_CHUNK`] rows summed in order (`matmul::gemm`). A dead row adds
+//!   `a·0 = ±0` to a sum that starts at +0 and so never becomes −0: no bit
+//!   changes. So each k block gathers its live rows of x and ∂z (into a
+//!   buffer that stays in cache, where the packing then reads them) and
+//!   adds its product onto the chunk's partial, with β = 1 after the first.
+//!
+//! The same bits as the backward over every row (tested bit for bit). One
+//! thing differs, as in the fused trunk: a left-out row's activations are
+//! never read, so an infinite one there no longer turns ∂W into NaN.
+
+use super::linear::{column_sums, mask, Activation, BackwardBlock, BACKWARD_ROWS};
+use super::matmul::{gemm_serial, k_chunked, K_CHUNK};
+use crate::Float;
+use ndarray::{s, Array1, Array2, ArrayView2, ArrayViewMut2, Axis};
+use rayon::prelude::*;
+
+/// A layer's gradients: ∂x if wanted, each part's ∂W if wanted, and ∂b.
+pub(super) type LayerGrads<F> = (Option<Array2<F>>, Option<Vec<Array2<F>>>, Array1<F>);
+
+/// The k block whose rows every gemm path sums from zero before adding
+/// them onto C (matrixmultiply's, and so the packed and thin paths').
+const KC: usize = 256;
+
+/// A block of rows takes ∂x over its live rows alone when at most this
+/// share of them is live; above it, gathering and putting back the rows
+/// costs about what the left-out products save.
+const MAX_LIVE_DX: f64 = 0.875;
+
+/// Whether the backward of an f32 `linear` node over `rows` rows of
+/// `(inputs, outputs)` leaves out its dead rows: a layer wider than the
+/// thin kernels take (the fused trunk leaves out the thin ones' rows), a
+/// ∂W long enough to be summed in chunks, and the kernel on
+/// (`kernels::Fast::DeadRows`).
+pub(super) fn applies<F: Float>(rows: usize, inputs: usize, outputs: usize) -> bool {
+    F::NAME == "f32"
+        && outputs > crate::gemm_thin::MAX_N
+        && k_chunked(inputs, outputs, rows)
+        && !crate::kernels::reference()
+        && crate::kernels::fast(crate::kernels::Fast::DeadRows)
+}
+
+/// The backward of `y = act([x₁ | x₂ | …]·W + b)` (one part: `act(x·W + b)`)
+/// from ∂y in `dz` (masked in place to ∂z), with the rows of ∂z that are
+/// all zeros left out of the products: `∂x = ∂z·Wₓᵀ` if `wx` (Wₓ: the rows
+/// of W whose ∂x is wanted), each part's `∂Wᵢ = xᵢᵀ·∂z` if `want_dw`, and
+/// ∂b. [`applies`] must hold.
+pub(super) fn backward<F: Float>(
+    dz: &mut Array2<F>,
+    y: ArrayView2<F>,
+    xs: &[ArrayView2<F>],
+    wx: Option<ArrayView2<F>>,
+    act: Activation,
+    want_dw: bool,
+) -> LayerGrads<F> {
+    let (n, out) = dz.dim();
+    let mut dx = wx.map(|w| Array2::<F>::uninit((n, w.nrows())));
+    // SAFETY: MaybeUninit<F> has F's layout; every block below writes every
+    // row of its ∂x (a product with β = 0, or zeros).
+    let mut dx_view =
+        dx.as_mut().map(|d| unsafe { ArrayViewMut2::from_shape_ptr(d.raw_dim(), d.as_mut_ptr() as *mut F) });
+    let dx_blocks: Vec<Option<ArrayViewMut2<F>>> = match dx_view.as_mut() {
+        Some(v) => v.axis_chunks_iter_mut(Axis(0), BACKWARD_ROWS).map(Some).collect(),
+        None => (0..n.div_ceil(BACKWARD_ROWS)).map(|_| None).collect(),
+    };
+    let rows = dz.axis_chunks_iter_mut(Axis(0), BACKWARD_ROWS).zip(y.axis_chunks_iter(Axis(0), BACKWARD_ROWS));
+    let work: Vec<_> = rows.zip(dx_blocks).enumerate().collect();
+    let task = |(i, ((mut g, yb), dxb)): (usize, BackwardBlock<'_, F>)| {
+        mask(&mut g, yb, act);
+        let live: Vec<usize> = (0..g.nrows()).filter(|&r| g.row(r).iter().any(|&v| v != F::zero())).collect();
+        if let (Some(mut d), Some(w)) = (dxb, wx) {
+            input_grad_block(g.view(), w.t(), &live, &mut d);
+        }
+        (column_sums(g.view()), live.into_iter().map(|r| i * BACKWARD_ROWS + r).collect::<Vec<_>>())
+    };
+    let partials: Vec<(Array1<F>, Vec<usize>)> = work.into_par_iter().map(task).collect();
+    let mut db = Array1::zeros(out);
+    for (p, _) in &partials {
+        db += p;
+    }
+    let live: Vec<usize> = partials.into_iter().flat_map(|(_, l)| l).collect();
+    let dw = want_dw.then(|| xs.iter().map(|&x| weight_grad(x, dz.view(), &live)).collect());
+    // SAFETY: every block of ∂x was written above.
+    (dx.map(|d| unsafe { d.assume_init() }), dw, db)
+}
+
+/// One block's `∂x = ∂z·Wᵀ`: over every row when most are live, else over
+/// the gathered live rows, each result put back in its row and the other
+/// rows +0 (what their zero ∂z gives).
+fn input_grad_block<F: Float>(g: ArrayView2<F>, wt: ArrayView2<F>, live: &[usize], dx: &mut ArrayViewMut2<F>) {
+    if live.len() as f64 > MAX_LIVE_DX * g.nrows() as f64 {
+        return gemm_serial(F::one(), g, wt, F::zero(), dx);
+    }
+    dx.fill(F::zero());
+    if live.is_empty() {
+        return;
+    }
+    let gathered = g.select(Axis(0), live);
+    let mut kept = Array2::<F>::zeros((live.len(), wt.ncols()));
+    gemm_serial(F::one(), gathered.view(), wt, F::zero(), &mut kept.view_mut());
+    for (row, &r) in kept.outer_iter().zip(live) {
+        dx.row_mut(r).assign(&row);
+    }
+}
+
+/// `∂W = xᵀ·∂z` over the `live` rows (ascending), the same bits as
+/// `matmul::gemm` over every row: the same chunks of [`K_CHUNK`] rows,
+/// summed in order, and in each chunk the same k blocks of [`KC`] rows,
+/// each holding only its live rows.
+fn weight_grad<F: Float>(x: ArrayView2<F>, dz: ArrayView2<F>, live: &[usize]) -> Array2<F> {
+    let chunks = x.nrows().div_ceil(K_CHUNK);
+    let partials: Vec<Array2<F>> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let (lo, hi) = (c * K_CHUNK, ((c + 1) * K_CHUNK).min(x.nrows()));
+            let rows = &live[live.partition_point(|&r| r < lo)..live.partition_point(|&r| r < hi)];
+            chunk_weight_grad(x, dz, lo..hi, rows)
+        })
+        .collect();
+    let mut sum = partials[0].clone();
+    for p in &partials[1..] {
+        sum += p;
+    }
+    sum
+}
+
+/// One chunk's partial `xᵀ·∂z` over its live `rows`, k block by k block
+/// (a block of every row read in place, any other gathered first).
+fn chunk_weight_grad<F: Float>(
+    x: ArrayView2<F>,
+    dz: ArrayView2<F>,
+    chunk: std::ops::Range<usize>,
+    rows: &[usize],
+) -> Array2<F> {
+    let mut partial = Array2::<F>::zeros((x.ncols(), dz.ncols()));
+    let mut first = true;
+    for q0 in chunk.clone().step_by(KC) {
+        let q1 = (q0 + KC).min(chunk.end);
+        let block = &rows[rows.partition_point(|&r| r < q0)..rows.partition_point(|&r| r < q1)];
+        if block.is_empty() {
+            continue;
+        }
+        let beta = if first { F::zero() } else { F::one() };
+        first = false;
+        if block.len() == q1 - q0 {
+            let (xb, gb) = (x.slice(s![q0..q1, ..]), dz.slice(s![q0..q1, ..]));
+            gemm_serial(F::one(), xb.t(), gb, beta, &mut partial.view_mut());
+        } else {
+            let (xb, gb) = (x.select(Axis(0), block), dz.select(Axis(0), block));
+            gemm_serial(F::one(), xb.t(), gb.view(), beta, &mut partial.view_mut());
+        }
+    }
+    partial
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::linear::mask_sums_and_input_grad;
+    use super::super::matmul::matmul2;
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Which rows of ∂y are zeros (given the row, and a draw in [0, 1)).
+    type Dead = fn(usize, f64) -> bool;
+
+    /// The backward over the live rows against the backward over every row
+    /// (`linear`'s own row pass and `matmul2` for ∂W): the same bits in ∂x,
+    /// ∂W and ∂b, on layers wide and narrow, with rows dead at random, in
+    /// runs as a NeRF field's empty space gives, in whole k blocks and a
+    /// whole chunk, and none or all of them, their zeros of either sign.
+    #[test]
+    fn leaving_out_dead_rows_changes_no_bit() {
+        let patterns: [(&str, Dead); 8] = [
+            ("30 % at random", |_, u| u < 0.3),
+            ("90 % at random", |_, u| u < 0.9),
+            ("runs of a ray's samples", |r, _| (r / 192) % 5 < 3 && r % 192 < 150),
+            ("every other k block", |r, _| (r / KC).is_multiple_of(2)),
+            ("the first chunk", |r, _| r < K_CHUNK),
+            ("a backward block and one row", |r, _| (2048..4096).contains(&r) || r == 5),
+            ("none", |_, _| false),
+            ("all", |_, _| true),
+        ];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for (inputs, outputs, act, which) in [
+            (256, 256, Activation::Relu, &[0usize, 2, 4][..]),
+            (130, 129, Activation::Relu, &[0, 1, 2, 3, 4, 5, 6, 7][..]),
+            (63, 200, Activation::Identity, &[2, 3][..]),
+        ] {
+            let rows = 33_100;
+            assert!(applies::<f32>(rows, inputs, outputs), "{inputs} → {outputs}");
+            let x = Array2::from_shape_fn((rows, inputs), |_| rng.gen_range(-1.0f32..1.0));
+            let w = Array2::from_shape_fn((inputs, outputs), |_| rng.gen_range(-0.2f32..0.2));
+            let y = Array2::from_shape_fn((rows, outputs), |_| rng.gen_range(-0.5f32..1.0).max(0.0));
+            for &p in which {
+                let (name, dead) = patterns[p];
+                let dy = Array2::from_shape_fn((rows, outputs), |(r, c)| match dead(r, rng.gen()) {
+                    true if c % 2 == 0 => -0.0,
+                    true => 0.0,
+                    false => rng.gen_range(-1.0f32..1.0),
+                });
+                let (mut all, mut kept) = (dy.clone(), dy.clone());
+                let (dx_all, db_all) = mask_sums_and_input_grad(&mut all, y.view(), w.view(), act, true);
+                let dw_all = matmul2(x.t(), all.view());
+                let (dx, dw, db) = backward(&mut kept, y.view(), &[x.view()], Some(w.view()), act, true);
+                let dw = dw.map(|mut d| d.remove(0));
+                let same = |a: &Array2<f32>, b: &Array2<f32>| a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(same(&dx_all.unwrap(), &dx.unwrap()), "∂x, {inputs} → {outputs}, {name}");
+                assert!(same(&dw_all, &dw.unwrap()), "∂W, {inputs} → {outputs}, {name}");
+                assert!(db_all.iter().zip(&db).all(|(a, b)| a.to_bits() == b.to_bits()), "∂b, {name}");
+                assert!(same(&all, &kept), "∂z, {name}");
+            }
+        }
+    }
+
+    /// Without ∂x (a layer on the encoding), and the path's conditions: f64,
+    /// a thin layer and a short batch keep the backward over every row.
+    #[test]
+    fn the_path_applies_to_long_wide_f32_layers_only() {
+        assert!(applies::<f32>(65_536, 256, 256) && applies::<f32>(196_608, 63, 256));
+        assert!(!applies::<f64>(65_536, 256, 256), "f64 keeps matrixmultiply's own loops");
+        assert!(!applies::<f32>(65_536, 256, 128), "128 columns: the fused trunk's");
+        assert!(!applies::<f32>(8192, 256, 256), "a short ∂W is not summed in chunks");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let (rows, inputs, outputs) = (40_000, 63, 256);
+        let x = Array2::from_shape_fn((rows, inputs), |_| rng.gen_range(-1.0f32..1.0));
+        let w = Array2::from_shape_fn((inputs, outputs), |_| rng.gen_range(-0.2f32..0.2));
+        let y = Array2::from_shape_fn((rows, outputs), |_| rng.gen_range(-0.5f32..1.0).max(0.0));
+        let dy = Array2::from_shape_fn((rows, outputs), |(r, _)| if r % 3 == 0 { rng.gen() } else { 0.0 });
+        let (mut all, mut kept) = (dy.clone(), dy);
+        let (_, db_all) = mask_sums_and_input_grad(&mut all, y.view(), w.view(), Activation::Relu, false);
+        let (dx, dw, db) = backward(&mut kept, y.view(), &[x.view()], None, Activation::Relu, true);
+        assert!(dx.is_none());
+        let dw = dw.map(|mut d| d.remove(0));
+        let dw_all = matmul2(x.t(), all.view());
+        assert!(dw_all.iter().zip(&dw.unwrap()).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(db_all.iter().zip(&db).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+}
