@@ -134,7 +134,7 @@ impl<F: Float> Tape<F> {
 pub(crate) fn gradcheck_cases() -> Vec<Case> {
     let (x, e) = (uniform(&[3, 256], -1.0, 1.0, 80), uniform(&[3, 2], -1.0, 1.0, 81));
     let (w, b) = (uniform(&[258, 2], -0.05, 0.05, 82), uniform(&[2], 0.8, 1.0, 83));
-    vec![Case::new("linear_cat ([h | e] → 2, relu)", vec![x, e, w, b], |t, v| {
+    vec![Case::new("linear_cat ([h, e] → 2, relu)", vec![x, e, w, b], |t, v| {
         t.linear_cat(&[v[0], v[1]], v[2], v[3], Activation::Relu)
     })]
 }
