@@ -136,15 +136,18 @@ fn the_step_rows_stand_as_their_files_say() {
             (1.0 - adv_zen3) * 100.0
         ),
     );
-    // The `paper` step: a 6-step fit's seconds a step on AVX-512, the A/B's packed arm on Zen 3.
+    // The `paper` step: a 6-step fit's seconds a step on AVX-512; on Zen 3
+    // criterion's median of three runs since the wide layers' changes, and
+    // those changes' A/B ratios.
     let paper_avx512 =
         per_build(&bench_lines("wide-paper-ab-20261220.jsonl"), 3, &|r| f(&r["fit_seconds"]) / f(&r["steps"]))[1];
-    let paper_zen3 = paper_step_zen3_s();
+    let paper_zen3 = super::readme_paper_wide::criterion_median_s();
+    let (lo, hi) = super::readme_paper_wide::ab_ratio_range();
     assert!(paper_avx512 <= 6.0 && paper_zen3 > 6.0, "met on AVX-512 only");
     says(
         &text,
         &format!(
-            "| `paper` fit step ≤ 6 s | {paper_avx512:.2} s ([file](docs/bench/wide-paper-ab-20261220.jsonl)) | {paper_zen3:.2} s ([file](docs/bench/packed-avx2-step-ab-20261223.jsonl)) | met on AVX-512 in a quiet hour, not on Zen 3 ({:.2}×) |",
+            "| `paper` fit step ≤ 6 s | {paper_avx512:.2} s ([file](docs/bench/wide-paper-ab-20261220.jsonl)) | {paper_zen3:.3} s on 2026-12-24, criterion, in a slow hour ([file](docs/bench/paper-step-criterion-zen3-20261224.json)); the day's two changes took {lo:.2}–{hi:.2}× as long in A/B runs | met on AVX-512 in a quiet hour, not on Zen 3 ({:.2}×) |",
             paper_zen3 / 6.0
         ),
     );
