@@ -30,6 +30,39 @@ pub(super) fn ab_ratio_range() -> (f64, f64) {
     min_max(&ratios)
 }
 
+/// The long dead-row A/B (steps 5–64): its one line.
+fn later() -> Value {
+    bench_lines("paper-step-dead-long-ab-zen3-20261224.jsonl").remove(0)
+}
+
+/// The shipping arm's median step (s) over steps 5–64.
+pub(super) fn later_on_median_s() -> f64 {
+    f(&later()["on_median_ms"]) / 1e3
+}
+
+#[test]
+fn the_later_ab_is_the_file() {
+    let text = section();
+    let l = later();
+    assert_eq!(l["kernel"], "DeadRows");
+    assert_eq!(l["pairs"], 30);
+    let early = bench_lines(AB);
+    assert_eq!(l["first3_losses"], early[0]["first3_losses"], "the same fit");
+    let (on, off) = (f(&l["on_median_ms"]), f(&l["off_median_ms"]));
+    says(&text, &format!("{off:.2} ms with every row, {on:.2} ms with the dead rows left out, {:.2}×", on / off));
+    says(&text, &format!("(its fastest step: {:.2} s)", f(&l["on_min_ms"]) / 1e3));
+    assert!(on <= 6000.0, "under the target past the first steps");
+    let flat: String = std::fs::read_to_string(super::readme_numbers::root().join("README.md"))
+        .unwrap()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    says(
+        &flat,
+        &format!("Over steps 5–64 the step's median was {:.2} s, {:.2}× the same fit's steps", on / 1e3, on / off),
+    );
+}
+
 #[test]
 fn the_profile_is_the_file() {
     let text = section();

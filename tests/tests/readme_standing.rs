@@ -143,11 +143,15 @@ fn the_step_rows_stand_as_their_files_say() {
         per_build(&bench_lines("wide-paper-ab-20261220.jsonl"), 3, &|r| f(&r["fit_seconds"]) / f(&r["steps"]))[1];
     let paper_zen3 = super::readme_paper_wide::criterion_median_s();
     let (lo, hi) = super::readme_paper_wide::ab_ratio_range();
-    assert!(paper_avx512 <= 6.0 && paper_zen3 > 6.0, "met on AVX-512 only");
+    let later = super::readme_paper_wide::later_on_median_s();
+    assert!(
+        paper_avx512 <= 6.0 && paper_zen3 > 6.0 && later <= 6.0,
+        "met on AVX-512, and on Zen 3 only later in a fit"
+    );
     says(
         &text,
         &format!(
-            "| `paper` fit step ≤ 6 s | {paper_avx512:.2} s ([file](docs/bench/wide-paper-ab-20261220.jsonl)) | {paper_zen3:.3} s on 2026-12-24, criterion, in a slow hour ([file](docs/bench/paper-step-criterion-zen3-20261224.json)); the day's two changes took {lo:.2}–{hi:.2}× as long in A/B runs | met on AVX-512 in a quiet hour, not on Zen 3 ({:.2}×) |",
+            "| `paper` fit step ≤ 6 s | {paper_avx512:.2} s ([file](docs/bench/wide-paper-ab-20261220.jsonl)) | {paper_zen3:.3} s on 2026-12-24, criterion, in a slow hour ([file](docs/bench/paper-step-criterion-zen3-20261224.json)); the day's two changes took {lo:.2}–{hi:.2}× as long in A/B runs, and steps 5–64 took {later:.2} s with dead rows left out | met on AVX-512 in a quiet hour; on Zen 3 not in criterion's first steps ({:.2}×), met later in a fit |",
             paper_zen3 / 6.0
         ),
     );
