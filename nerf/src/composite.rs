@@ -119,7 +119,7 @@ pub fn composite_over<F: Float>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::sampling::stratified;
     use ndarray::ArrayD;
@@ -198,23 +198,27 @@ mod tests {
         assert!(r.passed(), "{r}");
     }
 
+    /// One 32×32 view of procedural car 0 at the canonical angle, as the
+    /// fit benches train on.
+    pub(crate) fn one_car_view() -> Vec<crate::views::TrainView> {
+        use crate::dataset::cars::{dataset_scene, render_view};
+        use crate::scene::{procedural::car, render::PreparedMesh};
+        let scene = PreparedMesh::new(car(0, 0).1).unwrap();
+        let rig = crate::rig::Rig::default();
+        let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();
+        vec![crate::views::TrainView::new(&rig.camera(0.0), &img, None).unwrap()]
+    }
+
     /// A coarse + fine fit (the `paper` preset's two passes, shrunk: the fine
     /// pass's merged depths come column-major) trains to the same weights,
     /// bit for bit, with the fused op as with the chain of ops.
     #[test]
     fn a_coarse_and_fine_fit_is_the_same_with_the_fused_op_and_the_chain() {
         use crate::config::{FitConfig, Preset};
-        use crate::dataset::cars::{dataset_scene, render_view};
         use crate::field::FieldConfig;
-        use crate::rig::Rig;
-        use crate::scene::{procedural::car, render::PreparedMesh};
         use crate::train::Trainer;
-        use crate::views::TrainView;
         use autodiff::kernels::{set_fast, Fast};
-        let scene = PreparedMesh::new(car(0, 0).1).unwrap();
-        let rig = Rig::default();
-        let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();
-        let views = vec![TrainView::new(&rig.camera(0.0), &img, None).unwrap()];
+        let views = one_car_view();
         let mut cfg = FitConfig::preset(Preset::Paper);
         cfg.model.field = FieldConfig { depth: 2, width: 32, skip: None, ..cfg.model.field };
         (cfg.model.coarse_samples, cfg.model.fine_samples, cfg.train.rays_per_step) = (16, 16, 128);

@@ -341,16 +341,9 @@ mod tests {
     #[test]
     fn a_paper_layout_fit_is_the_same_with_dead_rows_and_split_concatenations_left_out() {
         use crate::config::{FitConfig, Preset};
-        use crate::dataset::cars::{dataset_scene, render_view};
-        use crate::rig::Rig;
-        use crate::scene::{procedural::car, render::PreparedMesh};
         use crate::train::Trainer;
-        use crate::views::TrainView;
         use autodiff::kernels::{set_fast, Fast};
-        let scene = PreparedMesh::new(car(0, 0).1).unwrap();
-        let rig = Rig::default();
-        let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();
-        let views = vec![TrainView::new(&rig.camera(0.0), &img, None).unwrap()];
+        let views = crate::composite::tests::one_car_view();
         let mut cfg = FitConfig::preset(Preset::Paper);
         cfg.model.field = FieldConfig { depth: 4, skip: Some(3), ..cfg.model.field };
         cfg.train.rays_per_step = 256;

@@ -5,6 +5,7 @@
 use super::readme_numbers::median;
 use super::readme_speed::{bench_lines, min_max};
 use super::readme_standing::{f, json, says};
+use super::readme_volume_op::flat_readme;
 use serde_json::Value;
 
 fn section() -> String {
@@ -52,11 +53,7 @@ fn the_later_ab_is_the_file() {
     says(&text, &format!("{off:.2} ms with every row, {on:.2} ms with the dead rows left out, {:.2}×", on / off));
     says(&text, &format!("(its fastest step: {:.2} s)", f(&l["on_min_ms"]) / 1e3));
     assert!(on <= 6000.0, "under the target past the first steps");
-    let flat: String = std::fs::read_to_string(super::readme_numbers::root().join("README.md"))
-        .unwrap()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let flat = flat_readme();
     says(
         &flat,
         &format!("Over steps 5–64 the step's median was {:.2} s, {:.2}× the same fit's steps", on / 1e3, on / off),
@@ -119,11 +116,7 @@ fn the_ab_table_and_the_null_run_are_the_file() {
     );
     let (lo, hi) = ab_ratio_range();
     assert!(hi < 0.9 && lo > 0.5, "both changes gain");
-    let flat: String = std::fs::read_to_string(super::readme_numbers::root().join("README.md"))
-        .unwrap()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let flat = flat_readme();
     let ratio = |k: &str| {
         let l = change_runs().into_iter().find(|l| l["kernel"] == k).unwrap();
         f(&l["on_median_ms"]) / f(&l["off_median_ms"])
@@ -154,11 +147,7 @@ fn the_dead_row_count_is_the_file() {
     let dead: Vec<f64> =
         d["by_step"].as_array().unwrap()[1..].iter().map(|b| 100.0 * (rows - f(&b["fine_live"])) / rows).collect();
     let (lo, hi) = min_max(&dead);
-    let flat: String = std::fs::read_to_string(super::readme_numbers::root().join("README.md"))
-        .unwrap()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let flat = flat_readme();
     says(&flat, &format!("{lo:.1}–{hi:.1} % are dead in steps 2–8"));
 }
 

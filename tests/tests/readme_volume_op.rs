@@ -12,7 +12,7 @@ fn section() -> String {
 }
 
 /// The README with its whitespace runs made single spaces.
-fn flat_readme() -> String {
+pub(super) fn flat_readme() -> String {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     readme.split_whitespace().collect::<Vec<_>>().join(" ")
 }

@@ -8,9 +8,9 @@
 //! copied ∂h out of ∂[h | γ(x)] again; `linear`'s ∂x also took the 63
 //! columns of γ(x)'s gradient, which nothing reads.
 //!
-//! The same bits as `linear(concat(x₁, x₂, …), W, b)`: every gemm path
-//! sums each element over each block of [`KC`] rows of W from zero and
-//! adds the blocks onto C in order (`gemm_thin/packed.rs`, matrixmultiply's
+//! The same bits as `linear(concat(x₁, x₂, …), W, b)`: the gemm paths
+//! sum each element over each block of [`KC`] rows of W from zero and
+//! add the blocks onto C in order (`matmul::GEMM_KC`; matrixmultiply's
 //! `betap`). When every part but the last is a multiple of [`KC`] wide, the
 //! parts' products are those same blocks: `x₁·W₁` with β = 0, each next
 //! one added with β = 1, the bias and activation on the last store. Each
@@ -28,14 +28,11 @@
 //! take the composed form, which is also the graph rule.
 
 use super::linear::{linear_forward, mask_sums_and_input_grad, Activation};
-use super::matmul::{as2, gemm_as_rows_of};
+use super::matmul::{as2, gemm_as_rows_of, GEMM_KC as KC};
 use crate::check::suite::Case;
 use crate::check::uniform;
 use crate::{Float, Tape, Var};
 use ndarray::{concatenate, s, Array2, ArrayView2, Axis, Ix1, Ix2};
-
-/// The k block of every gemm path (matrixmultiply's, and ours).
-const KC: usize = 256;
 
 /// Whether parts of these widths meet k blocks' edges: all but the last a
 /// multiple of [`KC`].
@@ -65,8 +62,9 @@ impl<F: Float> Tape<F> {
             wv.shape(),
             bv.shape()
         );
-        let edges: Vec<usize> =
-            std::iter::once(0).chain(widths.iter().scan(0, |e, w| Some(*e + w).inspect(|v| *e = *v))).collect();
+        // W's row where each part starts, and where the last ends.
+        let mut edges = vec![0];
+        widths.iter().for_each(|w| edges.push(edges[edges.len() - 1] + w));
         let views: Vec<(ArrayView2<F>, ArrayView2<F>)> = parts
             .iter()
             .zip(edges.windows(2))

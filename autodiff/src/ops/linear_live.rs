@@ -11,9 +11,9 @@
 //!   block of rows gathers its live rows of ∂z, takes the product over
 //!   them, and puts each result back in its row. A zero row of ∂z gives
 //!   `Σ ±0·w = +0` (the chain starts at +0), which the left-out rows get.
-//! - `∂W = xᵀ·∂z`: every gemm path sums each element of C over each block
-//!   of [`KC`] rows from zero and adds the block onto C, block after block
-//!   (`gemm_thin/packed.rs`), and the long product is cut into chunks of
+//! - `∂W = xᵀ·∂z`: the gemm paths sum each element of C over each block
+//!   of [`KC`] rows from zero and add the block onto C, block after block
+//!   (`matmul::GEMM_KC`), and the long product is cut into chunks of
 //!   [`K_CHUNK`] rows summed in order (`matmul::gemm`). A dead row adds
 //!   `a·0 = ±0` to a sum that starts at +0 and so never becomes −0: no bit
 //!   changes. So each k block gathers its live rows of x and ∂z (into a
@@ -25,17 +25,13 @@
 //! never read, so an infinite one there no longer turns ∂W into NaN.
 
 use super::linear::{column_sums, mask, Activation, BackwardBlock, BACKWARD_ROWS};
-use super::matmul::{gemm_serial, k_chunked, K_CHUNK};
+use super::matmul::{gemm_serial, k_chunked, GEMM_KC as KC, K_CHUNK};
 use crate::Float;
 use ndarray::{s, Array1, Array2, ArrayView2, ArrayViewMut2, Axis};
 use rayon::prelude::*;
 
 /// A layer's gradients: ∂x if wanted, each part's ∂W if wanted, and ∂b.
 pub(super) type LayerGrads<F> = (Option<Array2<F>>, Option<Vec<Array2<F>>>, Array1<F>);
-
-/// The k block whose rows every gemm path sums from zero before adding
-/// them onto C (matrixmultiply's, and so the packed and thin paths').
-const KC: usize = 256;
 
 /// A block of rows takes ∂x over its live rows alone when at most this
 /// share of them is live; above it, gathering and putting back the rows

@@ -15,6 +15,12 @@ const PAR_WORK: usize = 1 << 22;
 /// products are summed in a fixed order, so results do not depend on the
 /// number of threads.
 pub(crate) const K_CHUNK: usize = 16384;
+/// matrixmultiply's k block, which our packed path keeps: each element of
+/// C is summed over each block of this many rows from zero, and the blocks
+/// are added onto C in order (the thin path's blocks of 64 divide it).
+/// `linear_live` and `linear_cat` keep their gathered and split products
+/// on these edges, which is why they give the same bits.
+pub(crate) const GEMM_KC: usize = 256;
 
 /// Whether [`gemm`] sums an `(m, k)·(k, n)` product in chunks of
 /// [`K_CHUNK`] along k (∂W over long batches): partial products of each
