@@ -52,12 +52,17 @@ pub enum Fast {
     /// (`Tape::linear_cat`: the NeRF trunk's skip and view layers); the
     /// fallback is `concat`, then `linear`.
     SplitConcat,
+    /// The wide backward's row pass: the mask, the bias sums and the
+    /// dead-row scan in one pass over ∂z, and live rows gathered by copying
+    /// whole rows (`ops/linear_live.rs`); the fallback is three passes and
+    /// ndarray's `select`.
+    OneRowPass,
 }
 
 impl std::str::FromStr for Fast {
     type Err = String;
 
-    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`, `dead`, `composite`, `cat`.
+    /// The names the A/B examples take: `packed`, `col2im`, `heads`, `finish`, `dead`, `composite`, `cat`, `rowpass`.
     fn from_str(name: &str) -> Result<Fast, String> {
         match name {
             "packed" => Ok(Fast::Packed),
@@ -67,12 +72,15 @@ impl std::str::FromStr for Fast {
             "dead" => Ok(Fast::DeadRows),
             "composite" => Ok(Fast::FusedComposite),
             "cat" => Ok(Fast::SplitConcat),
-            other => Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish, dead, composite, cat")),
+            "rowpass" => Ok(Fast::OneRowPass),
+            other => {
+                Err(format!("unknown kernel {other:?}: packed, col2im, heads, finish, dead, composite, cat, rowpass"))
+            }
         }
     }
 }
 
-static LEFT_OUT: [AtomicBool; 7] = [const { AtomicBool::new(false) }; 7];
+static LEFT_OUT: [AtomicBool; 8] = [const { AtomicBool::new(false) }; 8];
 
 /// Lets `kernel` run where it applies (`true`, the default) or leaves it
 /// out (`false`), for every thread of the process.

@@ -4,8 +4,10 @@
 //! step in one run (`autodiff::kernels::set_fast`): `packed` (our packed
 //! products against matrixmultiply), `col2im` (col2im's gather against its
 //! scatter-add), `heads` (the field's heads in the trunk's node against
-//! a `linear` node a head) or `finish` (thin products that finish their
-//! sums as they store, against the product and then a pass).
+//! a `linear` node a head), `finish` (thin products that finish their
+//! sums as they store, against the product and then a pass), `dead`,
+//! `composite`, `cat` or `rowpass` (`autodiff::kernels::Fast` says what
+//! each is and what it falls back to).
 //! Both arms give the same bits, so the run trains as either would alone,
 //! and the two share the host's noise. Prints one JSON line: each arm's
 //! median and fastest step (ms) and the run's first three losses.

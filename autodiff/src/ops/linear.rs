@@ -59,7 +59,7 @@ impl Activation {
     }
 
     /// dy/dz from the output y alone (all four are monotone, so y decides).
-    fn derivative_from_output<F: Float>(self, y: F) -> F {
+    pub(super) fn derivative_from_output<F: Float>(self, y: F) -> F {
         match self {
             Activation::Identity => F::one(),
             Activation::Relu => {

@@ -20,6 +20,11 @@
 //!   buffer that stays in cache, where the packing then reads them) and
 //!   adds its product onto the chunk's partial, with β = 1 after the first.
 //!
+//! Each block finds its live rows in the pass that masks ∂y to ∂z and sums
+//! ∂b, one row at a time while the row is in L1 (`kernels::Fast::OneRowPass`;
+//! the fallback is three passes over ∂z), and gathers rows by copying them
+//! whole.
+//!
 //! The same bits as the backward over every row (tested bit for bit). One
 //! thing differs, as in the fused trunk: a left-out row's activations are
 //! never read, so an infinite one there no longer turns ∂W into NaN.
@@ -76,13 +81,13 @@ pub(super) fn backward<F: Float>(
     };
     let rows = dz.axis_chunks_iter_mut(Axis(0), BACKWARD_ROWS).zip(y.axis_chunks_iter(Axis(0), BACKWARD_ROWS));
     let work: Vec<_> = rows.zip(dx_blocks).enumerate().collect();
+    let one_pass = crate::kernels::fast(crate::kernels::Fast::OneRowPass);
     let task = |(i, ((mut g, yb), dxb)): (usize, BackwardBlock<'_, F>)| {
-        mask(&mut g, yb, act);
-        let live: Vec<usize> = (0..g.nrows()).filter(|&r| g.row(r).iter().any(|&v| v != F::zero())).collect();
+        let (sums, live) = row_pass(&mut g, yb, act, one_pass);
         if let (Some(mut d), Some(w)) = (dxb, wx) {
-            input_grad_block(g.view(), w.t(), &live, &mut d);
+            input_grad_block(g.view(), w.t(), &live, &mut d, one_pass);
         }
-        (column_sums(g.view()), live.into_iter().map(|r| i * BACKWARD_ROWS + r).collect::<Vec<_>>())
+        (sums, live.into_iter().map(|r| i * BACKWARD_ROWS + r).collect::<Vec<_>>())
     };
     let partials: Vec<(Array1<F>, Vec<usize>)> = work.into_par_iter().map(task).collect();
     let mut db = Array1::zeros(out);
@@ -90,15 +95,71 @@ pub(super) fn backward<F: Float>(
         db += p;
     }
     let live: Vec<usize> = partials.into_iter().flat_map(|(_, l)| l).collect();
-    let dw = want_dw.then(|| xs.iter().map(|&x| weight_grad(x, dz.view(), &live)).collect());
+    let dw = want_dw.then(|| xs.iter().map(|&x| weight_grad(x, dz.view(), &live, one_pass)).collect());
     // SAFETY: every block of ∂x was written above.
     (dx.map(|d| unsafe { d.assume_init() }), dw, db)
+}
+
+/// One block's row pass: ∂y masked in place to ∂z, `Σ_rows ∂z` (∂b's
+/// share) and the rows of ∂z that are not all zeros, ascending.
+///
+/// In `one_pass`, each row is masked, scanned and (if live) added to the
+/// sums while it is in L1, so ∂z is read once instead of three times.
+/// The same bits as the three passes (`mask`, the scan, `column_sums`,
+/// tested): the sums add rows in the same order, and a dead row, which
+/// adds ±0 to sums that start at +0 and never become −0, is skipped.
+fn row_pass<F: Float>(
+    g: &mut ArrayViewMut2<F>,
+    y: ArrayView2<F>,
+    act: Activation,
+    one_pass: bool,
+) -> (Array1<F>, Vec<usize>) {
+    let cols = g.ncols();
+    if !one_pass || cols < 2 || !g.is_standard_layout() || !y.is_standard_layout() {
+        mask(g, y, act);
+        let live = (0..g.nrows()).filter(|&r| g.row(r).iter().any(|&v| v != F::zero())).collect();
+        return (column_sums(g.view()), live);
+    }
+    let (gs, ys) = (g.as_slice_mut().expect("standard layout"), y.as_slice().expect("standard layout"));
+    let mut sums = vec![F::zero(); cols];
+    let mut live = Vec::new();
+    for (r, (row, y_row)) in gs.chunks_exact_mut(cols).zip(ys.chunks_exact(cols)).enumerate() {
+        if act != Activation::Identity {
+            row.iter_mut().zip(y_row).for_each(|(g, &y)| *g *= act.derivative_from_output(y));
+        }
+        if row.iter().any(|&v| v != F::zero()) {
+            sums.iter_mut().zip(row.iter()).for_each(|(s, &v)| *s += v);
+            live.push(r);
+        }
+    }
+    (Array1::from(sums), live)
+}
+
+/// The `rows` of `src`, in order: whole rows copied as slices if `fast`
+/// and `src` is row-major, else ndarray's `select` (which copies a view
+/// a row through `concatenate`).
+fn gather_rows<F: Float>(src: ArrayView2<F>, rows: &[usize], fast: bool) -> Array2<F> {
+    match src.as_slice().filter(|_| fast) {
+        Some(all) => {
+            let cols = src.ncols();
+            let mut out = Vec::with_capacity(rows.len() * cols);
+            rows.iter().for_each(|&r| out.extend_from_slice(&all[r * cols..(r + 1) * cols]));
+            Array2::from_shape_vec((rows.len(), cols), out).expect("rows × cols")
+        }
+        None => src.select(Axis(0), rows),
+    }
 }
 
 /// One block's `∂x = ∂z·Wᵀ`: over every row when most are live, else over
 /// the gathered live rows, each result put back in its row and the other
 /// rows +0 (what their zero ∂z gives).
-fn input_grad_block<F: Float>(g: ArrayView2<F>, wt: ArrayView2<F>, live: &[usize], dx: &mut ArrayViewMut2<F>) {
+fn input_grad_block<F: Float>(
+    g: ArrayView2<F>,
+    wt: ArrayView2<F>,
+    live: &[usize],
+    dx: &mut ArrayViewMut2<F>,
+    fast_gather: bool,
+) {
     if live.len() as f64 > MAX_LIVE_DX * g.nrows() as f64 {
         return gemm_serial(F::one(), g, wt, F::zero(), dx);
     }
@@ -106,7 +167,7 @@ fn input_grad_block<F: Float>(g: ArrayView2<F>, wt: ArrayView2<F>, live: &[usize
     if live.is_empty() {
         return;
     }
-    let gathered = g.select(Axis(0), live);
+    let gathered = gather_rows(g, live, fast_gather);
     let mut kept = Array2::<F>::zeros((live.len(), wt.ncols()));
     gemm_serial(F::one(), gathered.view(), wt, F::zero(), &mut kept.view_mut());
     for (row, &r) in kept.outer_iter().zip(live) {
@@ -118,14 +179,14 @@ fn input_grad_block<F: Float>(g: ArrayView2<F>, wt: ArrayView2<F>, live: &[usize
 /// `matmul::gemm` over every row: the same chunks of [`K_CHUNK`] rows,
 /// summed in order, and in each chunk the same k blocks of [`KC`] rows,
 /// each holding only its live rows.
-fn weight_grad<F: Float>(x: ArrayView2<F>, dz: ArrayView2<F>, live: &[usize]) -> Array2<F> {
+fn weight_grad<F: Float>(x: ArrayView2<F>, dz: ArrayView2<F>, live: &[usize], fast_gather: bool) -> Array2<F> {
     let chunks = x.nrows().div_ceil(K_CHUNK);
     let partials: Vec<Array2<F>> = (0..chunks)
         .into_par_iter()
         .map(|c| {
             let (lo, hi) = (c * K_CHUNK, ((c + 1) * K_CHUNK).min(x.nrows()));
             let rows = &live[live.partition_point(|&r| r < lo)..live.partition_point(|&r| r < hi)];
-            chunk_weight_grad(x, dz, lo..hi, rows)
+            chunk_weight_grad(x, dz, lo..hi, rows, fast_gather)
         })
         .collect();
     let mut sum = partials[0].clone();
@@ -142,6 +203,7 @@ fn chunk_weight_grad<F: Float>(
     dz: ArrayView2<F>,
     chunk: std::ops::Range<usize>,
     rows: &[usize],
+    fast_gather: bool,
 ) -> Array2<F> {
     let mut partial = Array2::<F>::zeros((x.ncols(), dz.ncols()));
     let mut first = true;
@@ -157,7 +219,7 @@ fn chunk_weight_grad<F: Float>(
             let (xb, gb) = (x.slice(s![q0..q1, ..]), dz.slice(s![q0..q1, ..]));
             gemm_serial(F::one(), xb.t(), gb, beta, &mut partial.view_mut());
         } else {
-            let (xb, gb) = (x.select(Axis(0), block), dz.select(Axis(0), block));
+            let (xb, gb) = (gather_rows(x, block, fast_gather), gather_rows(dz, block, fast_gather));
             gemm_serial(F::one(), xb.t(), gb.view(), beta, &mut partial.view_mut());
         }
     }
@@ -219,6 +281,41 @@ mod tests {
                 assert!(same(&dw_all, &dw.unwrap()), "∂W, {inputs} → {outputs}, {name}");
                 assert!(db_all.iter().zip(&db).all(|(a, b)| a.to_bits() == b.to_bits()), "∂b, {name}");
                 assert!(same(&all, &kept), "∂z, {name}");
+            }
+        }
+    }
+
+    /// The one row pass against its three passes, and the copied gather
+    /// against `select`: the same bits in ∂z, ∂b's sums and the live rows,
+    /// for every activation, with dead rows of ±0, and NaN, ∞ and huge terms, alone in a row or not.
+    #[test]
+    fn the_one_row_pass_equals_its_three_passes() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+        let specials = [f32::NAN, f32::INFINITY, -f32::INFINITY, 3e38, -0.0, 0.0];
+        for act in [Activation::Identity, Activation::Relu, Activation::LeakyRelu(0.2), Activation::Sigmoid] {
+            for (rows, cols) in [(2048, 256), (301, 129), (7, 2)] {
+                let y = Array2::from_shape_fn((rows, cols), |_| rng.gen_range(-0.5f32..1.0).max(0.0));
+                let dy = Array2::from_shape_fn((rows, cols), |(r, c)| match (r % 4, rng.gen_range(0..50)) {
+                    (0, _) => [0.0, -0.0][c % 2],
+                    (2, _) if c == 0 => specials[r / 4 % specials.len()],
+                    (2, _) => 0.0,
+                    (1, 0) => specials[rng.gen_range(0..specials.len())],
+                    _ => rng.gen_range(-1e4f32..1e4),
+                });
+                let (mut once, mut thrice) = (dy.clone(), dy);
+                let (sums, live) = row_pass(&mut once.view_mut(), y.view(), act, true);
+                let (sums3, live3) = row_pass(&mut thrice.view_mut(), y.view(), act, false);
+                let bits = |a: &[f32]| a.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                let case = format!("{act:?}, {rows} × {cols}");
+                assert_eq!(bits(once.as_slice().unwrap()), bits(thrice.as_slice().unwrap()), "∂z, {case}");
+                assert_eq!(bits(sums.as_slice().unwrap()), bits(sums3.as_slice().unwrap()), "∂b, {case}");
+                assert_eq!(live, live3, "live rows, {case}");
+                assert!(live.len() < rows && !live.is_empty(), "{case}: both kinds of rows");
+                let copied = gather_rows(once.view(), &live, true);
+                assert_eq!(
+                    bits(copied.as_slice().unwrap()),
+                    bits(gather_rows(once.view(), &live, false).as_slice().unwrap())
+                );
             }
         }
     }
