@@ -25,7 +25,16 @@ fn benches(c: &mut Criterion) {
         let mut cfg = FitConfig::preset(preset);
         cfg.train.rays_per_step = 1024;
         let mut tr = Trainer::new(cfg);
-        g.measurement_time(Duration::from_secs(if preset == Preset::Paper { 60 } else { 5 }));
+        if preset == Preset::Paper {
+            // Always the same steps: step 1 is the warm-up and each sample
+            // is one step, so the samples are steps 2–11. (Criterion picks
+            // its warm-up's length and a sample's steps from the first
+            // steps' speed; the `paper` step changes as rows die, so before
+            // 2026-12-24 a run timed steps 2–11, 4–13 or 2–21 as it chose.)
+            g.warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_millis(1));
+        } else {
+            g.warm_up_time(Duration::from_secs(3)).measurement_time(Duration::from_secs(5));
+        }
         g.bench_function(preset.name(), |b| b.iter(|| tr.step(&views).unwrap()));
         if preset == Preset::Fast {
             // The same step on the reference kernels (`autodiff::kernels`: issue 13's before).
@@ -37,7 +46,8 @@ fn benches(c: &mut Criterion) {
         }
     }
     // `instant` at its own 512 rays, after 200 steps so that its occupancy
-    // grid is active (it is full for the first 64).
+    // grid is active (it is full for the first 64); 60 s, as it has had.
+    g.warm_up_time(Duration::from_secs(3)).measurement_time(Duration::from_secs(60));
     let mut tr = Trainer::new(FitConfig::preset(Preset::Instant));
     for _ in 0..200 {
         tr.step(&views).unwrap();
