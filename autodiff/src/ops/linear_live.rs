@@ -21,13 +21,18 @@
 //!   adds its product onto the chunk's partial, with β = 1 after the first.
 //!
 //! Each block finds its live rows in the pass that masks ∂y to ∂z and sums
-//! ∂b, one row at a time while the row is in L1 (`kernels::Fast::OneRowPass`;
-//! the fallback is three passes over ∂z), and gathers rows by copying them
-//! whole.
+//! ∂b, one row at a time while the row is in L1, gathers rows by copying
+//! them whole, and takes a k block of ∂W in place, dead rows and all, when
+//! more than [`MAX_LIVE`] of its rows are live: copying a block costs about
+//! what an eighth of its product does (`kernels::Fast::OneRowPass`; the
+//! fallback is three passes over ∂z, ndarray's `select`, and every k block
+//! with a dead row gathered).
 //!
 //! The same bits as the backward over every row (tested bit for bit). One
-//! thing differs, as in the fused trunk: a left-out row's activations are
-//! never read, so an infinite one there no longer turns ∂W into NaN.
+//! thing differs, as in the fused trunk: a gathered block's dead rows are
+//! never read, so an infinite activation there no longer turns ∂W into NaN.
+//! (In theory one more: a sum whose first terms underflow to −0 stays −0
+//! where a dead row's +0 would make it +0. No test or fit has met it.)
 
 use super::linear::{column_sums, mask, Activation, BackwardBlock, BACKWARD_ROWS};
 use super::matmul::{gemm_serial, k_chunked, GEMM_KC as KC, K_CHUNK};
@@ -38,10 +43,11 @@ use rayon::prelude::*;
 /// A layer's gradients: ∂x if wanted, each part's ∂W if wanted, and ∂b.
 pub(super) type LayerGrads<F> = (Option<Array2<F>>, Option<Vec<Array2<F>>>, Array1<F>);
 
-/// A block of rows takes ∂x over its live rows alone when at most this
-/// share of them is live; above it, gathering and putting back the rows
-/// costs about what the left-out products save.
-const MAX_LIVE_DX: f64 = 0.875;
+/// A block of rows takes ∂x (and, in `OneRowPass`, a k block ∂W) over its
+/// live rows alone when at most this share of them is live; above it,
+/// gathering the rows costs about what the left-out products save. Our
+/// threshold, not tuned.
+const MAX_LIVE: f64 = 0.875;
 
 /// Whether the backward of an f32 `linear` node over `rows` rows of
 /// `(inputs, outputs)` leaves out its dead rows: a layer wider than the
@@ -69,6 +75,20 @@ pub(super) fn backward<F: Float>(
     act: Activation,
     want_dw: bool,
 ) -> LayerGrads<F> {
+    let one_pass = crate::kernels::fast(crate::kernels::Fast::OneRowPass);
+    backward_in(dz, y, xs, wx, act, want_dw, one_pass)
+}
+
+/// [`backward`] with `kernels::Fast::OneRowPass` on or off.
+fn backward_in<F: Float>(
+    dz: &mut Array2<F>,
+    y: ArrayView2<F>,
+    xs: &[ArrayView2<F>],
+    wx: Option<ArrayView2<F>>,
+    act: Activation,
+    want_dw: bool,
+    one_pass: bool,
+) -> LayerGrads<F> {
     let (n, out) = dz.dim();
     let mut dx = wx.map(|w| Array2::<F>::uninit((n, w.nrows())));
     // SAFETY: MaybeUninit<F> has F's layout; every block below writes every
@@ -81,7 +101,6 @@ pub(super) fn backward<F: Float>(
     };
     let rows = dz.axis_chunks_iter_mut(Axis(0), BACKWARD_ROWS).zip(y.axis_chunks_iter(Axis(0), BACKWARD_ROWS));
     let work: Vec<_> = rows.zip(dx_blocks).enumerate().collect();
-    let one_pass = crate::kernels::fast(crate::kernels::Fast::OneRowPass);
     let task = |(i, ((mut g, yb), dxb)): (usize, BackwardBlock<'_, F>)| {
         let (sums, live) = row_pass(&mut g, yb, act, one_pass);
         if let (Some(mut d), Some(w)) = (dxb, wx) {
@@ -158,16 +177,16 @@ fn input_grad_block<F: Float>(
     wt: ArrayView2<F>,
     live: &[usize],
     dx: &mut ArrayViewMut2<F>,
-    fast_gather: bool,
+    one_pass: bool,
 ) {
-    if live.len() as f64 > MAX_LIVE_DX * g.nrows() as f64 {
+    if live.len() as f64 > MAX_LIVE * g.nrows() as f64 {
         return gemm_serial(F::one(), g, wt, F::zero(), dx);
     }
     dx.fill(F::zero());
     if live.is_empty() {
         return;
     }
-    let gathered = gather_rows(g, live, fast_gather);
+    let gathered = gather_rows(g, live, one_pass);
     let mut kept = Array2::<F>::zeros((live.len(), wt.ncols()));
     gemm_serial(F::one(), gathered.view(), wt, F::zero(), &mut kept.view_mut());
     for (row, &r) in kept.outer_iter().zip(live) {
@@ -179,14 +198,14 @@ fn input_grad_block<F: Float>(
 /// `matmul::gemm` over every row: the same chunks of [`K_CHUNK`] rows,
 /// summed in order, and in each chunk the same k blocks of [`KC`] rows,
 /// each holding only its live rows.
-fn weight_grad<F: Float>(x: ArrayView2<F>, dz: ArrayView2<F>, live: &[usize], fast_gather: bool) -> Array2<F> {
+fn weight_grad<F: Float>(x: ArrayView2<F>, dz: ArrayView2<F>, live: &[usize], one_pass: bool) -> Array2<F> {
     let chunks = x.nrows().div_ceil(K_CHUNK);
     let partials: Vec<Array2<F>> = (0..chunks)
         .into_par_iter()
         .map(|c| {
             let (lo, hi) = (c * K_CHUNK, ((c + 1) * K_CHUNK).min(x.nrows()));
             let rows = &live[live.partition_point(|&r| r < lo)..live.partition_point(|&r| r < hi)];
-            chunk_weight_grad(x, dz, lo..hi, rows, fast_gather)
+            chunk_weight_grad(x, dz, lo..hi, rows, one_pass)
         })
         .collect();
     let mut sum = partials[0].clone();
@@ -197,13 +216,14 @@ fn weight_grad<F: Float>(x: ArrayView2<F>, dz: ArrayView2<F>, live: &[usize], fa
 }
 
 /// One chunk's partial `xᵀ·∂z` over its live `rows`, k block by k block
-/// (a block of every row read in place, any other gathered first).
+/// (a block of every row, or in `one_pass` of more than [`MAX_LIVE`], read
+/// in place, dead rows and all; any other gathered first).
 fn chunk_weight_grad<F: Float>(
     x: ArrayView2<F>,
     dz: ArrayView2<F>,
     chunk: std::ops::Range<usize>,
     rows: &[usize],
-    fast_gather: bool,
+    one_pass: bool,
 ) -> Array2<F> {
     let mut partial = Array2::<F>::zeros((x.ncols(), dz.ncols()));
     let mut first = true;
@@ -215,11 +235,12 @@ fn chunk_weight_grad<F: Float>(
         }
         let beta = if first { F::zero() } else { F::one() };
         first = false;
-        if block.len() == q1 - q0 {
+        let whole = block.len() == q1 - q0 || (one_pass && block.len() as f64 > MAX_LIVE * (q1 - q0) as f64);
+        if whole {
             let (xb, gb) = (x.slice(s![q0..q1, ..]), dz.slice(s![q0..q1, ..]));
             gemm_serial(F::one(), xb.t(), gb, beta, &mut partial.view_mut());
         } else {
-            let (xb, gb) = (gather_rows(x, block, fast_gather), gather_rows(dz, block, fast_gather));
+            let (xb, gb) = (gather_rows(x, block, one_pass), gather_rows(dz, block, one_pass));
             gemm_serial(F::one(), xb.t(), gb.view(), beta, &mut partial.view_mut());
         }
     }
@@ -238,13 +259,15 @@ mod tests {
 
     /// The backward over the live rows against the backward over every row
     /// (`linear`'s own row pass and `matmul2` for ∂W): the same bits in ∂x,
-    /// ∂W and ∂b, on layers wide and narrow, with rows dead at random, in
+    /// ∂W and ∂b, on layers wide and narrow, with rows dead at random (k
+    /// blocks mostly dead, and mostly live), in
     /// runs as a NeRF field's empty space gives, in whole k blocks and a
     /// whole chunk, and none or all of them, their zeros of either sign.
     #[test]
     fn leaving_out_dead_rows_changes_no_bit() {
-        let patterns: [(&str, Dead); 8] = [
+        let patterns: [(&str, Dead); 9] = [
             ("30 % at random", |_, u| u < 0.3),
+            ("5 % at random", |_, u| u < 0.05),
             ("90 % at random", |_, u| u < 0.9),
             ("runs of a ray's samples", |r, _| (r / 192) % 5 < 3 && r % 192 < 150),
             ("every other k block", |r, _| (r / KC).is_multiple_of(2)),
@@ -255,9 +278,9 @@ mod tests {
         ];
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         for (inputs, outputs, act, which) in [
-            (256, 256, Activation::Relu, &[0usize, 2, 4][..]),
-            (130, 129, Activation::Relu, &[0, 1, 2, 3, 4, 5, 6, 7][..]),
-            (63, 200, Activation::Identity, &[2, 3][..]),
+            (256, 256, Activation::Relu, &[0usize, 1, 3, 5][..]),
+            (130, 129, Activation::Relu, &[0, 1, 2, 3, 4, 5, 6, 7, 8][..]),
+            (63, 200, Activation::Identity, &[1, 3, 4][..]),
         ] {
             let rows = 33_100;
             assert!(applies::<f32>(rows, inputs, outputs), "{inputs} → {outputs}");
@@ -271,16 +294,22 @@ mod tests {
                     true => 0.0,
                     false => rng.gen_range(-1.0f32..1.0),
                 });
-                let (mut all, mut kept) = (dy.clone(), dy.clone());
+                let mut all = dy.clone();
                 let (dx_all, db_all) = mask_sums_and_input_grad(&mut all, y.view(), w.view(), act, true);
-                let dw_all = matmul2(x.t(), all.view());
-                let (dx, dw, db) = backward(&mut kept, y.view(), &[x.view()], Some(w.view()), act, true);
-                let dw = dw.map(|mut d| d.remove(0));
-                let same = |a: &Array2<f32>, b: &Array2<f32>| a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits());
-                assert!(same(&dx_all.unwrap(), &dx.unwrap()), "∂x, {inputs} → {outputs}, {name}");
-                assert!(same(&dw_all, &dw.unwrap()), "∂W, {inputs} → {outputs}, {name}");
-                assert!(db_all.iter().zip(&db).all(|(a, b)| a.to_bits() == b.to_bits()), "∂b, {name}");
-                assert!(same(&all, &kept), "∂z, {name}");
+                let (dx_all, dw_all) = (dx_all.unwrap(), matmul2(x.t(), all.view()));
+                for one_pass in [true, false] {
+                    let mut kept = dy.clone();
+                    let (dx, dw, db) =
+                        backward_in(&mut kept, y.view(), &[x.view()], Some(w.view()), act, true, one_pass);
+                    let dw = dw.map(|mut d| d.remove(0));
+                    let same =
+                        |a: &Array2<f32>, b: &Array2<f32>| a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits());
+                    let case = format!("{inputs} → {outputs}, {name}, one pass {one_pass}");
+                    assert!(same(&dx_all, &dx.unwrap()), "∂x, {case}");
+                    assert!(same(&dw_all, &dw.unwrap()), "∂W, {case}");
+                    assert!(db_all.iter().zip(&db).all(|(a, b)| a.to_bits() == b.to_bits()), "∂b, {case}");
+                    assert!(same(&all, &kept), "∂z, {case}");
+                }
             }
         }
     }
