@@ -28,9 +28,10 @@ fn benches(c: &mut Criterion) {
         if preset == Preset::Paper {
             // Always the same steps: step 1 is the warm-up and each sample
             // is one step, so the samples are steps 2–11. (Criterion picks
-            // its warm-up's length and a sample's steps from the first
-            // steps' speed; the `paper` step changes as rows die, so before
-            // 2026-12-24 a run timed steps 2–11, 4–13 or 2–21 as it chose.)
+            // a sample's steps from the warm-up's speed, and the `paper`
+            // step gets faster as rows die: until 2026-12-24, with 60 s to
+            // fill, a run timed steps 2–11 when step 1 took over 6 s and
+            // steps 2–21 when it took less.)
             g.warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_millis(1));
         } else {
             g.warm_up_time(Duration::from_secs(3)).measurement_time(Duration::from_secs(5));

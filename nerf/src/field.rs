@@ -335,8 +335,9 @@ mod tests {
 
     /// A `paper`-layout fit (256 wide, the skip and the view branch; fewer
     /// layers and rays) trains to the same weights, bit for bit, with the
-    /// wide layers' dead rows left out and their concatenations split
-    /// (`Tape::linear_cat`) as with each left out. Its fine pass has 49,152
+    /// wide layers' dead rows left out, their concatenations split
+    /// (`Tape::linear_cat`) and their backward's row pass in one
+    /// (`Fast::OneRowPass`) as with each left out. Its fine pass has 49,152
     /// rows, enough for the long-∂W path, and its first step leaves out most.
     #[test]
     fn a_paper_layout_fit_is_the_same_with_dead_rows_and_split_concatenations_left_out() {
@@ -347,11 +348,12 @@ mod tests {
         let mut cfg = FitConfig::preset(Preset::Paper);
         cfg.model.field = FieldConfig { depth: 4, skip: Some(3), ..cfg.model.field };
         cfg.train.rays_per_step = 256;
-        let mut trainers: Vec<Trainer> = (0..3).map(|_| Trainer::new(cfg.clone())).collect();
-        let mut losses = vec![Vec::new(); 3];
+        let kernels = [None, Some(Fast::DeadRows), Some(Fast::SplitConcat), Some(Fast::OneRowPass)];
+        let mut trainers: Vec<Trainer> = kernels.iter().map(|_| Trainer::new(cfg.clone())).collect();
+        let mut losses = vec![Vec::new(); kernels.len()];
         for _ in 0..3 {
             for (arm, (tr, l)) in trainers.iter_mut().zip(&mut losses).enumerate() {
-                let kernel = [None, Some(Fast::DeadRows), Some(Fast::SplitConcat)][arm];
+                let kernel = kernels[arm];
                 kernel.into_iter().for_each(|k| set_fast(k, false));
                 l.push(tr.step(&views).unwrap().loss.to_bits());
                 kernel.into_iter().for_each(|k| set_fast(k, true));

@@ -1,4 +1,4 @@
-//! The README's "The `paper` field's wide layers" (2026-12-24, last)
+//! The README's "The `paper` field's wide layers" (2026-12-24)
 //! against its files: the profile, the A/B table and its null run, the
 //! dead-row count, criterion's runs and the CLI fits before and after.
 

@@ -137,11 +137,11 @@ fn the_step_rows_stand_as_their_files_say() {
         ),
     );
     // The `paper` step: a 6-step fit's seconds a step on AVX-512; on Zen 3
-    // criterion's median of three runs since the wide layers' changes, and
-    // those changes' A/B ratios.
+    // criterion's median of three runs with its steps pinned (2–11), and
+    // the wide layers' changes' A/B ratios.
     let paper_avx512 =
         per_build(&bench_lines("wide-paper-ab-20261220.jsonl"), 3, &|r| f(&r["fit_seconds"]) / f(&r["steps"]))[1];
-    let paper_zen3 = super::readme_paper_wide::criterion_median_s();
+    let paper_zen3 = super::readme_paper_rowpass::pinned_median_s();
     let (lo, hi) = super::readme_paper_wide::ab_ratio_range();
     let later = super::readme_paper_wide::later_on_median_s();
     assert!(
@@ -151,7 +151,7 @@ fn the_step_rows_stand_as_their_files_say() {
     says(
         &text,
         &format!(
-            "| `paper` fit step ≤ 6 s | {paper_avx512:.2} s ([file](docs/bench/wide-paper-ab-20261220.jsonl)) | {paper_zen3:.3} s on 2026-12-24, criterion, in a slow hour ([file](docs/bench/paper-step-criterion-zen3-20261224.json)); the day's two changes took {lo:.2}–{hi:.2}× as long in A/B runs, and steps 5–64 took {later:.2} s with dead rows left out | met on AVX-512 in a quiet hour; on Zen 3 not in criterion's first steps ({:.2}×), met later in a fit |",
+            "| `paper` fit step ≤ 6 s | {paper_avx512:.2} s ([file](docs/bench/wide-paper-ab-20261220.jsonl)) | {paper_zen3:.3} s on 2026-12-24, criterion, steps 2–11 ([file](docs/bench/paper-step-criterion-steps2-11-zen3-20261224.json)); the day's first two changes took {lo:.2}–{hi:.2}× as long in A/B runs, and steps 5–64 took {later:.2} s with dead rows left out | met on AVX-512 in a quiet hour; on Zen 3 not in criterion's steps 2–11 ({:.2}×), met later in a fit |",
             paper_zen3 / 6.0
         ),
     );

@@ -391,7 +391,15 @@ impl<F: Float> Tape<F> {
             }
             let (dx, dw, db) = if super::linear_live::applies::<F>(dz.nrows(), wv.nrows(), wv.ncols()) {
                 let wx = c.needs_grad[0].then_some(wv);
-                let (dx, dw, db) = super::linear_live::backward(&mut dz, y, &[xv], wx, act, c.needs_grad[1]);
+                let (dx, dw, db) = super::linear_live::backward(
+                    &mut dz,
+                    y,
+                    &[xv],
+                    wx,
+                    act,
+                    c.needs_grad[1],
+                    super::linear_live::one_row_pass(),
+                );
                 (dx, dw.map(|mut d| d.remove(0)), db)
             } else {
                 let (dx, db) = mask_sums_and_input_grad(&mut dz, y, wv, act, c.needs_grad[0]);

@@ -87,7 +87,15 @@ impl<F: Float> Tape<F> {
             }
             let y = as2("linear_cat", c.output);
             let (dx, dws, db) = if super::linear_live::applies::<F>(dz.nrows(), wv.nrows(), wv.ncols()) {
-                super::linear_live::backward(&mut dz, y, &xs, wx, act, c.needs_grad[k])
+                super::linear_live::backward(
+                    &mut dz,
+                    y,
+                    &xs,
+                    wx,
+                    act,
+                    c.needs_grad[k],
+                    super::linear_live::one_row_pass(),
+                )
             } else {
                 let (dx, db) = match wx {
                     Some(wx) => mask_sums_and_input_grad(&mut dz, y, wx, act, true),

@@ -62,25 +62,17 @@ pub(super) fn applies<F: Float>(rows: usize, inputs: usize, outputs: usize) -> b
         && crate::kernels::fast(crate::kernels::Fast::DeadRows)
 }
 
+/// Whether the backward takes its row pass in one (`kernels::Fast::OneRowPass`).
+pub(super) fn one_row_pass() -> bool {
+    crate::kernels::fast(crate::kernels::Fast::OneRowPass)
+}
+
 /// The backward of `y = act([x₁ | x₂ | …]·W + b)` (one part: `act(x·W + b)`)
 /// from ∂y in `dz` (masked in place to ∂z), with the rows of ∂z that are
 /// all zeros left out of the products: `∂x = ∂z·Wₓᵀ` if `wx` (Wₓ: the rows
 /// of W whose ∂x is wanted), each part's `∂Wᵢ = xᵢᵀ·∂z` if `want_dw`, and
-/// ∂b. [`applies`] must hold.
+/// ∂b. `one_pass`: [`one_row_pass`]. [`applies`] must hold.
 pub(super) fn backward<F: Float>(
-    dz: &mut Array2<F>,
-    y: ArrayView2<F>,
-    xs: &[ArrayView2<F>],
-    wx: Option<ArrayView2<F>>,
-    act: Activation,
-    want_dw: bool,
-) -> LayerGrads<F> {
-    let one_pass = crate::kernels::fast(crate::kernels::Fast::OneRowPass);
-    backward_in(dz, y, xs, wx, act, want_dw, one_pass)
-}
-
-/// [`backward`] with `kernels::Fast::OneRowPass` on or off.
-fn backward_in<F: Float>(
     dz: &mut Array2<F>,
     y: ArrayView2<F>,
     xs: &[ArrayView2<F>],
@@ -299,8 +291,7 @@ mod tests {
                 let (dx_all, dw_all) = (dx_all.unwrap(), matmul2(x.t(), all.view()));
                 for one_pass in [true, false] {
                     let mut kept = dy.clone();
-                    let (dx, dw, db) =
-                        backward_in(&mut kept, y.view(), &[x.view()], Some(w.view()), act, true, one_pass);
+                    let (dx, dw, db) = backward(&mut kept, y.view(), &[x.view()], Some(w.view()), act, true, one_pass);
                     let dw = dw.map(|mut d| d.remove(0));
                     let same =
                         |a: &Array2<f32>, b: &Array2<f32>| a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits());
@@ -365,7 +356,7 @@ mod tests {
         let dy = Array2::from_shape_fn((rows, outputs), |(r, _)| if r % 3 == 0 { rng.gen() } else { 0.0 });
         let (mut all, mut kept) = (dy.clone(), dy);
         let (_, db_all) = mask_sums_and_input_grad(&mut all, y.view(), w.view(), Activation::Relu, false);
-        let (dx, dw, db) = backward(&mut kept, y.view(), &[x.view()], None, Activation::Relu, true);
+        let (dx, dw, db) = backward(&mut kept, y.view(), &[x.view()], None, Activation::Relu, true, true);
         assert!(dx.is_none());
         let dw = dw.map(|mut d| d.remove(0));
         let dw_all = matmul2(x.t(), all.view());
