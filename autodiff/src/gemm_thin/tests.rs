@@ -276,7 +276,10 @@ fn the_wide_path_gives_matrixmultiplys_bits() {
 /// bits on every instruction set the CPU has: one k block and many, strips
 /// and panels with tails (rows not a multiple of 12 or 6, columns not of
 /// 32 or of 16), blocks of A and B past [`packed`]'s MC and NC (and
-/// `packed_avx2`'s), every layout of A and B, β 0 and 1.
+/// `packed_avx2`'s), every layout of A and B, β 0 and 1; and the `paper`
+/// field's shapes, (2048, 256, 256) and (200, 283, 128), beside two that
+/// a probe of 2026-12-24 had flagged, (200, 256, 319) and (37, 256, 63).
+/// (The thin path sums in its own order, so its test allows rounding.)
 #[test]
 fn the_packed_path_gives_matrixmultiplys_bits() {
     let isas = match isa() {
@@ -293,6 +296,10 @@ fn the_packed_path_gives_matrixmultiplys_bits() {
         (64, 96, 1024),
         (300, 1030, 70),
         (151, 300, 1100),
+        (200, 256, 319),
+        (37, 256, 63),
+        (200, 283, 128),
+        (2048, 256, 256),
     ];
     for isa in isas {
         for (case, &(m, k, n)) in shapes.iter().enumerate() {
