@@ -53,9 +53,10 @@ pub enum Fast {
     /// fallback is `concat`, then `linear`.
     SplitConcat,
     /// The wide backward's row pass: the mask, the bias sums and the
-    /// dead-row scan in one pass over ∂z, and live rows gathered by copying
-    /// whole rows (`ops/linear_live.rs`); the fallback is three passes and
-    /// ndarray's `select`.
+    /// dead-row scan in one pass over ∂z, live rows gathered by copying
+    /// whole rows, and mostly-live k blocks of ∂W taken in place
+    /// (`ops/linear_live.rs`); the fallback is three passes, ndarray's
+    /// `select`, and every k block with a dead row gathered.
     OneRowPass,
 }
 

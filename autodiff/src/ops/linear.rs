@@ -59,7 +59,7 @@ impl Activation {
     }
 
     /// dy/dz from the output y alone (all four are monotone, so y decides).
-    pub(super) fn derivative_from_output<F: Float>(self, y: F) -> F {
+    fn derivative_from_output<F: Float>(self, y: F) -> F {
         match self {
             Activation::Identity => F::one(),
             Activation::Relu => {
@@ -91,9 +91,13 @@ pub(super) fn epilogue<F: Float>(mut y: ArrayViewMut2<F>, bias: &[F], act: Activ
 
 /// `∂z = ∂y ⊙ act′(y)` in place over a block of rows (both contiguous).
 pub(super) fn mask<F: Float>(g: &mut ArrayViewMut2<F>, y: ArrayView2<F>, act: Activation) {
+    mask_slice(g.as_slice_mut().expect("standard layout"), y.as_slice().expect("standard layout"), act);
+}
+
+/// [`mask`] over matching slices of ∂y and y (a block, or one row).
+pub(super) fn mask_slice<F: Float>(g: &mut [F], y: &[F], act: Activation) {
     if act != Activation::Identity {
-        let (gs, ys) = (g.as_slice_mut().expect("standard layout"), y.as_slice().expect("standard layout"));
-        gs.iter_mut().zip(ys).for_each(|(g, &y)| *g *= act.derivative_from_output(y));
+        g.iter_mut().zip(y).for_each(|(g, &y)| *g *= act.derivative_from_output(y));
     }
 }
 

@@ -34,7 +34,7 @@
 //! (In theory one more: a sum whose first terms underflow to −0 stays −0
 //! where a dead row's +0 would make it +0. No test or fit has met it.)
 
-use super::linear::{column_sums, mask, Activation, BackwardBlock, BACKWARD_ROWS};
+use super::linear::{column_sums, mask, mask_slice, Activation, BackwardBlock, BACKWARD_ROWS};
 use super::matmul::{gemm_serial, k_chunked, GEMM_KC as KC, K_CHUNK};
 use crate::Float;
 use ndarray::{s, Array1, Array2, ArrayView2, ArrayViewMut2, Axis};
@@ -135,9 +135,7 @@ fn row_pass<F: Float>(
     let mut sums = vec![F::zero(); cols];
     let mut live = Vec::new();
     for (r, (row, y_row)) in gs.chunks_exact_mut(cols).zip(ys.chunks_exact(cols)).enumerate() {
-        if act != Activation::Identity {
-            row.iter_mut().zip(y_row).for_each(|(g, &y)| *g *= act.derivative_from_output(y));
-        }
+        mask_slice(row, y_row, act);
         if row.iter().any(|&v| v != F::zero()) {
             sums.iter_mut().zip(row.iter()).for_each(|(s, &v)| *s += v);
             live.push(r);
