@@ -14,6 +14,7 @@ mod readme_ci;
 mod readme_dead_rows;
 mod readme_demo_rerun;
 mod readme_numbers;
+mod readme_paper_idle;
 mod readme_paper_rowpass;
 mod readme_paper_wide;
 mod readme_prior;
