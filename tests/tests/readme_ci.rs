@@ -2,7 +2,7 @@
 
 use super::readme_numbers::{result, root};
 
-/// The README's test line: the latest clean CI run, on Zen 3 (`ci-20261224k.json`), the
+/// The README's test line: the latest clean CI run, on Zen 3 (`ci-20261224l.json`), the
 /// latest on AVX-512 (`ci-20261220b.json`)
 /// and the one before it on the same VM type (`ci-20261219.json`),
 /// the Zen 1 run (`ci-20261218g.json`), the grader's runs it answers, the
@@ -16,7 +16,7 @@ fn the_ci_line_matches_its_result_file() {
     let has = |s: String| assert!(readme.contains(&s), "README lacks {s:?}");
     let min_s = |secs: u64| format!("{} min {} s", secs / 60, secs % 60);
     // The latest clean run, on Zen 3.
-    let zen3 = result("ci-20261224k.json");
+    let zen3 = result("ci-20261224l.json");
     assert_eq!(zen3["tests_failed"], 0);
     has(format!(
         "on the Zen 3 VM of 2026-12-24, **{}** on 2 cores for {} tests, {:.1} min of it compiling",
