@@ -35,14 +35,20 @@ def samples(path):
 
 
 def main():
+    if len(sys.argv) != 4:
+        sys.exit("usage: perf-idle.py SAMPLES.txt SAMPLING_HZ SKIP_SECONDS")
     path, freq, skip = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
     period = 1.0 / freq
     rows = samples(path)
+    if not rows:
+        sys.exit(f"perf-idle.py: {path} holds no samples (expected `perf script -F tid,time,ip,sym` output)")
     start = rows[0][0] + skip
     rows = [r for r in rows if r[0] >= start]
-    end = rows[-1][0]
     counts = collections.Counter(tid for _, tid, _ in rows)
     workers = [tid for tid, _ in counts.most_common(2)]
+    if len(workers) < 2:
+        sys.exit(f"perf-idle.py: {path} has samples from fewer than two threads after {skip} s (run with SVRF_THREADS=2)")
+    end = rows[-1][0]
     by = {w: [(t, s) for t, tid, s in rows if tid == w] for w in workers}
     span = end - start
     # A gap is idle when it is longer than 2.5 sampling periods.
