@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Before → after for issue 13: runs two builds of the same criterion
+"""Before → after: runs two builds of the same criterion
 benches (`fit_step` and `workloads`) interleaved, pass by pass, and writes
 every criterion median plus the median over passes to a JSON file.
 

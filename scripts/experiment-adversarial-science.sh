@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The adversarial-science experiment (issue 11, item 7), resumable: run it
+# The adversarial-science experiment, resumable: run it
 # again after an interruption and every finished run is only re-evaluated;
 # a car whose result file has landed in docs/results/ is not run again.
 #   (a) pixel, (a') pixel with (b)'s steps, (b) pixel + adversarial (unposed D,

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 12's comparison on the 10 held-out cars no shipped prior trained on,
+# The prior comparison on the 10 held-out cars no shipped prior trained on,
 # resumable: finished runs are only re-evaluated. With DATA unset the
 # dataset is regenerated from the priors' card, as on a fresh clone, and the
 # whole run is timed. Copies summary.json, report.md and the grids to

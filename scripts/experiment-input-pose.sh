@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The paper's future work 2 (issue 12): does an input that shows the front
+# The paper's future work 2: does an input that shows the front
 # and one side help? The shipped priors, feed-forward and fine-tuned, on the
 # 10 held-out cars of the priors' dataset (cars 317-326, seed 0), from the
 # input at 30 and 45 degrees; the 0-degree row is docs/results/compare-20261215.

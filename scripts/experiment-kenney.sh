@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 12, item 7: out of distribution. Every method on the four real
+# Out of distribution: Every method on the four real
 # third-party GLB cars (Kenney, CC0; ../shared/data/real), rendered and
 # normalised like our cars (front +z), in place of procedural cars.
 # Resumable: finished runs are only re-evaluated.

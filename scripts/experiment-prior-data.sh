@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# What more data buys a prior at equal compute (the paper's future work 1;
-# issue 12): 317 against 1000 train cars, 6 against 24 views per car, and a
+# What more data buys a prior at equal compute (the paper's future work 1):
+# 317 against 1000 train cars, 6 against 24 views per car, and a
 # prior trained without one kind of car, tested on that kind.
 # Every prior: global conditioning, 4000 steps, 4 cars x 256 rays a step,
 # seed 0 -- the same compute, only the data differs. Resumable: run it again

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 15, item 5: the 10 held-out cars from their sketches (the sketch prior,
+# The 10 held-out cars from their sketches (the sketch prior,
 # feed-forward and fine-tuned on the sketch's silhouette) against the same cars
 # from photo-style inputs (the pixel prior, feed-forward and fine-tuned).
 # Results land in docs/results/compare-{sketch,photo}-TAG/ (summary, report,

@@ -3,7 +3,7 @@
 
 Needs `pip install numpy safetensors`. Reads DIR/checkpoint.safetensors of
 `svrf fit` (format svrf-fit-1): the tensors are named in the metadata key
-`layout` (docs/checkpoint.md has the table), every weight is (in, out) and a
+`layout` (docs/design/checkpoint.md has the table), every weight is (in, out) and a
 layer is act(x @ W + b). Prints sigma and rgb at the points
 `cargo run --release -p nerf --example query_field -- DIR` prints, so the two
 can be compared.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Trains models/prior-cs236.safetensors (issue 12): the paper's CS236
+# Trains models/prior-cs236.safetensors: the paper's CS236
 # baseline (Sec. 2.10) -- global conditioning, the canonical-view pixel loss
 # plus a conditional adversarial loss on generated views at other poses,
 # across cars -- on the shipped priors' data (scripts/train-priors.sh).

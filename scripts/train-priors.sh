@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Trains the shipped priors (issue 12), resumable: run it again after an
+# Trains the shipped priors, resumable: run it again after an
 # interruption and each prior continues from its last checkpoint.
 #   models/prior-pixel.safetensors   pixel-aligned conditioning (pixelNeRF-style)
 #   models/prior-global.safetensors  one latent per view (the paper's CS236 baseline)

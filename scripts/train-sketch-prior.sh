@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Trains the shipped sketch prior (issue 15), resumable: run it again after an
+# Trains the shipped sketch prior, resumable: run it again after an
 # interruption and it continues from its last checkpoint.
 #   models/prior-sketch.safetensors  pixel-aligned, inputs: each car's canonical sketch
 # Data: the shipped priors' 317 train + 10 held-out cars (seed 0, 6 random views

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 14, item 2: "any posed dataset fits". A NeRF-synthetic-layout scene
+# "Any posed dataset fits": a NeRF-synthetic-layout scene
 # made by our renderer (21 frames of 400x400 RGBA, cameras on the upper
 # hemisphere at radius 4, a car spanning +-1.5; nerf::dataset::hemisphere),
 # fitted by `svrf fit --views` with the default settings plus --downscale 4

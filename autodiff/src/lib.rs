@@ -24,7 +24,7 @@
 //! let g = t.backward(s);
 //! assert_eq!(g.get(x).unwrap().as_slice().unwrap(), &[2.0, 4.0]); // 2x
 //! ```
-//! docs/autodiff.md walks through the design with a worked example.
+//! docs/design/autodiff.md walks through the design with a worked example.
 
 pub mod check;
 pub mod float;
@@ -82,8 +82,7 @@ pub fn release_free_memory() {
 
 /// [`set_threads`] with one thread a core: how the `svrf` CLI starts without
 /// `--threads`, and how the long tests start, so that glibc keeps their
-/// freed buffers too (measured on nerf's single-view fit test, Zen 1, 2
-/// cores: 75.8 s → 66.1 s, system time 27.1 s → 11.8 s).
+/// freed buffers too (docs/design/kernels.md, "The heap").
 pub fn set_threads_to_cores() {
     set_threads(std::thread::available_parallelism().map_or(1, |n| n.get()));
 }
@@ -92,12 +91,11 @@ pub fn set_threads_to_cores() {
 /// loop and gemm runs on this one pool, so nothing oversubscribes the
 /// cores), and, on glibc, keeps freed large buffers in the heap instead of
 /// returning them to the kernel. Without the latter every training step
-/// maps its ~64 MB activations afresh and pays a page fault per 4 KiB page
-/// (measured: W1 2.9 s → 2.4 s a step, system time 11.8 s → 1.9 s).
+/// maps its activations afresh and pays a page fault per 4 KiB page.
 /// The trim threshold is −1, which glibc reads as "never trim"
-/// (`mallopt(3)`): with `i32::MAX` the `paper` step, which frees 2685 MiB
-/// at the heap's top, was trimmed once a step and faulted 687 k pages back
-/// in (`docs/results/heap-trim-20261219.json`).
+/// (`mallopt(3)`): with `i32::MAX` the `paper` step, which frees a large
+/// block at the heap's top, was trimmed once a step and faulted its pages
+/// back in. Measured: docs/design/kernels.md, "The heap".
 /// Call it once at start-up; later calls change nothing.
 pub fn set_threads(n: usize) {
     let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();

@@ -1,4 +1,4 @@
-//! Hard cases of the autodiff (docs/autodiff.md, "Hard cases"): each against
+//! Hard cases of the autodiff (docs/design/autodiff.md, "Hard cases"): each against
 //! an f64 or exact reference, in f32 and f64 where the code is generic.
 
 use autodiff::{Activation, Float, Tape};

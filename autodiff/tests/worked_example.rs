@@ -1,4 +1,4 @@
-//! The worked example of docs/autodiff.md, number by number.
+//! The worked example of docs/design/autodiff.md, number by number.
 
 use autodiff::check::{gradcheck, GradcheckOptions};
 use autodiff::Tape;

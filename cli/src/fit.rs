@@ -80,7 +80,7 @@ pub struct Args {
     #[arg(long, value_parser = at_least_two)]
     samples: Option<usize>,
     /// Skip samples in empty space with an occupancy grid (nerfacc-style, `nerf::occupancy`):
-    /// a multi-view fit takes about half the time for the same quality (README, "Fewer samples").
+    /// a multi-view fit takes about half the time for the same quality (docs/perf/journal.md, "Fewer samples").
     #[arg(long, conflicts_with_all = ["adversarial", "prior"])]
     occupancy_grid: bool,
     /// Output folder (checkpoint, check view, fit.json, losses.csv).
@@ -139,7 +139,7 @@ fn config(a: &Args) -> FitConfig {
     t.rays_per_step = a.rays_per_step.unwrap_or(t.rays_per_step);
     c.model.coarse_samples = a.samples.unwrap_or(c.model.coarse_samples);
     if a.occupancy_grid {
-        // Without early stopping, which buys almost nothing on our fields (README).
+        // Without early stopping, which buys almost nothing on our fields (docs/perf/journal.md).
         c.model.occupancy = Some(nerf::occupancy::OccupancyConfig { early_stop: 0.0, ..Default::default() });
     }
     c

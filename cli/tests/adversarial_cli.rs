@@ -29,7 +29,7 @@ fn checkpoint_step(dir: &Path) -> Option<u64> {
     f.metadata.get("step")?.parse().ok()
 }
 
-/// The robustness test: an adversarial fit killed with SIGKILL
+/// The robustness test: an adversarial fit killed with SIGKILL
 /// mid-run and resumed ends with the same weights (G, D and both Adams, bit
 /// for bit) as a run never interrupted, same seed and threads.
 #[test]

@@ -2,7 +2,7 @@
 //! NeRF-synthetic layout (cameras on a hemisphere at radius 4, an object
 //! spanning ±1.5, RGBA frames), made by our renderer (`dataset::hemisphere`).
 //! Near and far come from each camera and the scene bound derived from the
-//! poses; the README's full-length measurement is `scripts/views-fit.sh`.
+//! poses; the full-length measurement (docs/guide/posed-datasets.md) is `scripts/views-fit.sh`.
 
 use crate::common;
 
@@ -22,9 +22,10 @@ fn a_nerf_synthetic_scene_fits_and_its_held_out_view_matches() {
     let cfg = HemisphereConfig::default();
     let views = write(&data, &cfg).unwrap();
     let out = tmp("fit");
-    // 500 steps, not the default 2000, and the occupancy grid, to keep CI short (the README quotes
-    // the default's run). Measured on the 2-core Zen 1 VM after 500 steps: 21.79 dB, IoU 0.959 held
-    // out, the fit 36.8 s (every sample: 21.83 dB, IoU 0.958; 800 steps cleared 22.5 dB).
+    // 500 steps, not the default 2000, and the occupancy grid, to keep the test short
+    // (docs/guide/posed-datasets.md gives the default's run). Measured on a 2-core Zen 1 VM
+    // after 500 steps: 21.79 dB, IoU 0.959 held out (every sample: 21.83 dB, IoU 0.958;
+    // 800 steps cleared 22.5 dB).
     let text = ok(&svrf(&[
         "fit",
         "--views",

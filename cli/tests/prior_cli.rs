@@ -194,8 +194,8 @@ fn fit_with_a_prior_renders_evaluates_and_refuses_bad_input() {
 }
 
 /// The CS236 variant trains through the CLI (its loss log has the
-/// adversarial columns, its card the settings), and the options issue 12
-/// added refuse bad values by name.
+/// adversarial columns, its card the settings), and the prior's
+/// options refuse bad values by name.
 #[test]
 fn the_cs236_variant_trains_and_new_options_refuse_bad_values() {
     let d = tmp("cs236");

@@ -1,5 +1,5 @@
-//! `svrf render-mesh --sketch` and `svrf dataset --sketch` (issue 15, items
-//! 1–2): line drawings from the command line, and their bad options.
+//! `svrf render-mesh --sketch` and `svrf dataset --sketch`: line drawings
+//! from the command line, and their bad options.
 
 use crate::common;
 
@@ -55,7 +55,7 @@ fn page(inside: impl Fn(f32, f32) -> bool) -> Image {
     img
 }
 
-/// `svrf fit --prior <sketch prior> --image drawing.png` (issue 15, item 4):
+/// `svrf fit --prior <sketch prior> --image drawing.png`:
 /// a quick drawing gives a fit folder and a car narrower from the front; a
 /// photo option is refused, and so are the three bad pages, each naming it.
 #[test]

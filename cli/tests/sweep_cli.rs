@@ -1,5 +1,5 @@
 //! `svrf sweep --quick`: the outputs' structure, finite numbers, and orderings
-//! that must hold whatever the machine (issue 6).
+//! that must hold whatever the machine.
 
 use std::process::Command;
 

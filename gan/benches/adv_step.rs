@@ -40,7 +40,7 @@ fn views() -> (nerf::image::Image, Vec<RealView>) {
 
 fn adversarial_step(c: &mut Criterion) {
     // Two worker threads and glibc keeping freed buffers, as `svrf` runs (without the
-    // latter every step maps its 268 MB activations afresh: 1.9 s instead of 1.3 s).
+    // latter every step maps its activations afresh: docs/design/kernels.md, "The heap").
     autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2));
     let (canonical, reals) = views();
     let mut g = c.benchmark_group("adversarial_step_batch16");

@@ -1,5 +1,5 @@
 //! The four reference workloads of ../shared/peers/README.md, side by side
-//! with the peers' numbers (see the README's "Benchmarks" table).
+//! with the peers' numbers (docs/perf/README.md).
 //!
 //!     SVRF_THREADS=1 taskset -c 0   cargo bench -p gan --bench workloads
 //!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p gan --bench workloads
@@ -44,7 +44,7 @@ fn benches(c: &mut Criterion) {
     let mut tiny = NerfWorkload::from_seed(NerfShape::tiny(), 0);
     g.throughput(Throughput::Elements(NerfShape::tiny().step_flops() as u64));
     g.bench_function("W2 nerf-tiny", |b| b.iter(|| tiny.step()));
-    // Issue 13's before: the reference kernels (`autodiff::kernels`).
+    // The before: the reference kernels (`autodiff::kernels`).
     g.bench_function("W2 nerf-tiny, reference kernels", |b| {
         autodiff::kernels::set_reference(true);
         b.iter(|| tiny.step());

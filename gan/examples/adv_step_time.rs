@@ -14,7 +14,7 @@ use nerf::scene::render::PreparedMesh;
 
 fn main() {
     // Two worker threads and glibc keeping freed buffers, as `svrf` runs (without the
-    // latter every step maps its 268 MB activations afresh: 1.9 s instead of 1.3 s).
+    // latter every step maps its activations afresh: docs/design/kernels.md, "The heap").
     autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2));
     let args: Vec<String> = std::env::args().collect();
     let preset = args.get(1).map(String::as_str).unwrap_or("fast");

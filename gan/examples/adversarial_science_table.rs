@@ -1,4 +1,4 @@
-//! The adversarial-science experiment's table (issue 11, item 7) from its
+//! The adversarial-science experiment's table from its
 //! committed per-car result files, `DIR/<variant>-s<seed>/<car>/<run>.json`
 //! (written by `scripts/experiment-adversarial-science.sh`): mean ± std per
 //! row over (car, seed) pairs, and the paired difference against (a′) with
@@ -123,7 +123,7 @@ fn main() {
             "novel_psnr_minus_control": {"mean": dm, "std": ds, "ci95": [dm - half, dm + half], "n": diffs.len()}}));
     }
     let doc = json!({
-        "what": "issue 11's adversarial-science experiment: fast preset, (a) 2000 pixel steps, (a′) and (b) 200 steps at batch 8, symmetry on; novel views are 45/90/225/270° (no loss saw them)",
+        "what": "the adversarial-science experiment: fast preset, (a) 2000 pixel steps, (a′) and (b) 200 steps at batch 8, symmetry on; novel views are 45/90/225/270° (no loss saw them)",
         "command": format!("scripts/experiment-adversarial-science.sh, then cargo run --release -p gan --example adversarial_science_table -- {} {out}", dir.display()),
         "seeds": "car k of seed s uses s + k (s = 0, 100)",
         "commit": std::env::var("SVRF_COMMIT").unwrap_or_default(),

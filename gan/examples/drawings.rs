@@ -1,5 +1,5 @@
 //! Quick drawings our renderer did not make (`nerf::drawing::doodle`) to
-//! cars with a sketch prior (issue 15, item 5), each as `svrf fit --prior
+//! cars with a sketch prior, each as `svrf fit --prior
 //! PRIOR --image doodle-N.png [--fine-tune]` runs it (`fit_drawing`),
 //! feed-forward and fine-tuned; and the README's opening picture: the first
 //! drawing beside its fine-tuned car's turntable.

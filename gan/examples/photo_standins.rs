@@ -1,4 +1,4 @@
-//! Stand-ins for pixelNeRF's real-car demo (issue 12, item 7): we have no
+//! Stand-ins for pixelNeRF's real-car demo: we have no
 //! car photos offline, so each real third-party GLB car is rendered by our
 //! renderer at seeded random ring angles on a **white** background, saved as
 //! a plain RGB PNG (no alpha: a "photo"), and given to the prior exactly as

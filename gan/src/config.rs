@@ -17,7 +17,7 @@ pub struct AdvConfig {
     pub batch: usize,
     /// λ, the weight of eq. (1) against the pixel loss (default 0.01; the
     /// paper gives none, and at 0.05 with batch 16 the generator collapsed to
-    /// an empty render in our runs — README).
+    /// an empty render in our runs — docs/design/paper.md).
     pub adv_weight: f64,
     /// Steps over which λ ramps linearly from 0 to `adv_weight` (default 50,
     /// so the pixel loss shapes the field before the discriminator pushes).
@@ -29,7 +29,7 @@ pub struct AdvConfig {
     /// D steps per G step, the D:G ratio (default 1, ours: the paper gives none).
     pub d_steps: usize,
     /// R1 weight γ on the real views (default 1, as GRAF; 0: off, as in the
-    /// paper). It keeps the discriminator from winning outright (README).
+    /// paper). It keeps the discriminator from winning outright (docs/experiments/discriminator.md).
     pub r1_gamma: f64,
     /// Noise scale σ of the finite-difference R1 estimate (images in [−1, 1]).
     pub r1_sigma: f64,
@@ -55,7 +55,7 @@ pub struct AdvConfig {
     #[serde(default = "yes")]
     pub whole_supervised_views: bool,
     /// Rays per generated pixel, n×n averaged (default 1, as before; 2 costs
-    /// 4× the render). The reals are area-averaged from 256 px; README,
+    /// 4× the render). The reals are area-averaged from 256 px; docs/experiments/discriminator.md,
     /// "real and generated views", measures what each n leaves different.
     #[serde(default = "one")]
     pub fake_supersample: u32,

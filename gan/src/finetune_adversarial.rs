@@ -1,8 +1,8 @@
 //! `prior-finetune-adversarial`: fine-tuning a prior on its one input
 //! (`nerf::prior::finetune`, the paper's future work 4) with the paper's
 //! conditional adversarial loss beside the pixel loss and the render pull
-//! (issue 12). A discriminator trains alongside on the dataset's train-car
-//! views, with issue 11's fixes: matching-aware pairing (the input with
+//!. A discriminator trains alongside on the dataset's train-car
+//! views, with the discriminator fixes: matching-aware pairing (the input with
 //! itself among the reals, mismatched pairs as negatives), GAN-CLS, exact
 //! R1, a pose-aware D and one joint batch. Each fine-tuning step renders
 //! `batch` views of the fitted car at random ring poses away from the input

@@ -17,7 +17,7 @@
 //! * [`experiment`] — the paper's experiment (Sec. 2.11, Figs. 8–11) on K
 //!   held-out cars, and the accuracy/time sweep.
 //!
-//! docs/paper.md maps every equation and figure to its code.
+//! docs/design/paper.md maps every equation and figure to its code.
 
 pub mod checkpoint;
 pub mod config;

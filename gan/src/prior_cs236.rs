@@ -12,7 +12,7 @@
 //! 2. [`Cs236::term`] renders one whole view per car at a random ring pose
 //!    (at least `pose_margin_deg` from 0° and 180°), at `fake_samples`
 //!    samples per ray, over black;
-//! 3. one D step with the fixes of the adversarial-science issue:
+//! 3. one D step with the discriminator fixes:
 //!    matching-aware pairing (each car's real view with its own canonical
 //!    view; a mismatched pair with the next car's; the generated views with
 //!    their car's), GAN-CLS loss, exact R1 on the reals, a pose-aware D,

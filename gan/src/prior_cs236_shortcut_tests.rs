@@ -106,7 +106,7 @@ fn accuracy_on_perfect_fakes(c: &Cars, s: Setting) -> (f32, f32) {
     (fakes_right as f32 / n, (fakes_right + reals_right) as f32 / (2.0 * n))
 }
 
-/// The finding (README, "Does D judge views?"): with perfect fakes at the
+/// The finding (docs/experiments/discriminator.md): with perfect fakes at the
 /// poses of the real views, D stays near chance under matching-aware
 /// pairing and finds the condition shortcut at once under the old one.
 /// `SVRF_SHORTCUT_MANY_RESULT=<file>` also measures fakes anywhere on the

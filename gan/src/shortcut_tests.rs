@@ -16,8 +16,8 @@ use nerf::scene::render::{render, PreparedMesh};
 
 const TARGET: usize = 0;
 /// D steps a setting; accuracy is counted over the last half. Every
-/// setting separates the fakes within ten steps (the README), so 40 steps
-/// show the same as the 100 that CI ran until 2026-12-18.
+/// setting separates the fakes within ten steps (docs/experiments/discriminator.md), so 40 steps
+/// show the same as 100.
 const STEPS: usize = 40;
 
 /// Train cars 1..=6, four views each at the dataset's angles.
@@ -74,7 +74,7 @@ fn accuracy_on_perfect_fakes(pairing: Pairing, norm: Norm, joint: bool, steps: u
     judged_fake as f32 / seen as f32
 }
 
-/// The finding (README, "Does D judge views?"): with every fake showing one
+/// The finding (docs/experiments/discriminator.md): with every fake showing one
 /// car, D separates perfect fakes from reals within ten steps under every
 /// pairing and normalisation: the old own-car pairing (by the condition
 /// alone), matching-aware pairing in one batch-norm batch, instance norm,
@@ -96,7 +96,7 @@ fn every_pairing_separates_perfect_fakes_of_a_single_car() {
         let acc = accuracy_on_perfect_fakes(pairing, norm, joint, STEPS);
         eprintln!("{name}: accuracy on perfect fakes {acc:.3}");
         rows.push(format!("{{\"setting\": \"{name}\", \"accuracy_on_perfect_fakes\": {acc}}}"));
-        assert!(acc >= 0.9, "{name}: D stays near chance ({acc}): the single-car shortcut is gone; update the README");
+        assert!(acc >= 0.9, "{name}: D stays near chance ({acc}): the single-car shortcut is gone; update docs/experiments/discriminator.md");
     }
     if let Some(path) = std::env::var_os("SVRF_SHORTCUT_RESULT") {
         std::fs::write(path, format!("[\n  {}\n]\n", rows.join(",\n  "))).unwrap();

@@ -29,16 +29,16 @@ fn benches(c: &mut Criterion) {
             // Always the same steps: step 1 is the warm-up and each sample
             // is one step, so the samples are steps 2–11. (Criterion picks
             // a sample's steps from the warm-up's speed, and the `paper`
-            // step gets faster as rows die: until 2026-12-24, with 60 s to
-            // fill, a run timed steps 2–11 when step 1 took over 6 s and
-            // steps 2–21 when it took less.)
+            // step gets faster as rows die: with 60 s to fill, a run timed
+            // steps 2–11 when step 1 took over 6 s and steps 2–21 when it
+            // took less.)
             g.warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_millis(1));
         } else {
             g.warm_up_time(Duration::from_secs(3)).measurement_time(Duration::from_secs(5));
         }
         g.bench_function(preset.name(), |b| b.iter(|| tr.step(&views).unwrap()));
         if preset == Preset::Fast {
-            // The same step on the reference kernels (`autodiff::kernels`: issue 13's before).
+            // The same step on the reference kernels (`autodiff::kernels`: the before).
             g.bench_function("fast, reference kernels", |b| {
                 autodiff::kernels::set_reference(true);
                 b.iter(|| tr.step(&views).unwrap());

@@ -1,4 +1,4 @@
-//! What the occupancy grid and early stopping buy (issue 13, item 2): the
+//! What the occupancy grid and early stopping buy: the
 //! `fast` preset fitted to five ring views of procedural car 2 (0°, 72°,
 //! 144°, 216°, 288° at 32×32, 1000 steps of 1024 rays), without the grid,
 //! with it, and with it plus early stopping (T < 10⁻⁴), measured by samples

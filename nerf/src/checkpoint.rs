@@ -173,7 +173,7 @@ mod tests {
     }
 
     /// The `layout` metadata names exactly the weights the file holds, so
-    /// that docs/checkpoint.md and `scripts/load_field.py` stay true.
+    /// that docs/design/checkpoint.md and `scripts/load_field.py` stay true.
     #[test]
     fn the_layout_names_every_weight_of_the_file_and_no_other() {
         for preset in [Preset::Fast, Preset::Paper] {

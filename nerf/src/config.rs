@@ -151,7 +151,7 @@ impl Default for FitConfig {
 /// views hold far more pixels than a single-view fit's two: on the
 /// hemisphere scene (`dataset::hemisphere`, 20 views at 100×100) the `fast`
 /// preset's 1000 steps reach 24.0 dB on the held-out view, 2000 steps 26.2 dB
-/// (README, "Any posed dataset").
+/// (docs/guide/posed-datasets.md).
 pub const VIEWS_STEPS_FACTOR: u64 = 2;
 
 impl FitConfig {
@@ -205,7 +205,7 @@ impl FitConfig {
                 c.train = TrainConfig { steps: 2000, lr_init: 5e-4, lr_final: 5e-6, ..c.train };
             }
             // Instant-NGP's learning rate (each table entry sees few rays).
-            // From probes on the sweep car (README, "instant"): 32 samples,
+            // From probes on the sweep car (docs/perf/journal.md, "instant"): 32 samples,
             // 512 rays and one hidden layer cost a third of the time of 64,
             // 1024 and two, for the same quality. Early stopping is off: our
             // fields are rarely opaque enough (T < 10⁻⁴) for it to drop

@@ -1,4 +1,4 @@
-//! A drawing read as a car (issue 15): the strokes, the colour fills and the
+//! A drawing read as a car: the strokes, the colour fills and the
 //! silhouette they enclose, found from the marks on the page, not from alpha
 //! — a drawing is an opaque page, scanned or photographed.
 //!

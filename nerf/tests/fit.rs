@@ -60,8 +60,7 @@ fn single_view_fit_replicates_the_canonical_view() {
 /// its warm-up it must skip more than half the samples. Measured on the
 /// 2-core Zen 1 VM after these 500 steps: 23.52 dB, IoU 0.976, 14.4 of 64
 /// samples a ray in steps 250–499, 44.7 s (every sample: 23.66 dB, IoU
-/// 0.976, twice the time; 900 steps, which CI took until 2026-12-18, clear
-/// 25 dB; the README's five-view fits run 1000).
+/// 0.976, twice the time; 900 steps clear 25 dB).
 #[test]
 fn five_views_reconstruct_the_sixth() {
     autodiff::set_threads_to_cores();

@@ -1,4 +1,4 @@
-//! Hard cases of the generator (docs/autodiff.md, "Hard cases"): each
+//! Hard cases of the generator (docs/design/autodiff.md, "Hard cases"): each
 //! against an exact reference.
 
 use ndarray::Array2;

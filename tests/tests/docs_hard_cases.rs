@@ -1,10 +1,10 @@
-//! The "Hard cases" table of docs/autodiff.md names a test for each case:
+//! The "Hard cases" table of docs/design/autodiff.md names a test for each case:
 //! every one must exist, and there must be at least 25, across the crates.
 
 #[test]
 fn every_hard_case_names_a_test_that_exists() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-    let doc = std::fs::read_to_string(root.join("docs/autodiff.md")).unwrap();
+    let doc = std::fs::read_to_string(root.join("docs/design/autodiff.md")).unwrap();
     let section = doc.split("## 5. Hard cases").nth(1).unwrap().split("\n## ").next().unwrap();
     let mut crates = std::collections::BTreeSet::new();
     let mut n = 0;

@@ -9,7 +9,7 @@ use nerf::drawing::doodle::Doodle;
 use nerf::drawing::Drawing;
 use std::path::{Path, PathBuf};
 
-/// The bar: width at 90°/270° over width at 0° below this.
+/// Our bar: width at 90°/270° over width at 0° below this.
 const NARROW: f64 = 0.8;
 /// ...and above this: a flat card with the drawing painted on (a billboard, which learned no
 /// depth) is a line from the front, ratio ≈ 0.05; our cars' truth is 0.44–0.50.

@@ -1,4 +1,4 @@
-//! Pins what the redesign (issue 10) must not change: the same seed gives
+//! Pins what the redesign must not change: the same seed gives
 //! the same pixel fit and adversarial checkpoints bit for bit.
 //!
 //! The pins ([`PINS`]) were first taken before the refactor (commit 64a4b0a, 2026-12-14,
@@ -207,7 +207,7 @@ fn five_adversarial_steps_match_the_pinned_run() {
     let canonical = render(0, 2, 0.0);
     let mut fit = FitConfig::preset(Preset::Fast);
     fit.train.steps = 5;
-    // The settings of the pinned run: the issue-11 fixes (exact R1, matching-aware
+    // The settings of the pinned run: the discriminator fixes (exact R1, matching-aware
     // pairing, one D batch) became the defaults after the pins; the old path they
     // replaced stays selectable and bit-exact.
     let adv = AdvConfig {
@@ -230,17 +230,17 @@ fn five_adversarial_steps_match_the_pinned_run() {
 }
 
 // Taken at commit 64a4b0a (before the redesign), kernel avx512f, 2 threads;
-// re-pinned on 2026-12-15 (issue 14, per-ray near/far): the last sample's δ
+// re-pinned on 2026-12-15 (per-ray near/far): the last sample's δ
 // of a `open_far` fit now runs from *each ray's* last sample to its own far
 // bound, where before every ray used ray 0's. With ray 0's δ put back, the
 // per-ray code reproduced the 64a4b0a pins bit for bit (checked by hand),
 // so this is the only change. Renders (unjittered) are unchanged.
-// Re-pinned again on 2026-12-15 (issue 13): a fit step now draws only its
+// Re-pinned again on 2026-12-15: a fit step now draws only its
 // rays' indices (`rand::seq::index::sample`) instead of shuffling every
 // pixel index, so the draws' stream changed. With the old full shuffle
 // (`views::shuffled_batch`) in its place, the previous pins held bit for
 // bit (checked), so this is the only change.
-// And once more the same day (issue 13, rounding only): products with at
+// And once more the same day (rounding only): products with at
 // most 128 columns go through `autodiff::gemm_thin` (A never packed), and
 // the f32 positional encoding takes one f64 `sin_cos` per coordinate and
 // the double-angle recurrence (`autodiff::kernels`). The pixel losses move
@@ -272,7 +272,7 @@ const PINS: [Pins; 1] = [Pins {
         0x3ee5b11a, 0x3fe00094, 0x40567a30, 0x3cda57fd, 0x3f20e27f, 0x3fe7f3e6, 0x3e822e26, 0x3cd6c7cd, 0x3f6ca5f4,
         0x3fa2c595, 0x3fa87e54,
     ],
-    // Re-pinned with the index draw (issue 13), like the pixel pins.
+    // Re-pinned with the index draw, like the pixel pins.
     resume_losses: [0x3c969225, 0x3c91913e, 0x3ca46acf, 0x3c94bd93, 0x3c976587],
     resume_param_sum: -1.0504481308931645e1,
 }];

@@ -15,12 +15,12 @@ use nerf::run::Silent;
 use nerf::train::Trainer;
 
 /// The prior is trained on the learning-rate schedule of a 600-step run, stopped after 400
-/// steps (CI ran all 600 until 2026-12-18). Measured on the 2-core Zen 1 VM: the prior's novel
+/// steps, to keep the test short. Measured on a 2-core Zen 1 VM: the prior's novel
 /// IoU on car0029-hatchback is 0.701 (21.44 dB) at step 400 (0.714 at 600); a schedule that
 /// ends at step 400 anneals too soon: 0.670. The per-scene fit is as wide at 90° as at 0°
 /// (ratio 1.00, truth 0.44) however long it runs: its novel IoU is 0.587 after 100 steps,
 /// 0.598 after 150, 0.593 after 200 and 0.584 after 300, so the test fits the 150 steps that
-/// score best (it fitted 300 until 2026-12-18). The margin asked is half the gap.
+/// score best. The margin asked is half the gap.
 const SCHEDULE: u64 = 600;
 const STEPS: u64 = 400;
 const MARGIN: f64 = 0.06;

@@ -132,8 +132,8 @@ fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
 
 /// Steps each replay compares. On a 2-core AVX2 EPYC the 327-car dataset
 /// renders in 55 s and 50 steps of the four distinct priors took 64 s more,
-/// every loss matching its log exactly; 25 steps (CI until 2026-12-18:
-/// 36 s on the Zen 1 VM) showed the same, and so do these 10.
+/// every loss matching its log exactly; 25 steps showed the same, and so
+/// do these 10.
 const REPLAY_STEPS: usize = 10;
 
 /// The first `steps` pixel losses of training the prior `meta` describes on `data`.

@@ -20,11 +20,11 @@ use nerf::train::Trainer;
 use std::path::Path;
 
 /// The prior is trained on the learning-rate schedule of a 500-step run, stopped after 300 steps
-/// (CI ran all 500 until 2026-12-18). Measured on the 2-core Zen 1 VM: the prior 0.70 at step 300
+/// to keep the test short. Measured on a 2-core Zen 1 VM: the prior 0.70 at step 300
 /// (0.84 at 200, 0.70 at 500); a schedule that ends at step 300 anneals too soon (0.88). The
 /// per-scene fit's ratio is 1.00 after 150 steps and 1.07 after 300 (its silhouette is as wide
 /// from the front as from the side however long it runs), so the test fits the 150 steps whose
-/// ratio is the harder bar (it fitted 300 until 2026-12-18). The prior must be this much below
+/// ratio is the harder bar. The prior must be this much below
 /// the per-scene fit:
 const SCHEDULE: u64 = 500;
 const STEPS: u64 = 300;

@@ -142,7 +142,7 @@ mod tests {
     use ndarray::arr1;
 
     /// f(x) = Σ x³: H = diag(6x), so H·v = 6x⊙v exactly — the worked example
-    /// of docs/autodiff.md, by hand.
+    /// of docs/design/autodiff.md, by hand.
     #[test]
     fn cubic_hessian_vector_product_by_hand() {
         let mut t = Tape::<f64>::new();

@@ -14,7 +14,7 @@
 //! defaults. Why these: the central-difference truncation error is O(h²·f‴)
 //! ≈ 1e-12 and the rounding error is O(ε·|f|/h) ≈ 1e-16/1e-6 = 1e-10, so a
 //! correct gradient misses by ~1e-10, five orders below atol, while a wrong
-//! formula misses by O(1). docs/autodiff.md plots the error against h.
+//! formula misses by O(1). docs/design/autodiff.md plots the error against h.
 
 pub mod hcurve;
 pub mod hvp;

@@ -15,8 +15,8 @@ const TILE: usize = 16;
 /// contiguous, as `avx512::narrow` does it on 8 lanes: 8 rows of A at a
 /// time, turned into 8 columns in registers ([`transpose_8x8`]), so each k
 /// step is one multiply-add for 8 rows of C's column. The direct tile
-/// fills one lane in 8 there, and on a Zen 1 core it took 1.4× as long as
-/// matrixmultiply (`examples/thin_gemm_probe.rs`). Each element of C is
+/// fills one lane in 8 there, and was slower than matrixmultiply
+/// (docs/design/kernels.md). Each element of C is
 /// the same chain of fused multiply-adds from zero, in the same order, as
 /// in [`tile`]: the same bits. Returns the rows done (a multiple of 8);
 /// the rest are the caller's.

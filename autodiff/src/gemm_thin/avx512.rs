@@ -18,9 +18,8 @@ pub(crate) fn lanes(n: usize) -> u16 {
 /// contiguous: the forward product of the field's heads (64 → 1, 64 → 3).
 /// The direct tiles would fill one lane in 16 per k step; here 16 rows of
 /// A are transposed in registers, 16 × 16 at a time, so that each k step
-/// is one multiply-add for 16 rows of a column of C (one thread, 65,536 ×
-/// 64 by 1, the two forms interleaved: 3.5 → 2.6 ms; by 3 both are bound
-/// by reading A from memory, 3.96 → 3.85 ms). Each element of C is the same chain of fused
+/// is one multiply-add for 16 rows of a column of C (measured:
+/// docs/design/kernels.md). Each element of C is the same chain of fused
 /// multiply-adds from zero, in the same order, as in [`tile`]: the same
 /// bits. Returns the rows done (a multiple of 16); the rest are the
 /// caller's.

@@ -4,8 +4,7 @@
 //!
 //! Why: matrixmultiply packs A into panels before its kernel runs. With
 //! n = 64 each element of A takes part in only 64 multiply-adds, so the
-//! packing pass over A costs about as much as the product itself (a profile
-//! of the `fast` fit step: kernel 37 %, packing 22 %). Here A is never
+//! packing pass over A costs about as much as the product itself. Here A is never
 //! copied: its elements are broadcast straight from memory, six rows at a
 //! time (AVX-512, or AVX2 with FMA), against rows of B held in registers' reach (B is read in place
 //! when its rows are contiguous, and packed otherwise, which is cheap: it
@@ -30,23 +29,16 @@
 //! products neither takes go through the packed path ([`sgemm_packed`]:
 //! GotoBLAS's loops with our tiles, `packed.rs` and `packed_avx2.rs`),
 //! which gives matrixmultiply's bits too.
+//!
+//! What each choice here was measured to buy: docs/design/kernels.md.
 
 /// Rows of C a tile holds in registers, on both instruction sets. With
 /// AVX-512 (64 columns) six rows do 24 multiply-adds a k step against 10
-/// loads, four 16 against 8. One thread, four rows → six
-/// (`examples/thin_block_probe.rs`, FMA peak 182 GFLOP/s): `x·W` of a
-/// 64-row block in L1, 121 → 149 GFLOP/s; ∂W over a 1024-row span in L2
-/// (the fused trunk's), 64–93 → 109; ∂W over 65,536 rows from memory,
-/// 6.13–6.58 → 5.65–5.97 ms (`examples/thin_gemm_probe.rs`;
-/// docs/bench/thin-tiles-six-rows-20261222.json). On the AVX-512 VM of
-/// 2026-12-20, six rows had taken that ∂W from 5.07 to 6.30 ms
-/// (docs/bench/thin-six-rows-probe-20261220.jsonl). With AVX2 (16
-/// columns), six rows hold 12 accumulators, two vectors of B and a
-/// broadcast: 15 of the 16 registers. On a Zen 3 core (FMA peak 97–103
-/// GFLOP/s), four rows → six: ∂W over a span 70–72 → 74–75 GFLOP/s, `x·W`
-/// of a block 87–90 → 90–93 (docs/bench/avx2-six-rows-20261223.json). Each
-/// element of C gets the same chain of multiply-adds whatever the tile's
-/// rows: the same bits.
+/// loads, four 16 against 8. With AVX2 (16 columns), six rows hold 12
+/// accumulators, two vectors of B and a broadcast: 15 of the 16 registers.
+/// Each element of C gets the same chain of multiply-adds whatever the
+/// tile's rows: the same bits. (Four rows against six, measured:
+/// docs/design/kernels.md.)
 const MR: usize = 6;
 /// The widest C (columns) of the narrow forms: the field's heads (1 and 3).
 const NARROW: usize = 4;
@@ -55,8 +47,7 @@ pub(crate) const KC: usize = 64;
 /// Rows of C that go through every k block before the next rows start, when
 /// A is stored by rows (a forward `x·W` or `∂z·Wᵀ` over many rows): their
 /// slice of C then stays in cache, instead of streaming from memory once a
-/// k block (the `paper` field's 283 → 128 view layer over 32,768 rows, one
-/// thread: 56.6 → 22.4 ms, `examples/wide_probe.rs`). A multiple of [`MR`].
+/// k block (docs/design/kernels.md, "Row chunks"). A multiple of [`MR`].
 /// A stored transposed (∂W = xᵀ·∂z, a long k) is one chunk, or B would
 /// stream from memory once a chunk.
 const MC: usize = 120;
@@ -80,11 +71,9 @@ pub fn eligible(m: usize, n: usize, k: usize, alpha: f32, rsa: isize, csb: isize
             }
             Some(Isa::Avx512) => csb == 1 || k * n <= MAX_PACK,
             // ∂W over long batches (k > SPAN) too: with `NextBlock`'s prefetch
-            // it is 0.95× matrixmultiply's time over 65,536 rows, and inside the
-            // fused trunk's block pass its spans read rows still in cache
-            // (one thread, Zen 3; `examples/thin_gemm_probe.rs`). Before the
-            // prefetch matrixmultiply was 5–8 % faster there, and AVX2 left it
-            // those products. Now every product of at most MAX_N columns takes
+            // it beats matrixmultiply over 65,536 rows, and inside the fused
+            // trunk's block pass its spans read rows still in cache
+            // (docs/design/kernels.md). Every product of at most MAX_N columns takes
             // the thin path on both, with the same sums, so the same bits (the
             // pins of `tests/tests/pinned_before_redesign.rs` hold on both).
             Some(Isa::Avx2Fma) => n <= MAX_N && (csb == 1 || k * n <= MAX_PACK),
@@ -459,8 +448,7 @@ unsafe fn blocked_in(
 /// ∂z of 1 or 3 columns (the field's density and colour heads). Taken
 /// straight, each k step fills one lane in 16 of four accumulators; as
 /// `Cᵀ = Bᵀ·Aᵀ`, Aᵀ's rows are x's and each k step is one vector per 16
-/// columns of C (one thread, 65,536 × 64 by 1, the two forms interleaved:
-/// 4.1 → 2.1 ms; by 3: 4.4 → 2.4 ms). Every element
+/// columns of C (about twice as fast: docs/design/kernels.md). Every element
 /// of C gets the same chain of multiply-adds, block by block, as the direct
 /// product, so the bits are the same.
 #[allow(clippy::too_many_arguments)]
@@ -496,10 +484,9 @@ unsafe fn thin_transposed(
 /// A's columns are the rows of x): every row block of C
 /// re-reads the whole block of A and B from L1, but the first one finds it
 /// in memory, and its misses, one line at a time, cost more than the block's
-/// arithmetic (∂W ran at 60 % of the forward product's speed). So each row
-/// block of C prefetches its share of a later block's lines, and the first
-/// row block there finds them in cache (∂W over 65,536 rows, one thread:
-/// 7.7 → 6.0 ms; `examples/thin_gemm_probe.rs`). Prefetching moves no
+/// arithmetic. So each row block of C prefetches its share of a later
+/// block's lines, and the first row block there finds them in cache
+/// (measured: docs/design/kernels.md). Prefetching moves no
 /// arithmetic: the sums are the same bits.
 struct NextBlock {
     /// Lines per row of the block: of A's (m floats), then of B's (n).
@@ -513,7 +500,7 @@ struct NextBlock {
     rsb: isize,
 }
 
-/// How many k blocks ahead [`NextBlock`] fetches (1 gave 6.3 ms, 2 6.0).
+/// How many k blocks ahead [`NextBlock`] fetches (2 beat 1: docs/design/kernels.md).
 const AHEAD: usize = 2;
 /// Floats in a cache line.
 const LINE: usize = 16;
@@ -533,8 +520,8 @@ impl NextBlock {
     ) -> Self {
         // Only A stored transposed has a block worth fetching; a forward
         // product streams A row by row, which the hardware prefetcher
-        // follows. (∂W of the 283 → 128 layer over 32,768 rows, one
-        // thread: 41.4 ms fetching only up to 128 rows, 23.5 ms now.)
+        // follows. (Fetching only up to 128 rows was much slower for ∂W of
+        // the 283 → 128 layer: docs/design/kernels.md.)
         let worth = rsa == 1 && p_next < k;
         let kc = if worth { KC.min(k - p_next) } else { 0 };
         let (a, b) = if worth { (a.offset(p_next as isize * csa), b.offset(p_next as isize * rsb)) } else { (a, b) };

@@ -4,8 +4,8 @@
 //!
 //! Why: matrixmultiply's AVX-512 kernel holds a 16 × 16 tile, one vector
 //! of A and sixteen broadcasts of B a k step, and on a CPU with two
-//! 512-bit FMA units it ran at 76 GFLOP/s on one thread where PyTorch's
-//! ran at 131 (W4, 2026-12-22, Ice Lake). Here a tile is [`MR`] rows of C
+//! 512-bit FMA units it ran well below PyTorch's (W4; docs/design/kernels.md).
+//! Here a tile is [`MR`] rows of C
 //! by [`V`] vectors of 16 (the wide path's [`avx512::tile`]), each
 //! panel of B (`KC × 16V` floats) sits in L1 while the strips of A stream
 //! past it from L2, and the packed A's broadcasts are contiguous whatever

@@ -8,12 +8,8 @@
 //! (BLIS's Haswell shape): 12 accumulators, two loads of B and six
 //! broadcasts of A a k step, 15 of the 16 registers. The loops are BLIS's:
 //! one panel of B (`KC × 16` floats, 16 KB) stays in L1 while every strip
-//! of the packed block of A streams past it from L2. Probes of this
-//! session, not kept: the AVX-512 kernel's strip-outer loops, with 256 or
-//! 512 columns of B a block, gave W4's product (one thread) 0.885–0.892×
-//! matrixmultiply's time, against 0.885–0.90× here; reading A in place, as
-//! AVX-512's wide path does, took 99.6–101.9 ms against 98.0–98.6 packed
-//! (best of 10; 30 rows a chunk, and 12 or 120 rows were slower still).
+//! of the packed block of A streams past it from L2. The alternatives we
+//! tried, and what they measured: docs/design/kernels.md.
 //!
 //! The sums are matrixmultiply's own, bit for bit
 //! (`tests::the_packed_path_gives_matrixmultiplys_bits` runs on every
@@ -58,8 +54,7 @@ impl Kernel for Avx2 {
         if rsa == 1 && csa != 1 {
             // Columns stored contiguously (∂W's xᵀ, ∂x's Wᵀ): a k step's rows
             // are adjacent floats. (Taken k step by k step across the strips,
-            // or eight k steps at a time, W1's ∂W, 256 × 8192 by 256, went from
-            // 0.95–0.97× matrixmultiply's time to 0.99–1.08×.)
+            // or eight k steps at a time, W1's ∂W was slower: docs/design/kernels.md.)
             let six = _mm256_setr_epi32(-1, -1, -1, -1, -1, -1, 0, 0);
             for s in 0..full {
                 for p in 0..kc {

@@ -278,7 +278,7 @@ fn the_wide_path_gives_matrixmultiplys_bits() {
 /// 32 or of 16), blocks of A and B past [`packed`]'s MC and NC (and
 /// `packed_avx2`'s), every layout of A and B, β 0 and 1; and the `paper`
 /// field's shapes, (2048, 256, 256) and (200, 283, 128), beside two that
-/// a probe of 2026-12-24 had flagged, (200, 256, 319) and (37, 256, 63).
+/// a probe had flagged, (200, 256, 319) and (37, 256, 63).
 /// (The thin path sums in its own order, so its test allows rounding.)
 #[test]
 fn the_packed_path_gives_matrixmultiplys_bits() {

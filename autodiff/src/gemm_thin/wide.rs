@@ -2,26 +2,18 @@
 //! against a small B: the forward `x·W` and `∂z·Wᵀ` of the `paper` field's
 //! 256-wide layers and of JaxNeRF's coarse field (W1).
 //!
-//! Taken through the thin path's loops, these ran at 93 GFLOP/s on one
-//! thread against matrixmultiply's 117–120 (docs/bench/wide-probe-20261220.jsonl,
-//! build `old`, which calls the thin path directly): a k block of a 256-wide B no
-//! longer fits in L1, and rows of B 1 KB apart fall into a quarter of L1's
-//! sets. So B is packed once into panels of [`PANEL`] columns, each k block
-//! of a panel contiguous, and every row block of a chunk of C runs against
-//! one panel while it sits in L1. A is read in place. A stored transposed
-//! (∂W = xᵀ·∂z) stays with matrixmultiply: through these loops its
-//! 256-wide ∂W took 92.1 ms against 36.7 (the same file, build `new`).
-//! So does B stored transposed over fewer than [`MIN_ROWS_TRANSPOSED`]
-//! rows: W3's `∂Y·colsᵀ`, in parts of 128 or 256 rows from the threads'
-//! split, where its 64 → 128 ∂W took 1.33–1.37× matrixmultiply's time on
-//! two threads (fastest of 60 calls; docs/bench/conv-dw-wide-ab-20261220.jsonl).
-//! The packing reads a transposed B one element a cache line; doing it by
-//! 16 × 16 transposes in registers cut that only to 1.11–1.17× (a probe of
-//! this session), so it was not kept. The dense layers' `∂z·Wᵀ` runs in
-//! blocks of 2048 rows, where the path packs Wᵀ once a block and
-//! matrixmultiply packs both operands: W1 took 1.05× as long on one thread
-//! with the path kept out
-//! (docs/bench/w1-transposed-b-ab-20261220.jsonl, build `csb_only`).
+//! Taken through the thin path's loops, these ran slower than
+//! matrixmultiply: a k block of a 256-wide B no longer fits in L1, and rows
+//! of B 1 KB apart fall into a quarter of L1's sets. So B is packed once
+//! into panels of [`PANEL`] columns, each k block of a panel contiguous,
+//! and every row block of a chunk of C runs against one panel while it
+//! sits in L1. A is read in place. A stored transposed (∂W = xᵀ·∂z) stays
+//! with the packed path, which is faster there. So does B stored transposed
+//! over fewer than [`MIN_ROWS_TRANSPOSED`] rows (W3's `∂Y·colsᵀ`, in parts
+//! from the threads' split): the packing reads a transposed B one element
+//! a cache line. The dense layers' `∂z·Wᵀ` runs in blocks of 2048 rows,
+//! where the path packs Wᵀ once a block and matrixmultiply packs both
+//! operands. Each of these was measured: docs/design/kernels.md.
 //!
 //! The sums are matrixmultiply's own, bit for bit
 //! (`tests::the_wide_path_gives_matrixmultiplys_bits`): each element of C
@@ -34,24 +26,20 @@ use super::Finish;
 
 /// Rows of C a tile holds in registers: 6 × 4 vectors of 16 (24 of the 32
 /// registers). With the thin path's 4, the tile loads one vector for every
-/// two multiply-adds (one thread, 32,768 × 256 by 256, `x·W`: 4 rows
-/// 37.1–39.4 ms, 6 rows 31.1–32.8; docs/bench/wide-tile-rows-20261220.jsonl).
+/// two multiply-adds (measured: docs/design/kernels.md).
 const MR: usize = 6;
 /// Columns of B in a panel: one tile's four vectors of 16.
 const PANEL: usize = 64;
 /// The inner dimension's block: matrixmultiply's for its AVX-512 kernel.
 const KC: usize = 256;
 /// Rows of C in a chunk, a multiple of [`MR`]: the chunk's rows of A
-/// (30 × 256 floats) stay in L1 and L2 across the panels. (One thread,
-/// 32,768 × 256 by 256, `x·W`: 30 to 240 rows all ran at 125–133 GFLOP/s;
-/// copying them out of place first, or fetching the next chunk ahead,
-/// bought nothing either. Probes of this session, not kept.)
+/// (30 × 256 floats) stay in L1 and L2 across the panels; anything from
+/// 30 to 240 rows ran as fast (docs/design/kernels.md).
 const MC: usize = 30;
 /// The largest B (k × n floats) this path packs: a weight matrix (the view
 /// layer's 283 × 256 is 72,448). The convolutions' column matrices (96 ×
 /// 4096 and larger) are a whole extra pass to pack, and were slower here
-/// than in matrixmultiply (W3's forward products, one thread: 4.84 → 5.48 ms;
-/// docs/bench/conv-wide-probe-20261220.jsonl).
+/// than in matrixmultiply (docs/design/kernels.md).
 pub(super) const MAX_B: usize = 1 << 18;
 /// The fewest rows of A for which this path takes a B stored transposed
 /// (see the module's note): the dense layers' backward blocks have 2048.

@@ -1,5 +1,5 @@
 //! Activations: tanh, relu, leaky_relu, sigmoid, softplus, clamp.
-//! All are written in their numerically stable forms (see docs/autodiff.md,
+//! All are written in their numerically stable forms (see docs/design/autodiff.md,
 //! "Hard cases").
 
 use crate::check::suite::{kinkless, u, Case};

@@ -7,8 +7,8 @@
 //! masked lane reads zero; adding it is exact, since a sum that starts at
 //! +0 is never −0.
 //!
-//! im2col stays scalar: gathering its rows this way measured slower on
-//! the Ice Lake VM than its scalar table loop (`conv_probe`, 2026-12-22).
+//! im2col stays scalar: gathering its rows this way measured slower than
+//! its scalar table loop (docs/design/kernels.md).
 
 use super::conv::NONE;
 #[cfg(target_arch = "x86_64")]

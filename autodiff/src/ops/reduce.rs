@@ -30,7 +30,7 @@ fn unreduce<F: Float>(g: &ArrayD<F>, in_shape: &[usize], axes: &[usize], keepdim
 /// blocks of 32 summed in order, so the rounding error grows as
 /// O(ε·log n) instead of a running sum's O(ε·n) (Higham 1993). Summing
 /// 65,536 f32 copies of 0.1, a running sum is off by 6.2e-4 relative
-/// (ndarray's 8-lane sum by 6.5e-5); this by < 3e-7 (docs/autodiff.md,
+/// (ndarray's 8-lane sum by 6.5e-5); this by < 3e-7 (docs/design/autodiff.md,
 /// "Hard cases").
 pub fn pairwise_sum<F: Float>(xs: &[F]) -> F {
     if xs.len() <= 32 {

@@ -63,7 +63,7 @@ fn block_rows<F: Float>(g: &ArrayD<F>, axis: usize, range: std::ops::Range<usize
 
 /// `g` put at `range` along `axis` in zeros of `shape`: [`block_rows`]'s
 /// adjoint, row by row (ndarray's strided assign into an `IxDyn` array
-/// walks it element by element: 2.3 ms for the `fast` field's 65,536 × 1).
+/// walks it element by element, which is slow: docs/design/kernels.md).
 fn embed_rows<F: Float>(g: &ArrayD<F>, shape: &[usize], axis: usize, range: std::ops::Range<usize>) -> ArrayD<F> {
     let gs = g.as_standard_layout();
     let gs = gs.as_slice().expect("standard layout");

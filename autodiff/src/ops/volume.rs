@@ -20,8 +20,8 @@
 //!
 //! (∂wᵢ/∂xₖ is Tₖe^{−xₖ} for i = k and −wᵢ for i > k.) [`composed`] records
 //! the same map as a chain of tape ops (the exclusive cumsum, `exp`,
-//! `expm1`, products and sums): the renderer's form until 2026-12-24 and
-//! the oracle. The op does the chain's arithmetic in the chain's order,
+//! `expm1`, products and sums): the renderer's earlier form, and the
+//! oracle. The op does the chain's arithmetic in the chain's order,
 //! ray by ray in one pass, so its values and gradients equal the chain's
 //! (tested, for every output's cotangent); what it saves is the chain's
 //! twenty-odd passes over `(R, S)` arrays and their allocations.

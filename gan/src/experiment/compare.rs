@@ -103,7 +103,7 @@ pub struct CompareConfig {
 /// The per-scene rows' settings in the comparison (ours; the CLI's flags
 /// override them): the fast preset, (a) 500 pixel steps, (b) 150 steps at a
 /// batch of 8. Per-scene novel views stop improving within a few hundred
-/// steps (issue 11's (a′) at 200 steps is within 0.2 dB of (a) at 2000,
+/// steps (the discriminator findings' (a′) at 200 steps is within 0.2 dB of (a) at 2000,
 /// `docs/results/adversarial-science`), and these settings keep `--cars 10`
 /// with every row inside the 75-minute budget on 2 cores.
 pub fn paper_defaults() -> PaperConfig {

@@ -1,5 +1,5 @@
-//! `svrf fit --prior <sketch prior> --image drawing.png` as one call (issue
-//! 15): the drawing read from its strokes (`nerf::drawing`), placed where the
+//! `svrf fit --prior <sketch prior> --image drawing.png` as one call: the
+//! drawing read from its strokes (`nerf::drawing`), placed where the
 //! prior's training cars sat, fed forward, and optionally fine-tuned on its
 //! silhouette and fills (never on the strokes as paint); then written as a
 //! fit folder like any prior fit.

@@ -443,7 +443,7 @@ fn write_outputs(
         md += "\n## The renderer's trade-off (training data)\n\n";
         md += &nerf::scene::tradeoffs::markdown(tradeoffs);
     }
-    md += "\nThe gradient check's own trade-off (finite-difference error against h): `svrf gradcheck --h-curve DIR`, shown in docs/autodiff.md.\n";
+    md += "\nThe gradient check's own trade-off (finite-difference error against h): `svrf gradcheck --h-curve DIR`, shown in docs/design/autodiff.md.\n";
     write(&a.out.join("sweep.md"), md.as_bytes())?;
     let doc = serde_json::json!({
         "points": rows,

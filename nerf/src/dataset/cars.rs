@@ -108,7 +108,7 @@ pub struct DatasetConfig {
 /// * Samples: the 256 → 196 → 32 area resize already averages ~37 rays per
 ///   final pixel, and measured against 4×4 supersampling the 1×1 image
 ///   differs by 0.39/255 on average where 2×2 costs 3.6× the time for
-///   0.14/255 (README, "What each effect costs").
+///   0.14/255 (docs/guide/datasets.md, "What each effect costs").
 pub fn dataset_scene() -> SceneConfig {
     SceneConfig { supersample: 1, ..SceneConfig::mirror_symmetric() }
 }

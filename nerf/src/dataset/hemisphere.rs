@@ -1,5 +1,5 @@
 //! A scene in the NeRF-synthetic layout, made by our renderer: the test and
-//! the measurement of "any posed dataset fits" (issue 14), since the Blender
+//! the measurement of "any posed dataset fits", since the Blender
 //! scenes themselves cannot ship.
 //!
 //! Like Mildenhall et al.'s scenes: cameras on the upper hemisphere at

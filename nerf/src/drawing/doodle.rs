@@ -1,4 +1,4 @@
-//! Quick car drawings that our renderer did not make (issue 15): a body
+//! Quick car drawings that our renderer did not make: a body
 //! polygon with a cabin, circles for wheels, a window, at random
 //! proportions and stroke widths, drawn with `imageproc` on white or
 //! paper-coloured pages, optionally with colour fills and uneven light.

@@ -1,6 +1,6 @@
 //! A learned prior over cars: a radiance field conditioned on one input
 //! view and trained across many cars, so that one view gives a car from
-//! every angle (issue 12).
+//! every angle.
 //!
 //! Two conditionings, both ours in detail:
 //! * **global** — the paper's CS236 baseline (Sec. 2.2, 2.10: "the view was

@@ -1,4 +1,4 @@
-//! The sketch prior's inputs (issue 15): a drawing redrawn by `drawing` as
+//! The sketch prior's inputs: a drawing redrawn by `drawing` as
 //! the prior sees it, for training (the renderer's sketches, as drawn) and
 //! for use (a user's drawing, placed where the training cars sat).
 //!

@@ -1,5 +1,5 @@
 //! What each renderer effect costs in time and what it changes in the
-//! image (issue 6, "the renderer's trade-off"): for each setting, the
+//! image ("the renderer's trade-off"): for each setting, the
 //! median time of one dataset image (256×256 render → crop → 32×32) over
 //! some cars and angles, its ratio to the plain render, the rays it cast,
 //! and the mean absolute difference of the final 32×32 image from the
@@ -41,7 +41,7 @@ pub fn settings() -> Vec<(String, SceneConfig)> {
     ]
 }
 
-/// The drawing styles against the plain render (issue 15): a sketch pays
+/// The drawing styles against the plain render: a sketch pays
 /// one primary ray per sample and no shading, at its 2×2 minimum.
 pub fn style_settings() -> Vec<(String, SceneConfig)> {
     use crate::scene::sketch::SketchStyle;

@@ -24,10 +24,8 @@ use crate::Float;
 use ndarray::{s, Array1, Array2, ArrayView2, ArrayViewMut2};
 
 /// A block takes the gathered path when at most this share of its rows
-/// carry a gradient; above it, gathering costs about what it saves. In
-/// 12-pair A/Bs of the `fast` fit's first steps (most blocks there are 70–90 %
-/// live), 0.75 took 0.92–0.98× as long as 0.9, and 0.97–1.05× as long as 0.5
-/// (docs/bench/dead-rows-threshold-20261224.jsonl).
+/// carry a gradient; above it, gathering costs about what it saves
+/// (measured against 0.5 and 0.9: docs/design/kernels.md).
 const MAX_LIVE: f64 = 0.75;
 
 /// Whether the backward of dense layers of `shapes` (`(in, out)` each) may
