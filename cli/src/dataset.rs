@@ -2,10 +2,10 @@
 //! meshes given) in the NeRF-synthetic layout, with a progress bar.
 
 use anyhow::{Context, Result};
-use nerf::dataset::cars::{dataset_scene, generate, DatasetConfig};
-use nerf::scene::config::SceneConfig;
-use nerf::scene::import::Front;
-use nerf::scene::procedural::CarKind;
+use scene::config::SceneConfig;
+use scene::dataset::cars::{dataset_scene, generate, DatasetConfig};
+use scene::import::Front;
+use scene::procedural::CarKind;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -97,7 +97,7 @@ pub fn run(a: &Args) -> Result<()> {
     anyhow::ensure!(a.size >= 1 && a.views >= 1, "--size and --views must be at least 1");
     let scene = match &a.scene {
         Some(p) => SceneConfig::load(p)?,
-        None if a.lights == Lights::Fig3 => nerf::dataset::cars::fig3_dataset_scene(),
+        None if a.lights == Lights::Fig3 => scene::dataset::cars::fig3_dataset_scene(),
         None => dataset_scene(),
     };
     let cfg = DatasetConfig {
@@ -105,7 +105,7 @@ pub fn run(a: &Args) -> Result<()> {
         views: a.views,
         seed: a.seed,
         held_out: a.held_out,
-        rig: nerf::rig::Rig { render_size: a.render_size, crop: a.crop, out_size: a.size },
+        rig: geometry::rig::Rig { render_size: a.render_size, crop: a.crop, out_size: a.size },
         scene,
         meshes: a.meshes.clone(),
         front: a.front,
@@ -113,7 +113,7 @@ pub fn run(a: &Args) -> Result<()> {
         hold_out_kind: a.hold_out_kind,
         train_cars: a.train_cars,
         input_poses: a.input_poses.clone(),
-        sketch: a.sketch.then(|| nerf::scene::sketch::SketchStyle {
+        sketch: a.sketch.then(|| scene::sketch::SketchStyle {
             stroke_px: a.sketch_stroke,
             wobble_px: a.sketch_wobble,
             fills: a.sketch_fills,
@@ -124,7 +124,7 @@ pub fn run(a: &Args) -> Result<()> {
     if let Some(style) = &cfg.sketch {
         style.validate().map_err(|e| anyhow::anyhow!("--sketch: {e}"))?;
     }
-    let bar = crate::progress::bar(nerf::dataset::cars::plan(&cfg).len() as u64, "cars");
+    let bar = crate::progress::bar(scene::dataset::cars::plan(&cfg).len() as u64, "cars");
     let t0 = Instant::now();
     let summary = generate(&a.out, &cfg, |done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing the dataset to {}", a.out.display()))?;

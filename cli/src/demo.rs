@@ -1,5 +1,5 @@
 //! `svrf demo`: the main job on built-in defaults, nothing to download
-//! (`gan::experiment::demo`): the default prior, feed-forward and
+//! (`svrf::experiment::demo`): the default prior, feed-forward and
 //! fine-tuned, beside the paper's experiment on the same held-out car — 1500
 //! pixel steps against 150 pixel + adversarial steps at the paper's batch of
 //! 16 (and the 150-step control; 200 before the prior joined, to stay
@@ -10,10 +10,10 @@
 use crate::progress::Bars;
 use anyhow::Result;
 use gan::config::AdvConfig;
-use gan::experiment::demo::{run_demo, DemoConfig};
-use gan::experiment::PaperConfig;
 use nerf::prior::finetune::FineTuneConfig;
 use std::path::PathBuf;
+use svrf::experiment::demo::{run_demo, DemoConfig};
+use svrf::experiment::PaperConfig;
 
 #[derive(clap::Args)]
 pub struct Args {

@@ -3,7 +3,7 @@
 //! and a markdown table.
 
 use anyhow::{Context, Result};
-use nerf::dataset::nerf_synthetic;
+use scene::dataset::nerf_synthetic;
 use serde_json::json;
 use std::path::PathBuf;
 

@@ -1,16 +1,16 @@
 //! `svrf experiment paper`: the paper's experiment (Sec. 2.11, Figs. 8–11)
-//! on K held-out cars (`gan::experiment::paper`). Parses arguments and calls it.
+//! on K held-out cars (`svrf::experiment::paper`). Parses arguments and calls it.
 
 use crate::adv_args::AdvArgs;
 use crate::progress::Bars;
 use anyhow::Result;
 use gan::config::AdvInit;
-use gan::experiment::compare::{run_compare, CompareConfig, Method};
-use gan::experiment::paper::run_paper;
-use gan::experiment::PaperConfig;
 use nerf::config::Preset;
 use nerf::prior::sketch::InputStyle;
 use std::path::PathBuf;
+use svrf::experiment::compare::{run_compare, CompareConfig, Method};
+use svrf::experiment::paper::run_paper;
+use svrf::experiment::PaperConfig;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -53,7 +53,7 @@ struct CompareArgs {
     meshes: Vec<PathBuf>,
     /// Where the meshes' front points: +z, -z, +x or -x.
     #[arg(long, default_value = "+z")]
-    front: nerf::scene::import::Front,
+    front: scene::import::Front,
     /// The input view's ring angle (0: the canonical side view); other angles are for the prior methods.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     input_pose: f32,
@@ -143,7 +143,7 @@ pub fn run(a: &Args) -> Result<()> {
 
 fn compare(c: &CompareArgs) -> Result<()> {
     anyhow::ensure!(c.paper.skip_cars.is_none(), "--skip-cars is an option of `svrf experiment paper`");
-    let mut paper = c.paper.config_over(gan::experiment::compare::paper_defaults())?;
+    let mut paper = c.paper.config_over(svrf::experiment::compare::paper_defaults())?;
     if !c.meshes.is_empty() && c.paper.cars.is_none() {
         paper.cars = c.meshes.len();
     }

@@ -1,15 +1,15 @@
 //! `svrf fit`: fits a radiance field to one image (its canonical view) or to
 //! a folder of posed views with the pixel loss, or with `--adversarial` the
 //! paper's pixel + adversarial loss. Parses arguments and calls
-//! `nerf::fit` / `gan::experiment::fit`.
+//! `nerf::fit` / `svrf::fit::adversarial`.
 
 use crate::adv_args::AdvArgs;
 use crate::progress::Bars;
 use anyhow::{Context, Result};
+use geometry::rig::Rig;
 use nerf::config::{FitConfig, Preset};
 use nerf::fit::FitSource;
 use nerf::input::{prepare_image_with, Framing, Hint};
-use nerf::rig::Rig;
 use std::path::PathBuf;
 
 /// The background the training images are composited on.
@@ -148,7 +148,7 @@ fn config(a: &Args) -> FitConfig {
 /// `image` made into a `size`-px view (framing `--framing`, else
 /// `default`), the object found as `--box`/`--mask` say; the mask used is
 /// written to `OUT/input_mask.png` at the photo's resolution.
-fn prepare(a: &Args, image: &std::path::Path, size: u32, default: Framing) -> Result<nerf::image::Image> {
+fn prepare(a: &Args, image: &std::path::Path, size: u32, default: Framing) -> Result<geometry::image::Image> {
     let hint = match (&a.r#box, &a.mask) {
         (Some(b), _) => {
             anyhow::ensure!(b.len() == 4, "--box needs four numbers x0,y0,x1,y1, not {}", b.len());
@@ -170,12 +170,12 @@ fn prepare(a: &Args, image: &std::path::Path, size: u32, default: Framing) -> Re
 
 fn run_adversarial(a: &Args, image: &std::path::Path, dataset: &std::path::Path) -> Result<()> {
     let mut tr =
-        gan::experiment::fit::adversarial_trainer(config(a), a.adv.config()?, dataset, a.resume.as_deref(), a.steps)
+        svrf::fit::adversarial::adversarial_trainer(config(a), a.adv.config()?, dataset, a.resume.as_deref(), a.steps)
             .with_context(|| {
                 a.resume.as_ref().map_or("starting".into(), |d| format!("resuming from {}", d.display()))
             })?;
     let canonical = prepare(a, image, tr.cfg.rig.out_size, Framing::Object)?;
-    let r = gan::experiment::fit::fit_adversarial(
+    let r = svrf::fit::adversarial::fit_adversarial(
         &mut tr,
         &canonical,
         dataset,
@@ -226,7 +226,7 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
             "--adversarial with --prior needs --fine-tune and --dataset DIR (the discriminator's real views)"
         ),
     };
-    let r = gan::experiment::prior::fit_with_prior(prior, canonical, a.pose, fine.as_ref(), reals.as_deref(), &a.out)
+    let r = svrf::fit::prior::fit_with_prior(prior, canonical, a.pose, fine.as_ref(), reals.as_deref(), &a.out)
         .with_context(|| format!("applying the prior {}", prior.display()))?;
     println!(
         "{} in {:.2} s: input view re-rendered at PSNR {:.2} dB, IoU {:.3}; {}",
@@ -252,7 +252,7 @@ fn run_drawing(
         "{} is a sketch prior: a drawing's car is found from its strokes (no --box, --mask, --framing or --adversarial)",
         prior.display()
     );
-    let r = gan::experiment::drawing::fit_drawing(prior, image, a.pose, fine, &a.out)
+    let r = svrf::fit::drawing::fit_drawing(prior, image, a.pose, fine, &a.out)
         .with_context(|| format!("applying the sketch prior {} to {}", prior.display(), image.display()))?;
     println!(
         "{} in {:.2} s ({} colours): silhouette IoU {:.3}, width 90°/270° ÷ 0° {:.2}; {}",

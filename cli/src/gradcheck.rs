@@ -47,16 +47,11 @@ fn write_h_curve(dir: &std::path::Path) -> Result<()> {
                 .map(|p| (p.h, p.max_abs_err.max(1e-17)))
                 .collect();
             let (colour, dashed) = (Some(k), prec == "f32");
-            series.push(gan::experiment::plot::Series {
-                name: format!("{} {prec}", op.name()),
-                points,
-                colour,
-                dashed,
-            });
+            series.push(svrf::report::plot::Series { name: format!("{} {prec}", op.name()), points, colour, dashed });
         }
     }
     let png = dir.join("h_curve.png");
-    gan::experiment::plot::loglog(&png, "central-difference error against h", "h", "max |FD − exact|", &series)?;
+    svrf::report::plot::loglog(&png, "central-difference error against h", "h", "max |FD − exact|", &series)?;
     println!("h-curve: {} and {}", dir.join("h_curve.csv").display(), png.display());
     for prec in ["f32", "f64"] {
         for op in autodiff::check::hcurve::CurveOp::ALL {

@@ -2,11 +2,11 @@
 //! on a dataset's train cars, resumable, with a loss plot and a model card.
 
 use anyhow::{Context, Result};
-use gan::experiment::prior::{card_path, train_prior, PriorTrainOptions};
 use nerf::prior::data::Subset;
 use nerf::prior::sketch::InputStyle;
 use nerf::prior::{AdversarialPrior, Conditioning, EncoderNorm, PriorConfig, PriorTrainConfig};
 use std::path::PathBuf;
+use svrf::fit::prior::{card_path, train_prior, PriorTrainOptions};
 
 #[derive(clap::Args)]
 pub struct Args {

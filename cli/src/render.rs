@@ -1,9 +1,9 @@
 //! `svrf render`: renders a fitted radiance field at given angles as a PNG
 //! row (the paper's Fig. 8), optionally with depth and opacity rows, and a
-//! GIF turntable (`gan::experiment::write_views`).
+//! GIF turntable (`svrf::experiment::write_views`).
 
 use anyhow::{Context, Result};
-use nerf::rig::Rig;
+use geometry::rig::Rig;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -36,7 +36,7 @@ pub fn run(a: &Args) -> Result<()> {
     let model = nerf::prior::fitted::load_renderer(&a.checkpoint)
         .with_context(|| format!("loading {}", a.checkpoint.display()))?;
     let rig = Rig::with_out_size(a.size);
-    gan::experiment::write_views(model.as_ref(), &rig, &a.angles, &a.out, a.depth, a.gif.as_deref(), a.scale)?;
+    svrf::experiment::write_views(model.as_ref(), &rig, &a.angles, &a.out, a.depth, a.gif.as_deref(), a.scale)?;
     println!("{} views at {:?}° → {}", a.angles.len(), a.angles, a.out.display());
     if let Some(g) = &a.gif {
         println!("turntable → {}", g.display());

@@ -2,12 +2,12 @@
 //! (`procedural:N`) as a PNG grid at the given angles.
 
 use anyhow::{Context, Result};
-use nerf::camera::Camera;
-use nerf::image::Image;
-use nerf::scene::config::SceneConfig;
-use nerf::scene::import::{load_mesh, load_mesh_as_is, Front};
-use nerf::scene::procedural;
-use nerf::scene::render::{render, PreparedMesh};
+use geometry::camera::Camera;
+use geometry::image::Image;
+use scene::config::SceneConfig;
+use scene::import::{load_mesh, load_mesh_as_is, Front};
+use scene::procedural;
+use scene::render::{render, PreparedMesh};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -70,7 +70,7 @@ pub fn run(a: &Args) -> Result<()> {
     let mut scene_cfg = scene_cfg;
     if a.sketch {
         let d = scene_cfg.sketch.take().unwrap_or_default();
-        let style = nerf::scene::sketch::SketchStyle {
+        let style = scene::sketch::SketchStyle {
             stroke_px: a.stroke.unwrap_or(d.stroke_px),
             wobble_px: a.wobble.unwrap_or(d.wobble_px),
             fills: a.fills || d.fills,
@@ -98,7 +98,7 @@ pub fn run(a: &Args) -> Result<()> {
         .iter()
         .map(|&deg| {
             let camera = if a.no_normalize {
-                nerf::rig::Rig::with_out_size(a.size).camera_at(deg, a.elevation)
+                geometry::rig::Rig::with_out_size(a.size).camera_at(deg, a.elevation)
             } else {
                 Camera::on_ring(deg, a.elevation, 3.0, 22.0, a.size, a.size)
             };

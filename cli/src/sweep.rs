@@ -1,9 +1,9 @@
-//! `svrf sweep`: what accuracy costs in time (`gan::experiment::sweep`).
+//! `svrf sweep`: what accuracy costs in time (`svrf::experiment::sweep`).
 
 use crate::progress::Bars;
 use anyhow::Result;
-use gan::experiment::sweep::{run_sweep, SweepConfig};
 use std::path::PathBuf;
+use svrf::experiment::sweep::{run_sweep, SweepConfig};
 
 #[derive(clap::Args)]
 pub struct Args {

@@ -134,10 +134,10 @@ fn experiment_paper_writes_figures_metrics_and_resumes() {
     for c in cars {
         let dir = d.join(c["name"].as_str().unwrap());
         for f in ["fig8.png", "fig9_pixel_loss.png", "fig10_discriminator_loss.png", "fig11_generator_loss.png"] {
-            let img = nerf::image::Image::load(&dir.join(f)).unwrap();
+            let img = geometry::image::Image::load(&dir.join(f)).unwrap();
             assert!(img.width >= 6 * 32, "{f}");
         }
-        let fig8 = nerf::image::Image::load(&dir.join("fig8.png")).unwrap();
+        let fig8 = geometry::image::Image::load(&dir.join("fig8.png")).unwrap();
         assert_eq!((fig8.width, fig8.height), (6 * 128, 3 * 128), "truth, (a), (b) rows at six angles");
         for run in ["pixel", "adversarial"] {
             let r = &c[run];

@@ -29,7 +29,7 @@ fn fits_export_to_every_format_and_the_file_previews_as_it_is() {
     assert!(std::fs::read(&ply).unwrap().starts_with(b"ply\nformat binary_little_endian 1.0\n"));
     let preview = d.join("preview.png");
     ok(&svrf(&["render-mesh", s(&glb), "--no-normalize", "--unlit", "--size", "32", "--out", s(&preview)]));
-    let img = nerf::image::Image::load(&preview).unwrap();
+    let img = geometry::image::Image::load(&preview).unwrap();
     assert_eq!((img.width, img.height), (6 * 32, 32));
     assert!(img.data.iter().filter(|p| p[0] + p[1] + p[2] > 0.1).count() > 6 * 50, "the preview is empty");
 

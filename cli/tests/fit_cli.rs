@@ -30,7 +30,7 @@ fn dataset_fit_resume_render_eval() {
     let grid = d.join("grid.png");
     let gif = d.join("turn.gif");
     ok(&svrf(&["render", "--checkpoint", s(&fit), "--out", s(&grid), "--depth", "--gif", s(&gif)]));
-    let img = nerf::image::Image::load(&grid).unwrap();
+    let img = geometry::image::Image::load(&grid).unwrap();
     assert_eq!((img.width, img.height), (6 * 32 * 4, 3 * 32 * 4));
     assert!(std::fs::metadata(&gif).unwrap().len() > 1000);
     let text = ok(&svrf(&["eval", "--checkpoint", s(&fit), "--truth", s(&data.join(&held).join("eval"))]));
@@ -86,7 +86,7 @@ fn dataset_fit_resume_render_eval() {
         "--out",
         s(&small),
     ]));
-    let check = nerf::image::Image::load(&small.join("check_view.png")).unwrap();
+    let check = geometry::image::Image::load(&small.join("check_view.png")).unwrap();
     assert_eq!((check.width, check.height), (2 * 16, 16));
     fails(&svrf(&["fit", "--image", s(&canon), "--downscale", "2", "--out", s(&small)]), "--views");
     std::fs::remove_dir_all(&d).unwrap();
@@ -95,7 +95,7 @@ fn dataset_fit_resume_render_eval() {
 #[test]
 fn a_photo_on_a_plain_background_is_detected_and_cropped() {
     let d = tmp("photo");
-    let mut img = nerf::image::Image::new(120, 80);
+    let mut img = geometry::image::Image::new(120, 80);
     for (k, p) in img.data.iter_mut().enumerate() {
         let (x, y) = (k % 120, k / 120);
         *p = if (40..90).contains(&x) && (30..55).contains(&y) { [0.8, 0.1, 0.1, 1.0] } else { [1.0, 1.0, 1.0, 1.0] };
@@ -132,7 +132,7 @@ fn bad_input_is_a_clear_error_never_a_panic() {
     assert_eq!(err.matches("os error 2").count(), 1, "{err}");
     std::fs::write(d.join("corrupt.png"), b"\x89PNG\r\n\x1a\nnot really").unwrap();
     fails(&svrf(&["fit", "--image", s(&d.join("corrupt.png")), "--out", s(&out)]), "not a readable image");
-    nerf::image::Image { width: 40, height: 40, data: vec![[0.5, 0.5, 0.5, 1.0]; 1600] }
+    geometry::image::Image { width: 40, height: 40, data: vec![[0.5, 0.5, 0.5, 1.0]; 1600] }
         .save_png(&d.join("plain.png"))
         .unwrap();
     fails(&svrf(&["fit", "--image", s(&d.join("plain.png")), "--out", s(&out)]), "no object found");
@@ -163,7 +163,7 @@ fn bad_input_is_a_clear_error_never_a_panic() {
 #[test]
 fn a_fit_killed_mid_checkpoint_leaves_a_readable_checkpoint() {
     let d = tmp("kill");
-    let mut img = nerf::image::Image::new(32, 32);
+    let mut img = geometry::image::Image::new(32, 32);
     for (k, p) in img.data.iter_mut().enumerate() {
         if (10..22).contains(&(k % 32)) && (12..20).contains(&(k / 32)) {
             *p = [0.2, 0.4, 0.9, 1.0];

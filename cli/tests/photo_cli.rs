@@ -5,7 +5,7 @@
 use crate::common;
 
 use crate::common::{fails, ok, s, svrf};
-use nerf::image::Image;
+use geometry::image::Image;
 use std::path::Path;
 
 /// A 120×90 photo: a two-tone car-like box on diagonal stripes.

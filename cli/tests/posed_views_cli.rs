@@ -7,9 +7,9 @@
 use crate::common;
 
 use crate::common::{fails, ok, s, svrf};
-use nerf::dataset::hemisphere::{write, HemisphereConfig};
-use nerf::image::Image;
-use nerf::metrics::psnr;
+use geometry::image::Image;
+use geometry::metrics::psnr;
+use scene::dataset::hemisphere::{write, HemisphereConfig};
 use std::path::PathBuf;
 
 fn tmp(name: &str) -> PathBuf {

@@ -4,7 +4,7 @@
 use crate::common;
 
 use crate::common::{fails, ok, s, svrf};
-use nerf::image::Image;
+use geometry::image::Image;
 
 #[test]
 fn render_mesh_draws_a_sketch_and_dataset_writes_one_beside_the_canonical_view() {
@@ -34,8 +34,8 @@ fn render_mesh_draws_a_sketch_and_dataset_writes_one_beside_the_canonical_view()
 
     let data = d.join("data");
     ok(&svrf(&["dataset", "--cars", "2", "--views", "1", "--held-out", "1", "--sketch", "--out", s(&data)]));
-    let car = nerf::scene::procedural::car(0, 0).1.name;
-    let sketch = nerf::dataset::cars::canonical_sketch(&data, &car).unwrap();
+    let car = scene::procedural::car(0, 0).1.name;
+    let sketch = scene::dataset::cars::canonical_sketch(&data, &car).unwrap();
     assert_eq!((sketch.width, sketch.height), (128, 128), "drawn at 4× the dataset's 32 px");
     assert!(data.join(&car).join("canonical/canonical.png").exists());
 }

@@ -64,7 +64,7 @@ fn quick_sweep_writes_a_sane_table_plots_and_report() {
         assert!((a - b).abs() < tol, "{knob}={value}: {a} vs base {b}");
     }
     for q in ["canonical_psnr", "novel_psnr", "novel_ssim", "novel_iou"] {
-        let img = nerf::image::Image::load(&d.join(format!("pareto_{q}.png"))).unwrap();
+        let img = geometry::image::Image::load(&d.join(format!("pareto_{q}.png"))).unwrap();
         assert!(img.width > 300 && img.height > 200);
     }
     let md = std::fs::read_to_string(d.join("sweep.md")).unwrap();

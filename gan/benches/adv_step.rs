@@ -12,14 +12,14 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use gan::config::AdvConfig;
 use gan::reals::RealView;
 use gan::train::AdversarialTrainer;
+use geometry::rig::Rig;
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{dataset_scene, render_view};
-use nerf::rig::Rig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 use std::time::Duration;
 
-fn views() -> (nerf::image::Image, Vec<RealView>) {
+fn views() -> (geometry::image::Image, Vec<RealView>) {
     let rig = Rig::default();
     let render = |i: usize, a: f32| {
         let s = PreparedMesh::new(car(0, i).1).unwrap();

@@ -6,11 +6,11 @@
 use gan::config::AdvConfig;
 use gan::reals::RealView;
 use gan::train::AdversarialTrainer;
+use geometry::rig::Rig;
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{dataset_scene, render_view};
-use nerf::rig::Rig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 
 fn main() {
     // Two worker threads and glibc keeping freed buffers, as `svrf` runs (without the

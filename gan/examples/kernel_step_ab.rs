@@ -23,9 +23,9 @@ use std::time::Instant;
 /// A fit of one 32×32 car view with `preset`'s field, 1024 rays a step.
 fn car_fit(preset: nerf::config::Preset) -> (nerf::train::Trainer, Vec<nerf::views::TrainView>) {
     use nerf::config::FitConfig;
-    use nerf::dataset::cars::{dataset_scene, render_view};
-    let scene = nerf::scene::render::PreparedMesh::new(nerf::scene::procedural::car(0, 0).1).expect("car 0");
-    let rig = nerf::rig::Rig::default();
+    use scene::dataset::cars::{dataset_scene, render_view};
+    let scene = scene::render::PreparedMesh::new(scene::procedural::car(0, 0).1).expect("car 0");
+    let rig = geometry::rig::Rig::default();
     let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.expect("an image");
     let views = vec![nerf::views::TrainView::new(&rig.camera(0.0), &img, None).expect("a view")];
     let mut cfg = FitConfig::preset(preset);

@@ -14,9 +14,9 @@ use gan::pairing::stack;
 use gan::reals::real_views;
 use gan::train::{to_nchw, AdversarialTrainer};
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{canonical_view, Split};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
+use scene::dataset::cars::{canonical_view, Split};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

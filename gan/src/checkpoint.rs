@@ -76,7 +76,7 @@ impl AdversarialTrainer {
 /// target's canonical view and the reals.
 pub struct AdversarialRun<'a> {
     pub trainer: &'a mut AdversarialTrainer,
-    pub canonical: &'a nerf::image::Image,
+    pub canonical: &'a geometry::image::Image,
     pub reals: &'a [crate::reals::RealView],
 }
 

@@ -3,7 +3,7 @@
 
 use crate::discriminator::DiscConfig;
 use crate::error::TrainError;
-use nerf::rig::Rig;
+use geometry::rig::Rig;
 use serde::{Deserialize, Serialize};
 
 /// The adversarial settings. Defaults (documented per field) are the

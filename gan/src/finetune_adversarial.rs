@@ -21,12 +21,12 @@ use crate::train::to_nchw;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
 use autodiff::{Tape, Var};
+use geometry::image::Image;
+use geometry::rig::{mirror_pose, Rig};
 use ndarray::ArrayD;
-use nerf::image::Image;
 use nerf::prior::finetune::FineTuneTerm;
 use nerf::prior::model::{Condition, PriorModel};
 use nerf::prior::{AdversarialPrior, PriorError};
-use nerf::rig::{mirror_pose, Rig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -148,12 +148,12 @@ impl FineTuneTerm for AdversarialFineTune<'_> {
 mod tests {
     use super::*;
     use crate::reals::real_views;
-    use nerf::dataset::cars::{canonical_view, generate, DatasetConfig, Split};
     use nerf::prior::data::{PriorData, Subset};
     use nerf::prior::finetune::{fine_tune_with, FineTuneConfig};
     use nerf::prior::fitted::PriorFit;
     use nerf::prior::train::PriorTrainer;
     use nerf::prior::PriorTrainConfig;
+    use scene::dataset::cars::{canonical_view, generate, DatasetConfig, Split};
 
     /// On a tiny dataset (3 cars at 16×16): the adversarial term changes
     /// what fine-tuning learns (the same seed without it ends elsewhere),

@@ -14,8 +14,6 @@
 //!   stream), resumable bit for bit, and its run for the one run loop.
 //! * [`error`] — what stops training.
 //! * [`workload`] — the peers' W3 benchmark on this discriminator.
-//! * [`experiment`] — the paper's experiment (Sec. 2.11, Figs. 8–11) on K
-//!   held-out cars, and the accuracy/time sweep.
 //!
 //! docs/design/paper.md maps every equation and figure to its code.
 
@@ -23,7 +21,6 @@ pub mod checkpoint;
 pub mod config;
 pub mod discriminator;
 pub mod error;
-pub mod experiment;
 pub mod finetune_adversarial;
 pub mod loss;
 pub mod pairing;

@@ -107,7 +107,7 @@ fn matching(b: usize, reals: &[RealView], target: &ArrayD<f32>, rng: &mut impl R
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nerf::image::Image;
+    use geometry::image::Image;
     use rand::SeedableRng;
 
     fn flat(v: f32) -> Image {

@@ -18,11 +18,11 @@
 //! that can memorise one car separates them whatever the pairing.
 
 use super::*;
-use nerf::dataset::cars::{dataset_scene, generate, render_view, DatasetConfig};
 use nerf::prior::data::{PriorData, Subset};
-use nerf::scene::config::SceneConfig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::{render, PreparedMesh};
+use scene::config::SceneConfig;
+use scene::dataset::cars::{dataset_scene, generate, render_view, DatasetConfig};
+use scene::procedural::car;
+use scene::render::{render, PreparedMesh};
 
 const SEED: u64 = 23;
 const CARS: usize = 24;

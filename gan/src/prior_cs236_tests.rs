@@ -3,14 +3,14 @@
 //! prior's weights.
 
 use crate::prior_cs236::{Cs236, Cs236Run};
-use nerf::dataset::cars::{generate, DatasetConfig};
+use geometry::rig::Rig;
 use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::train::PriorTrainer;
 use nerf::prior::{
     AdversarialPrior, CondFieldConfig, Conditioning, EncoderConfig, EncoderNorm, PriorConfig, PriorTrainConfig,
 };
-use nerf::rig::Rig;
 use nerf::run::Steps;
+use scene::dataset::cars::{generate, DatasetConfig};
 use std::path::PathBuf;
 
 fn tiny_dataset(tag: &str) -> PathBuf {

@@ -2,9 +2,9 @@
 //! dataset (never a held-out car), each with its car's canonical view as
 //! the condition, the car's index and the view's ring angle.
 
-use nerf::dataset::cars::{canonical_view, Split};
-use nerf::dataset::{nerf_synthetic, DatasetError};
-use nerf::image::Image;
+use geometry::image::Image;
+use scene::dataset::cars::{canonical_view, Split};
+use scene::dataset::{nerf_synthetic, DatasetError};
 use std::path::Path;
 
 /// A real view for the discriminator and the canonical view of its car.
@@ -26,7 +26,7 @@ pub fn real_views(dir: &Path) -> Result<Vec<RealView>, DatasetError> {
     for (k, car) in split.train.iter().enumerate() {
         let canonical = canonical_view(dir, car)?;
         for v in nerf_synthetic::read(&dir.join(car), true)? {
-            let theta_deg = nerf::rig::ring_angle(&v.camera());
+            let theta_deg = geometry::rig::ring_angle(&v.camera());
             let image = v.image.ok_or_else(|| missing(dir, car))?;
             out.push(RealView { image, canonical: canonical.clone(), car: k, theta_deg });
         }

@@ -8,11 +8,11 @@
 use super::*;
 use crate::config::{AdvConfig, Pairing};
 use crate::discriminator::Norm;
+use geometry::rig::Rig;
 use nerf::config::Preset;
-use nerf::dataset::cars::{dataset_scene, render_view};
-use nerf::rig::Rig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::{render, PreparedMesh};
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::{render, PreparedMesh};
 
 const TARGET: usize = 0;
 /// D steps a setting; accuracy is counted over the last half. Every

@@ -1,10 +1,10 @@
 use super::*;
 use crate::config::AdvConfig;
+use geometry::rig::Rig;
 use nerf::config::Preset;
-use nerf::dataset::cars::{dataset_scene, render_view};
-use nerf::rig::Rig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 
 fn render(i: usize, a: f32) -> Image {
     let rig = Rig::default();

@@ -4,13 +4,13 @@
 //!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p nerf --bench fit_step
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
+use geometry::rig::Rig;
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{dataset_scene, render_view};
-use nerf::rig::Rig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
 use nerf::train::Trainer;
 use nerf::views::TrainView;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 use std::time::Duration;
 
 fn benches(c: &mut Criterion) {
@@ -66,7 +66,7 @@ fn views_of_any_size(c: &mut Criterion) {
     g.sampling_mode(SamplingMode::Flat).sample_size(10).measurement_time(Duration::from_secs(5));
     for size in [32u32, 800] {
         let rig = Rig { render_size: 256, crop: 30, out_size: size };
-        let mut img = nerf::image::Image::new(size, size);
+        let mut img = geometry::image::Image::new(size, size);
         for (k, p) in img.data.iter_mut().enumerate() {
             let (x, y) = ((k as u32 % size) as f32 / size as f32, (k as u32 / size) as f32 / size as f32);
             *p = [x, y, 0.5, 1.0];

@@ -5,10 +5,10 @@
 //!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p nerf --bench prior_step
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
-use nerf::dataset::cars::{generate, DatasetConfig};
 use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::train::PriorTrainer;
 use nerf::prior::{Conditioning, PriorConfig, PriorTrainConfig};
+use scene::dataset::cars::{generate, DatasetConfig};
 use std::time::Duration;
 
 fn benches(c: &mut Criterion) {

@@ -6,11 +6,11 @@
 //!     cargo bench -p nerf --bench scenes
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use nerf::dataset::cars::render_view;
-use nerf::rig::Rig;
-use nerf::scene::config::SceneConfig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
+use geometry::rig::Rig;
+use scene::config::SceneConfig;
+use scene::dataset::cars::render_view;
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 use std::time::Duration;
 
 fn benches(c: &mut Criterion) {

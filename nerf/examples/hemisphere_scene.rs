@@ -4,7 +4,7 @@
 //! `cargo run --release -p nerf --example hemisphere_scene -- DIR [SIZE] [VIEWS]`
 //!
 //! then `svrf fit --views DIR --hold-out <VIEWS-1> --downscale <SIZE/100>`.
-use nerf::dataset::hemisphere::{write, HemisphereConfig};
+use scene::dataset::hemisphere::{write, HemisphereConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -6,12 +6,12 @@
 //!
 //! `cargo run --release -p nerf --example mirror_lights -- docs/results/mirror-lights.json`
 
-use nerf::dataset::cars::render_view;
-use nerf::metrics::psnr;
-use nerf::rig::Rig;
-use nerf::scene::config::SceneConfig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
+use geometry::metrics::psnr;
+use geometry::rig::Rig;
+use scene::config::SceneConfig;
+use scene::dataset::cars::render_view;
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args().nth(1).unwrap_or_else(|| "mirror-lights.json".into());

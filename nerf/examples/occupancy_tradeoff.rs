@@ -8,16 +8,16 @@
 //!
 //! `cargo run --release -p nerf --example occupancy_tradeoff -- docs/results/occupancy-five-views.json`
 
+use geometry::rig::{Rig, EVAL_ANGLES};
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{dataset_scene, render_view};
 use nerf::eval::evaluate;
 use nerf::occupancy::OccupancyConfig;
-use nerf::rig::{Rig, EVAL_ANGLES};
-use nerf::scene::config::SceneConfig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
 use nerf::train::Trainer;
 use nerf::views::TrainView;
+use scene::config::SceneConfig;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 use std::time::Instant;
 
 const TRAIN_ANGLES: [f32; 5] = [0.0, 72.0, 144.0, 216.0, 288.0];

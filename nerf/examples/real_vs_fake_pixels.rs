@@ -8,12 +8,12 @@
 //!
 //! `cargo run --release -p nerf --example real_vs_fake_pixels -- docs/results/real-vs-fake-pixels-20261215.json`
 
-use nerf::dataset::cars::{dataset_scene, render_view};
-use nerf::metrics::psnr;
-use nerf::rig::Rig;
-use nerf::scene::config::SceneConfig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::{render, PreparedMesh};
+use geometry::metrics::psnr;
+use geometry::rig::Rig;
+use scene::config::SceneConfig;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::{render, PreparedMesh};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args().nth(1).unwrap_or_else(|| "real-vs-fake-pixels.json".into());

@@ -1,13 +1,13 @@
 //! What each renderer effect costs in time and what it changes in the
-//! image (see `nerf::scene::tradeoffs`); `svrf sweep` gathers the same table.
+//! image (see `scene::tradeoffs`); `svrf sweep` gathers the same table.
 //!
 //!     cargo run --release -p nerf --example render_tradeoffs [-- --styles]
 //!
 //! `--styles` measures the drawing styles against the plain render instead.
 
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
-use nerf::scene::tradeoffs::{markdown, measure, settings, style_settings, styles_markdown};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
+use scene::tradeoffs::{markdown, measure, settings, style_settings, styles_markdown};
 
 fn main() {
     autodiff::set_threads(std::env::var("SVRF_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2));

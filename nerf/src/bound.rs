@@ -13,7 +13,7 @@
 //! for, and the object bound's frame is the world's (so the fits of our own
 //! scenes are unchanged).
 
-use crate::camera::Camera;
+use geometry::camera::Camera;
 use glam::{Mat3, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -153,7 +153,7 @@ fn focus_point(cameras: &[Camera]) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::Rig;
+    use geometry::rig::Rig;
 
     #[test]
     fn the_ring_and_nerf_synthetic_bounds_come_from_the_poses() {

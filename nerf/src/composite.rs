@@ -201,10 +201,10 @@ pub(crate) mod tests {
     /// One 32×32 view of procedural car 0 at the canonical angle, as the
     /// fit benches train on.
     pub(crate) fn one_car_view() -> Vec<crate::views::TrainView> {
-        use crate::dataset::cars::{dataset_scene, render_view};
-        use crate::scene::{procedural::car, render::PreparedMesh};
+        use scene::dataset::cars::{dataset_scene, render_view};
+        use scene::{procedural::car, render::PreparedMesh};
         let scene = PreparedMesh::new(car(0, 0).1).unwrap();
-        let rig = crate::rig::Rig::default();
+        let rig = geometry::rig::Rig::default();
         let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();
         vec![crate::views::TrainView::new(&rig.camera(0.0), &img, None).unwrap()]
     }

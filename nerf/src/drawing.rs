@@ -26,7 +26,7 @@
 //! hatching or a filled-in tyre is not a colour, and a prior trained on the
 //! renderer's filled tyres must not need them).
 
-use crate::image::{Image, ImageError};
+use geometry::image::{Image, ImageError};
 use std::path::{Path, PathBuf};
 
 /// The long side of the working page, in pixels.

@@ -10,12 +10,12 @@
 //! with the symmetry assumption), and the novel-view means cover only the
 //! others.
 
-use crate::camera::Camera;
-use crate::image::Image;
-use crate::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim};
 use crate::model::Model;
 use crate::precision::Precision;
-use crate::rig::ring_angle;
+use geometry::camera::Camera;
+use geometry::image::Image;
+use geometry::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim};
+use geometry::rig::ring_angle;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt::Write as _;
 
@@ -194,7 +194,7 @@ impl Evaluation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::Rig;
+    use geometry::rig::Rig;
 
     /// An evaluation survives its JSON file, NaN (written as `null`) included:
     /// a finished experiment run is read back instead of evaluated again.

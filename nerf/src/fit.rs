@@ -4,15 +4,15 @@
 //! frame) measured at the end and `fit.json` written beside the checkpoint.
 
 use crate::bound::SceneBound;
-use crate::camera::Camera;
 use crate::config::FitConfig;
-use crate::dataset::nerf_synthetic;
-use crate::image::Image;
-use crate::metrics::{psnr, silhouette_iou};
-use crate::rig::Rig;
 use crate::run::{run_with, PixelRun, Progress, RunOptions};
 use crate::train::{FitError, Trainer};
 use crate::views::{supervised_views, TrainView};
+use geometry::camera::Camera;
+use geometry::image::Image;
+use geometry::metrics::{psnr, silhouette_iou};
+use geometry::rig::Rig;
+use scene::dataset::nerf_synthetic;
 use std::path::{Path, PathBuf};
 
 /// What to fit.

@@ -4,8 +4,8 @@
 //! border, or GrabCut on any other background: `segment`), framed, resized
 //! and put on black with its mask as alpha.
 
-use crate::image::{Image, ImageError};
 use crate::segment::{segment, Seed, SegmentConfig};
+use geometry::image::{Image, ImageError};
 use std::path::{Path, PathBuf};
 
 /// What the user says about where the object is.

@@ -2,8 +2,6 @@
 //!
 //! pose → rays → samples → field → composite → loss:
 //!
-//! * [`camera`] — the paper's pinhole camera (eqs. 1–2, 4) and conventions.
-//! * [`rig`] — the ring of cameras, the crop and resize, pose ↔ ring angle.
 //! * [`bound`] — the scene's bounding sphere: near/far and the field's frame.
 //! * [`rays`] — one ray per pixel, with its camera's near/far.
 //! * [`sampling`] — stratified and hierarchical depths along rays.
@@ -16,29 +14,29 @@
 //! * [`train`] — the pixel-loss trainer; [`checkpoint`] — its file format.
 //! * [`run`] — the one run loop (progress, CSV, checkpoints, resume); [`fit`] — `svrf fit` as one call.
 //! * [`workload`] — the peers' W1/W2 benchmarks on this code.
-//! * [`eval`] — the one evaluator (per-angle metrics, the paper's signals); [`metrics`] — PSNR/SSIM/IoU.
+//! * [`eval`] — the one evaluator (per-angle metrics, the paper's signals).
 //!
-//! And the data: [`scene`] (procedural cars, mesh import, the ray tracer
-//! standing in for ShapeNet + pbrt), [`dataset`] (NeRF-synthetic/SRN formats,
-//! the car dataset), [`image`] (RGBA images, PNG/GIF), [`input`] (a
-//! user's photo made into a training view) and [`drawing`] (a drawing read
-//! as a car's strokes, fills and silhouette).
+//! Beside the pipeline: [`occupancy`] (the grid that skips empty space),
+//! [`precision`] (f32 or f64 fits), [`prior`] (the learned prior: encoder,
+//! conditioning, training, feed-forward and fine-tuned fits), [`export`]
+//! (meshes and point clouds out of a field), [`input`] (a user's photo
+//! made into a training view), [`segment`] (GrabCut) and [`drawing`] (a
+//! drawing read as a car's strokes, fills and silhouette).
+//!
+//! The camera, rig, images and metrics are `geometry`'s; the scenes and
+//! datasets are `scene`'s.
 
 pub mod bound;
-pub mod camera;
 pub mod checkpoint;
 pub mod composite;
 pub mod config;
-pub mod dataset;
 pub mod drawing;
 pub mod eval;
 pub mod export;
 pub mod field;
 pub mod fit;
-pub mod image;
 pub mod input;
 pub mod loss;
-pub mod metrics;
 pub mod model;
 pub mod occupancy;
 #[cfg(test)]
@@ -46,10 +44,8 @@ mod occupancy_tests;
 pub mod precision;
 pub mod prior;
 pub mod rays;
-pub mod rig;
 pub mod run;
 pub mod sampling;
-pub mod scene;
 pub mod segment;
 pub mod train;
 pub mod views;

@@ -3,17 +3,17 @@
 //! hierarchical samples from the coarse weights → fine field → composite —
 //! and whole images, with their depth and opacity.
 
-use crate::camera::Camera;
 use crate::composite::{composite_over, Composite, LastDelta};
 use crate::config::ModelConfig;
 use crate::field::Field;
-use crate::image::Image;
 use crate::occupancy::OccupancyGrid;
 use crate::precision::Precision;
 use crate::rays::{camera_rays, Rays};
 use crate::sampling::{merge_sorted, sample_pdf, sample_points, stratified};
 use autodiff::nn::ParamStore;
 use autodiff::{Float, Tape, Var};
+use geometry::camera::Camera;
+use geometry::image::Image;
 use ndarray::{Array2, ArrayD, Axis};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -1,15 +1,15 @@
 //! The occupancy grid inside a fit: the `instant` preset on one car.
 
 use crate::config::{FitConfig, Preset};
-use crate::dataset::cars::{dataset_scene, render_view};
-use crate::metrics::psnr;
-use crate::rig::Rig;
-use crate::scene::procedural::car;
-use crate::scene::render::PreparedMesh;
 use crate::train::Trainer;
 use crate::views::{supervised_views, TrainView};
+use geometry::metrics::psnr;
+use geometry::rig::Rig;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 
-fn sweep_car_views() -> (Vec<TrainView>, crate::image::Image, Rig) {
+fn sweep_car_views() -> (Vec<TrainView>, geometry::image::Image, Rig) {
     let scene = PreparedMesh::new(car(0, 2).1).unwrap();
     let rig = Rig::with_out_size(32);
     let img = render_view(&rig, &scene, 0.0, &dataset_scene(), String::new()).0.image.unwrap();

@@ -11,11 +11,11 @@
 //! in this crate only, and callers link them. The arithmetic is the same
 //! generic code; only where it is compiled changes.
 
-use crate::camera::Camera;
 use crate::model::{Model, Rendered};
 use crate::train::{FitError, StepStats, Trainer};
 use crate::views::TrainView;
 use autodiff::Float;
+use geometry::camera::Camera;
 use ndarray::Array2;
 
 mod sealed {

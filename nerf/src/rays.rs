@@ -8,7 +8,7 @@
 //! ([`SceneBound::near_far`]).
 
 use crate::bound::SceneBound;
-use crate::camera::Camera;
+use geometry::camera::Camera;
 use ndarray::{Array1, Array2, Axis};
 
 /// Rays of one image (or any set), as arrays.

@@ -26,7 +26,7 @@ pub enum FitError {
     #[error(transparent)]
     View(#[from] ViewError),
     #[error(transparent)]
-    Image(#[from] crate::image::ImageError),
+    Image(#[from] geometry::image::ImageError),
     #[error(transparent)]
     Autodiff(#[from] autodiff::Error),
 }

@@ -4,10 +4,10 @@
 //! 180°, Sec. 2.8), and batches of rays drawn from them by index.
 
 use crate::bound::SceneBound;
-use crate::camera::Camera;
-use crate::image::Image;
 use crate::rays::{camera_rays, Rays};
-use crate::rig::Rig;
+use geometry::camera::Camera;
+use geometry::image::Image;
+use geometry::rig::Rig;
 use ndarray::Array2;
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -85,7 +85,7 @@ pub fn supervised_views(
 ) -> Result<Vec<TrainView>, ViewError> {
     let mut views = vec![TrainView::new(&rig.camera(pose_deg), canonical, beta)?];
     if symmetry {
-        views.push(TrainView::new(&rig.camera(crate::rig::mirror_pose(pose_deg)), &canonical.mirrored(), beta)?);
+        views.push(TrainView::new(&rig.camera(geometry::rig::mirror_pose(pose_deg)), &canonical.mirrored(), beta)?);
     }
     Ok(views)
 }

@@ -2,19 +2,19 @@
 //! reconstruct a sixth, checkpoints resume exactly, and bad checkpoints are
 //! clear errors.
 
+use geometry::image::Image;
+use geometry::metrics::{psnr, silhouette_iou};
+use geometry::rig::Rig;
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{dataset_scene, render_view};
-use nerf::image::Image;
-use nerf::metrics::{psnr, silhouette_iou};
 use nerf::occupancy::OccupancyConfig;
-use nerf::rig::Rig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
 use nerf::train::{FitError, Trainer};
 use nerf::views::TrainView;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 use std::path::PathBuf;
 
-fn views_of(index: usize, angles: &[f32]) -> Vec<(nerf::camera::Camera, Image)> {
+fn views_of(index: usize, angles: &[f32]) -> Vec<(geometry::camera::Camera, Image)> {
     let scene = PreparedMesh::new(car(11, index).1).unwrap();
     let rig = Rig::default();
     angles

@@ -1,10 +1,10 @@
 //! Hard cases of the generator (docs/design/autodiff.md, "Hard cases"): each
 //! against an exact reference.
 
+use geometry::image::Image;
 use ndarray::Array2;
 use nerf::bound::SceneBound;
 use nerf::config::{FitConfig, Preset};
-use nerf::image::Image;
 use nerf::rays::Rays;
 use nerf::sampling::sample_points;
 use nerf::train::{FitError, Trainer};
@@ -37,7 +37,7 @@ fn a_nan_gradient_is_refused_and_no_weight_changes() {
     let mut tr = Trainer::new(fit);
     let mut img = Image::new(8, 8);
     img.data[27] = [0.5, 0.4, 0.3, 1.0];
-    let cam = nerf::rig::Rig::with_out_size(8).camera(0.0);
+    let cam = geometry::rig::Rig::with_out_size(8).camera(0.0);
     let views = vec![TrainView::new(&cam, &img, None).unwrap()];
     tr.step(&views).unwrap();
     let id = tr.model.params.ids().next().unwrap();
@@ -58,7 +58,7 @@ fn a_nan_gradient_is_refused_and_no_weight_changes() {
 fn psnr_of_identical_images_is_capped_and_black_is_finite() {
     let mut a = Image::new(4, 4);
     a.data[5] = [1.0, 0.5, 0.25, 1.0];
-    assert_eq!(nerf::metrics::psnr(&a, &a), 100.0);
-    let p = nerf::metrics::psnr(&Image::new(4, 4), &a);
+    assert_eq!(geometry::metrics::psnr(&a, &a), 100.0);
+    let p = geometry::metrics::psnr(&Image::new(4, 4), &a);
     assert!(p.is_finite() && p > 0.0 && p < 30.0, "{p}");
 }

@@ -4,9 +4,7 @@
 //! than one a file. Run one file's tests with
 //! `cargo test --release -p nerf --test integration <file>::`.
 
-mod datasets;
 mod fit;
 mod hard_cases;
 mod peer_fixtures;
-mod scenes;
 mod segment_composites;

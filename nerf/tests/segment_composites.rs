@@ -5,16 +5,16 @@
 //! backgrounds in the car's own colours. The mask must match the render's
 //! alpha: mean IoU ≥ 0.9 and worst ≥ 0.8 over 20 composites.
 
+use geometry::camera::Camera;
+use geometry::image::Image;
 use glam::Vec3;
-use nerf::camera::Camera;
-use nerf::image::Image;
-use nerf::scene::config::SceneConfig;
-use nerf::scene::import::{load_mesh, Front};
-use nerf::scene::procedural;
-use nerf::scene::render::{render, PreparedMesh};
 use nerf::segment::{segment, Seed, SegmentConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use scene::config::SceneConfig;
+use scene::import::{load_mesh, Front};
+use scene::procedural;
+use scene::render::{render, PreparedMesh};
 use std::path::Path;
 
 const KENNEY: [&str; 4] = ["vehicle-truck-green", "vehicle-truck-purple", "vehicle-truck-red", "vehicle-truck-yellow"];

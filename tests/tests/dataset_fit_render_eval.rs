@@ -1,16 +1,16 @@
-//! Across the crates, as a user's run goes: a dataset on disk (`nerf::dataset`),
+//! Across the crates, as a user's run goes: a dataset on disk (`scene::dataset`),
 //! a single-view fit through the one run loop (`nerf::fit`), its checkpoint
-//! reloaded and rendered (`nerf::checkpoint`, `gan::experiment::write_views`),
+//! reloaded and rendered (`nerf::checkpoint`, `svrf::experiment::write_views`),
 //! and the one evaluator against the held-out ground truth (`nerf::eval`),
 //! with thresholds a model that learned nothing misses.
 
+use geometry::image::Image;
+use geometry::metrics::{psnr, silhouette_iou};
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
 use nerf::fit::{fit, FitSource};
-use nerf::image::Image;
-use nerf::metrics::{psnr, silhouette_iou};
 use nerf::run::Silent;
 use nerf::train::Trainer;
+use scene::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
 
 #[test]
 fn one_car_from_dataset_to_metrics() {
@@ -32,7 +32,7 @@ fn one_car_from_dataset_to_metrics() {
     // The checkpoint on disk is the model: reload it and render the grid a user would look at.
     let model = nerf::checkpoint::load_model(&dir.join("fit"), Some(Preset::Fast)).unwrap();
     let png = dir.join("views.png");
-    gan::experiment::write_views(&model, &split.rig, &[0.0, 90.0, 180.0], &png, true, None, 2).unwrap();
+    svrf::experiment::write_views(&model, &split.rig, &[0.0, 90.0, 180.0], &png, true, None, 2).unwrap();
     let grid = Image::load(&png).unwrap();
     assert_eq!((grid.width, grid.height), (3 * 32 * 2, 3 * 32 * 2));
     let e = nerf::eval::evaluate(&model, &truth, Some(&canonical), &nerf::eval::supervised_angles(true));
@@ -43,7 +43,7 @@ fn one_car_from_dataset_to_metrics() {
     // The same baseline over the angles the novel-view mean covers (no loss saw them).
     let unseen: Vec<&Image> = truth
         .iter()
-        .filter(|(c, _)| ![0.0, 180.0].iter().any(|a| (nerf::rig::ring_angle(c) - a).abs() < 0.5))
+        .filter(|(c, _)| ![0.0, 180.0].iter().any(|a| (geometry::rig::ring_angle(c) - a).abs() < 0.5))
         .map(|(_, t)| t)
         .collect();
     let blank_novel: f64 = unseen.iter().map(|t| psnr(&black, t)).sum::<f64>() / unseen.len() as f64;

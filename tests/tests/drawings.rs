@@ -4,10 +4,10 @@
 //! from the front than from the side. A prior that ignored its input, or a
 //! per-scene fit (as wide at 90° as at 0°: ratio ≈ 1), would miss.
 
-use gan::experiment::drawing::{drawing_fit, width_ratio};
 use nerf::drawing::doodle::Doodle;
 use nerf::drawing::Drawing;
 use std::path::{Path, PathBuf};
+use svrf::fit::drawing::{drawing_fit, width_ratio};
 
 /// Our bar: width at 90°/270° over width at 0° below this.
 const NARROW: f64 = 0.8;
@@ -31,7 +31,7 @@ fn every_quick_drawing_gives_a_car_narrower_from_the_front() {
         let drawing = Drawing::of(&page, Path::new(&name)).unwrap_or_else(|e| panic!("{look:?}: {e}"));
         let (fit, rig, input) = drawing_fit(&prior(), &drawing, 0.0, None).unwrap();
         let r = width_ratio(&fit, &rig);
-        let side = nerf::metrics::silhouette_iou(
+        let side = geometry::metrics::silhouette_iou(
             &nerf::prior::fitted::Render::render(&fit, &fit.input.camera).image,
             &input.silhouette,
         );

@@ -4,17 +4,17 @@
 //! renderer's silhouettes of the exported file match the field's own
 //! opacity at the six ring angles.
 
-use nerf::dataset::cars::{dataset_scene, render_view};
+use geometry::metrics::{psnr, silhouette_iou};
+use geometry::rig::{Rig, EVAL_ANGLES};
 use nerf::export::write::{glb, obj, ply};
 use nerf::export::{extract, ExportConfig, ExportError, Threshold};
-use nerf::metrics::{psnr, silhouette_iou};
 use nerf::prior::fitted::{PriorFit, Render};
 use nerf::prior::train::load_prior;
-use nerf::rig::{Rig, EVAL_ANGLES};
-use nerf::scene::config::SceneConfig;
-use nerf::scene::import::load_mesh_as_is;
-use nerf::scene::procedural;
-use nerf::scene::render::{render, PreparedMesh};
+use scene::config::SceneConfig;
+use scene::dataset::cars::{dataset_scene, render_view};
+use scene::import::load_mesh_as_is;
+use scene::procedural;
+use scene::render::{render, PreparedMesh};
 use std::path::Path;
 
 /// The default prior applied to the first car after its train cars.

@@ -15,14 +15,14 @@
 use gan::config::AdvConfig;
 use gan::reals::RealView;
 use gan::train::AdversarialTrainer;
+use geometry::image::Image;
+use geometry::rig::Rig;
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{fig3_dataset_scene, render_view};
-use nerf::image::Image;
-use nerf::rig::Rig;
-use nerf::scene::procedural::car;
-use nerf::scene::render::PreparedMesh;
 use nerf::train::Trainer;
 use nerf::views::supervised_views;
+use scene::dataset::cars::{fig3_dataset_scene, render_view};
+use scene::procedural::car;
+use scene::render::PreparedMesh;
 
 /// The sgemm kernel matrixmultiply 0.3 selects at run time on this CPU
 /// (the order of its own detection in `sgemm_kernel.rs`).

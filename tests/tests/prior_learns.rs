@@ -4,15 +4,15 @@
 //! silhouette IoU, the measure one view leaves free. A prior that learned
 //! nothing renders nothing (IoU 0), so this can fail.
 
-use gan::experiment::prior::evaluate_feed_forward;
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
 use nerf::fit::{fit, FitSource};
 use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::train::PriorTrainer;
 use nerf::prior::{Conditioning, PriorConfig, PriorTrainConfig};
 use nerf::run::Silent;
 use nerf::train::Trainer;
+use scene::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
+use svrf::fit::prior::evaluate_feed_forward;
 
 /// The prior is trained on the learning-rate schedule of a 600-step run, stopped after 400
 /// steps, to keep the test short. Measured on a 2-core Zen 1 VM: the prior's novel

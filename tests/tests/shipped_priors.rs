@@ -4,18 +4,20 @@
 //! and replaying its settings reproduces its logged losses.
 
 use gan::prior_cs236::{Cs236, Cs236Run};
-use nerf::dataset::cars::{dataset_scene, dataset_sketch, draw_canonical_sketch, generate, render_view, DatasetConfig};
+use geometry::image::Image;
+use geometry::rig::{Rig, EVAL_ANGLES};
 use nerf::drawing::Drawing;
 use nerf::eval::evaluate_with;
-use nerf::image::Image;
 use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::model::InputView;
 use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{load_prior, PriorTrainer};
-use nerf::rig::{Rig, EVAL_ANGLES};
 use nerf::run::Steps;
-use nerf::scene::procedural;
-use nerf::scene::render::PreparedMesh;
+use scene::dataset::cars::{
+    dataset_scene, dataset_sketch, draw_canonical_sketch, generate, render_view, DatasetConfig,
+};
+use scene::procedural;
+use scene::render::PreparedMesh;
 use std::path::{Path, PathBuf};
 
 fn models() -> PathBuf {

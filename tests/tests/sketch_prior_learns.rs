@@ -4,9 +4,7 @@
 //! fit of the drawing's silhouette (canonical + mirrored, 150 steps) is as
 //! wide from the front as from the side, while cars are about half as wide.
 
-use gan::experiment::drawing::{drawing_fit, width_ratio};
 use nerf::config::{FitConfig, Preset};
-use nerf::dataset::cars::{generate, DatasetConfig, Split};
 use nerf::drawing::doodle::Doodle;
 use nerf::drawing::Drawing;
 use nerf::fit::{fit, FitSource};
@@ -15,9 +13,11 @@ use nerf::prior::sketch::InputStyle;
 use nerf::prior::train::PriorTrainer;
 use nerf::prior::{Conditioning, PriorConfig, PriorTrainConfig};
 use nerf::run::Silent;
-use nerf::scene::sketch::SketchStyle;
 use nerf::train::Trainer;
+use scene::dataset::cars::{generate, DatasetConfig, Split};
+use scene::sketch::SketchStyle;
 use std::path::Path;
+use svrf::fit::drawing::{drawing_fit, width_ratio};
 
 /// The prior is trained on the learning-rate schedule of a 500-step run, stopped after 300 steps
 /// to keep the test short. Measured on a 2-core Zen 1 VM: the prior 0.70 at step 300

@@ -4,7 +4,7 @@
 //! paper-coloured pages, optionally with colour fills and uneven light.
 //! They test that a sketch prior reads drawings, not our renderer's style.
 
-use crate::image::Image;
+use geometry::image::Image;
 use imageproc::drawing::{draw_filled_circle_mut, draw_polygon_mut};
 use imageproc::point::Point;
 use rand::{Rng, SeedableRng};

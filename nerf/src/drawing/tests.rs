@@ -121,11 +121,11 @@ fn an_empty_page_an_open_line_and_hatching_are_errors_naming_the_file() {
 /// The renderer's own sketches read back as their render's silhouette.
 #[test]
 fn a_renderer_sketch_reads_as_its_render_silhouette() {
-    use crate::scene::config::SceneConfig;
-    use crate::scene::render::{render, PreparedMesh};
-    use crate::scene::{procedural, sketch::SketchStyle};
+    use scene::config::SceneConfig;
+    use scene::render::{render, PreparedMesh};
+    use scene::{procedural, sketch::SketchStyle};
     let scene = PreparedMesh::new(procedural::car(0, 3).1).unwrap();
-    let rig = crate::rig::Rig { render_size: 160, crop: 10, out_size: 128 };
+    let rig = geometry::rig::Rig { render_size: 160, crop: 10, out_size: 128 };
     let plain = render(&scene, &rig.render_camera(0.0), &SceneConfig::default()).image.crop(10).resize_area(128, 128);
     let look =
         SceneConfig { sketch: Some(SketchStyle { stroke_px: 1.5, ..Default::default() }), ..SceneConfig::default() };
@@ -133,6 +133,6 @@ fn a_renderer_sketch_reads_as_its_render_silhouette() {
     let d = Drawing::of(&drawn, path()).unwrap();
     let (sil, _) = d.targets(32, Placement::AsDrawn);
     let truth = plain.resize_area(32, 32);
-    let iou = crate::metrics::silhouette_iou(&sil, &truth);
+    let iou = geometry::metrics::silhouette_iou(&sil, &truth);
     assert!(iou > 0.9, "IoU {iou:.3}");
 }

@@ -24,11 +24,11 @@ pub mod march;
 pub mod write;
 
 use crate::bound::{SceneBound, OBJECT_RADIUS};
-use crate::camera::Camera;
 use crate::model::Rendered;
 use crate::prior::fitted::Render;
 use crate::rays::camera_rays;
-use crate::rig::{Rig, EVAL_ANGLES};
+use geometry::camera::Camera;
+use geometry::rig::{Rig, EVAL_ANGLES};
 use glam::Vec3;
 use grid::DensityGrid;
 use ndarray::Array2;
@@ -117,15 +117,15 @@ pub struct FieldMesh {
 impl FieldMesh {
     /// As a scene mesh for our renderer: a white diffuse material times the
     /// vertex colours (in linear light).
-    pub fn to_scene_mesh(&self) -> crate::scene::Mesh {
-        use crate::scene::{Material, Mesh};
+    pub fn to_scene_mesh(&self) -> scene::Mesh {
+        use scene::{Material, Mesh};
         Mesh {
             name: self.name.clone(),
             positions: self.positions.clone(),
             triangles: self.triangles.clone(),
             triangle_material: vec![0; self.triangles.len()],
             materials: vec![Material::diffuse("field colour", Vec3::ONE)],
-            colors: Some(self.colours.iter().map(|c| Vec3::from(c.map(write::srgb_to_linear))).collect()),
+            colors: Some(self.colours.iter().map(|c| Vec3::from(c.map(geometry::colour::srgb_to_linear))).collect()),
             ..Default::default()
         }
     }

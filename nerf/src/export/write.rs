@@ -6,18 +6,10 @@
 
 use super::FieldMesh;
 use autodiff::io::atomic_write;
+use geometry::colour::srgb_to_linear;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
-
-/// sRGB display value → linear light (IEC 61966-2-1).
-pub fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.040_45 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
 
 fn bytes_of(v: &[f32]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()

@@ -6,13 +6,13 @@
 use super::model::InputView;
 use super::sketch::{grey, mean_frame, training_inputs, InputStyle};
 use super::{PriorError, PriorTrainConfig};
-use crate::dataset::cars::Split;
-use crate::dataset::{nerf_synthetic, DatasetError};
 use crate::drawing::{Drawing, Frame};
-use crate::rig::Rig;
 use crate::views::{shuffled_batch, RayBatch, TrainView};
+use geometry::rig::Rig;
 use rand::seq::SliceRandom;
 use rand::Rng;
+use scene::dataset::cars::Split;
+use scene::dataset::{nerf_synthetic, DatasetError};
 use std::path::Path;
 
 /// One car's views.
@@ -90,7 +90,7 @@ fn car_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<CarViews, Pr
 fn car_sketch_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<(CarViews, Drawing), PriorError> {
     let mut views = car_views(dir, car, limit)?;
     let path = dir.join(car).join("canonical-sketch");
-    let page = crate::dataset::cars::canonical_sketch(dir, car).map_err(|e| PriorError::File {
+    let page = scene::dataset::cars::canonical_sketch(dir, car).map_err(|e| PriorError::File {
         path: path.clone(),
         msg: format!("{e} (a sketch prior needs `svrf dataset --sketch`)"),
     })?;

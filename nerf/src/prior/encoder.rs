@@ -6,9 +6,9 @@
 //! last one.
 
 use super::{EncoderConfig, EncoderNorm};
-use crate::image::Image;
 use autodiff::nn::{Conv2d, InstanceNorm2d, ParamStore};
 use autodiff::{Tape, Var};
+use geometry::image::Image;
 use ndarray::{Array4, ArrayD};
 use rand::Rng;
 

@@ -15,11 +15,11 @@
 use super::fitted::{PriorFit, Render};
 use super::model::{Condition, PriorModel};
 use super::PriorError;
-use crate::rig::Rig;
 use crate::views::{sample_batch, supervised_views, RayBatch, TrainView};
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
 use autodiff::{Tape, Var};
+use geometry::rig::Rig;
 use ndarray::{Array2, ArrayD};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -133,7 +133,7 @@ pub fn fine_tune_with(
     let supervised = views.len();
     if cfg.render_pull > 0.0 {
         // Every 30° from the input, but not within 15° of its supervised mirror.
-        let mirror = crate::rig::mirror_pose(fit.pose_deg);
+        let mirror = geometry::rig::mirror_pose(fit.pose_deg);
         let far_from_mirror = |a: f32| !cfg.symmetry || ((a - mirror + 180.0).rem_euclid(360.0) - 180.0).abs() >= 15.0;
         let angles = (1..12).map(|k| fit.pose_deg + 30.0 * k as f32).filter(|&a| far_from_mirror(a));
         for angle in angles {

@@ -9,13 +9,13 @@ use super::model::{Condition, InputView, PriorModel};
 use super::train::PriorMeta;
 use super::PriorError;
 use crate::bound::SceneBound;
-use crate::camera::Camera;
 use crate::checkpoint::FILE;
-use crate::image::Image;
 use crate::model::{Model, Rendered};
-use crate::rig::Rig;
 use autodiff::io::TensorFile;
 use autodiff::Tape;
+use geometry::camera::Camera;
+use geometry::image::Image;
+use geometry::rig::Rig;
 use ndarray::{Array2, Array3, ArrayD};
 use std::collections::HashMap;
 use std::path::Path;
@@ -157,7 +157,7 @@ impl PriorFit {
             .and_then(|m| serde_json::from_str::<glam::Mat4>(m).ok())
             .ok_or_else(|| bad("the input camera is missing or malformed"))?;
         let fov_x = num("fov_x").ok_or_else(|| bad("fov_x is missing or not finite"))?;
-        let camera = Camera { c2w, width: w as u32, height: h as u32, fov_x, near: crate::camera::PAPER_NEAR };
+        let camera = Camera { c2w, width: w as u32, height: h as u32, fov_x, near: geometry::camera::PAPER_NEAR };
         camera.validate().map_err(|e| bad(&format!("the input camera is invalid: {e}")))?;
         let condition = file.get("input/condition").cloned();
         if let Some(c) = &condition {

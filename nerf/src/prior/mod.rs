@@ -215,7 +215,7 @@ pub enum PriorError {
     #[error("non-finite loss or gradient at step {step}: the run stopped; the last checkpoint is kept")]
     NonFinite { step: u64 },
     #[error(transparent)]
-    Dataset(#[from] crate::dataset::DatasetError),
+    Dataset(#[from] scene::dataset::DatasetError),
     #[error(transparent)]
     View(#[from] crate::views::ViewError),
     #[error(transparent)]

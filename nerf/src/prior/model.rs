@@ -8,14 +8,14 @@ use super::encoder::{image_batch, Encoder};
 use super::field::CondField;
 use super::{Conditioning, PriorConfig};
 use crate::bound::SceneBound;
-use crate::camera::Camera;
 use crate::composite::{composite_over, Composite, LastDelta};
-use crate::image::Image;
 use crate::model::Rendered;
 use crate::rays::{camera_rays, Rays};
 use crate::sampling::{sample_points, stratified};
 use autodiff::nn::{Init, Linear, ParamStore};
 use autodiff::{Activation, Tape, Var};
+use geometry::camera::Camera;
+use geometry::image::Image;
 use glam::{Mat3, Vec3};
 use ndarray::Array2;
 use rand::SeedableRng;
@@ -321,7 +321,7 @@ impl PriorModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::Rig;
+    use geometry::rig::Rig;
 
     /// Every point along the ray through a pixel centre projects back onto
     /// that centre, from any input angle (so pixel features are aligned).

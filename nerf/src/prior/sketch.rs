@@ -8,9 +8,9 @@
 //! car in neutral colours rather than a guessed paint (ours).
 
 use super::model::InputView;
-use crate::camera::Camera;
 use crate::drawing::{Colours, Drawing, Frame, Placement};
-use crate::image::Image;
+use geometry::camera::Camera;
+use geometry::image::Image;
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 

@@ -5,9 +5,9 @@ use super::data::{PriorData, Subset};
 use super::fitted::{load_renderer, PriorFit};
 use super::train::{load_prior, PriorTrainer};
 use super::{CondFieldConfig, Conditioning, EncoderConfig, EncoderNorm, PriorConfig, PriorTrainConfig};
-use crate::dataset::cars::{generate, DatasetConfig};
-use crate::image::Image;
-use crate::rig::Rig;
+use geometry::image::Image;
+use geometry::rig::Rig;
+use scene::dataset::cars::{generate, DatasetConfig};
 use std::path::{Path, PathBuf};
 
 fn tiny_dataset(tag: &str) -> PathBuf {

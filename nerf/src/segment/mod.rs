@@ -18,7 +18,7 @@
 pub mod gmm;
 pub mod maxflow;
 
-use crate::image::Image;
+use geometry::image::Image;
 use glam::Vec3;
 use gmm::Gmm;
 use maxflow::Graph;

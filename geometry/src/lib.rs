@@ -1,0 +1,13 @@
+//! # geometry — what every stage of svrf shares
+//!
+//! * [`camera`] — the paper's pinhole camera (eqs. 1–2, 4), rays and poses.
+//! * [`rig`] — the ring of cameras, the crop and resize, pose ↔ ring angle.
+//! * [`image`] — RGBA images in linear light, PNG/GIF in and out.
+//! * [`metrics`] — PSNR, SSIM, silhouette IoU, width and colour error.
+//! * [`colour`] — the sRGB transfer curve.
+
+pub mod camera;
+pub mod colour;
+pub mod image;
+pub mod metrics;
+pub mod rig;

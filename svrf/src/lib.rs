@@ -1,0 +1,15 @@
+//! # svrf — what the `svrf` command calls
+//!
+//! The application on top of the pipeline (`nerf`), the scenes (`scene`)
+//! and the adversarial half (`gan`):
+//!
+//! * [`fit`] — `svrf fit`'s modes that go past a plain pixel fit: the
+//!   adversarial fit, the prior (feed-forward and fine-tuned) and drawings;
+//! * [`experiment`] — the paper's experiment, the comparison of every
+//!   method on held-out cars, the main job (`svrf demo`) and the sweep;
+//! * [`report`] — what they write for people: the markdown report and its
+//!   figures, the one-page HTML report, and the plots.
+
+pub mod experiment;
+pub mod fit;
+pub mod report;
