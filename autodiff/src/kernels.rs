@@ -24,7 +24,7 @@ pub fn reference() -> bool {
 
 /// A fast kernel that gives its fallback's bits, so that it can be left
 /// out and put back between two steps of one run: a benchmark then
-/// alternates the two step by step (`gan/examples/kernel_step_ab.rs`).
+/// alternates the two step by step (`bench/examples/kernel_step_ab.rs`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Fast {
     /// Our packed products (`gemm_thin::packed_eligible`); the fallback is

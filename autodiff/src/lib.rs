@@ -38,7 +38,6 @@ pub mod optim;
 pub mod params;
 pub mod profile;
 pub mod tape;
-pub mod workloads;
 
 pub use float::Float;
 pub use higher::GraphCtx;

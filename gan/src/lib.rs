@@ -13,7 +13,6 @@
 //! * [`checkpoint`] — its checkpoints (G, D, both optimizers, the random
 //!   stream), resumable bit for bit, and its run for the one run loop.
 //! * [`error`] — what stops training.
-//! * [`workload`] — the peers' W3 benchmark on this discriminator.
 //!
 //! docs/design/paper.md maps every equation and figure to its code.
 
@@ -27,4 +26,3 @@ pub mod pairing;
 pub mod prior_cs236;
 pub mod reals;
 pub mod train;
-pub mod workload;

@@ -13,7 +13,6 @@
 //! * [`config`] — presets, model and training configurations (every default once).
 //! * [`train`] — the pixel-loss trainer; [`checkpoint`] — its file format.
 //! * [`run`] — the one run loop (progress, CSV, checkpoints, resume); [`fit`] — `svrf fit` as one call.
-//! * [`workload`] — the peers' W1/W2 benchmarks on this code.
 //! * [`eval`] — the one evaluator (per-angle metrics, the paper's signals).
 //!
 //! Beside the pipeline: [`occupancy`] (the grid that skips empty space),
@@ -49,4 +48,3 @@ pub mod sampling;
 pub mod segment;
 pub mod train;
 pub mod views;
-pub mod workload;

@@ -6,5 +6,4 @@
 
 mod fit;
 mod hard_cases;
-mod peer_fixtures;
 mod segment_composites;

@@ -146,7 +146,7 @@ pub fn im2col<F: Float>(x: &ArrayD<F>, g: ConvGeom) -> Array2<F> {
 ///
 /// In f32 on AVX-512 it is a gather that writes each pixel once
 /// ([`super::conv_gather`]); otherwise a scatter-add, row after row
-/// (`examples/conv_probe.rs` times the two; a scalar gather, with its
+/// (`bench/examples/conv_probe.rs` times the two; a scalar gather, with its
 /// per-pixel loop, measured slower than the scatter-add).
 pub fn col2im<F: Float>(cols: ArrayView2<F>, g: ConvGeom) -> ArrayD<F> {
     let rows_apart = cols.strides()[1] == 1 && cols.strides()[0] >= cols.ncols() as isize;

@@ -16,8 +16,8 @@
 //!
 //! (Named `packed_step_ab`, without the kernel argument, until 2026-12-22.)
 use autodiff::kernels::{set_fast, Fast};
-use gan::workload::DiscWorkload;
-use nerf::workload::{NerfShape, NerfWorkload};
+use bench::disc::DiscWorkload;
+use bench::fields::{NerfShape, NerfWorkload};
 use std::time::Instant;
 
 /// A fit of one 32×32 car view with `preset`'s field, 1024 rays a step.

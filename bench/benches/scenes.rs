@@ -3,7 +3,7 @@
 //! ratio against the plain render. `examples/render_tradeoffs.rs` pairs
 //! these costs with the image difference each effect makes.
 //!
-//!     cargo bench -p nerf --bench scenes
+//!     cargo bench -p bench --bench scenes
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use geometry::rig::Rig;

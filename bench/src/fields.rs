@@ -4,17 +4,17 @@
 //! ([`composite::weighted_colour`]), the pixel MSE and Adam — one training
 //! step on fixed points, positional encoding inside the step as the peers do.
 //!
-//! `autodiff/benches`, `gan/examples/workload.rs` and the peer-fixture
-//! tests (`nerf/tests/peer_fixtures.rs`) run this code.
+//! `autodiff/benches`, `bench/examples/workload.rs` and the peer-fixture
+//! tests (`bench/tests/fields_fixtures.rs`) run this code.
 
-use crate::composite;
-use crate::field::{DensityActivation, Field, FieldConfig};
+use crate::peers::{fixture_file, LR};
 use autodiff::io::read_npy_f32;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
-use autodiff::workloads::{fixture_file, LR};
 use autodiff::{Error, Tape, Var};
 use ndarray::{Array2, ArrayD, Ix2};
+use nerf::composite;
+use nerf::field::{DensityActivation, Field, FieldConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -35,7 +35,7 @@ impl NerfShape {
     /// W2: 4×64, no skip, view branch 32, 32 samples.
     pub fn tiny() -> NerfShape {
         let field = FieldConfig {
-            encoding: crate::field::Encoding::Frequency,
+            encoding: nerf::field::Encoding::Frequency,
             depth: 4,
             width: 64,
             skip: None,
@@ -187,32 +187,5 @@ impl NerfWorkload {
         let grads = self.tape.backward(l);
         self.adam.step(&mut self.params, &grads);
         loss
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn parameter_counts_and_flops_match_the_peers() {
-        let count = |s: NerfShape| s.layers().iter().map(|(_, _, i, o)| i * o + o).sum::<usize>();
-        assert_eq!(count(NerfShape::coarse()), 595_844);
-        assert_eq!(count(NerfShape::tiny()), 23_844);
-        approx::assert_relative_eq!(NerfShape::coarse().step_flops(), 233.34e9, max_relative = 1e-4);
-        approx::assert_relative_eq!(NerfShape::tiny().step_flops(), 4.618e9, max_relative = 1e-3);
-        let w = NerfWorkload::from_seed(NerfShape::tiny(), 0);
-        assert_eq!(w.params.num_trainable(), 23_844, "the field registers exactly the peers' layers");
-    }
-
-    #[test]
-    fn seeded_tiny_workload_trains() {
-        let mut w = NerfWorkload::from_seed(NerfShape { rays: 64, ..NerfShape::tiny() }, 3);
-        let first = w.step();
-        let mut last = first;
-        for _ in 0..30 {
-            last = w.step();
-        }
-        assert!(last.is_finite() && last < 0.7 * first, "{first} → {last}");
     }
 }

@@ -2,8 +2,8 @@
 //! weights and inputs (../shared/peers/fixtures/disc), against the losses
 //! JAX and PyTorch recorded.
 
-use autodiff::workloads::reference_losses;
-use gan::workload::DiscWorkload;
+use bench::disc::DiscWorkload;
+use bench::peers::reference_losses;
 
 /// The discriminator's step 1 is intrinsically sensitive to f32 rounding:
 /// ~70 conv weights have |∂L/∂w| < 1e-6, where Adam's update
@@ -34,4 +34,17 @@ fn disc_reproduces_peer_losses() {
         assert!(rel(ours[k], exact[k]) < bound, "step {k}: ours {} exact {} peers {}", ours[k], exact[k], peers[k]);
         assert!(rel(ours[k], peers[k]) < 1e-4, "step {k}: ours {} vs peers {}", ours[k], peers[k]);
     }
+}
+
+#[test]
+fn seeded_step_gives_finite_input_gradient() {
+    let mut w = DiscWorkload::<f32>::from_seed(1);
+    let l0 = w.step().unwrap();
+    let g = w.input_grad.clone().unwrap();
+    assert_eq!(g.shape(), &[16, 6, 32, 32]);
+    assert!(g.iter().all(|v| v.is_finite()) && g.iter().any(|v| *v != 0.0));
+    let l1 = w.step().unwrap();
+    assert!(l1 < l0, "{l0} → {l1}");
+    assert_eq!(w.params.num_trainable(), 666_817);
+    approx::assert_relative_eq!(DiscWorkload::<f32>::step_flops(), 1.762e9, max_relative = 1e-3);
 }

@@ -1,20 +1,20 @@
 //! The four reference workloads of ../shared/peers/README.md, side by side
 //! with the peers' numbers (docs/perf/README.md).
 //!
-//!     SVRF_THREADS=1 taskset -c 0   cargo bench -p gan --bench workloads
-//!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p gan --bench workloads
+//!     SVRF_THREADS=1 taskset -c 0   cargo bench -p bench --bench workloads
+//!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p bench --bench workloads
 //!
-//! W1/W2 run nerf's shipping field and compositing (`nerf::workload`), W3
-//! gan's shipping discriminator (`gan::workload`), W4 autodiff's gemm. They
+//! W1/W2 run nerf's shipping field and compositing (`bench::fields`), W3
+//! gan's shipping discriminator (`bench::disc`), W4 autodiff's gemm. They
 //! start from the shipping code's own seeded weights of the peers' shapes
-//! (the timing does not depend on the values); `nerf/tests/peer_fixtures.rs`
-//! and `gan/tests/peer_fixtures.rs` check the same code against the peers'
+//! (the timing does not depend on the values); `bench/tests/fields_fixtures.rs`
+//! and `bench/tests/disc_fixtures.rs` check the same code against the peers'
 //! exact weights and losses.
 
-use autodiff::workloads::SgemmWorkload;
+use bench::disc::DiscWorkload;
+use bench::fields::{NerfShape, NerfWorkload};
+use bench::peers::SgemmWorkload;
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
-use gan::workload::DiscWorkload;
-use nerf::workload::{NerfShape, NerfWorkload};
 use std::time::Duration;
 
 fn threads() -> usize {

@@ -11,7 +11,7 @@
 //! Each starts either from the peers' fixtures (`.npy`, the exact weights
 //! and inputs) or from our own seeded initialisation of the same shapes.
 
-use crate::Error;
+use autodiff::Error;
 use std::path::{Path, PathBuf};
 
 /// Adam learning rate of every workload.
@@ -79,7 +79,7 @@ impl SgemmWorkload {
 
     /// One product.
     pub fn step(&mut self) {
-        crate::ops::matmul::gemm(1.0, self.a.view(), self.b.view(), 0.0, &mut self.c.view_mut());
+        autodiff::ops::matmul::gemm(1.0, self.a.view(), self.b.view(), 0.0, &mut self.c.view_mut());
     }
 
     /// Nominal FLOPs of one product (2mkn).

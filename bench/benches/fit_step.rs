@@ -1,7 +1,7 @@
 //! Time per training step of each preset at 32×32 (1024 rays a step, one
 //! image's worth).
 //!
-//!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p nerf --bench fit_step
+//!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p bench --bench fit_step
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
 use geometry::rig::Rig;

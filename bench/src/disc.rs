@@ -5,12 +5,12 @@
 //! with logits against label 1, backward w.r.t. every weight *and the input
 //! images*, Adam.
 
-use crate::discriminator::{DiscConfig, Discriminator};
+use crate::peers::{fixture_file, LR};
 use autodiff::io::read_npy_f32;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
-use autodiff::workloads::{fixture_file, LR};
 use autodiff::{Error, Float, Tape};
+use gan::discriminator::{DiscConfig, Discriminator};
 use ndarray::{ArrayD, Axis, Slice};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -159,23 +159,5 @@ impl<F: DiscPrecision> DiscWorkload<F> {
         }
         f += 2 * 16 * 4096;
         3.0 * f as f64
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn seeded_step_gives_finite_input_gradient() {
-        let mut w = DiscWorkload::<f32>::from_seed(1);
-        let l0 = w.step().unwrap();
-        let g = w.input_grad.clone().unwrap();
-        assert_eq!(g.shape(), &[16, 6, 32, 32]);
-        assert!(g.iter().all(|v| v.is_finite()) && g.iter().any(|v| *v != 0.0));
-        let l1 = w.step().unwrap();
-        assert!(l1 < l0, "{l0} → {l1}");
-        assert_eq!(w.params.num_trainable(), 666_817);
-        approx::assert_relative_eq!(DiscWorkload::<f32>::step_flops(), 1.762e9, max_relative = 1e-3);
     }
 }

@@ -2,7 +2,7 @@
 //! rays × 32 samples, `PriorTrainConfig::default()`), on 8 generated cars:
 //! the step `svrf prior train` repeats, and the cost of the prior tests.
 //!
-//!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p nerf --bench prior_step
+//!     SVRF_THREADS=2 taskset -c 0,1 cargo bench -p bench --bench prior_step
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
 use nerf::prior::data::{PriorData, Subset};

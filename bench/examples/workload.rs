@@ -9,9 +9,9 @@
 //! steps' time went op by op (`autodiff::profile`).
 
 use autodiff::profile::OpProfile;
-use autodiff::workloads::SgemmWorkload;
-use gan::workload::DiscWorkload;
-use nerf::workload::{NerfShape, NerfWorkload};
+use bench::disc::DiscWorkload;
+use bench::fields::{NerfShape, NerfWorkload};
+use bench::peers::SgemmWorkload;
 use std::time::Instant;
 
 fn main() {

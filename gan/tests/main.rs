@@ -1,7 +1,0 @@
-//! The gan crate's integration tests, one module a file, built as one
-//! binary (`--test integration`): each test binary links and optimises the
-//! whole library stack again, so one binary a crate compiles far faster
-//! than one a file. Run one file's tests with
-//! `cargo test --release -p gan --test integration <file>::`.
-
-mod peer_fixtures;
