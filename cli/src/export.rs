@@ -1,10 +1,10 @@
 //! `svrf export`: a fitted field's surface as a mesh (GLB, PLY, OBJ) or a
-//! coloured point cloud (PLY), in the field's frame (`nerf::export`).
+//! coloured point cloud (PLY), in the field's frame (`svrf::export`).
 
 use anyhow::{Context, Result};
-use nerf::export::write::{write, Format};
-use nerf::export::{extract, ExportConfig, Threshold};
 use std::path::PathBuf;
+use svrf::export::write::{write, Format};
+use svrf::export::{extract, ExportConfig, Threshold};
 
 #[derive(clap::Args)]
 pub struct Args {

@@ -9,8 +9,8 @@ use anyhow::{Context, Result};
 use geometry::rig::Rig;
 use nerf::config::{FitConfig, Preset};
 use nerf::fit::FitSource;
-use nerf::input::{prepare_image_with, Framing, Hint};
 use std::path::PathBuf;
+use svrf::input::photo::{prepare_image_with, Framing, Hint};
 
 /// The background the training images are composited on.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]

@@ -62,7 +62,7 @@ fn page(inside: impl Fn(f32, f32) -> bool) -> Image {
 fn fit_reads_a_drawing_and_refuses_bad_pages() {
     let d = common::tmp("sketch", "fit");
     let drawing = d.join("drawing.png");
-    nerf::drawing::doodle::Doodle::random(3).draw(3).save_png(&drawing).unwrap();
+    scene::doodle::Doodle::random(3).draw(3).save_png(&drawing).unwrap();
     let prior = sketch_prior();
     let out = d.join("fit");
     let text = ok(&svrf(&["fit", "--prior", s(&prior), "--image", s(&drawing), "--out", s(&out)]));

@@ -409,7 +409,5 @@ impl Drawing {
     }
 }
 
-pub mod doodle;
-
 #[cfg(test)]
 mod tests;

@@ -7,7 +7,7 @@
 //! * [`sampling`] — stratified and hierarchical depths along rays.
 //! * [`field`] — the radiance field (JaxNeRF's MLP and a CPU preset).
 //! * [`composite`] — volume rendering: colour, opacity, depth.
-//! * [`model`] — field + renderer: rays and whole images.
+//! * [`model`] — field + renderer: rays and whole images; [`render`] — what any renderable field offers.
 //! * [`views`] — training views, eq. (6)'s weights, the supervised views, ray batches.
 //! * [`loss`] — the pixel loss (eqs. 5–6).
 //! * [`config`] — presets, model and training configurations (every default once).
@@ -17,10 +17,9 @@
 //!
 //! Beside the pipeline: [`occupancy`] (the grid that skips empty space),
 //! [`precision`] (f32 or f64 fits), [`prior`] (the learned prior: encoder,
-//! conditioning, training, feed-forward and fine-tuned fits), [`export`]
-//! (meshes and point clouds out of a field), [`input`] (a user's photo
-//! made into a training view), [`segment`] (GrabCut) and [`drawing`] (a
-//! drawing read as a car's strokes, fills and silhouette).
+//! conditioning, training, feed-forward and fine-tuned fits) and
+//! [`drawing`] (a drawing read as a car's strokes, fills and silhouette:
+//! the sketch prior's input, so it lives below the prior).
 //!
 //! The camera, rig, images and metrics are `geometry`'s; the scenes and
 //! datasets are `scene`'s.
@@ -31,10 +30,8 @@ pub mod composite;
 pub mod config;
 pub mod drawing;
 pub mod eval;
-pub mod export;
 pub mod field;
 pub mod fit;
-pub mod input;
 pub mod loss;
 pub mod model;
 pub mod occupancy;
@@ -43,8 +40,8 @@ mod occupancy_tests;
 pub mod precision;
 pub mod prior;
 pub mod rays;
+pub mod render;
 pub mod run;
 pub mod sampling;
-pub mod segment;
 pub mod train;
 pub mod views;

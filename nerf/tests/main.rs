@@ -6,4 +6,3 @@
 
 mod fit;
 mod hard_cases;
-mod segment_composites;

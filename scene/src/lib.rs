@@ -5,12 +5,15 @@
 //! * the ray tracer: [`bvh`] and [`render`], which pays only for the effects
 //!   a scene [`config`] declares, and the [`sketch`] style (a line drawing as
 //!   an effect);
+//! * [`doodle`]: quick car drawings our renderer did not make, to test
+//!   drawings against;
 //! * [`dataset`]: the formats on disk (NeRF-synthetic, SRN, the car dataset);
 //! * [`tradeoffs`]: what each effect costs in time against what it changes.
 
 pub mod bvh;
 pub mod config;
 pub mod dataset;
+pub mod doodle;
 pub mod import;
 pub mod procedural;
 pub mod render;

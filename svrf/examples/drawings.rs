@@ -1,4 +1,4 @@
-//! Quick drawings our renderer did not make (`nerf::drawing::doodle`) to
+//! Quick drawings our renderer did not make (`scene::doodle`) to
 //! cars with a sketch prior, each as `svrf fit --prior
 //! PRIOR --image doodle-N.png [--fine-tune]` runs it (`fit_drawing`),
 //! feed-forward and fine-tuned; and the README's opening picture: the first
@@ -12,8 +12,8 @@
 //! ways), `OUT/doodle-N/` fit folders and `OUT/drawing-to-car.png`.
 
 use geometry::image::Image;
-use nerf::drawing::doodle::Doodle;
 use nerf::prior::finetune::FineTuneConfig;
+use scene::doodle::Doodle;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use svrf::fit::drawing::fit_drawing;

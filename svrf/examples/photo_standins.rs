@@ -18,9 +18,9 @@
 use geometry::image::Image;
 use geometry::rig::{mirror_pose, Rig, EVAL_ANGLES};
 use nerf::eval::evaluate_with;
-use nerf::input::{prepare_image, Framing};
 use nerf::prior::finetune::FineTuneConfig;
-use nerf::prior::fitted::{PriorFit, Render};
+use nerf::prior::fitted::PriorFit;
+use nerf::render::Render;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scene::dataset::cars::{dataset_scene, render_view};
@@ -30,6 +30,7 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use svrf::experiment::upscale;
 use svrf::fit::prior::fit_with_prior;
+use svrf::input::photo::{prepare_image, Framing};
 
 /// Photos per car.
 const POSES_PER_CAR: usize = 2;

@@ -8,8 +8,12 @@
 //! * [`experiment`] — the paper's experiment, the comparison of every
 //!   method on held-out cars, the main job (`svrf demo`) and the sweep;
 //! * [`report`] — what they write for people: the markdown report and its
-//!   figures, the one-page HTML report, and the plots.
+//!   figures, the one-page HTML report, and the plots;
+//! * [`input`] — a user's photo made into a training view (GrabCut and masks);
+//! * [`export`] — a field out as a mesh or point cloud (GLB, PLY, OBJ).
 
 pub mod experiment;
+pub mod export;
 pub mod fit;
+pub mod input;
 pub mod report;

@@ -1,11 +1,11 @@
-//! Drawings our renderer did not make (`nerf::drawing::doodle`: polygons,
+//! Drawings our renderer did not make (`scene::doodle`: polygons,
 //! circles for wheels, random proportions, stroke widths, paper and light)
 //! through the shipped sketch prior: every one must give a car narrower
 //! from the front than from the side. A prior that ignored its input, or a
 //! per-scene fit (as wide at 90° as at 0°: ratio ≈ 1), would miss.
 
-use nerf::drawing::doodle::Doodle;
 use nerf::drawing::Drawing;
+use scene::doodle::Doodle;
 use std::path::{Path, PathBuf};
 use svrf::fit::drawing::{drawing_fit, width_ratio};
 
@@ -32,7 +32,7 @@ fn every_quick_drawing_gives_a_car_narrower_from_the_front() {
         let (fit, rig, input) = drawing_fit(&prior(), &drawing, 0.0, None).unwrap();
         let r = width_ratio(&fit, &rig);
         let side = geometry::metrics::silhouette_iou(
-            &nerf::prior::fitted::Render::render(&fit, &fit.input.camera).image,
+            &nerf::render::Render::render(&fit, &fit.input.camera).image,
             &input.silhouette,
         );
         println!("{name}: {}×{} stroke {:.1} px, fill {:?}, shade {:.2}, aspect {:.2}: width ratio {r:.2}, side IoU {side:.3}", look.width, look.height, look.stroke_px, look.fill, look.shade, look.aspect);

@@ -1,4 +1,4 @@
-//! `nerf::export` end to end: the shipped prior turns a car it never saw
+//! `svrf::export` end to end: the shipped prior turns a car it never saw
 //! into a field, the field's surface is exported, read back through the
 //! `gltf` crate (with its validation) and through our importer, and our
 //! renderer's silhouettes of the exported file match the field's own
@@ -6,16 +6,17 @@
 
 use geometry::metrics::{psnr, silhouette_iou};
 use geometry::rig::{Rig, EVAL_ANGLES};
-use nerf::export::write::{glb, obj, ply};
-use nerf::export::{extract, ExportConfig, ExportError, Threshold};
-use nerf::prior::fitted::{PriorFit, Render};
+use nerf::prior::fitted::PriorFit;
 use nerf::prior::train::load_prior;
+use nerf::render::Render;
 use scene::config::SceneConfig;
 use scene::dataset::cars::{dataset_scene, render_view};
 use scene::import::load_mesh_as_is;
 use scene::procedural;
 use scene::render::{render, PreparedMesh};
 use std::path::Path;
+use svrf::export::write::{glb, obj, ply};
+use svrf::export::{extract, ExportConfig, ExportError, Threshold};
 
 /// The default prior applied to the first car after its train cars.
 fn prior_fit() -> PriorFit {

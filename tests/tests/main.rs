@@ -10,5 +10,6 @@ mod drawings;
 mod export_round_trip;
 mod pinned_before_redesign;
 mod prior_learns;
+mod segment_composites;
 mod shipped_priors;
 mod sketch_prior_learns;

@@ -5,7 +5,6 @@
 //! wide from the front as from the side, while cars are about half as wide.
 
 use nerf::config::{FitConfig, Preset};
-use nerf::drawing::doodle::Doodle;
 use nerf::drawing::Drawing;
 use nerf::fit::{fit, FitSource};
 use nerf::prior::data::{PriorData, Subset};
@@ -15,6 +14,7 @@ use nerf::prior::{Conditioning, PriorConfig, PriorTrainConfig};
 use nerf::run::Silent;
 use nerf::train::Trainer;
 use scene::dataset::cars::{generate, DatasetConfig, Split};
+use scene::doodle::Doodle;
 use scene::sketch::SketchStyle;
 use std::path::Path;
 use svrf::fit::drawing::{drawing_fit, width_ratio};

@@ -12,9 +12,10 @@
 //! weights and code, `λ·mean((θ − θ₀)²)`. Without them the field drifts
 //! back toward the per-scene smear.
 
-use super::fitted::{PriorFit, Render};
+use super::fitted::PriorFit;
 use super::model::{Condition, PriorModel};
 use super::PriorError;
+use crate::render::Render;
 use crate::views::{sample_batch, supervised_views, RayBatch, TrainView};
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;

@@ -8,9 +8,9 @@
 use super::model::{Condition, InputView, PriorModel};
 use super::train::PriorMeta;
 use super::PriorError;
-use crate::bound::SceneBound;
 use crate::checkpoint::FILE;
-use crate::model::{Model, Rendered};
+use crate::model::Rendered;
+use crate::render::Render;
 use autodiff::io::TensorFile;
 use autodiff::Tape;
 use geometry::camera::Camera;
@@ -21,32 +21,6 @@ use std::collections::HashMap;
 use std::path::Path;
 
 const FORMAT: &str = "svrf-prior-fit-1";
-
-/// Anything that renders a camera's image: a fitted field or a conditioned prior.
-pub trait Render {
-    fn render(&self, camera: &Camera) -> Rendered;
-    /// Density σ and colour at world points `(P, 3)`, seen along unit
-    /// directions `(P, 3)` (ignored by fields without a view branch): the
-    /// field the renders integrate (the fine network, when there is one).
-    fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>);
-    /// The sphere the scene lies in (ours, [`SceneBound::OBJECT`], unless the
-    /// field was fitted to another scene).
-    fn bound(&self) -> SceneBound {
-        SceneBound::OBJECT
-    }
-}
-
-impl Render for Model<f32> {
-    fn render(&self, camera: &Camera) -> Rendered {
-        Model::render(self, camera)
-    }
-    fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
-        Model::query(self, points, dirs)
-    }
-    fn bound(&self) -> SceneBound {
-        self.cfg.bound
-    }
-}
 
 /// A prior conditioned on one input view: feed-forward (the condition is
 /// the encoder's), or fine-tuned (weights and condition optimised on the

@@ -96,7 +96,7 @@ fn a_prior_fit_is_a_checkpoint_that_render_and_eval_open() {
     fit.save(&out).unwrap();
     let back = load_renderer(&out).unwrap();
     let cam = rig.camera(200.0);
-    assert_eq!(back.render(&cam).image.data, super::fitted::Render::render(&fit, &cam).image.data);
+    assert_eq!(back.render(&cam).image.data, crate::render::Render::render(&fit, &cam).image.data);
 }
 
 fn error_of(path: &Path) -> String {

@@ -117,7 +117,7 @@ pub fn upscale(img: &geometry::image::Image, k: u32) -> geometry::image::Image {
 /// and opacity rows when `depth`) to `out`, and a 36-frame turntable to `gif`
 /// (with its frames in one row beside it, `gif` as `.png`, for `report.html`).
 pub fn write_views(
-    model: &dyn nerf::prior::fitted::Render,
+    model: &dyn nerf::render::Render,
     rig: &geometry::rig::Rig,
     angles: &[f32],
     out: &std::path::Path,

@@ -9,8 +9,9 @@ use geometry::metrics::{silhouette_iou, silhouette_width};
 use geometry::rig::Rig;
 use nerf::drawing::{Colours, Drawing};
 use nerf::prior::finetune::{fine_tune, FineTuneConfig};
-use nerf::prior::fitted::{PriorFit, Render};
+use nerf::prior::fitted::PriorFit;
 use nerf::prior::sketch::{DrawingInput, InputStyle};
+use nerf::render::Render;
 use std::path::{Path, PathBuf};
 
 /// What a drawing fit reports (also `fit.json`).

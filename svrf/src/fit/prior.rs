@@ -310,7 +310,7 @@ pub fn fit_with_prior(
     crate::experiment::create_dir(out)?;
     fit.save(out)?;
     let seconds = t0.elapsed().as_secs_f64();
-    let back = nerf::prior::fitted::Render::render(&fit, &fit.input.camera).image;
+    let back = nerf::render::Render::render(&fit, &fit.input.camera).image;
     let truth = fit.input.image.over(fit.model.cfg.background);
     let report = PriorFitReport {
         mode: match (fine_tune.is_some(), reals.is_some()) {

@@ -60,7 +60,7 @@ fn std(v: &[f64]) -> f64 {
 pub fn evaluate_run(
     kind: &str,
     dir: &Path,
-    model: &dyn nerf::prior::fitted::Render,
+    model: &dyn nerf::render::Render,
     t: &Target,
     supervised: &[f32],
     seconds: f64,

@@ -23,15 +23,15 @@ pub mod grid;
 pub mod march;
 pub mod write;
 
-use crate::bound::{SceneBound, OBJECT_RADIUS};
-use crate::model::Rendered;
-use crate::prior::fitted::Render;
-use crate::rays::camera_rays;
 use geometry::camera::Camera;
 use geometry::rig::{Rig, EVAL_ANGLES};
 use glam::Vec3;
 use grid::DensityGrid;
 use ndarray::Array2;
+use nerf::bound::{SceneBound, OBJECT_RADIUS};
+use nerf::model::Rendered;
+use nerf::rays::camera_rays;
+use nerf::render::Render;
 
 /// What can stop an export.
 #[derive(Debug, thiserror::Error)]

@@ -1,4 +1,4 @@
-//! Automatic segmentation (`nerf::segment`, GrabCut from the border) on
+//! Automatic segmentation (`svrf::input::segment`, GrabCut from the border) on
 //! photo-like composites: our procedural cars and the Kenney GLB cars of
 //! `../shared/data/real`, rendered at seeded random angles, scales and
 //! positions, pasted onto noise, gradients, stripes, sky-and-road bands and
@@ -8,7 +8,6 @@
 use geometry::camera::Camera;
 use geometry::image::Image;
 use glam::Vec3;
-use nerf::segment::{segment, Seed, SegmentConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scene::config::SceneConfig;
@@ -16,6 +15,7 @@ use scene::import::{load_mesh, Front};
 use scene::procedural;
 use scene::render::{render, PreparedMesh};
 use std::path::Path;
+use svrf::input::segment::{segment, Seed, SegmentConfig};
 
 const KENNEY: [&str; 4] = ["vehicle-truck-green", "vehicle-truck-purple", "vehicle-truck-red", "vehicle-truck-yellow"];
 

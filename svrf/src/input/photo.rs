@@ -4,7 +4,7 @@
 //! border, or GrabCut on any other background: `segment`), framed, resized
 //! and put on black with its mask as alpha.
 
-use crate::segment::{segment, Seed, SegmentConfig};
+use crate::input::segment::{segment, Seed, SegmentConfig};
 use geometry::image::{Image, ImageError};
 use std::path::{Path, PathBuf};
 

@@ -2,10 +2,10 @@
 //! `[−b, b]³`, and what export reads off it: trilinear values and the
 //! largest density along a camera ray (the level set's silhouette).
 
-use crate::prior::fitted::Render;
-use crate::rays::Rays;
 use glam::Vec3;
 use ndarray::Array2;
+use nerf::rays::Rays;
+use nerf::render::Render;
 
 /// σ at `n³` grid points, x fastest: point (i, j, k) is at
 /// `−b + 2b·(i, j, k)/(n − 1)`.
