@@ -1,16 +1,14 @@
-//! `svrf fit`: fits a radiance field to one image (its canonical view) or to
-//! a folder of posed views with the pixel loss, or with `--adversarial` the
-//! paper's pixel + adversarial loss. Parses arguments and calls
-//! `nerf::fit` / `svrf::fit::adversarial`.
+//! `svrf fit`: its arguments, their mapping to a [`svrf::fit::Request`],
+//! and one call to [`svrf::fit::run`].
 
 use crate::adv_args::AdvArgs;
 use crate::progress::Bars;
-use anyhow::{Context, Result};
-use geometry::rig::Rig;
+use anyhow::Result;
 use nerf::config::{FitConfig, Preset};
-use nerf::fit::FitSource;
+use nerf::prior::finetune::FineTuneConfig;
 use std::path::PathBuf;
-use svrf::input::photo::{prepare_image_with, Framing, Hint};
+use svrf::fit::{Common, Photo, Request};
+use svrf::input::photo::{Framing, Hint};
 
 /// The background the training images are composited on.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -145,10 +143,8 @@ fn config(a: &Args) -> FitConfig {
     c
 }
 
-/// `image` made into a `size`-px view (framing `--framing`, else
-/// `default`), the object found as `--box`/`--mask` say; the mask used is
-/// written to `OUT/input_mask.png` at the photo's resolution.
-fn prepare(a: &Args, image: &std::path::Path, size: u32, default: Framing) -> Result<geometry::image::Image> {
+/// Where the object is in --image, as --box and --mask say.
+fn photo(a: &Args) -> Result<Photo> {
     let hint = match (&a.r#box, &a.mask) {
         (Some(b), _) => {
             anyhow::ensure!(b.len() == 4, "--box needs four numbers x0,y0,x1,y1, not {}", b.len());
@@ -157,51 +153,14 @@ fn prepare(a: &Args, image: &std::path::Path, size: u32, default: Framing) -> Re
         (None, Some(m)) => Hint::Mask(m.clone()),
         (None, None) => Hint::None,
     };
-    let p = prepare_image_with(image, size, a.framing.unwrap_or(default), &hint)?;
-    p.notes.iter().for_each(|n| eprintln!("input: {n}"));
-    if let Some(mask) = &p.mask {
-        std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-        let path = a.out.join("input_mask.png");
-        mask.save_png(&path)?;
-        eprintln!("input: the mask used → {}", path.display());
-    }
-    Ok(p.image)
+    Ok(Photo { hint, framing: a.framing })
 }
 
-fn run_adversarial(a: &Args, image: &std::path::Path, dataset: &std::path::Path) -> Result<()> {
-    let mut tr =
-        svrf::fit::adversarial::adversarial_trainer(config(a), a.adv.config()?, dataset, a.resume.as_deref(), a.steps)
-            .with_context(|| {
-                a.resume.as_ref().map_or("starting".into(), |d| format!("resuming from {}", d.display()))
-            })?;
-    let canonical = prepare(a, image, tr.cfg.rig.out_size, Framing::Object)?;
-    let r = svrf::fit::adversarial::fit_adversarial(
-        &mut tr,
-        &canonical,
-        dataset,
-        &a.out,
-        a.checkpoint_every,
-        &mut Bars::default(),
-    )
-    .context("adversarial training stopped")?;
-    println!(
-        "input view: PSNR {:.2} dB after {} adversarial steps in {:.1} s; checkpoint {}, losses {}",
-        r.input_psnr,
-        r.steps,
-        r.seconds,
-        r.checkpoint.display(),
-        r.losses.display()
-    );
-    Ok(())
-}
-
-fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Result<()> {
-    anyhow::ensure!(a.pose.is_finite(), "--pose must be a finite angle");
-    let (_, meta) =
-        nerf::prior::train::load_prior(prior).with_context(|| format!("loading the prior {}", prior.display()))?;
-    let fine = a.fine_tune.then(|| {
-        let d = nerf::prior::finetune::FineTuneConfig::default();
-        nerf::prior::finetune::FineTuneConfig {
+/// --fine-tune's settings over the FineTuneConfig's defaults.
+fn fine_tune(a: &Args) -> Option<FineTuneConfig> {
+    a.fine_tune.then(|| {
+        let d = FineTuneConfig::default();
+        FineTuneConfig {
             symmetry: a.adv.symmetry.unwrap_or(d.symmetry),
             pull: a.pull.unwrap_or(d.pull),
             render_pull: a.render_pull.unwrap_or(d.render_pull),
@@ -211,113 +170,58 @@ fn run_prior(a: &Args, prior: &std::path::Path, image: &std::path::Path) -> Resu
             seed: a.seed.unwrap_or(d.seed),
             ..d
         }
-    });
-    if meta.config.input == nerf::prior::sketch::InputStyle::Sketch {
-        return run_drawing(a, prior, image, fine.as_ref());
-    }
-    let canonical = prepare(a, image, meta.image_size as u32, Framing::Keep)?;
-    // `--adversarial --dataset DIR` with --fine-tune: prior-finetune-adversarial, against DIR's train-car views.
-    let reals = match (a.adversarial, &a.dataset) {
-        (false, _) => None,
-        (true, Some(d)) if a.fine_tune => {
-            Some(gan::reals::real_views(d).with_context(|| format!("reading the real views of {}", d.display()))?)
-        }
-        (true, _) => anyhow::bail!(
-            "--adversarial with --prior needs --fine-tune and --dataset DIR (the discriminator's real views)"
-        ),
-    };
-    let r = svrf::fit::prior::fit_with_prior(prior, canonical, a.pose, fine.as_ref(), reals.as_deref(), &a.out)
-        .with_context(|| format!("applying the prior {}", prior.display()))?;
-    println!(
-        "{} in {:.2} s: input view re-rendered at PSNR {:.2} dB, IoU {:.3}; {}",
-        r.mode,
-        r.seconds,
-        r.input_psnr,
-        r.input_iou,
-        written(&a.out)
-    );
-    Ok(())
+    })
 }
 
-/// A sketch prior on a drawing: the car is found from the strokes, so the
-/// photo options (--box, --mask, --framing, --adversarial) do not apply.
-fn run_drawing(
-    a: &Args,
-    prior: &std::path::Path,
-    image: &std::path::Path,
-    fine: Option<&nerf::prior::finetune::FineTuneConfig>,
-) -> Result<()> {
-    anyhow::ensure!(
-        a.r#box.is_none() && a.mask.is_none() && a.framing.is_none() && !a.adversarial,
-        "{} is a sketch prior: a drawing's car is found from its strokes (no --box, --mask, --framing or --adversarial)",
-        prior.display()
-    );
-    let r = svrf::fit::drawing::fit_drawing(prior, image, a.pose, fine, &a.out)
-        .with_context(|| format!("applying the sketch prior {} to {}", prior.display(), image.display()))?;
-    println!(
-        "{} in {:.2} s ({} colours): silhouette IoU {:.3}, width 90°/270° ÷ 0° {:.2}; {}",
-        r.mode,
-        r.seconds,
-        r.colours,
-        r.silhouette_iou,
-        r.width_ratio,
-        written(&a.out)
-    );
-    Ok(())
-}
-
-/// What a prior fit wrote into `out`, for its closing line.
-fn written(out: &std::path::Path) -> String {
-    format!(
-        "views {}, turntable {}, checkpoint in {}",
-        out.join("views.png").display(),
-        out.join("turntable.gif").display(),
-        out.display()
-    )
-}
-
-pub fn run(a: &Args) -> Result<()> {
+/// The request the arguments make.
+fn request(a: &Args) -> Result<Request> {
     anyhow::ensure!(a.downscale == 1 || a.views.is_some(), "--downscale resizes the views of --views DIR");
     anyhow::ensure!(
         a.bound.is_none() || a.views.is_some(),
         "--bound is the scene bound of --views DIR (an image is framed as our normalised object)"
     );
-    if let (Some(prior), Some(image)) = (&a.prior, &a.image) {
-        return run_prior(a, &crate::models::resolve(prior), image);
-    }
-    if let (true, Some(image), Some(dataset)) = (a.adversarial, &a.image, &a.dataset) {
-        return run_adversarial(a, image, dataset);
-    }
-    let mut trainer = nerf::fit::trainer(config(a), a.resume.as_deref(), a.preset.is_some(), a.steps)
-        .with_context(|| a.resume.as_ref().map_or("starting".into(), |d| format!("resuming from {}", d.display())))?;
-    let source = match (&a.image, &a.views) {
-        (Some(path), _) => {
-            let rig = Rig::default();
-            let image = prepare(a, path, rig.out_size, Framing::Object)?;
-            FitSource::Image { image, pose_deg: a.pose, symmetry: a.adv.symmetry.unwrap_or(false), rig }
+    Ok(match (&a.prior, &a.image, &a.views) {
+        (Some(prior), Some(image), _) => Request::Prior {
+            prior: crate::models::resolve(prior),
+            image: image.clone(),
+            pose_deg: a.pose,
+            fine_tune: fine_tune(a),
+            adversarial: a.adversarial,
+            dataset: a.dataset.clone(),
+            photo: photo(a)?,
+        },
+        (None, Some(image), _) if a.adversarial => Request::Adversarial {
+            image: image.clone(),
+            dataset: a.dataset.clone().ok_or_else(|| anyhow::anyhow!("--adversarial needs --dataset DIR"))?,
+            adv: a.adv.config()?,
+            photo: photo(a)?,
+        },
+        (None, Some(image), _) => Request::Image {
+            image: image.clone(),
+            pose_deg: a.pose,
+            symmetry: a.adv.symmetry.unwrap_or(false),
+            photo: photo(a)?,
+        },
+        (None, None, Some(dir)) => {
+            Request::Views { dir: dir.clone(), hold_out: a.hold_out, downscale: a.downscale, bound: a.bound }
         }
-        (None, Some(dir)) => {
-            FitSource::Views { dir: dir.clone(), hold_out: a.hold_out, downscale: a.downscale, bound: a.bound }
-        }
-        (None, None) => anyhow::bail!("give --image IMG or --views DIR"),
+        _ => anyhow::bail!("give --image IMG or --views DIR"),
+    })
+}
+
+pub fn run(a: &Args) -> Result<()> {
+    let request = request(a)?;
+    let common = Common {
+        config: config(a),
+        preset_given: a.preset.is_some(),
+        steps: a.steps,
+        resume: a.resume.clone(),
+        out: a.out.clone(),
+        checkpoint_every: a.checkpoint_every,
+        profile_ops: a.profile_ops,
     };
-    trainer.set_op_profiling(a.profile_ops);
-    let start = trainer.step;
-    let r = nerf::fit::fit(&mut trainer, &source, &a.out, a.checkpoint_every, &mut Bars::default())?;
-    if let (Some(p), Some(iou), Some(png)) = (r.check_view_psnr, r.check_view_iou, &r.check_view_png) {
-        let what = if a.image.is_some() { "input view" } else { "held-out view" };
-        println!("{what}: PSNR {p:.2} dB, IoU {iou:.3} (truth | render in {})", png.display());
-    }
-    if a.views.is_some() {
-        let c = r.bound.centre;
-        println!("scene bound: radius {:.3} around ({:.3}, {:.3}, {:.3})", r.bound.radius, c[0], c[1], c[2]);
-    }
-    println!("fitted {} steps in {:.1} s; checkpoint {}", r.steps - start, r.seconds, r.checkpoint.display());
-    if let Some(profile) = trainer.op_profile() {
-        println!(
-            "time per op over the fit's steps (forward: since the previous op; backward: the op's closure):\n{profile}"
-        );
-    }
+    let outcome = svrf::fit::run(&request, &common, &mut Bars::default())?;
+    println!("{}", outcome.summary(&a.out));
     Ok(())
 }
 

@@ -61,6 +61,13 @@ impl Default for PaperConfig {
 pub enum ExperimentError {
     #[error("{0}")]
     Config(String),
+    /// What was being done, in front of what went wrong.
+    #[error("{what}")]
+    Context {
+        what: String,
+        #[source]
+        source: Box<ExperimentError>,
+    },
     #[error("{path}: {msg}")]
     File { path: PathBuf, msg: String },
     #[error("plot: {0}")]
