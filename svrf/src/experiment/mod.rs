@@ -96,6 +96,13 @@ pub enum ExperimentError {
     Drawing(#[from] nerf::drawing::DrawingError),
 }
 
+impl ExperimentError {
+    /// This error with `what` in front, as its cause.
+    pub fn context(self, what: impl Into<String>) -> Self {
+        ExperimentError::Context { what: what.into(), source: Box::new(self) }
+    }
+}
+
 /// An experiment's result.
 pub type Result<T> = std::result::Result<T, ExperimentError>;
 

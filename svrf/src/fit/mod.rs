@@ -81,13 +81,6 @@ pub enum Outcome {
     Drawing(drawing::DrawingFitReport),
 }
 
-impl ExperimentError {
-    /// This error with `what` in front, as its cause.
-    pub fn context(self, what: impl Into<String>) -> Self {
-        ExperimentError::Context { what: what.into(), source: Box::new(self) }
-    }
-}
-
 fn resuming(resume: &Option<PathBuf>) -> String {
     resume.as_ref().map_or("starting".into(), |d| format!("resuming from {}", d.display()))
 }
@@ -116,7 +109,14 @@ fn prepare(
 /// Fits `request` as `common` says.
 pub fn run(request: &Request, common: &Common, progress: &mut dyn Progress) -> Result<Outcome> {
     match request {
-        Request::Image { .. } | Request::Views { .. } => pixel(request, common, progress),
+        Request::Image { image, pose_deg, symmetry, photo } => pixel(common, progress, true, |progress| {
+            let rig = Rig::default();
+            let image = prepare(photo, image, rig.out_size, Framing::Object, &common.out, progress)?;
+            Ok(FitSource::Image { image, pose_deg: *pose_deg, symmetry: *symmetry, rig })
+        }),
+        Request::Views { dir, hold_out, downscale, bound } => pixel(common, progress, false, |_| {
+            Ok(FitSource::Views { dir: dir.clone(), hold_out: *hold_out, downscale: *downscale, bound: *bound })
+        }),
         Request::Adversarial { image, dataset, adv, photo } => {
             let mut tr = adversarial::adversarial_trainer(
                 common.config.clone(),
@@ -145,26 +145,23 @@ pub fn run(request: &Request, common: &Common, progress: &mut dyn Progress) -> R
     }
 }
 
-fn pixel(request: &Request, common: &Common, progress: &mut dyn Progress) -> Result<Outcome> {
+/// A pixel fit of the source `source` makes (after the trainer, so a bad
+/// resume is reported before the input is read).
+fn pixel(
+    common: &Common,
+    progress: &mut dyn Progress,
+    from_image: bool,
+    source: impl FnOnce(&mut dyn Progress) -> Result<FitSource>,
+) -> Result<Outcome> {
     let mut trainer =
         nerf::fit::trainer(common.config.clone(), common.resume.as_deref(), common.preset_given, common.steps)
             .map_err(|e| ExperimentError::from(e).context(resuming(&common.resume)))?;
-    let source = match request {
-        Request::Image { image, pose_deg, symmetry, photo } => {
-            let rig = Rig::default();
-            let image = prepare(photo, image, rig.out_size, Framing::Object, &common.out, progress)?;
-            FitSource::Image { image, pose_deg: *pose_deg, symmetry: *symmetry, rig }
-        }
-        Request::Views { dir, hold_out, downscale, bound } => {
-            FitSource::Views { dir: dir.clone(), hold_out: *hold_out, downscale: *downscale, bound: *bound }
-        }
-        _ => unreachable!("pixel() takes the pixel requests"),
-    };
+    let source = source(progress)?;
     trainer.set_op_profiling(common.profile_ops);
     let start = trainer.step;
     let report = nerf::fit::fit(&mut trainer, &source, &common.out, common.checkpoint_every, progress)?;
     let profile = trainer.op_profile().map(|p| p.to_string());
-    Ok(Outcome::Pixel { report, start, from_image: matches!(request, Request::Image { .. }), profile })
+    Ok(Outcome::Pixel { report, start, from_image, profile })
 }
 
 #[allow(clippy::too_many_arguments)]
