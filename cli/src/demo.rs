@@ -12,6 +12,7 @@ use anyhow::Result;
 use gan::config::AdvConfig;
 use nerf::prior::finetune::FineTuneConfig;
 use std::path::PathBuf;
+use svrf::experiment::compare::Method;
 use svrf::experiment::demo::{run_demo, DemoConfig};
 use svrf::experiment::PaperConfig;
 
@@ -84,13 +85,10 @@ pub fn run(a: &Args) -> Result<()> {
         "(a) pixel loss: canonical {:.2} dB, novel views {:.2} dB; (b) + adversarial: canonical {:.2} dB, novel views {:.2} dB",
         pe.canonical_psnr, pe.novel_psnr, ae.canonical_psnr, ae.novel_psnr
     );
-    let ft = &demo.prior["methods"]["prior-finetune"];
+    let ft = demo.prior.mean(Method::PriorFinetune);
     println!(
         "the prior, fine-tuned in {:.0} s: canonical {:.2} dB, novel views {:.2} dB, IoU {:.3}",
-        ft["seconds_per_car"].as_f64().unwrap_or(f64::NAN),
-        ft["canonical_psnr"].as_f64().unwrap_or(f64::NAN),
-        ft["novel_psnr"].as_f64().unwrap_or(f64::NAN),
-        ft["novel_iou"].as_f64().unwrap_or(f64::NAN)
+        ft.seconds_per_car, ft.canonical_psnr, ft.novel_psnr, ft.novel_iou
     );
     if let Some(d) = &demo.drawing {
         println!(

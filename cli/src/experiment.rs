@@ -168,15 +168,15 @@ fn compare(c: &CompareArgs) -> Result<()> {
         prior_sketch: crate::models::resolve(&c.prior_sketch),
     };
     let summary = run_compare(&cfg, &mut Bars::default())?;
-    for m in &cfg.methods {
-        let r = &summary["methods"][m.name()];
+    for &m in &cfg.methods {
+        let r = summary.mean(m);
         println!(
             "{:<26} novel PSNR {:.2} dB  novel IoU {:.3}  canonical {:.2} dB  {:.1} s/car",
             m.name(),
-            r["novel_psnr"].as_f64().unwrap_or(f64::NAN),
-            r["novel_iou"].as_f64().unwrap_or(f64::NAN),
-            r["canonical_psnr"].as_f64().unwrap_or(f64::NAN),
-            r["seconds_per_car"].as_f64().unwrap_or(f64::NAN)
+            r.novel_psnr,
+            r.novel_iou,
+            r.canonical_psnr,
+            r.seconds_per_car
         );
     }
     println!("report: {}", cfg.paper.out.join("report.md").display());

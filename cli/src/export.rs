@@ -1,10 +1,11 @@
 //! `svrf export`: a fitted field's surface as a mesh (GLB, PLY, OBJ) or a
 //! coloured point cloud (PLY), in the field's frame (`svrf::export`).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
-use svrf::export::write::{write, Format};
-use svrf::export::{extract, ExportConfig, Threshold};
+use svrf::export::write::Format;
+use svrf::export::{ExportConfig, Threshold};
+use svrf::output::export_checkpoint;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -42,18 +43,13 @@ fn format_of(a: &Args) -> Result<Format> {
 
 pub fn run(a: &Args) -> Result<()> {
     let format = format_of(a)?;
-    let field = nerf::prior::fitted::load_renderer(&a.checkpoint)
-        .with_context(|| format!("loading {}", a.checkpoint.display()))?;
     let cfg = ExportConfig {
         resolution: a.resolution,
         threshold: a.threshold.map_or(Threshold::Auto, Threshold::Sigma),
         ..ExportConfig::default()
     };
-    let name = a.checkpoint.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "field".into());
-    let mesh = extract(field.as_ref(), &cfg, &name).with_context(|| format!("exporting {}", a.checkpoint.display()))?;
-    write(&mesh, format, a.points, &a.out).with_context(|| format!("writing {}", a.out.display()))?;
-    let tau = mesh.extras["threshold_sigma"].as_f64().unwrap_or(f64::NAN);
-    let how = match mesh.extras["calibration_iou"].as_f64() {
+    let mesh = export_checkpoint(&a.checkpoint, &cfg, format, a.points, &a.out)?;
+    let how = match mesh.calibration_iou {
         Some(iou) => format!("auto, silhouette IoU {iou:.3} against the renders"),
         None => "given".into(),
     };
@@ -62,6 +58,6 @@ pub fn run(a: &Args) -> Result<()> {
     } else {
         format!("{} vertices, {} triangles", mesh.positions.len(), mesh.triangles.len())
     };
-    println!("σ = {tau:.3} ({how}): {what} → {}", a.out.display());
+    println!("σ = {:.3} ({how}): {what} → {}", mesh.threshold, a.out.display());
     Ok(())
 }

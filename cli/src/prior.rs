@@ -84,15 +84,6 @@ pub fn run(a: &Args) -> Result<()> {
     }
 }
 
-fn commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map_or_else(|| "unknown".into(), |o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-}
-
 fn train(a: &TrainArgs) -> Result<()> {
     anyhow::ensure!(
         a.steps > 0 && a.cars_per_step > 0 && a.rays_per_car > 0,
@@ -142,7 +133,7 @@ fn train(a: &TrainArgs) -> Result<()> {
         checkpoint_every: a.checkpoint_every,
         eval_cars: a.eval_cars,
         command: std::env::args().collect::<Vec<_>>().join(" "),
-        commit: commit(),
+        commit: svrf::output::git_commit(),
     };
     let mut bars = crate::progress::Bars::default();
     let r = train_prior(&opts, &mut bars).with_context(|| format!("training the prior {}", a.out.display()))?;

@@ -1,8 +1,8 @@
 //! `svrf render`: renders a fitted radiance field at given angles as a PNG
 //! row (the paper's Fig. 8), optionally with depth and opacity rows, and a
-//! GIF turntable (`svrf::experiment::write_views`).
+//! GIF turntable (`svrf::output::render_checkpoint`).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use geometry::rig::Rig;
 use std::path::PathBuf;
 
@@ -33,10 +33,7 @@ pub struct Args {
 
 pub fn run(a: &Args) -> Result<()> {
     anyhow::ensure!(!a.angles.is_empty() && a.angles.iter().all(|v| v.is_finite()), "--angles needs finite numbers");
-    let model = nerf::prior::fitted::load_renderer(&a.checkpoint)
-        .with_context(|| format!("loading {}", a.checkpoint.display()))?;
-    let rig = Rig::with_out_size(a.size);
-    svrf::experiment::write_views(model.as_ref(), &rig, &a.angles, &a.out, a.depth, a.gif.as_deref(), a.scale)?;
+    svrf::output::render_checkpoint(&a.checkpoint, a.size, &a.angles, &a.out, a.depth, a.gif.as_deref(), a.scale)?;
     println!("{} views at {:?}° → {}", a.angles.len(), a.angles, a.out.display());
     if let Some(g) = &a.gif {
         println!("turntable → {}", g.display());

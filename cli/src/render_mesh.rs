@@ -1,14 +1,11 @@
 //! `svrf render-mesh`: previews a mesh file or a procedural car
-//! (`procedural:N`) as a PNG grid at the given angles.
+//! (`procedural:N`) as a PNG grid at the given angles (`svrf::preview`).
 
 use anyhow::{Context, Result};
-use geometry::camera::Camera;
-use geometry::image::Image;
 use scene::config::SceneConfig;
-use scene::import::{load_mesh, load_mesh_as_is, Front};
-use scene::procedural;
-use scene::render::{render, PreparedMesh};
+use scene::import::Front;
 use std::path::PathBuf;
+use svrf::preview::{preview_mesh, MeshSource, PreviewConfig};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -80,32 +77,21 @@ pub fn run(a: &Args) -> Result<()> {
         scene_cfg.sketch = Some(style);
         scene_cfg.supersample = scene_cfg.supersample.max(2);
     }
-    let mesh = if let Some(n) = a.mesh.strip_prefix("procedural:") {
-        let n: usize = n.parse().with_context(|| format!("procedural:N needs a number, got {n:?}"))?;
-        procedural::car(a.seed, n).1
+    let source = if let Some(n) = a.mesh.strip_prefix("procedural:") {
+        let index: usize = n.parse().with_context(|| format!("procedural:N needs a number, got {n:?}"))?;
+        MeshSource::Procedural { seed: a.seed, index }
+    } else if a.no_normalize {
+        MeshSource::FileAsIs(PathBuf::from(&a.mesh))
     } else {
-        let path = std::path::Path::new(&a.mesh);
-        let imported = if a.no_normalize { load_mesh_as_is(path)? } else { load_mesh(path, a.front)? };
-        for w in &imported.warnings {
-            eprintln!("warning: {w}");
-        }
-        imported.mesh
+        MeshSource::File { path: PathBuf::from(&a.mesh), front: a.front }
     };
-    let name = mesh.name.clone();
-    let scene = PreparedMesh::new(mesh)?;
-    let views: Vec<Image> = a
-        .angles
-        .iter()
-        .map(|&deg| {
-            let camera = if a.no_normalize {
-                geometry::rig::Rig::with_out_size(a.size).camera_at(deg, a.elevation)
-            } else {
-                Camera::on_ring(deg, a.elevation, 3.0, 22.0, a.size, a.size)
-            };
-            render(&scene, &camera, &scene_cfg).image
-        })
-        .collect();
-    Image::grid(&views, views.len()).save_png(&a.out)?;
-    println!("{name}: {} views at {:?}° → {}", views.len(), a.angles, a.out.display());
+    let cfg =
+        PreviewConfig { source, angles: a.angles.clone(), elevation: a.elevation, size: a.size, scene: scene_cfg };
+    let preview = preview_mesh(&cfg)?;
+    for w in &preview.warnings {
+        eprintln!("warning: {w}");
+    }
+    preview.image.save_png(&a.out)?;
+    println!("{}: {} views at {:?}° → {}", preview.name, preview.views, a.angles, a.out.display());
     Ok(())
 }

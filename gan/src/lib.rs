@@ -13,6 +13,9 @@
 //! * [`checkpoint`] — its checkpoints (G, D, both optimizers, the random
 //!   stream), resumable bit for bit, and its run for the one run loop.
 //! * [`error`] — what stops training.
+//! * [`prior`] — the adversarial losses of a learned prior: across cars
+//!   (the paper's multi-scene baseline, `--loss cs236`) and in fine-tuning
+//!   on one input (`prior-finetune-adversarial`).
 //!
 //! docs/design/paper.md maps every equation and figure to its code.
 
@@ -20,9 +23,8 @@ pub mod checkpoint;
 pub mod config;
 pub mod discriminator;
 pub mod error;
-pub mod finetune_adversarial;
 pub mod loss;
 pub mod pairing;
-pub mod prior_cs236;
+pub mod prior;
 pub mod reals;
 pub mod train;

@@ -89,6 +89,11 @@ pub fn r1_penalty<F: Float>(
     tape.mul_scalar(m, F::c(gamma / (2.0 * sigma * sigma)))
 }
 
+/// The mean of σ(z) over logits `z`: the share D gives "real", for logs.
+pub fn mean_sigmoid(z: &ArrayD<f32>) -> f32 {
+    z.iter().map(|&v| 1.0 / (1.0 + (-v).exp())).sum::<f32>() / z.len().max(1) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

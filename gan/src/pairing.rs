@@ -13,7 +13,7 @@
 
 use crate::config::Pairing;
 use crate::reals::RealView;
-use crate::train::to_nchw;
+use geometry::image::Image;
 use ndarray::ArrayD;
 use rand::Rng;
 
@@ -37,6 +37,12 @@ impl Triples {
         let conds: Vec<ArrayD<f32>> = parts.iter().map(|p| p.1.clone()).collect();
         Triples { views: stack(&views), conditions: stack(&conds), thetas: parts.iter().map(|p| p.2).collect() }
     }
+}
+
+/// An image as `(1, 3, H, W)` in [−1, 1].
+pub fn to_nchw(img: &Image) -> ArrayD<f32> {
+    let (w, h) = (img.width as usize, img.height as usize);
+    ArrayD::from_shape_fn(vec![1, 3, h, w], |ix| 2.0 * img.data[ix[2] * w + ix[3]][ix[1]] - 1.0)
 }
 
 /// Stacks `(1, 3, H, W)` images into `(N, 3, H, W)`.

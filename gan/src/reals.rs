@@ -2,6 +2,7 @@
 //! dataset (never a held-out car), each with its car's canonical view as
 //! the condition, the car's index and the view's ring angle.
 
+use geometry::error::FileError;
 use geometry::image::Image;
 use scene::dataset::cars::{canonical_view, Split};
 use scene::dataset::{nerf_synthetic, DatasetError};
@@ -32,11 +33,11 @@ pub fn real_views(dir: &Path) -> Result<Vec<RealView>, DatasetError> {
         }
     }
     if out.is_empty() {
-        return Err(DatasetError::Format { path: dir.join("split.json"), msg: "no train cars".into() });
+        return Err(DatasetError::from(FileError::format(dir.join("split.json"), "no train cars")));
     }
     Ok(out)
 }
 
 fn missing(dir: &Path, car: &str) -> DatasetError {
-    DatasetError::Format { path: dir.join(car), msg: "a view has no image".into() }
+    DatasetError::from(FileError::format(dir.join(car), "a view has no image"))
 }

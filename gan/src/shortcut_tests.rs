@@ -8,6 +8,7 @@
 use super::*;
 use crate::config::{AdvConfig, Pairing};
 use crate::discriminator::Norm;
+use crate::pairing::to_nchw;
 use geometry::rig::Rig;
 use nerf::config::Preset;
 use scene::dataset::cars::{dataset_scene, render_view};
@@ -81,7 +82,7 @@ fn accuracy_on_perfect_fakes(pairing: Pairing, norm: Norm, joint: bool, steps: u
 /// and eq. (3) read literally (where the condition carries nothing, by the
 /// car's look). Removing the condition shortcut does not remove the
 /// single-car one; a fake side with many cars (the prior) does, as
-/// `prior_cs236_shortcut_tests.rs` shows on the CS236 D step. This test
+/// `prior/across_cars_shortcut_tests.rs` shows on the CS236 D step. This test
 /// fails the day a D setting stays near chance here.
 #[test]
 fn every_pairing_separates_perfect_fakes_of_a_single_car() {

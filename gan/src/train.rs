@@ -23,8 +23,8 @@
 use crate::config::{AdvConfig, R1};
 use crate::discriminator::Discriminator;
 use crate::error::TrainError;
-use crate::loss::{discriminator_loss, gan_cls_loss, generator_loss, r1_exact, r1_penalty};
-use crate::pairing::{stack, Triples};
+use crate::loss::{discriminator_loss, gan_cls_loss, generator_loss, mean_sigmoid, r1_exact, r1_penalty};
+use crate::pairing::{stack, to_nchw, Triples};
 use crate::reals::RealView;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
@@ -118,16 +118,6 @@ pub struct AdversarialTrainer {
     /// The previous G step's views, conditions and poses (D's next fakes).
     pub(crate) fakes: Option<Triples>,
     supervised: Option<Supervised>,
-}
-
-/// An image as `(1, 3, H, W)` in [−1, 1].
-pub fn to_nchw(img: &Image) -> ArrayD<f32> {
-    let (w, h) = (img.width as usize, img.height as usize);
-    ArrayD::from_shape_fn(vec![1, 3, h, w], |ix| 2.0 * img.data[ix[2] * w + ix[3]][ix[1]] - 1.0)
-}
-
-pub(crate) fn mean_sigmoid(z: &ArrayD<f32>) -> f32 {
-    z.iter().map(|&v| 1.0 / (1.0 + (-v).exp())).sum::<f32>() / z.len().max(1) as f32
 }
 
 fn check(loss: f32, grads: &Gradients<f32>, step: u64, who: &'static str) -> Result<(), TrainError> {

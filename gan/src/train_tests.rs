@@ -1,5 +1,7 @@
 use super::*;
 use crate::config::AdvConfig;
+use crate::loss::mean_sigmoid;
+use crate::pairing::to_nchw;
 use geometry::rig::Rig;
 use nerf::config::Preset;
 use scene::dataset::cars::{dataset_scene, render_view};

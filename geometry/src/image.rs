@@ -1,17 +1,14 @@
 //! RGBA float images: crop, area resize, mirror, grids, and PNG files
 //! (written atomically).
 
+use crate::error::FileError;
 use std::path::{Path, PathBuf};
 
 /// An image problem, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum ImageError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("{path}: not a readable image ({msg})")]
     Decode { path: PathBuf, msg: String },
     #[error("{path}: image is {got_w}×{got_h}, expected {want_w}×{want_h}")]
@@ -140,7 +137,7 @@ impl Image {
             .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
             .map_err(|e| ImageError::Encode { path: path.into(), msg: e.to_string() })?;
         autodiff::io::atomic_write(path, &bytes).map_err(|e| match e {
-            autodiff::Error::Io { path, source } => ImageError::Io { path, source },
+            autodiff::Error::Io { path, source } => FileError::io(path, source).into(),
             other => ImageError::Encode { path: path.into(), msg: other.to_string() },
         })
     }
@@ -165,7 +162,7 @@ impl Image {
 
     /// Reads any PNG/JPEG the `image` crate decodes; missing alpha is 1.
     pub fn load(path: &Path) -> Result<Image, ImageError> {
-        let bytes = std::fs::read(path).map_err(|source| ImageError::Io { path: path.into(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| FileError::io(path, source))?;
         let img = image::load_from_memory(&bytes)
             .map_err(|e| ImageError::Decode { path: path.into(), msg: e.to_string() })?;
         let rgba = img.to_rgba8();

@@ -5,9 +5,11 @@
 //! * [`image`] — RGBA images in linear light, PNG/GIF in and out.
 //! * [`metrics`] — PSNR, SSIM, silhouette IoU, width and colour error.
 //! * [`colour`] — the sRGB transfer curve.
+//! * [`error`] — the file error the domain crates share.
 
 pub mod camera;
 pub mod colour;
+pub mod error;
 pub mod image;
 pub mod metrics;
 pub mod rig;

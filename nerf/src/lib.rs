@@ -16,10 +16,10 @@
 //! * [`eval`] — the one evaluator (per-angle metrics, the paper's signals).
 //!
 //! Beside the pipeline: [`occupancy`] (the grid that skips empty space),
-//! [`precision`] (f32 or f64 fits), [`prior`] (the learned prior: encoder,
-//! conditioning, training, feed-forward and fine-tuned fits) and
-//! [`drawing`] (a drawing read as a car's strokes, fills and silhouette:
-//! the sketch prior's input, so it lives below the prior).
+//! [`precision`] (f32 or f64 fits) and [`prior`] (the learned prior: encoder,
+//! conditioning, training, feed-forward and fine-tuned fits, and the
+//! drawing read as a car's strokes, fills and silhouette that the sketch
+//! prior trains on and is applied to).
 //!
 //! The camera, rig, images and metrics are `geometry`'s; the scenes and
 //! datasets are `scene`'s.
@@ -28,7 +28,6 @@ pub mod bound;
 pub mod checkpoint;
 pub mod composite;
 pub mod config;
-pub mod drawing;
 pub mod eval;
 pub mod field;
 pub mod fit;

@@ -7,7 +7,6 @@ use crate::composite::{composite_over, Composite, LastDelta};
 use crate::config::ModelConfig;
 use crate::field::Field;
 use crate::occupancy::OccupancyGrid;
-use crate::precision::Precision;
 use crate::rays::{camera_rays, Rays};
 use crate::sampling::{merge_sorted, sample_pdf, sample_points, stratified};
 use autodiff::nn::ParamStore;
@@ -268,20 +267,6 @@ impl<F: Float> Model<F> {
             *self.params.value_mut(dst) = other.params.value(id).clone();
         }
         Ok(())
-    }
-}
-
-impl<F: Precision> Model<F> {
-    /// Renders a whole image without recording gradients, in chunks of rays.
-    pub fn render(&self, camera: &Camera) -> Rendered {
-        F::render(self, camera)
-    }
-
-    /// Density σ and colour of the field the renders end with (the fine
-    /// network when there is one) at world points `(P, 3)` seen along unit
-    /// directions `(P, 3)`, without noise or gradients, in chunks.
-    pub fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
-        F::query(self, points, dirs)
     }
 }
 

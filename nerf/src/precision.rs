@@ -58,3 +58,24 @@ impl Precision for f64 {
         model.query_body(points, dirs)
     }
 }
+
+impl<F: Precision> Model<F> {
+    /// Renders a whole image without recording gradients, in chunks of rays.
+    pub fn render(&self, camera: &Camera) -> Rendered {
+        F::render(self, camera)
+    }
+
+    /// Density σ and colour of the field the renders end with (the fine
+    /// network when there is one) at world points `(P, 3)` seen along unit
+    /// directions `(P, 3)`, without noise or gradients, in chunks.
+    pub fn query(&self, points: &Array2<f32>, dirs: &Array2<f32>) -> (Vec<f32>, Vec<[f32; 3]>) {
+        F::query(self, points, dirs)
+    }
+}
+
+impl<F: Precision> Trainer<F> {
+    /// One Adam step on `rays_per_step` rays drawn from `views`.
+    pub fn step(&mut self, views: &[TrainView]) -> Result<StepStats, FitError> {
+        F::train_step(self, views)
+    }
+}

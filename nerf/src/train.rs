@@ -6,7 +6,6 @@
 use crate::config::{FitConfig, Preset, TrainConfig};
 use crate::loss::pixel_loss;
 use crate::model::{to_f32, Model};
-use crate::precision::Precision;
 use crate::views::{sample_batch, TrainView, ViewError};
 use autodiff::optim::Adam;
 use autodiff::{Float, Tape};
@@ -113,12 +112,5 @@ impl<F: Float> Trainer<F> {
         self.adam.step(&mut self.model.params, &grads);
         self.step += 1;
         Ok(StepStats { loss: loss_value, psnr: -10.0 * last_value.max(1e-10).log10(), lr })
-    }
-}
-
-impl<F: Precision> Trainer<F> {
-    /// One Adam step on `rays_per_step` rays drawn from `views`.
-    pub fn step(&mut self, views: &[TrainView]) -> Result<StepStats, FitError> {
-        F::train_step(self, views)
     }
 }

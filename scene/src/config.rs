@@ -22,6 +22,7 @@
 //! ```
 
 use super::SceneError;
+use geometry::error::FileError;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -130,8 +131,8 @@ impl SceneConfig {
 
     /// Reads a scene file (`.toml` or `.json`), naming the file in errors.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
-        let fail = |msg: String| SceneError::Format { path: path.into(), msg };
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::from(FileError::io(path, source)))?;
+        let fail = |msg: String| SceneError::from(FileError::format(path, msg));
         let cfg: SceneConfig = match path.extension().and_then(|e| e.to_str()) {
             Some("json") => serde_json::from_str(&text).map_err(|e| fail(format!("malformed scene JSON: {e}")))?,
             Some("toml") => toml::from_str(&text).map_err(|e| fail(format!("malformed scene TOML: {e}")))?,

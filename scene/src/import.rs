@@ -13,8 +13,8 @@
 //! falls back to its base colour and a warning says so.
 
 use super::{Material, Mesh, SceneError, Texture};
-use crate::render::to_linear;
 use geometry::colour::srgb_to_linear;
+use geometry::error::FileError;
 use glam::{Mat4, Vec2, Vec3};
 use std::path::Path;
 
@@ -75,8 +75,8 @@ pub fn load_mesh(path: &Path, front: Front) -> Result<Imported, SceneError> {
 /// front +x and no normalisation (for files already in a field's frame,
 /// such as `svrf export`'s).
 pub fn load_mesh_as_is(path: &Path) -> Result<Imported, SceneError> {
-    let fail = |msg: String| SceneError::Format { path: path.into(), msg };
-    let meta = std::fs::metadata(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+    let fail = |msg: String| SceneError::from(FileError::format(path, msg));
+    let meta = std::fs::metadata(path).map_err(|source| SceneError::from(FileError::io(path, source)))?;
     if meta.len() == 0 {
         return Err(fail("file is empty".into()));
     }
@@ -103,12 +103,15 @@ fn load_texture(path: &Path, warnings: &mut Vec<String>) -> Option<Texture> {
 
 fn texture_from(img: image::DynamicImage) -> Texture {
     let rgb = img.to_rgb8();
-    let texels = rgb.pixels().map(|p| Vec3::new(to_linear(p[0]), to_linear(p[1]), to_linear(p[2]))).collect();
+    let texels = rgb
+        .pixels()
+        .map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32).map(|v| srgb_to_linear(v / 255.0)))
+        .collect();
     Texture { width: rgb.width(), height: rgb.height(), texels }
 }
 
 fn load_obj(path: &Path) -> Result<Imported, SceneError> {
-    let fail = |msg: String| SceneError::Format { path: path.into(), msg };
+    let fail = |msg: String| SceneError::from(FileError::format(path, msg));
     let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
     let (models, materials) =
         tobj::load_obj(path, &opts).map_err(|e| fail(format!("not a readable OBJ file ({e})")))?;
@@ -174,8 +177,8 @@ fn load_obj(path: &Path) -> Result<Imported, SceneError> {
 }
 
 fn load_gltf(path: &Path) -> Result<Imported, SceneError> {
-    let fail = |msg: String| SceneError::Format { path: path.into(), msg };
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.into(), source })?;
+    let fail = |msg: String| SceneError::from(FileError::format(path, msg));
+    let bytes = std::fs::read(path).map_err(|source| SceneError::from(FileError::io(path, source)))?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| fail(format!("not a readable glTF file ({e})")))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&gltf.document, Some(dir), gltf.blob.clone())
@@ -274,7 +277,7 @@ fn gltf_primitive(
     path: &Path,
     out: &mut GltfOut,
 ) -> Result<(), SceneError> {
-    let fail = |msg: String| SceneError::Format { path: path.into(), msg };
+    let fail = |msg: String| SceneError::from(FileError::format(path, msg));
     if prim.mode() != gltf::mesh::Mode::Triangles {
         out.warnings.push(format!("{}: skipped a non-triangle primitive", path.display()));
         return Ok(());

@@ -10,6 +10,8 @@
 //! * [`dataset`]: the formats on disk (NeRF-synthetic, SRN, the car dataset);
 //! * [`tradeoffs`]: what each effect costs in time against what it changes.
 
+use geometry::error::FileError;
+
 pub mod bvh;
 pub mod config;
 pub mod dataset;
@@ -18,22 +20,16 @@ pub mod import;
 pub mod procedural;
 pub mod render;
 pub mod sketch;
+pub mod trace;
 pub mod tradeoffs;
 
 use glam::{Vec2, Vec3};
-use std::path::PathBuf;
 
 /// A scene or mesh problem, naming the file where there is one.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: {msg}")]
-    Format { path: PathBuf, msg: String },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("mesh {name}: {msg}")]
     InvalidMesh { name: String, msg: String },
 }

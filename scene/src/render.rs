@@ -8,78 +8,13 @@
 //! evaluations actually done, so tests can prove that an effect declared off
 //! costs nothing.
 
-use super::bvh::Bvh;
 use super::config::SceneConfig;
-use super::Mesh;
+pub use super::trace::{PreparedMesh, Render, RenderStats};
 use geometry::camera::{Camera, Ray};
+use geometry::colour::linear_to_srgb;
 use geometry::image::Image;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
-
-/// A mesh ready to render: its BVH and face normals.
-pub struct PreparedMesh {
-    pub mesh: Mesh,
-    bvh: Bvh,
-    normals: Vec<Vec3>,
-}
-
-impl PreparedMesh {
-    /// Validates the mesh and builds its BVH.
-    pub fn new(mesh: Mesh) -> Result<Self, super::SceneError> {
-        mesh.validate()?;
-        let bvh = Bvh::build(&mesh);
-        let normals = mesh
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-                (b - a).cross(c - a).normalize_or_zero()
-            })
-            .collect();
-        Ok(PreparedMesh { mesh, bvh, normals })
-    }
-
-    /// The nearest hit of `ray` beyond `near`.
-    pub(crate) fn intersect(&self, ray: &Ray, near: f32) -> Option<super::bvh::Hit> {
-        self.bvh.intersect(ray, near, f32::INFINITY)
-    }
-
-    /// The unit normal of triangle `t` (by its winding).
-    pub(crate) fn face_normal(&self, t: u32) -> Vec3 {
-        self.normals[t as usize]
-    }
-}
-
-/// What a render did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RenderStats {
-    pub primary_rays: u64,
-    pub shadow_rays: u64,
-    pub diffuse_evals: u64,
-    pub specular_evals: u64,
-    pub ambient_evals: u64,
-    pub texture_lookups: u64,
-}
-
-impl std::ops::Add for RenderStats {
-    type Output = RenderStats;
-    fn add(self, o: RenderStats) -> RenderStats {
-        RenderStats {
-            primary_rays: self.primary_rays + o.primary_rays,
-            shadow_rays: self.shadow_rays + o.shadow_rays,
-            diffuse_evals: self.diffuse_evals + o.diffuse_evals,
-            specular_evals: self.specular_evals + o.specular_evals,
-            ambient_evals: self.ambient_evals + o.ambient_evals,
-            texture_lookups: self.texture_lookups + o.texture_lookups,
-        }
-    }
-}
-
-/// An image (display-encoded sRGB with alpha) and what it cost.
-pub struct Render {
-    pub image: Image,
-    pub stats: RenderStats,
-}
 
 struct Light {
     pos: Vec3,
@@ -167,7 +102,7 @@ pub fn render_region(scene: &PreparedMesh, camera: &Camera, cfg: &SceneConfig, r
                     }
                     let k = 1.0 / (n * n) as f32;
                     let c = (color * k).clamp(Vec3::ZERO, Vec3::ONE);
-                    [to_srgb(c.x), to_srgb(c.y), to_srgb(c.z), cover * k]
+                    [linear_to_srgb(c.x), linear_to_srgb(c.y), linear_to_srgb(c.z), cover * k]
                 })
                 .collect();
             (row, stats)
@@ -260,24 +195,5 @@ fn spot_falloff(cos: f32, cos_total: f32, cos_start: f32) -> f32 {
     } else {
         let d = (cos - cos_total) / (cos_start - cos_total);
         d * d * d * d
-    }
-}
-
-/// sRGB 8-bit → linear (IEC 61966-2-1), for textures.
-pub fn to_linear(v: u8) -> f32 {
-    let c = v as f32 / 255.0;
-    if c <= 0.040_45 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// Linear → sRGB transfer (IEC 61966-2-1).
-pub fn to_srgb(c: f32) -> f32 {
-    if c <= 0.003_130_8 {
-        12.92 * c
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
     }
 }

@@ -19,8 +19,9 @@
 //! material colours (a coloured drawing); otherwise the page is white.
 //! The result is opaque (alpha 1): a drawing is a page, not a cut-out.
 
-use super::render::{to_srgb, PreparedMesh, Render, RenderStats};
+use super::trace::{PreparedMesh, Render, RenderStats};
 use geometry::camera::Camera;
+use geometry::colour::linear_to_srgb;
 use geometry::image::Image;
 use glam::Vec3;
 use rand::{Rng, SeedableRng};
@@ -241,7 +242,7 @@ pub fn render(scene: &PreparedMesh, camera: &Camera, supersample: u32, style: &S
                         ink_colour
                     } else {
                         match (style.fills, buf[y * w + x]) {
-                            (true, Some(s)) => s.albedo.clamp(Vec3::ZERO, Vec3::ONE).map(to_srgb),
+                            (true, Some(s)) => s.albedo.clamp(Vec3::ZERO, Vec3::ONE).map(linear_to_srgb),
                             _ => Vec3::ONE,
                         }
                     };

@@ -28,9 +28,9 @@ use scene::import::{load_mesh, Front};
 use scene::render::PreparedMesh;
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use svrf::experiment::upscale;
 use svrf::fit::prior::fit_with_prior;
 use svrf::input::photo::{prepare_image, Framing};
+use svrf::output::upscale;
 
 /// Photos per car.
 const POSES_PER_CAR: usize = 2;

@@ -7,13 +7,20 @@
 //!   adversarial fit, the prior (feed-forward and fine-tuned) and drawings;
 //! * [`experiment`] — the paper's experiment, the comparison of every
 //!   method on held-out cars, the main job (`svrf demo`) and the sweep;
-//! * [`report`] — what they write for people: the markdown report and its
-//!   figures, the one-page HTML report, and the plots;
+//! * [`report`] — what they write for people: the one-page HTML report and
+//!   the plots;
 //! * [`input`] — a user's photo made into a training view (GrabCut and masks);
-//! * [`export`] — a field out as a mesh or point cloud (GLB, PLY, OBJ).
+//! * [`export`] — a field out as a mesh or point cloud (GLB, PLY, OBJ);
+//! * [`eval`] — a fitted field against ground-truth views;
+//! * [`preview`] — a mesh or procedural car seen at ring angles;
+//! * [`output`] and [`error`] — what every job writes and what stops it.
 
+pub mod error;
+pub mod eval;
 pub mod experiment;
 pub mod export;
 pub mod fit;
 pub mod input;
+pub mod output;
+pub mod preview;
 pub mod report;

@@ -1,6 +1,6 @@
 //! Across the crates, as a user's run goes: a dataset on disk (`scene::dataset`),
 //! a single-view fit through the one run loop (`nerf::fit`), its checkpoint
-//! reloaded and rendered (`nerf::checkpoint`, `svrf::experiment::write_views`),
+//! reloaded and rendered (`nerf::checkpoint`, `svrf::output::write_views`),
 //! and the one evaluator against the held-out ground truth (`nerf::eval`),
 //! with thresholds a model that learned nothing misses.
 
@@ -32,7 +32,7 @@ fn one_car_from_dataset_to_metrics() {
     // The checkpoint on disk is the model: reload it and render the grid a user would look at.
     let model = nerf::checkpoint::load_model(&dir.join("fit"), Some(Preset::Fast)).unwrap();
     let png = dir.join("views.png");
-    svrf::experiment::write_views(&model, &split.rig, &[0.0, 90.0, 180.0], &png, true, None, 2).unwrap();
+    svrf::output::write_views(&model, &split.rig, &[0.0, 90.0, 180.0], &png, true, None, 2).unwrap();
     let grid = Image::load(&png).unwrap();
     assert_eq!((grid.width, grid.height), (3 * 32 * 2, 3 * 32 * 2));
     let e = nerf::eval::evaluate(&model, &truth, Some(&canonical), &nerf::eval::supervised_angles(true));

@@ -4,7 +4,7 @@
 //! from the front than from the side. A prior that ignored its input, or a
 //! per-scene fit (as wide at 90° as at 0°: ratio ≈ 1), would miss.
 
-use nerf::drawing::Drawing;
+use nerf::prior::drawing::Drawing;
 use scene::doodle::Doodle;
 use std::path::{Path, PathBuf};
 use svrf::fit::drawing::{drawing_fit, width_ratio};

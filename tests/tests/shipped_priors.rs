@@ -3,12 +3,12 @@
 //! from every angle (far above what a prior that learned nothing scores),
 //! and replaying its settings reproduces its logged losses.
 
-use gan::prior_cs236::{Cs236, Cs236Run};
+use gan::prior::across_cars::{AcrossCars, AcrossCarsRun};
 use geometry::image::Image;
 use geometry::rig::{Rig, EVAL_ANGLES};
-use nerf::drawing::Drawing;
 use nerf::eval::evaluate_with;
 use nerf::prior::data::{PriorData, Subset};
+use nerf::prior::drawing::Drawing;
 use nerf::prior::model::InputView;
 use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{load_prior, PriorTrainer};
@@ -143,10 +143,10 @@ fn replay(meta: &nerf::prior::train::PriorMeta, data: &PriorData, steps: usize) 
     let mut t = PriorTrainer::new(meta.config.clone(), meta.train.clone(), data).unwrap();
     // The CS236 variant steps with its discriminator, its pixel loss on the canonical views.
     let pixel = data.canonical_only();
-    let mut cs236 = meta.train.adversarial.clone().map(|a| Cs236::new(a, data, meta.train.seed).unwrap());
+    let mut cs236 = meta.train.adversarial.clone().map(|a| AcrossCars::new(a, data, meta.train.seed).unwrap());
     (0..steps)
         .map(|_| match cs236.as_mut() {
-            Some(d) => Cs236Run { trainer: &mut t, cs236: d, pixel: &pixel }.step().unwrap().0.loss,
+            Some(d) => AcrossCarsRun { trainer: &mut t, cs236: d, pixel: &pixel }.step().unwrap().0.loss,
             None => t.step(data).unwrap().loss,
         })
         .collect()

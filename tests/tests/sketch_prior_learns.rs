@@ -5,9 +5,9 @@
 //! wide from the front as from the side, while cars are about half as wide.
 
 use nerf::config::{FitConfig, Preset};
-use nerf::drawing::Drawing;
 use nerf::fit::{fit, FitSource};
 use nerf::prior::data::{PriorData, Subset};
+use nerf::prior::drawing::Drawing;
 use nerf::prior::sketch::InputStyle;
 use nerf::prior::train::PriorTrainer;
 use nerf::prior::{Conditioning, PriorConfig, PriorTrainConfig};

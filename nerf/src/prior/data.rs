@@ -6,8 +6,9 @@
 use super::model::InputView;
 use super::sketch::{grey, mean_frame, training_inputs, InputStyle};
 use super::{PriorError, PriorTrainConfig};
-use crate::drawing::{Drawing, Frame};
+use crate::prior::drawing::{Drawing, Frame};
 use crate::views::{shuffled_batch, RayBatch, TrainView};
+use geometry::error::FileError;
 use geometry::rig::Rig;
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -66,9 +67,11 @@ fn car_views(dir: &Path, car: &str, limit: Option<usize>) -> Result<CarViews, Pr
     for v in views {
         let camera = v.camera();
         let Some(image) = v.image else { continue };
-        let tv = TrainView::new(&camera, &image, None).map_err(|e| DatasetError::Format {
-            path: dir.join(car).join("transforms.json"),
-            msg: format!("view {}: {e}", v.name),
+        let tv = TrainView::new(&camera, &image, None).map_err(|e| {
+            DatasetError::from(FileError::format(
+                dir.join(car).join("transforms.json"),
+                format!("view {}: {e}", v.name),
+            ))
         })?;
         train.push(tv);
         inputs.push(InputView { camera, image });

@@ -105,7 +105,7 @@ fn concat_batches(a: RayBatch, b: RayBatch) -> RayBatch {
 }
 
 /// A term added to the fine-tuning loss each step (the adversarial loss of
-/// `prior-finetune-adversarial`, in `gan::finetune_adversarial`), rendered
+/// `prior-finetune-adversarial`, in `gan::prior::finetune`), rendered
 /// on the step's tape from the fit's condition `cond`.
 pub trait FineTuneTerm {
     fn term(

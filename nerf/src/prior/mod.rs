@@ -27,9 +27,13 @@
 //! Files: [`encoder`] (the conv net), [`field`] (the conditioned MLP),
 //! [`model`] (encoder + field + rendering), [`data`] (train cars and their
 //! ray batches), [`train`] (the multi-view pixel loss, resumable),
-//! [`sketch`] (drawings as inputs).
+//! [`sketch`] and [`drawing`] (drawings as inputs: the page read as
+//! strokes, fills and silhouette, the same for the renderer's sketches in
+//! training and a user's drawing when applied), [`finetune`] and
+//! [`fitted`] (one input's fit, feed-forward or fine-tuned).
 
 pub mod data;
+pub mod drawing;
 pub mod encoder;
 pub mod field;
 pub mod finetune;
@@ -147,7 +151,7 @@ pub struct PriorTrainConfig {
     pub warmup_steps: u64,
     /// The CS236 variant (Sec. 2.10): when set, the pixel loss sees only the
     /// canonical views and a conditional adversarial loss judges generated
-    /// views at other poses (trained by `gan::prior_cs236`).
+    /// views at other poses (trained by `gan::prior::across_cars`).
     #[serde(default)]
     pub adversarial: Option<AdversarialPrior>,
 }

@@ -8,7 +8,7 @@
 //! car in neutral colours rather than a guessed paint (ours).
 
 use super::model::InputView;
-use crate::drawing::{Colours, Drawing, Frame, Placement};
+use crate::prior::drawing::{Colours, Drawing, Frame, Placement};
 use geometry::camera::Camera;
 use geometry::image::Image;
 use ndarray::Array2;
@@ -101,7 +101,8 @@ impl DrawingInput {
         for (k, p) in out.data.iter_mut().enumerate() {
             let a = p[3];
             let r = render.data[k];
-            let own = [0, 1, 2].map(|c| if r[3] > 1e-3 { (r[c] / r[3]).min(1.0) } else { crate::drawing::NEUTRAL });
+            let own =
+                [0, 1, 2].map(|c| if r[3] > 1e-3 { (r[c] / r[3]).min(1.0) } else { crate::prior::drawing::NEUTRAL });
             let f = self.fill.data[k];
             let colour = if self.colours == Colours::Fills && f[3] > 0.5 {
                 [0, 1, 2].map(|c| f[c] / f[3])

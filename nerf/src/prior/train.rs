@@ -43,11 +43,11 @@ pub struct PriorMeta {
     /// A sketch prior's mean silhouette placement (`prior::sketch::mean_frame`),
     /// where a user's drawing is put.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub drawing_frame: Option<crate::drawing::Frame>,
+    pub drawing_frame: Option<crate::prior::drawing::Frame>,
 }
 
 /// A term added to the pixel loss each step, on the step's tape (the CS236
-/// variant's adversarial loss, `gan::prior_cs236`). It sees the model, the
+/// variant's adversarial loss, `gan::prior::across_cars`). It sees the model, the
 /// batch's encoded conditions and the batch, and returns its weighted term;
 /// gradients reach the model's parameters through it.
 pub trait ExtraLoss {

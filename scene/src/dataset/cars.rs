@@ -19,6 +19,7 @@ use crate::procedural::{self, CarKind};
 use crate::render::{render_region, PixelRect, PreparedMesh, RenderStats};
 use crate::sketch::SketchStyle;
 use crate::Mesh;
+use geometry::error::FileError;
 use geometry::rig::{Rig, EVAL_ANGLES};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -166,7 +167,7 @@ impl Split {
     pub fn load(dir: &Path) -> Result<Split, DatasetError> {
         let p = dir.join("split.json");
         serde_json::from_str(&super::read_text(&p)?)
-            .map_err(|e| DatasetError::Format { path: p, msg: format!("malformed split file: {e}") })
+            .map_err(|e| DatasetError::from(FileError::format(p, format!("malformed split file: {e}"))))
     }
 }
 
@@ -217,7 +218,7 @@ pub fn plan(cfg: &DatasetConfig) -> Vec<(usize, Role)> {
 /// Checks what `plan` cannot: an elevation range that is finite, ordered
 /// and short of the poles, and a held-out kind that the fleet has.
 fn validate(out: &Path, cfg: &DatasetConfig) -> Result<(), DatasetError> {
-    let bad = |msg: String| Err(DatasetError::Format { path: out.into(), msg });
+    let bad = |msg: String| Err(DatasetError::from(FileError::format(out, msg)));
     if let Some([lo, hi]) = cfg.elevation_deg {
         if !(lo.is_finite() && hi.is_finite() && lo <= hi && lo > -89.0 && hi < 89.0) {
             return bad(format!("elevation range {lo}:{hi} must be ordered and inside (-89°, 89°)"));
@@ -334,7 +335,7 @@ pub fn generate(
     let json = serde_json::to_string_pretty(&split).expect("serialisable");
     let path = out.join("split.json");
     autodiff::io::atomic_write(&path, json.as_bytes())
-        .map_err(|e| DatasetError::Format { path, msg: e.to_string() })?;
+        .map_err(|e| DatasetError::from(FileError::format(path, e.to_string())))?;
     summary.split = Some(split);
     Ok(summary)
 }
@@ -345,7 +346,7 @@ fn first_image(dir: &Path) -> Result<geometry::image::Image, DatasetError> {
         .into_iter()
         .next()
         .and_then(|v| v.image)
-        .ok_or_else(|| DatasetError::Format { path: dir.join("transforms.json"), msg: "no view in this folder".into() })
+        .ok_or_else(|| DatasetError::from(FileError::format(dir.join("transforms.json"), "no view in this folder")))
 }
 
 /// A car's canonical view, `DIR/<car>/canonical`.
@@ -401,9 +402,11 @@ pub fn input_view(dir: &Path, car: &str, pose_deg: f32) -> Result<geometry::imag
         return canonical_view(dir, car);
     }
     let folder = dir.join(car).join("inputs");
-    let missing = || DatasetError::Format {
-        path: folder.join("transforms.json"),
-        msg: format!("no input view at {pose_deg}°; make the dataset with `svrf dataset --input-poses {pose_deg}`"),
+    let missing = || {
+        DatasetError::from(FileError::format(
+            folder.join("transforms.json"),
+            format!("no input view at {pose_deg}°; make the dataset with `svrf dataset --input-poses {pose_deg}`"),
+        ))
     };
     if !folder.join("transforms.json").is_file() {
         return Err(missing());
@@ -430,7 +433,7 @@ pub fn eval_views(
             let cam = v.camera();
             v.image
                 .map(|i| (cam, i))
-                .ok_or_else(|| DatasetError::Format { path: folder.clone(), msg: "a view has no image".into() })
+                .ok_or_else(|| DatasetError::from(FileError::format(&folder, "a view has no image")))
         })
         .collect()
 }

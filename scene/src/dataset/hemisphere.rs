@@ -14,6 +14,7 @@ use crate::dataset::cars::dataset_scene;
 use crate::procedural::car;
 use crate::render::{render, PreparedMesh};
 use geometry::camera::Camera;
+use geometry::error::FileError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
@@ -45,7 +46,7 @@ impl Default for HemisphereConfig {
 /// hemisphere (azimuth uniform, elevation 10°–60°, both from a seeded RNG)
 /// and writes `dir/transforms.json` with one RGBA PNG per frame.
 pub fn write(dir: &Path, cfg: &HemisphereConfig) -> Result<Vec<View>, DatasetError> {
-    std::fs::create_dir_all(dir).map_err(|source| DatasetError::Io { path: dir.into(), source })?;
+    std::fs::create_dir_all(dir).map_err(|source| DatasetError::from(FileError::io(dir, source)))?;
     let (_, mut mesh) = car(cfg.seed, 0);
     mesh.normalize();
     let scale = cfg.half_extent / (0.5 * mesh.bounds().extent().max_element());

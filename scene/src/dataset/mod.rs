@@ -7,19 +7,13 @@ pub mod nerf_synthetic;
 pub mod pose;
 pub mod srn;
 
-use std::path::PathBuf;
+use geometry::error::FileError;
 
 /// A dataset problem, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: {msg}")]
-    Format { path: PathBuf, msg: String },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error(transparent)]
     Image(#[from] geometry::image::ImageError),
     #[error(transparent)]
@@ -52,5 +46,5 @@ impl View {
 }
 
 pub(crate) fn read_text(path: &std::path::Path) -> Result<String, DatasetError> {
-    std::fs::read_to_string(path).map_err(|source| DatasetError::Io { path: path.into(), source })
+    std::fs::read_to_string(path).map_err(|source| DatasetError::from(FileError::io(path, source)))
 }

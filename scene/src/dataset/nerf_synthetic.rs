@@ -6,6 +6,7 @@
 use super::{read_text, DatasetError, View};
 use crate::dataset::pose::{from_rows, to_rows};
 use geometry::camera::validate_c2w;
+use geometry::error::FileError;
 use geometry::image::Image;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -33,7 +34,7 @@ pub fn write(dir: &Path, views: &[View]) -> Result<(), DatasetError> {
         let img = v
             .image
             .as_ref()
-            .ok_or_else(|| DatasetError::Format { path: dir.into(), msg: format!("view {} has no image", v.name) })?;
+            .ok_or_else(|| DatasetError::from(FileError::format(dir, format!("view {} has no image", v.name))))?;
         img.save_png(&dir.join(format!("{}.png", v.name)))?;
         let r = to_rows(&v.c2w);
         let rows = [0, 1, 2, 3].map(|i| [r[4 * i], r[4 * i + 1], r[4 * i + 2], r[4 * i + 3]]);
@@ -41,7 +42,8 @@ pub fn write(dir: &Path, views: &[View]) -> Result<(), DatasetError> {
     }
     let json = serde_json::to_string_pretty(&Transforms { camera_angle_x: fov, frames }).expect("serialisable");
     let path = dir.join("transforms.json");
-    autodiff::io::atomic_write(&path, json.as_bytes()).map_err(|e| DatasetError::Format { path, msg: e.to_string() })
+    autodiff::io::atomic_write(&path, json.as_bytes())
+        .map_err(|e| DatasetError::from(FileError::format(path, e.to_string())))
 }
 
 /// Reads `dir/transforms.json` (or a given JSON file) and, with
@@ -49,7 +51,7 @@ pub fn write(dir: &Path, views: &[View]) -> Result<(), DatasetError> {
 pub fn read(path: &Path, load_images: bool) -> Result<Vec<View>, DatasetError> {
     let json = if path.is_dir() { path.join("transforms.json") } else { path.to_path_buf() };
     let base = json.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let fail = |msg: String| DatasetError::Format { path: json.clone(), msg };
+    let fail = |msg: String| DatasetError::from(FileError::format(&json, msg));
     let t: Transforms =
         serde_json::from_str(&read_text(&json)?).map_err(|e| fail(format!("malformed transforms.json: {e}")))?;
     if !(t.camera_angle_x > 0.0 && t.camera_angle_x < std::f32::consts::PI) {

@@ -6,6 +6,7 @@
 
 use super::{read_text, DatasetError, View};
 use crate::dataset::pose::{from_rows, srn_to_ours};
+use geometry::error::FileError;
 use geometry::image::Image;
 use std::path::Path;
 
@@ -29,7 +30,7 @@ impl SrnIntrinsics {
 /// Parses `intrinsics.txt`.
 pub fn read_intrinsics(path: &Path) -> Result<SrnIntrinsics, DatasetError> {
     let text = read_text(path)?;
-    let fail = |msg: &str| DatasetError::Format { path: path.into(), msg: msg.into() };
+    let fail = |msg: &str| DatasetError::from(FileError::format(path, msg));
     let lines: Vec<Vec<f32>> = text
         .lines()
         .filter(|l| !l.trim().is_empty())
@@ -53,17 +54,17 @@ pub fn read(dir: &Path, load_images: bool) -> Result<(SrnIntrinsics, Vec<View>),
     let intr = read_intrinsics(&dir.join("intrinsics.txt"))?;
     let pose_dir = dir.join("pose");
     let mut files: Vec<_> = std::fs::read_dir(&pose_dir)
-        .map_err(|source| DatasetError::Io { path: pose_dir.clone(), source })?
+        .map_err(|source| DatasetError::from(FileError::io(&pose_dir, source)))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "txt"))
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(DatasetError::Format { path: pose_dir, msg: "no pose files".into() });
+        return Err(DatasetError::from(FileError::format(pose_dir, "no pose files")));
     }
     let mut views = Vec::with_capacity(files.len());
     for f in files {
-        let fail = |msg: String| DatasetError::Format { path: f.clone(), msg };
+        let fail = |msg: String| DatasetError::from(FileError::format(&f, msg));
         let vals: Vec<f32> = read_text(&f)?
             .split_whitespace()
             .map(|t| t.parse::<f32>())

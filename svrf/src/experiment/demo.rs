@@ -8,15 +8,16 @@
 //! checks); the discriminator's reals are the first train cars of the same
 //! fleet (`DatasetConfig::train_cars`).
 
-use super::compare::{run_compare, CompareConfig, Method};
+use super::compare::{run_compare, CompareConfig, CompareSummary, Method};
 use super::paper::{generate_once, run_paper, PaperSummary};
-use super::{write, ExperimentError, PaperConfig, Result};
+use super::PaperConfig;
+use crate::error::{ExperimentError, Result};
 use crate::fit::drawing::{fit_drawing, DrawingFitReport};
+use crate::output::write;
 use nerf::prior::finetune::FineTuneConfig;
 use nerf::run::Progress;
 use scene::dataset::cars::DatasetConfig;
 use scene::doodle::Doodle;
-use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -41,8 +42,8 @@ pub struct DemoConfig {
 /// What the demo measured.
 pub struct DemoSummary {
     pub paper: PaperSummary,
-    /// `summary.json` of the prior rows (`OUT/prior/`).
-    pub prior: Value,
+    /// The prior rows (`OUT/prior/summary.json`).
+    pub prior: CompareSummary,
     /// The drawing's fit (`OUT/drawing/`).
     pub drawing: Option<DrawingFitReport>,
 }
@@ -56,7 +57,7 @@ pub fn run_demo(cfg: &DemoConfig, progress: &mut dyn Progress) -> Result<DemoSum
         )));
     }
     let out = &cfg.paper.out;
-    super::create_dir(out)?;
+    crate::output::create_dir(out)?;
     let data = out.join("cars");
     let dataset = DatasetConfig {
         cars: cfg.held_out_index + 1,
@@ -101,7 +102,7 @@ fn draw_a_car(cfg: &DemoConfig, prior: &std::path::Path, progress: &mut dyn Prog
         )));
     }
     let dir = cfg.paper.out.join("drawing");
-    super::create_dir(&dir)?;
+    crate::output::create_dir(&dir)?;
     let page = Doodle::random(cfg.drawing_seed).draw(cfg.drawing_seed);
     page.save_png(&dir.join("drawing.png"))?;
     progress.note(&format!("a drawing to a car: fine-tuning {} on its silhouette", prior.display()));
@@ -112,7 +113,7 @@ fn draw_a_car(cfg: &DemoConfig, prior: &std::path::Path, progress: &mut dyn Prog
 fn lead_report(
     cfg: &DemoConfig,
     paper: &PaperSummary,
-    prior: &Value,
+    prior: &CompareSummary,
     drawing: Option<&DrawingFitReport>,
 ) -> Result<()> {
     let path = cfg.paper.out.join("report.md");
@@ -136,18 +137,17 @@ fn lead_report(
     }
     let rows = [("prior, feed-forward", Method::PriorGlobalFeedforward), ("prior, fine-tuned", Method::PriorFinetune)];
     for (label, m) in rows {
-        let r = &prior["methods"][m.name()];
-        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+        let f = prior.mean(m);
         writeln!(
             s,
             "| {label} (`{}`) | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.1} |",
             cfg.prior.display(),
-            f("canonical_psnr"),
-            f("novel_psnr"),
-            f("novel_ssim"),
-            f("novel_iou"),
-            f("width_ratio"),
-            f("seconds_per_car")
+            f.canonical_psnr,
+            f.novel_psnr,
+            f.novel_ssim,
+            f.novel_iou,
+            f.width_ratio,
+            f.seconds_per_car
         )?;
     }
     writeln!(s, "\n![the prior's views](prior/{0}/grid.png)\n\nRows: truth, the prior feed-forward, fine-tuned; columns 0°, 45°, 90°, 180°, 225°, 270°.\n", car.name)?;

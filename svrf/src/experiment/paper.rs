@@ -9,8 +9,10 @@
 //! Each run goes through the one run loop, so it resumes from its checkpoint
 //! (a finished run is only re-evaluated). The rig is the dataset's.
 
-use super::{create_dir, ExperimentError, PaperConfig, Result};
-use crate::report::paper::{evaluate_run, write_car_report, write_summary, CarResult, RunResult, Target};
+use super::PaperConfig;
+use crate::error::{ExperimentError, Result};
+use crate::experiment::paper_report::{evaluate_run, write_car_report, write_summary, CarResult, RunResult, Target};
+use crate::output::create_dir;
 use gan::checkpoint::AdversarialRun;
 use gan::config::{AdvConfig, AdvInit};
 use gan::reals::{real_views, RealView};

@@ -10,7 +10,8 @@
 //! time per quality metric, the renderer's own trade-off table, and
 //! `sweep.md`.
 
-use super::{create_dir, write, ExperimentError, Result};
+use crate::error::{ExperimentError, Result};
+use crate::output::{create_dir, write};
 use crate::report::plot::{pareto, pareto_front, Labelled};
 use gan::checkpoint::AdversarialRun;
 use gan::config::AdvConfig;

@@ -110,6 +110,11 @@ pub struct FieldMesh {
     /// Display (sRGB) colours in [0, 1].
     pub colours: Vec<[f32; 3]>,
     pub triangles: Vec<[u32; 3]>,
+    /// The density σ of the surface.
+    pub threshold: f32,
+    /// With an automatic threshold: the silhouette IoU of the surface
+    /// against the field's renders it was calibrated on.
+    pub calibration_iou: Option<f64>,
     /// How it was made (threshold, resolution, calibration IoU), written into each file.
     pub extras: serde_json::Value,
 }
@@ -262,5 +267,15 @@ pub fn extract(field: &dyn Render, cfg: &ExportConfig, name: &str) -> Result<Fie
         "scene_bound": framed.bound,
         "frame": "the field's world frame: y up, front +x, ring cameras at radius 3 looking at the origin (a posed dataset's own frame)",
     });
-    Ok(FieldMesh { name: name.to_string(), positions, normals, colours, triangles: surface.triangles, extras })
+    let triangles = surface.triangles;
+    Ok(FieldMesh {
+        name: name.to_string(),
+        positions,
+        normals,
+        colours,
+        triangles,
+        threshold,
+        calibration_iou: iou,
+        extras,
+    })
 }

@@ -3,7 +3,7 @@
 //! the one run loop (CSV, checkpoints, resume), with the input view
 //! measured at the end.
 
-use crate::experiment::Result;
+use crate::error::Result;
 use gan::checkpoint::AdversarialRun;
 use gan::config::AdvConfig;
 use gan::reals::real_views;
@@ -52,7 +52,7 @@ pub fn fit_adversarial(
     progress: &mut dyn Progress,
 ) -> Result<AdvFitReport> {
     let reals = real_views(dataset)?;
-    crate::experiment::create_dir(out)?;
+    crate::output::create_dir(out)?;
     let opts = RunOptions { dir: Some(out.into()), steps: tr.train.steps, checkpoint_every, mark_done: false };
     let summary = run_with(&mut AdversarialRun { trainer: tr, canonical, reals: &reals }, &opts, "steps", progress)?;
     let checkpoint = tr.save(out)?;

@@ -1,13 +1,14 @@
 //! `svrf fit --prior <sketch prior> --image drawing.png` as one call: the
-//! drawing read from its strokes (`nerf::drawing`), placed where the
+//! drawing read from its strokes (`nerf::prior::drawing`), placed where the
 //! prior's training cars sat, fed forward, and optionally fine-tuned on its
 //! silhouette and fills (never on the strokes as paint); then written as a
 //! fit folder like any prior fit.
 
-use crate::experiment::{write, write_views, ExperimentError, Result};
+use crate::error::{ExperimentError, Result};
+use crate::output::{write, write_views};
 use geometry::metrics::{silhouette_iou, silhouette_width};
 use geometry::rig::Rig;
-use nerf::drawing::{Colours, Drawing};
+use nerf::prior::drawing::{Colours, Drawing};
 use nerf::prior::finetune::{fine_tune, FineTuneConfig};
 use nerf::prior::fitted::PriorFit;
 use nerf::prior::sketch::{DrawingInput, InputStyle};
@@ -81,7 +82,7 @@ pub fn fit_drawing(
     let t0 = std::time::Instant::now();
     let drawing = Drawing::read(path)?;
     let (fit, rig, input) = drawing_fit(prior, &drawing, pose_deg, fine)?;
-    crate::experiment::create_dir(out)?;
+    crate::output::create_dir(out)?;
     fit.save(out)?;
     let seconds = t0.elapsed().as_secs_f64();
     let back = fit.render(&fit.input.camera).image;

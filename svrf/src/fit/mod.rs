@@ -8,7 +8,7 @@ pub mod adversarial;
 pub mod drawing;
 pub mod prior;
 
-use crate::experiment::{ExperimentError, Result};
+use crate::error::{ExperimentError, Result};
 use crate::input::photo::{prepare_image_with, Framing, Hint};
 use gan::config::AdvConfig;
 use geometry::image::Image;
@@ -98,7 +98,7 @@ fn prepare(
     let p = prepare_image_with(image, size, photo.framing.unwrap_or(default), &photo.hint)?;
     p.notes.iter().for_each(|n| progress.note(&format!("input: {n}")));
     if let Some(mask) = &p.mask {
-        crate::experiment::create_dir(out)?;
+        crate::output::create_dir(out)?;
         let path = out.join("input_mask.png");
         mask.save_png(&path)?;
         progress.note(&format!("input: the mask used → {}", path.display()));

@@ -4,15 +4,16 @@
 //! weights-only prior file, its loss plot and its model card, with the
 //! feed-forward metrics on the dataset's held-out cars.
 
-use crate::experiment::{write, ExperimentError, Result};
+use crate::error::{ExperimentError, Result};
+use crate::output::write;
 use crate::report::plot::{lines, Scale, Series};
-use gan::prior_cs236::{cs236_trainers, Cs236Run};
+use gan::prior::across_cars::{across_cars_trainers, AcrossCarsRun};
 use geometry::camera::Camera;
 use geometry::image::Image;
 use geometry::rig::Rig;
-use nerf::drawing::Drawing;
 use nerf::eval::{evaluate_with, finite_mean, Evaluation};
 use nerf::prior::data::{PriorData, Subset};
+use nerf::prior::drawing::Drawing;
 use nerf::prior::model::{InputView, PriorModel};
 use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{PriorMeta, PriorRun, PriorTrainer, CHECKPOINT};
@@ -83,7 +84,7 @@ pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Res
     }
     let data = PriorData::train_cars_as(&opts.dataset, opts.subset, opts.config.input)?;
     let dir = run_dir(&opts.out);
-    crate::experiment::create_dir(&dir)?;
+    crate::output::create_dir(&dir)?;
     let mut checkpoint = None;
     let trainer = if dir.join(CHECKPOINT).is_file() {
         let (t, file) = PriorTrainer::resume_with(&dir)?;
@@ -109,9 +110,9 @@ pub fn train_prior(opts: &PriorTrainOptions, progress: &mut dyn Progress) -> Res
         // The CS236 variant: the pixel loss on the canonical views, D on the rest.
         let ckpt_path = dir.join(CHECKPOINT);
         let (mut trainer, mut cs236) =
-            cs236_trainers(trainer, &data, checkpoint.as_ref().map(|f| (f, ckpt_path.as_path())))?;
+            across_cars_trainers(trainer, &data, checkpoint.as_ref().map(|f| (f, ckpt_path.as_path())))?;
         let pixel = data.canonical_only();
-        let mut run = Cs236Run { trainer: &mut trainer, cs236: &mut cs236, pixel: &pixel };
+        let mut run = AcrossCarsRun { trainer: &mut trainer, cs236: &mut cs236, pixel: &pixel };
         let summary = run_with(&mut run, &run_opts, "prior (cs236)", progress)?;
         (trainer, (summary.total_seconds, summary.last.map(|s| s.0.loss)))
     } else {
@@ -301,13 +302,13 @@ pub fn fit_with_prior(
         let mut adv = reals
             .map(|r| {
                 let a = nerf::prior::AdversarialPrior::default();
-                gan::finetune_adversarial::AdversarialFineTune::new(a, 4, r, &fit.input.image, pose_deg, &rig, cfg.seed)
+                gan::prior::finetune::AdversarialFineTune::new(a, 4, r, &fit.input.image, pose_deg, &rig, cfg.seed)
             })
             .transpose()?;
         let extra = adv.as_mut().map(|a| a as &mut dyn nerf::prior::finetune::FineTuneTerm);
         nerf::prior::finetune::fine_tune_with(&mut fit, &rig, cfg, extra)?;
     }
-    crate::experiment::create_dir(out)?;
+    crate::output::create_dir(out)?;
     fit.save(out)?;
     let seconds = t0.elapsed().as_secs_f64();
     let back = nerf::render::Render::render(&fit, &fit.input.camera).image;
@@ -325,15 +326,7 @@ pub fn fit_with_prior(
         input_iou: geometry::metrics::silhouette_iou(&back, &fit.input.image),
     };
     let angles: Vec<f32> = geometry::rig::EVAL_ANGLES.iter().map(|a| a + pose_deg).collect();
-    crate::experiment::write_views(
-        &fit,
-        &rig,
-        &angles,
-        &out.join("views.png"),
-        true,
-        Some(&out.join("turntable.gif")),
-        4,
-    )?;
+    crate::output::write_views(&fit, &rig, &angles, &out.join("views.png"), true, Some(&out.join("turntable.gif")), 4)?;
     write(&out.join("fit.json"), serde_json::to_string_pretty(&report).expect("serialisable").as_bytes())?;
     Ok(report)
 }

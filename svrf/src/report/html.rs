@@ -4,7 +4,8 @@
 //! all of a car's runs together through the 36 pre-rendered angles of
 //! their `turntable.png` strips.
 
-use crate::experiment::{write, ExperimentError, Result};
+use crate::error::{ExperimentError, Result};
+use crate::output::write;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

@@ -3,7 +3,7 @@
 //! an in-memory RGB buffer (font: DejaVu Sans, embedded, so no system fonts
 //! are needed), then written atomically through `Image::save_png`.
 
-use crate::experiment::{ExperimentError, Result};
+use crate::error::{ExperimentError, Result};
 use geometry::image::Image;
 use plotters::prelude::*;
 use std::path::Path;

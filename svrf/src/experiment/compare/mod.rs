@@ -10,14 +10,16 @@
 //! `report.md`, and per car a grid (one row per method, plus the truth).
 
 use super::paper::{adversarial_run, pixel_run, AdvRunInputs};
-use super::{create_dir, upscale, write, ExperimentError, PaperConfig, Result};
-use crate::report::paper::{evaluate_run, RunResult, Target};
+use super::PaperConfig;
+use crate::error::{ExperimentError, Result};
+use crate::experiment::paper_report::{evaluate_run, RunResult, Target};
+use crate::output::{create_dir, upscale, write};
 use gan::config::AdvConfig;
-use gan::finetune_adversarial::AdversarialFineTune;
+use gan::prior::finetune::AdversarialFineTune;
 use gan::reals::real_views;
 use geometry::image::Image;
 use geometry::rig::EVAL_ANGLES;
-use nerf::drawing::Drawing;
+use nerf::prior::drawing::Drawing;
 use nerf::prior::fitted::PriorFit;
 use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{load_prior, PriorMeta};
@@ -25,10 +27,12 @@ use nerf::render::Render as _;
 use nerf::run::Progress;
 use scene::dataset::cars::{canonical_sketch, canonical_view, eval_views, input_view, DatasetConfig, Split};
 use scene::import::Front;
-use serde_json::{json, Map, Value};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use summary::report;
+pub use summary::{CompareSummary, MethodSummary, Scores};
+
+mod summary;
 
 /// A row of the comparison.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,7 +45,7 @@ pub enum Method {
     /// The CS236 variant (canonical pixel loss + adversarial across cars), feed-forward.
     PriorCs236,
     PriorFinetune,
-    /// `prior-finetune` with the conditional adversarial loss (`gan::finetune_adversarial`).
+    /// `prior-finetune` with the conditional adversarial loss (`gan::prior::finetune`).
     PriorFinetuneAdversarial,
 }
 
@@ -109,40 +113,6 @@ pub struct CompareConfig {
 pub fn paper_defaults() -> PaperConfig {
     let adv = AdvConfig { batch: 8, ..AdvConfig::default() };
     PaperConfig { pixel_steps: 500, adv_steps: 150, adv, out: PathBuf::from("out/compare"), ..PaperConfig::default() }
-}
-
-/// The columns of `summary.json`, per method.
-const COLUMNS: [&str; 9] = [
-    "canonical_psnr",
-    "novel_psnr",
-    "novel_ssim",
-    "novel_iou",
-    "width_ratio",
-    "truth_width_ratio",
-    "colour_error",
-    "truth_colour_error",
-    "seconds_per_car",
-];
-
-/// One run's columns. The colour error (the paper's colour signal: the
-/// novel views' mean silhouette colour against the input's) comes with the
-/// truth's own, since a front view's true colour differs from the side's.
-fn columns(r: &RunResult) -> [f64; 9] {
-    let e = &r.eval;
-    let seen = |a: f32| e.supervised_angles.iter().any(|&s| (s - a).abs() < 0.5);
-    let truth_colour =
-        nerf::eval::finite_mean(e.angles.iter().filter(|m| !seen(m.angle_deg)).map(|m| m.true_colour_error));
-    [
-        e.canonical_psnr,
-        e.novel_psnr,
-        e.novel_ssim,
-        e.novel_iou,
-        e.width_ratio,
-        e.true_width_ratio,
-        e.novel_colour_error,
-        truth_colour,
-        r.seconds,
-    ]
 }
 
 /// Refuses a held-out car that a prior trained on (same dataset seed and car).
@@ -220,7 +190,7 @@ fn sketch_input(data: &Path, car: &str, rig: &geometry::rig::Rig) -> Result<Draw
 }
 
 /// Runs the comparison.
-pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Value> {
+pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<CompareSummary> {
     let a = &c.paper;
     if a.cars == 0 || c.seeds == 0 || c.methods.is_empty() {
         return Err(ExperimentError::Config("--cars, --seeds and --methods must not be empty".into()));
@@ -278,7 +248,7 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
     } else {
         Vec::new()
     };
-    let mut rows: Vec<(Method, Vec<[f64; 9]>)> = c.methods.iter().map(|m| (*m, Vec::new())).collect();
+    let mut rows: Vec<(Method, Vec<Scores>)> = c.methods.iter().map(|m| (*m, Vec::new())).collect();
     for (k, name) in cars.iter().enumerate() {
         let t = Target {
             name: name.clone(),
@@ -304,12 +274,12 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Val
                     let row = image_row(&dir)?;
                     tiles.extend(row);
                 }
-                results.push(columns(&r));
+                results.push(Scores::of(&r));
             }
         }
         Image::grid(&tiles, EVAL_ANGLES.len()).save_png(&a.out.join(name).join("grid.png"))?;
     }
-    let summary = summary_json(c, &rows);
+    let summary = CompareSummary::new(c, &rows);
     write(&a.out.join("summary.json"), serde_json::to_string_pretty(&summary).expect("serialisable").as_bytes())?;
     write(&a.out.join("report.md"), report(c, &cars, &summary)?.as_bytes())?;
     crate::report::html::write_report_html(&a.out, "svrf experiment compare")?;
@@ -408,82 +378,4 @@ fn run_method(
             evaluate_run(m.name(), dir, &fit, t, &[0.0, 180.0], seconds, 0)
         }
     }
-}
-
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt())
-}
-
-/// `{"cars": K, "seeds": S, "methods": {name: {col: mean, ..., "std": {col: std}}}}`.
-fn summary_json(c: &CompareConfig, rows: &[(Method, Vec<[f64; 9]>)]) -> Value {
-    let mut methods = Map::new();
-    for (m, results) in rows {
-        let (mut means, mut stds) = (Map::new(), Map::new());
-        for (k, col) in COLUMNS.iter().enumerate() {
-            let (mean, std) = mean_std(&results.iter().map(|r| r[k]).collect::<Vec<_>>());
-            means.insert((*col).into(), json!(mean));
-            stds.insert((*col).into(), json!(std));
-        }
-        means.insert("std".into(), Value::Object(stds));
-        methods.insert(m.name().into(), Value::Object(means));
-    }
-    json!({"cars": c.paper.cars, "seeds": c.seeds, "input_pose_deg": c.input_pose, "input": c.input.name(), "methods": methods})
-}
-
-fn report(c: &CompareConfig, cars: &[String], summary: &Value) -> Result<String> {
-    let mut s = String::new();
-    writeln!(s, "# One view to a car: every method on {} held-out cars × {} seeds\n", c.paper.cars, c.seeds)?;
-    if !c.meshes.is_empty() {
-        writeln!(
-            s,
-            "Cars: the meshes {}, rendered like ours.\n",
-            c.meshes.iter().map(|m| m.display().to_string()).collect::<Vec<_>>().join(", ")
-        )?;
-    }
-    if c.input_pose != 0.0 {
-        writeln!(
-            s,
-            "Input: the view at {}° (the canonical-PSNR column is still the 0° view, now unsupervised).\n",
-            c.input_pose
-        )?;
-    }
-    writeln!(s, "Novel views: 45°, 90°, 225°, 270° (no loss saw them). Mean ± std over cars × seeds.\n")?;
-    writeln!(s, "| method | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width ratio (truth) | colour error (truth) | s per car |")?;
-    writeln!(s, "|---|---|---|---|---|---|---|---|")?;
-    for m in &c.methods {
-        let r = &summary["methods"][m.name()];
-        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-        let sd = |k: &str| r["std"][k].as_f64().unwrap_or(f64::NAN);
-        writeln!(
-            s,
-            "| {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.3} | {:.3} ± {:.3} | {:.2} ({:.2}) | {:.3} ({:.3}) | {:.1} |",
-            m.name(),
-            f("canonical_psnr"),
-            sd("canonical_psnr"),
-            f("novel_psnr"),
-            sd("novel_psnr"),
-            f("novel_ssim"),
-            f("novel_iou"),
-            sd("novel_iou"),
-            f("width_ratio"),
-            f("truth_width_ratio"),
-            f("colour_error"),
-            f("truth_colour_error"),
-            f("seconds_per_car")
-        )?;
-    }
-    writeln!(
-        s,
-        "\nGrids (rows: truth, then {}; columns: 0°, 45°, 90°, 180°, 225°, 270°):\n",
-        c.methods.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
-    )?;
-    for car in cars {
-        writeln!(s, "![{car}]({car}/grid.png)")?;
-    }
-    Ok(s)
 }

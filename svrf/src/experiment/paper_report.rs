@@ -4,7 +4,9 @@
 //! the colour error against the canonical view), the Fig. 8 grid, the
 //! Figs. 9–11 loss plots, and the averages over cars.
 
-use crate::experiment::{upscale, write, write_views, ExperimentError, PaperConfig, Result};
+use crate::error::{ExperimentError, Result};
+use crate::experiment::PaperConfig;
+use crate::output::{upscale, write, write_views};
 use crate::report::plot::{lines, Scale, Series};
 use gan::config::AdvInit;
 use geometry::camera::Camera;

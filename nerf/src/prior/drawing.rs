@@ -410,4 +410,5 @@ impl Drawing {
 }
 
 #[cfg(test)]
+#[path = "drawing_tests.rs"]
 mod tests;

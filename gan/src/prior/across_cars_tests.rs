@@ -2,7 +2,7 @@
 //! for bit (prior, D and both streams), and its adversarial term reaches the
 //! prior's weights.
 
-use crate::prior_cs236::{Cs236, Cs236Run};
+use crate::prior::across_cars::{AcrossCars, AcrossCarsRun};
 use geometry::rig::Rig;
 use nerf::prior::data::{PriorData, Subset};
 use nerf::prior::train::PriorTrainer;
@@ -35,7 +35,7 @@ pub(crate) fn tiny_config() -> PriorConfig {
     }
 }
 
-fn trainer(data: &PriorData, adv_weight: f64) -> (PriorTrainer, Cs236) {
+fn trainer(data: &PriorData, adv_weight: f64) -> (PriorTrainer, AcrossCars) {
     let config = tiny_config();
     let adversarial = AdversarialPrior { adv_weight, fake_samples: 4, ..AdversarialPrior::default() };
     let train = PriorTrainConfig {
@@ -47,7 +47,7 @@ fn trainer(data: &PriorData, adv_weight: f64) -> (PriorTrainer, Cs236) {
         ..PriorTrainConfig::default()
     };
     let t = PriorTrainer::new(config, train, data).unwrap();
-    let d = Cs236::new(adversarial, data, 0).unwrap();
+    let d = AcrossCars::new(adversarial, data, 0).unwrap();
     (t, d)
 }
 
@@ -62,7 +62,7 @@ fn the_cs236_variant_resumes_bit_for_bit() {
     let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
     let pixel = data.canonical_only();
     let (mut t1, mut d1) = trainer(&data, 0.05);
-    let mut straight = Cs236Run { trainer: &mut t1, cs236: &mut d1, pixel: &pixel };
+    let mut straight = AcrossCarsRun { trainer: &mut t1, cs236: &mut d1, pixel: &pixel };
     let losses: Vec<String> = (0..6)
         .map(|_| {
             let s = straight.step().unwrap();
@@ -70,7 +70,7 @@ fn the_cs236_variant_resumes_bit_for_bit() {
         })
         .collect();
     let (mut t2, mut d2) = trainer(&data, 0.05);
-    let mut first = Cs236Run { trainer: &mut t2, cs236: &mut d2, pixel: &pixel };
+    let mut first = AcrossCarsRun { trainer: &mut t2, cs236: &mut d2, pixel: &pixel };
     for _ in 0..3 {
         first.step().unwrap();
     }
@@ -78,10 +78,13 @@ fn the_cs236_variant_resumes_bit_for_bit() {
     std::fs::create_dir_all(&run).unwrap();
     first.save(&run).unwrap();
     let (t3, file) = PriorTrainer::resume_with(&run).unwrap();
-    let (mut t3, mut d3) =
-        crate::prior_cs236::cs236_trainers(t3, &data, Some((&file, run.join("checkpoint.safetensors").as_path())))
-            .unwrap();
-    let mut resumed = Cs236Run { trainer: &mut t3, cs236: &mut d3, pixel: &pixel };
+    let (mut t3, mut d3) = crate::prior::across_cars::across_cars_trainers(
+        t3,
+        &data,
+        Some((&file, run.join("checkpoint.safetensors").as_path())),
+    )
+    .unwrap();
+    let mut resumed = AcrossCarsRun { trainer: &mut t3, cs236: &mut d3, pixel: &pixel };
     let after: Vec<String> = (0..3)
         .map(|_| {
             let s = resumed.step().unwrap();
@@ -103,14 +106,14 @@ fn the_adversarial_term_reaches_the_prior_and_needs_other_views() {
     let pixel = data.canonical_only();
     let (mut ta, mut da) = trainer(&data, 0.5);
     let (mut tb, mut db) = trainer(&data, 0.0);
-    let mut with = Cs236Run { trainer: &mut ta, cs236: &mut da, pixel: &pixel };
+    let mut with = AcrossCarsRun { trainer: &mut ta, cs236: &mut da, pixel: &pixel };
     let la: Vec<f32> = (0..3).map(|_| with.step().unwrap().0.loss).collect();
-    let mut without = Cs236Run { trainer: &mut tb, cs236: &mut db, pixel: &pixel };
+    let mut without = AcrossCarsRun { trainer: &mut tb, cs236: &mut db, pixel: &pixel };
     let lb: Vec<f32> = (0..3).map(|_| without.step().unwrap().0.loss).collect();
     assert_eq!(la[0], lb[0], "the first pixel loss comes before any update");
     let gap = params_of(&ta).iter().zip(params_of(&tb)).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
     assert!(gap > 1e-6, "λ changed no weight (max gap {gap})");
-    let err = Cs236::new(AdversarialPrior::default(), &pixel, 0).err().unwrap().to_string();
+    let err = AcrossCars::new(AdversarialPrior::default(), &pixel, 0).err().unwrap().to_string();
     assert!(err.contains("views other than the canonical one"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

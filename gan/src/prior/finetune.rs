@@ -14,10 +14,9 @@
 use crate::config::Pairing;
 use crate::discriminator::{DiscConfig, Discriminator};
 use crate::loss::generator_loss;
-use crate::pairing::{draw, stack};
-use crate::prior_cs236::{generate_view, Cs236Stats, JointD};
+use crate::pairing::{draw, stack, to_nchw};
+use crate::prior::across_cars::{generate_view, AdversarialStats, JointD};
 use crate::reals::RealView;
-use crate::train::to_nchw;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
 use autodiff::{Tape, Var};
@@ -45,7 +44,7 @@ pub struct AdversarialFineTune<'a> {
     pose_deg: f32,
     rig: Rig,
     /// The last step's D loss, R1, generator loss, D(real), D(fake).
-    pub last: Cs236Stats,
+    pub last: AdversarialStats,
 }
 
 fn gap(a: f32, b: f32) -> f32 {
@@ -88,7 +87,7 @@ impl<'a> AdversarialFineTune<'a> {
             target,
             pose_deg,
             rig: rig.clone(),
-            last: Cs236Stats::default(),
+            last: AdversarialStats::default(),
         })
     }
 
@@ -166,7 +165,7 @@ mod tests {
         let cfg = DatasetConfig { cars: 3, views: 2, held_out: 1, rig: rig.clone(), ..DatasetConfig::default() };
         generate(&dir, &cfg, |_, _| {}).unwrap();
         let data = PriorData::train_cars(&dir, Subset::default()).unwrap();
-        let config = crate::prior_cs236::tests::tiny_config();
+        let config = crate::prior::across_cars::tests::tiny_config();
         let held = &Split::load(&dir).unwrap().held_out[0];
         let input = canonical_view(&dir, held).unwrap();
         let reals = real_views(&dir).unwrap();

@@ -3,7 +3,7 @@
 //! fakes" — true renders of each batch car at G's poses, made the way
 //! [`generate_view`] makes G's views (one ray per pixel through the 32-px
 //! camera, over black) — take the place of G's views, and the shipping D
-//! step ([`Cs236::d_step_with`]) trains on them. Nothing in them is wrong,
+//! step ([`AcrossCars::d_step_with`]) trains on them. Nothing in them is wrong,
 //! so a D that can still tell them from the reals has found a shortcut.
 //!
 //! With each perfect fake paired with its own car's canonical view
@@ -61,7 +61,7 @@ fn cars() -> Cars {
 #[derive(Clone, Copy, Debug)]
 struct Setting {
     /// Each fake at the ring angle of one of its car's real views (otherwise
-    /// anywhere on the ring away from 0° and 180°, as [`Cs236::pose`] draws).
+    /// anywhere on the ring away from 0° and 180°, as [`AcrossCars::pose`] draws).
     at_real_poses: bool,
     /// Each fake with the held-out car's canonical view (otherwise its own car's).
     old_pairing: bool,
@@ -79,7 +79,7 @@ fn perfect_fake(mesh: &PreparedMesh, rig: &Rig, theta: f32, supersample: u32) ->
 /// judged fake, and the balanced accuracy (its mean with the share of real
 /// pairs judged real, so a D that calls everything real scores 0.5).
 fn accuracy_on_perfect_fakes(c: &Cars, s: Setting) -> (f32, f32) {
-    let mut cs = Cs236::new(AdversarialPrior::default(), &c.data, 0).unwrap();
+    let mut cs = AcrossCars::new(AdversarialPrior::default(), &c.data, 0).unwrap();
     let (mut fakes_right, mut reals_right) = (0, 0);
     for step in 0..STEPS {
         let batch = rand::seq::index::sample(&mut cs.rng, c.meshes.len(), BATCH).into_vec();

@@ -9,7 +9,7 @@
 //! 1. the prior's step draws `cars_per_step` train cars and encodes each
 //!    one's canonical view; its pixel loss takes `rays_per_car` rays of that
 //!    view ([`PriorData::canonical_only`]);
-//! 2. [`Cs236::term`] renders one whole view per car at a random ring pose
+//! 2. [`AcrossCars::term`] renders one whole view per car at a random ring pose
 //!    (at least `pose_margin_deg` from 0° and 180°), at `fake_samples`
 //!    samples per ray, over black;
 //! 3. one D step with the discriminator fixes:
@@ -21,8 +21,9 @@
 //!    the pixel loss; both reach the encoder and the field.
 
 use crate::discriminator::{DiscConfig, Discriminator};
+use crate::loss::mean_sigmoid;
 use crate::loss::{gan_cls_loss, generator_loss, r1_exact};
-use crate::train::{mean_sigmoid, to_nchw};
+use crate::pairing::{stack, to_nchw};
 use autodiff::io::TensorFile;
 use autodiff::nn::ParamStore;
 use autodiff::optim::Adam;
@@ -47,7 +48,7 @@ struct CarReals {
 }
 
 /// The adversarial half of the CS236 variant: D, its optimiser and stream.
-pub struct Cs236 {
+pub struct AcrossCars {
     pub cfg: AdversarialPrior,
     disc: Discriminator,
     d_params: ParamStore<f32>,
@@ -56,12 +57,12 @@ pub struct Cs236 {
     cars: Vec<CarReals>,
     rig: Rig,
     /// The last step's D loss, R1, generator loss, D(real) and D(fake).
-    pub last: Cs236Stats,
+    pub last: AdversarialStats,
 }
 
 /// What one adversarial step measured.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Cs236Stats {
+pub struct AdversarialStats {
     pub d_loss: f32,
     pub r1: f32,
     pub g_loss: f32,
@@ -70,10 +71,6 @@ pub struct Cs236Stats {
     /// How many real pairs D judged real (logit > 0), and generated views it judged fake (logit < 0).
     pub reals_judged_real: usize,
     pub fakes_judged_fake: usize,
-}
-
-fn stack(parts: &[ArrayD<f32>]) -> ArrayD<f32> {
-    crate::pairing::stack(parts)
 }
 
 /// The prior's view of `cond` at ring angle `theta` on `rig`, rendered on
@@ -120,7 +117,7 @@ impl JointD<'_> {
         thetas: &[f32],
         sizes: [usize; 3],
         r1_gamma: f64,
-        stats: &mut Cs236Stats,
+        stats: &mut AdversarialStats,
     ) -> Result<(), PriorError> {
         let [nr, nf, nm] = sizes;
         let (v, c) = (t.concat(&views, 0), t.concat(&conds, 0));
@@ -145,10 +142,10 @@ impl JointD<'_> {
     }
 }
 
-impl Cs236 {
+impl AcrossCars {
     /// A fresh D for the cars of `data` (every view of every car; the first
     /// is the canonical one), seeded by `seed`.
-    pub fn new(cfg: AdversarialPrior, data: &PriorData, seed: u64) -> Result<Cs236, PriorError> {
+    pub fn new(cfg: AdversarialPrior, data: &PriorData, seed: u64) -> Result<AcrossCars, PriorError> {
         if data.cars.iter().any(|c| c.inputs.len() < 2) {
             return Err(PriorError::Config("the CS236 variant needs views other than the canonical one".into()));
         }
@@ -171,7 +168,16 @@ impl Cs236 {
                     .collect(),
             })
             .collect();
-        Ok(Cs236 { cfg, disc, d_params, d_adam, rng, cars, rig: data.rig.clone(), last: Cs236Stats::default() })
+        Ok(AcrossCars {
+            cfg,
+            disc,
+            d_params,
+            d_adam,
+            rng,
+            cars,
+            rig: data.rig.clone(),
+            last: AdversarialStats::default(),
+        })
     }
 
     /// A ring angle at least `pose_margin_deg` from 0° and 180°.
@@ -197,7 +203,7 @@ impl Cs236 {
         self.d_step_with(cars, fakes, &fake_conds, thetas)
     }
 
-    /// [`Cs236::d_step`] with the generated views conditioned on `fake_conds`:
+    /// [`AcrossCars::d_step`] with the generated views conditioned on `fake_conds`:
     /// their own cars' canonical views in training; the shortcut test also
     /// pairs them the old way, with a canonical view no real pair carries.
     fn d_step_with(
@@ -237,7 +243,7 @@ impl Cs236 {
         TensorFile { tensors, metadata }
     }
 
-    /// Restores what [`Cs236::to_file`] wrote into `file` (read from `path`).
+    /// Restores what [`AcrossCars::to_file`] wrote into `file` (read from `path`).
     pub fn load(&mut self, file: &TensorFile<f32>, path: &std::path::Path) -> Result<(), PriorError> {
         let num = |k: &str| -> Result<u128, PriorError> {
             file.metadata.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| PriorError::File {
@@ -253,7 +259,7 @@ impl Cs236 {
     }
 }
 
-impl ExtraLoss for Cs236 {
+impl ExtraLoss for AcrossCars {
     /// Renders the generated views, steps D on them, and returns λ·eq. (1).
     fn term(
         &mut self,
@@ -278,15 +284,15 @@ impl ExtraLoss for Cs236 {
 
 /// The CS236 variant as a run of the one run loop: progress, the loss CSV
 /// (pixel and adversarial columns) and checkpoints holding both networks.
-pub struct Cs236Run<'a> {
+pub struct AcrossCarsRun<'a> {
     pub trainer: &'a mut PriorTrainer,
-    pub cs236: &'a mut Cs236,
+    pub cs236: &'a mut AcrossCars,
     /// The canonical-only cars the pixel loss sees.
     pub pixel: &'a PriorData,
 }
 
-impl Steps for Cs236Run<'_> {
-    type Stats = (PriorStats, Cs236Stats);
+impl Steps for AcrossCarsRun<'_> {
+    type Stats = (PriorStats, AdversarialStats);
     fn done(&self) -> u64 {
         self.trainer.meta.step
     }
@@ -314,18 +320,18 @@ impl Steps for Cs236Run<'_> {
 
 /// A fresh or resumed CS236 trainer pair for `data` (all views): the prior
 /// trainer with `train.adversarial` set, and its D.
-pub fn cs236_trainers(
+pub fn across_cars_trainers(
     trainer: PriorTrainer,
     data: &PriorData,
     checkpoint: Option<(&TensorFile<f32>, &std::path::Path)>,
-) -> Result<(PriorTrainer, Cs236), PriorError> {
+) -> Result<(PriorTrainer, AcrossCars), PriorError> {
     let cfg = trainer
         .meta
         .train
         .adversarial
         .clone()
         .ok_or_else(|| PriorError::Config("the CS236 variant needs train.adversarial settings".into()))?;
-    let mut cs236 = Cs236::new(cfg, data, trainer.meta.train.seed)?;
+    let mut cs236 = AcrossCars::new(cfg, data, trainer.meta.train.seed)?;
     if let Some((file, path)) = checkpoint {
         cs236.load(file, path)?;
     }
@@ -333,9 +339,9 @@ pub fn cs236_trainers(
 }
 
 #[cfg(test)]
-#[path = "prior_cs236_tests.rs"]
+#[path = "across_cars_tests.rs"]
 pub(crate) mod tests;
 
 #[cfg(test)]
-#[path = "prior_cs236_shortcut_tests.rs"]
+#[path = "across_cars_shortcut_tests.rs"]
 mod shortcut_tests;
