@@ -3,12 +3,15 @@
 
 use crate::adv_args::AdvArgs;
 use crate::progress::Bars;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use gan::config::AdvInit;
 use nerf::config::Preset;
 use nerf::prior::sketch::InputStyle;
+use scene::procedural::CarKind;
 use std::path::PathBuf;
 use svrf::experiment::compare::{run_compare, CompareConfig, Method};
+use svrf::experiment::heldout::sets::{SetConfig, SetKind, SetSplit};
+use svrf::experiment::heldout::{run_heldout, HeldOutConfig, Pose, PriorPaths, DEFAULT_METHODS};
 use svrf::experiment::paper::run_paper;
 use svrf::experiment::PaperConfig;
 
@@ -19,10 +22,13 @@ pub struct Args {
 }
 
 #[derive(clap::Subcommand)]
+// One value a process, parsed once: its size does not matter.
+#[allow(clippy::large_enum_variant)]
 enum Which {
     /// Sec. 2.11: pixel loss (2000 steps) against pixel + adversarial loss (400 steps) on K held-out cars.
     Paper(PaperArgs),
-    /// Every method that turns one view into a car (per-scene fits and the shipped priors) on the same held-out cars.
+    /// Every method that turns one view into a car (per-scene fits and the shipped priors) on the same held-out cars,
+    /// beside the baselines; with --set, the held-out test sets.
     Compare(CompareArgs),
 }
 
@@ -63,6 +69,44 @@ struct CompareArgs {
     /// The sketch prior (`svrf prior train --input sketch`), for --input sketch.
     #[arg(long, default_value = "models/prior-sketch.safetensors")]
     prior_sketch: PathBuf,
+    /// A held-out test set instead of the per-scene comparison: the priors and the
+    /// baselines on procedural cars, a held-out kind, or real meshes (`svrf::experiment::heldout`).
+    #[arg(long, value_enum)]
+    set: Option<SetKind>,
+    /// With --set: which part (validation: for choosing settings; test: once per shipped prior; ood: meshes that are not cars).
+    #[arg(long, value_enum, default_value_t = SetSplit::Validation, requires = "set")]
+    split: SetSplit,
+    /// With --set kinds: the kind no prior in use trained on.
+    #[arg(long, value_enum, default_value_t = CarKind::Van, requires = "set")]
+    kind: CarKind,
+    /// With --set: input poses, AZIMUTH[:ELEVATION] in degrees (e.g. 0,30:15), or `sweep`
+    /// (azimuths 0, 30, 60, 90, 135, 180 at elevations 0, 15, 30) [default: 0].
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, requires = "set")]
+    poses: Vec<String>,
+    /// With --set meshes: the folder the mesh list's paths are relative to.
+    #[arg(long, default_value = "../shared/data/real")]
+    real_data: PathBuf,
+    /// With --set meshes: the committed list of real meshes, by family and split.
+    #[arg(long, default_value = "eval/real-meshes.toml")]
+    mesh_list: PathBuf,
+}
+
+/// `--poses`: `sweep`, or AZIMUTH[:ELEVATION] each.
+fn parse_poses(items: &[String]) -> Result<Vec<Pose>> {
+    if items.is_empty() {
+        return Ok(vec![Pose::CANONICAL]);
+    }
+    let mut poses = Vec::new();
+    for item in items {
+        if item == "sweep" {
+            poses.extend(Pose::sweep());
+            continue;
+        }
+        let (az, el) = item.split_once(':').unwrap_or((item, "0"));
+        let num = |t: &str| t.trim().parse::<f32>().with_context(|| format!("--poses {item:?}: {t:?} is not a number"));
+        poses.push(Pose { azimuth_deg: num(az)?, elevation_deg: num(el)? });
+    }
+    Ok(poses)
 }
 
 /// Each flag overrides `PaperConfig::default()` only when given.
@@ -143,6 +187,9 @@ pub fn run(a: &Args) -> Result<()> {
 
 fn compare(c: &CompareArgs) -> Result<()> {
     anyhow::ensure!(c.paper.skip_cars.is_none(), "--skip-cars is an option of `svrf experiment paper`");
+    if let Some(set) = c.set {
+        return heldout(c, set);
+    }
     let mut paper = c.paper.config_over(svrf::experiment::compare::paper_defaults())?;
     if !c.meshes.is_empty() && c.paper.cars.is_none() {
         paper.cars = c.meshes.len();
@@ -180,5 +227,54 @@ fn compare(c: &CompareArgs) -> Result<()> {
         );
     }
     println!("report: {}", cfg.paper.out.join("report.md").display());
+    Ok(())
+}
+
+fn heldout(c: &CompareArgs, set: SetKind) -> Result<()> {
+    anyhow::ensure!(
+        c.paper.dataset.is_none() && c.meshes.is_empty() && c.input == InputStyle::Photo && c.input_pose == 0.0,
+        "--set makes its own cars and inputs: drop --dataset, --meshes, --input and --input-pose (use --poses)"
+    );
+    let out = c.paper.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/heldout-{}", set.name())));
+    let cfg = HeldOutConfig {
+        set: SetConfig {
+            kind: set,
+            split: c.split,
+            cars: c.paper.cars,
+            seed: c.paper.seed.unwrap_or(0),
+            held_out_kind: c.kind,
+            mesh_list: c.mesh_list.clone(),
+            real_data: c.real_data.clone(),
+        },
+        poses: parse_poses(&c.poses)?,
+        methods: if c.methods.is_empty() { DEFAULT_METHODS.to_vec() } else { c.methods.clone() },
+        priors: PriorPaths {
+            global: crate::models::resolve(&c.prior_global),
+            pixel: crate::models::resolve(&c.prior_pixel),
+            cs236: crate::models::resolve(&c.prior_cs236),
+            default: crate::models::resolve(&c.prior_finetune),
+        },
+        finetune: nerf::prior::finetune::FineTuneConfig::default(),
+        out,
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+    };
+    let s = run_heldout(&cfg, &mut Bars::default())?;
+    for (k, p) in s.poses.iter().enumerate() {
+        for &m in &cfg.methods {
+            if let Some(r) = s.at(k, m) {
+                println!(
+                    "{:>4}°/{:>2}° {:<26} novel PSNR {:.2} dB  novel IoU {:.3}  width {:.2} (truth {:.2})",
+                    p.pose.azimuth_deg,
+                    p.pose.elevation_deg,
+                    m.name(),
+                    r.mean.novel_psnr,
+                    r.mean.novel_iou,
+                    r.mean.width_ratio,
+                    r.mean.truth_width_ratio
+                );
+            }
+        }
+    }
+    println!("report: {}", cfg.out.join("report.md").display());
     Ok(())
 }

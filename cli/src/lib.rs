@@ -34,6 +34,8 @@ pub struct Cli {
 }
 
 #[derive(Subcommand)]
+// One value a process, parsed once: its size does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Command {
     /// The main job: dataset, single-view fits with and without the adversarial loss, grids, GIFs, metrics, report.
     Demo(demo::Args),

@@ -91,6 +91,22 @@ pub fn silhouette_width(a: &Image) -> u32 {
     }
 }
 
+/// The width ratio, the one definition every report uses: the narrowest
+/// silhouette width over the widest, across views of a car taken all
+/// around it (`rig::WIDTH_ANGLES` through `rig::framing_camera`, whose frame
+/// leaves a margin, so that the widest view is not cut by the border). A
+/// car is about half as wide from the front as from the side; a blob that
+/// looks the same from everywhere scores 1. A car never touches the
+/// frame; a field that does (a blob filling its bound) is measured as wide
+/// as the frame, which it is at least. NaN when a view is empty.
+pub fn width_ratio(views: &[Image]) -> f64 {
+    let widths: Vec<u32> = views.iter().map(silhouette_width).collect();
+    match (widths.iter().min(), widths.iter().max()) {
+        (Some(&lo), Some(&hi)) if lo > 0 => lo as f64 / hi as f64,
+        _ => f64::NAN,
+    }
+}
+
 /// Mean colour of the silhouette (`alpha > 0.5`), or None when it is empty.
 pub fn mean_foreground_colour(a: &Image) -> Option<[f64; 3]> {
     let fg: Vec<&[f32; 4]> = a.data.iter().filter(|p| p[3] > 0.5).collect();
@@ -115,6 +131,27 @@ pub fn colour_error(a: &Image, canonical: &Image) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A `w`-pixel-wide opaque bar in a 10×10 frame, from column `x0`.
+    fn bar(x0: u32, w: u32) -> Image {
+        let mut a = Image::new(10, 10);
+        for y in 3..6 {
+            for x in x0..x0 + w {
+                a.data[(y * 10 + x) as usize] = [1.0, 1.0, 1.0, 1.0];
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn width_ratio_is_narrowest_over_widest_and_undefined_when_a_view_is_empty() {
+        assert_eq!(width_ratio(&[bar(1, 8), bar(3, 4), bar(2, 6)]), 0.5);
+        assert_eq!(width_ratio(&[bar(2, 6), bar(2, 6)]), 1.0);
+        // A blob as wide as the frame from every side.
+        assert_eq!(width_ratio(&[bar(0, 10), bar(0, 10)]), 1.0);
+        assert!(width_ratio(&[bar(1, 8), Image::new(10, 10)]).is_nan());
+        assert!(width_ratio(&[]).is_nan());
+    }
 
     #[test]
     fn colour_error_compares_mean_silhouette_colours() {

@@ -13,6 +13,24 @@ use serde::{Deserialize, Serialize};
 /// The angles of the paper's Fig. 8 rows, degrees on the ring.
 pub const EVAL_ANGLES: [f32; 6] = [0.0, 45.0, 90.0, 180.0, 225.0, 270.0];
 
+/// The ring angles the width ratio is measured at: every 15° (ours).
+pub const WIDTH_ANGLES: [f32; 24] = {
+    let mut a = [0.0; 24];
+    let mut k = 0;
+    while k < 24 {
+        a[k] = 15.0 * k as f32;
+        k += 1;
+    }
+    a
+};
+
+/// The size in pixels of the cameras the width ratio is measured with
+/// (ours): a car's side is ~24 px wide through them and its front ~11, so
+/// one pixel moves the ratio by ~0.04; 64 px would halve that for four times
+/// the renders, and the 24 views already cost four times the six
+/// evaluation views.
+pub const WIDTH_SIZE: u32 = 32;
+
 /// How a view is rendered and shrunk: the ring camera at `render_size`,
 /// `crop` pixels removed from each side (eq. 4), area-resized to `out_size`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -59,6 +77,14 @@ impl Rig {
     pub fn camera_at(&self, theta_deg: f32, elevation_deg: f32) -> Camera {
         self.render_camera_at(theta_deg, elevation_deg).cropped(self.crop).resized(self.out_size, self.out_size)
     }
+}
+
+/// The ring camera at `theta_deg` before the crop, at `size` pixels: it
+/// frames the car with the crop's margin on every side (30 of 256 px in
+/// the paper's rig), so no silhouette touches the border. The width ratio
+/// is measured through these ([`crate::metrics::width_ratio`]).
+pub fn framing_camera(theta_deg: f32, size: u32) -> Camera {
+    Camera::on_ring(theta_deg, 0.0, RING_RADIUS, PAPER_FOV_DEG, size, size)
 }
 
 /// The ring angle whose view is the mirror image of the view at `pose_deg`

@@ -1,8 +1,11 @@
 //! The one evaluator: a model rendered at the ground truth's cameras and
 //! compared per angle — PSNR, SSIM, silhouette IoU, silhouette width, and
 //! the colour error against the canonical view — with the paper's two
-//! positive signals (Sec. 2.11): the width at 90°/270° relative to 0°, and
-//! the colour match. `svrf eval`, the experiment's report and the sweep all
+//! positive signals (Sec. 2.11: "the 90° and 270° views look noticeably
+//! narrow", and the colour match). The first is measured as
+//! `geometry::metrics::width_ratio` (narrowest over widest silhouette over
+//! 24 ring angles, through framing cameras), by [`width_ratio_of`] and
+//! [`Evaluation::with_widths`], for the callers that report it. `svrf eval`, the experiment's report and the sweep all
 //! use it.
 //!
 //! Supervised and unsupervised views are never mixed: the caller names the
@@ -14,8 +17,8 @@ use crate::model::Model;
 use crate::precision::Precision;
 use geometry::camera::Camera;
 use geometry::image::Image;
-use geometry::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim};
-use geometry::rig::ring_angle;
+use geometry::metrics::{colour_error, psnr, silhouette_iou, silhouette_width, ssim, width_ratio};
+use geometry::rig::{framing_camera, ring_angle, WIDTH_ANGLES, WIDTH_SIZE};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt::Write as _;
 
@@ -59,7 +62,8 @@ pub struct Evaluation {
     pub novel_iou: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub novel_colour_error: f64,
-    /// Mean of the widths at 90° and 270° over the width at 0° (render, truth).
+    /// `geometry::metrics::width_ratio` of the render and of the truth
+    /// ([`Evaluation::with_widths`]); NaN where not measured.
     #[serde(deserialize_with = "nan_if_null")]
     pub width_ratio: f64,
     #[serde(deserialize_with = "nan_if_null")]
@@ -129,11 +133,6 @@ pub fn evaluate_with(
         })
         .collect();
     let at = |deg: f32| angles.iter().find(|m| (m.angle_deg - deg).abs() < 0.5);
-    let ratio = |w: &dyn Fn(&AngleMetrics) -> u32| match (at(0.0), at(90.0), at(270.0)) {
-        // An empty silhouette is not "narrow": the ratio is then undefined.
-        (Some(a), Some(b), Some(c)) if w(a) > 0 && w(b) > 0 && w(c) > 0 => (w(b) + w(c)) as f64 / (2.0 * w(a) as f64),
-        _ => f64::NAN,
-    };
     let seen = |m: &AngleMetrics| supervised.iter().any(|&s| angle_gap(m.angle_deg, s) < 0.5);
     let novel = || angles.iter().filter(|m| !seen(m));
     Evaluation {
@@ -144,10 +143,21 @@ pub fn evaluate_with(
         novel_ssim: finite_mean(novel().map(|m| m.ssim)),
         novel_iou: finite_mean(novel().map(|m| m.iou)),
         novel_colour_error: finite_mean(novel().map(|m| m.colour_error)),
-        width_ratio: ratio(&|m| m.width_px),
-        true_width_ratio: ratio(&|m| m.true_width_px),
+        width_ratio: f64::NAN,
+        true_width_ratio: f64::NAN,
         angles,
     }
+}
+
+/// `geometry::metrics::width_ratio` of a renderer: its views at
+/// `rig::WIDTH_ANGLES` through `rig::framing_camera` at `rig::WIDTH_SIZE`.
+pub fn width_ratio_of(render: &dyn Fn(&Camera) -> Image) -> f64 {
+    width_ratio(&width_views(render))
+}
+
+/// A renderer's views the width ratio is measured on.
+pub fn width_views(render: &dyn Fn(&Camera) -> Image) -> Vec<Image> {
+    WIDTH_ANGLES.iter().map(|&a| render(&framing_camera(a, WIDTH_SIZE))).collect()
 }
 
 /// The distance between two ring angles in degrees, in [0, 180].
@@ -157,6 +167,15 @@ fn angle_gap(a: f32, b: f32) -> f32 {
 }
 
 impl Evaluation {
+    /// This evaluation with its width ratios: the render's, measured with
+    /// `render` ([`width_ratio_of`]), and the truth's from its width views
+    /// (`scene::dataset::cars::width_views`; None: not measured).
+    pub fn with_widths(mut self, render: &dyn Fn(&Camera) -> Image, truth: Option<&[Image]>) -> Evaluation {
+        self.width_ratio = width_ratio_of(render);
+        self.true_width_ratio = truth.map_or(f64::NAN, width_ratio);
+        self
+    }
+
     /// Means over every angle, 0° included: (PSNR, SSIM, IoU).
     pub fn mean_all(&self) -> (f64, f64, f64) {
         let m = |f: fn(&AngleMetrics) -> f64| finite_mean(self.angles.iter().map(f));
@@ -177,7 +196,7 @@ impl Evaluation {
         }
         let _ = writeln!(
             md,
-            "\nwidth at 90°/270° ÷ width at 0°: {:.3} (truth {:.3}); novel-view means (angles no loss saw; supervised: {:?}°): PSNR {:.2} dB, SSIM {:.3}, IoU {:.3}, colour error {:.3}; supervised views but 0°: PSNR {:.2} dB",
+            "\nwidth ratio (narrowest ÷ widest over 24 ring angles): {:.3} (truth {:.3}); novel-view means (angles no loss saw; supervised: {:?}°): PSNR {:.2} dB, SSIM {:.3}, IoU {:.3}, colour error {:.3}; supervised views but 0°: PSNR {:.2} dB",
             self.width_ratio,
             self.true_width_ratio,
             self.supervised_angles,
@@ -204,8 +223,9 @@ mod tests {
         let mut lit = Image::new(32, 32);
         lit.data[0] = [1.0, 1.0, 1.0, 1.0];
         let truth: Vec<_> = [0.0f32, 90.0].iter().map(|&a| (rig.camera(a), lit.clone())).collect();
-        // A blank render has no silhouette at 0°: its width ratio is NaN.
-        let e = evaluate_with(&|_| Image::new(32, 32), &truth, Some(&lit), &[0.0]);
+        // A blank render has no silhouette: its width ratio is NaN.
+        let e = evaluate_with(&|_| Image::new(32, 32), &truth, Some(&lit), &[0.0])
+            .with_widths(&|_| Image::new(32, 32), None);
         assert!(e.width_ratio.is_nan());
         let back: Evaluation = serde_json::from_str(&serde_json::to_string(&e).unwrap()).unwrap();
         assert_eq!(serde_json::to_string(&back).unwrap(), serde_json::to_string(&e).unwrap());

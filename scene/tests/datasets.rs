@@ -81,7 +81,8 @@ fn generated_dataset_reads_back_with_matching_cameras() {
     })
     .unwrap();
     assert_eq!(calls.get(), 3);
-    assert_eq!(summary.images, 3 * (2 + 1) + 6);
+    // 3 cars × (2 views + canonical), then the held-out car's 6 eval and 24 width views.
+    assert_eq!(summary.images, 3 * (2 + 1) + 6 + 24);
     let split = Split::load(&d).unwrap();
     assert_eq!((split.train.len(), split.held_out.len()), (2, 1));
     for name in split.train.iter().chain(&split.held_out) {

@@ -7,8 +7,8 @@
 //! ```text
 //! cargo run --release -p svrf --example drawings -- models/prior-sketch.safetensors 12 out/drawings
 //! ```
-//! Writes `OUT/summary.json` (per drawing: its look, the width ratio at
-//! 90°/270° ÷ 0°, the side view's silhouette IoU and the seconds, both
+//! Writes `OUT/summary.json` (per drawing: its look, the width ratio
+//! (narrowest ÷ widest over the ring), the side view's silhouette IoU and the seconds, both
 //! ways), `OUT/doodle-N/` fit folders and `OUT/drawing-to-car.png`.
 
 use geometry::image::Image;

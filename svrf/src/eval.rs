@@ -28,7 +28,14 @@ pub fn eval_checkpoint(checkpoint: &Path, truth: &Path, supervised: &[f32], out:
             v.image.map(|i| (cam, i))
         })
         .collect();
-    let e = nerf::eval::evaluate_with(&|cam| model.render(cam).image, &views, None, supervised);
+    // A car folder's width views sit beside its eval views (`DIR/<car>/width`).
+    let width_dir = truth.parent().map(|p| p.join("width"));
+    let width = match width_dir.filter(|d| d.join("transforms.json").is_file()) {
+        Some(d) => Some(nerf_synthetic::read(&d, true)?.into_iter().filter_map(|v| v.image).collect::<Vec<_>>()),
+        None => None,
+    };
+    let render = |cam: &geometry::camera::Camera| model.render(cam).image;
+    let e = nerf::eval::evaluate_with(&render, &views, None, supervised).with_widths(&render, width.as_deref());
     let (psnr, ssim, iou) = e.mean_all();
     let doc = json!({"views": e.angles, "mean": {"psnr": psnr, "ssim": ssim, "iou": iou},
         "canonical_psnr": e.canonical_psnr, "supervised_angles": e.supervised_angles,

@@ -101,3 +101,8 @@ pub fn git_commit() -> String {
         .filter(|o| o.status.success())
         .map_or_else(|| "unknown".into(), |o| String::from_utf8_lossy(&o.stdout).trim().to_string())
 }
+
+/// Today's date in UTC, `YYYY-MM-DD`, for a result's provenance.
+pub fn utc_date() -> String {
+    humantime::format_rfc3339(std::time::SystemTime::now()).to_string()[..10].to_string()
+}

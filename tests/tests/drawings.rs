@@ -9,7 +9,7 @@ use scene::doodle::Doodle;
 use std::path::{Path, PathBuf};
 use svrf::fit::drawing::{drawing_fit, width_ratio};
 
-/// Our bar: width at 90°/270° over width at 0° below this.
+/// Our bar: the width ratio (narrowest ÷ widest over the ring) below this.
 const NARROW: f64 = 0.8;
 /// ...and above this: a flat card with the drawing painted on (a billboard, which learned no
 /// depth) is a line from the front, ratio ≈ 0.05; our cars' truth is 0.44–0.50.
@@ -29,8 +29,8 @@ fn every_quick_drawing_gives_a_car_narrower_from_the_front() {
         let page = look.draw(seed);
         let name = format!("doodle-{seed}.png");
         let drawing = Drawing::of(&page, Path::new(&name)).unwrap_or_else(|e| panic!("{look:?}: {e}"));
-        let (fit, rig, input) = drawing_fit(&prior(), &drawing, 0.0, None).unwrap();
-        let r = width_ratio(&fit, &rig);
+        let (fit, _, input) = drawing_fit(&prior(), &drawing, 0.0, None).unwrap();
+        let r = width_ratio(&fit);
         let side = geometry::metrics::silhouette_iou(
             &nerf::render::Render::render(&fit, &fit.input.camera).image,
             &input.silhouette,

@@ -8,6 +8,7 @@ mod dataset_fit_render_eval;
 mod docs_hard_cases;
 mod drawings;
 mod export_round_trip;
+mod heldout_baselines;
 mod pinned_before_redesign;
 mod prior_learns;
 mod segment_composites;

@@ -59,7 +59,7 @@ fn a_short_prior_beats_the_per_scene_fit_on_novel_view_iou() {
     let truth = eval_views(&data_dir, car).unwrap();
     let per_scene = nerf::eval::evaluate(&tr.model, &truth, Some(&canonical), &[0.0, 180.0]);
     println!(
-        "{car}: prior novel IoU {:.3} ({:.2} dB), per-scene {:.3} ({:.2} dB); widths at 90°/270° ÷ 0°: {:.2} vs {:.2} (truth {:.2})",
+        "{car}: prior novel IoU {:.3} ({:.2} dB), per-scene {:.3} ({:.2} dB); width ratios {:.2} vs {:.2} (truth {:.2})",
         prior.novel_iou, prior.novel_psnr, per_scene.novel_iou, per_scene.novel_psnr, prior.width_ratio,
         per_scene.width_ratio, prior.true_width_ratio
     );

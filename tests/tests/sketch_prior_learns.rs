@@ -56,7 +56,7 @@ fn a_short_sketch_prior_beats_the_per_scene_fit_on_a_drawings_front_width() {
     let file = dir.join("prior-sketch.safetensors");
     t.save_prior(&file).unwrap();
     let (prior_fit, _, input) = drawing_fit(&file, &drawing, 0.0, None).unwrap();
-    let prior = width_ratio(&prior_fit, &rig);
+    let prior = width_ratio(&prior_fit);
     // The per-scene fit of the drawing's silhouette, in neutral grey.
     let mut target = input.silhouette.clone();
     target.data.iter_mut().for_each(|p| *p = [0.75 * p[3], 0.75 * p[3], 0.75 * p[3], p[3]]);
@@ -65,7 +65,7 @@ fn a_short_sketch_prior_beats_the_per_scene_fit_on_a_drawings_front_width() {
     let mut tr = Trainer::new(cfg);
     let source = FitSource::Image { image: target, pose_deg: 0.0, symmetry: true, rig: rig.clone() };
     fit(&mut tr, &source, &dir.join("fit"), 1000, &mut Silent).unwrap();
-    let per_scene = width_ratio(&tr.model, &rig);
+    let per_scene = width_ratio(&tr.model);
     println!("front/side width: sketch prior ({STEPS} steps) {prior:.2}, per-scene fit {per_scene:.2}");
     assert!(prior.is_finite() && per_scene.is_finite(), "both render a car");
     assert!(prior < per_scene - MARGIN, "sketch prior {prior:.2} vs per-scene {per_scene:.2}");

@@ -10,17 +10,18 @@
 //! DIR/<car>/transforms.json          the car's views at random angles
 //! DIR/<car>/canonical/transforms.json  its canonical view (θ = 0), set aside
 //! DIR/<car>/eval/transforms.json     held-out cars: ground truth at 0, 45, 90, 180, 225, 270°
+//! DIR/<car>/width/transforms.json    held-out cars: the framing views the width ratio is measured on
 //! ```
 
 use super::{nerf_synthetic, DatasetError, View};
 use crate::config::SceneConfig;
 use crate::import::{load_mesh, Front};
 use crate::procedural::{self, CarKind};
-use crate::render::{render_region, PixelRect, PreparedMesh, RenderStats};
+use crate::render::{render, render_region, PixelRect, PreparedMesh, RenderStats};
 use crate::sketch::SketchStyle;
 use crate::Mesh;
 use geometry::error::FileError;
-use geometry::rig::{Rig, EVAL_ANGLES};
+use geometry::rig::{framing_camera, Rig, EVAL_ANGLES, WIDTH_ANGLES, WIDTH_SIZE};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -278,6 +279,10 @@ fn render_car(
         }
         nerf_synthetic::write(&dir.join("eval"), &eval)?;
         summary.images += EVAL_ANGLES.len();
+        let (width, s) = render_width_views(scene, &cfg.scene);
+        summary.stats = summary.stats + s;
+        summary.images += width.len();
+        nerf_synthetic::write(&dir.join("width"), &width)?;
         if !cfg.input_poses.is_empty() {
             let mut inputs = Vec::new();
             for &a in &cfg.input_poses {
@@ -290,6 +295,24 @@ fn render_car(
         }
     }
     Ok(())
+}
+
+/// The views of `scene` the width ratio is measured on
+/// (`geometry::metrics::width_ratio`): every `WIDTH_ANGLES` angle through
+/// `framing_camera` at `WIDTH_SIZE` pixels, rendered directly (no crop).
+pub fn render_width_views(scene: &PreparedMesh, look: &SceneConfig) -> (Vec<View>, RenderStats) {
+    let mut stats = RenderStats::default();
+    let views = WIDTH_ANGLES
+        .iter()
+        .map(|&a| {
+            let c = framing_camera(a, WIDTH_SIZE);
+            let r = render(scene, &c, look);
+            stats = stats + r.stats;
+            let name = format!("deg_{a:03.0}");
+            View { name, c2w: c.c2w, fov_x: c.fov_x, width: c.width, height: c.height, image: Some(r.image) }
+        })
+        .collect();
+    (views, stats)
 }
 
 /// Generates the dataset into `out`; `progress(done, total)` is called after
@@ -419,6 +442,21 @@ pub fn input_view(dir: &Path, car: &str, pose_deg: f32) -> Result<geometry::imag
         })
         .and_then(|v| v.image)
         .ok_or_else(missing)
+}
+
+/// A held-out car's width views, `DIR/<car>/width` ([`render_width_views`]),
+/// or None for a dataset made before they were written.
+pub fn width_views(dir: &Path, car: &str) -> Result<Option<Vec<geometry::image::Image>>, DatasetError> {
+    let folder = dir.join(car).join("width");
+    if !folder.join("transforms.json").is_file() {
+        return Ok(None);
+    }
+    let views = nerf_synthetic::read(&folder, true)?;
+    views
+        .into_iter()
+        .map(|v| v.image.ok_or_else(|| DatasetError::from(FileError::format(&folder, "a view has no image"))))
+        .collect::<Result<Vec<_>, _>>()
+        .map(Some)
 }
 
 /// A held-out car's ground truth, `DIR/<car>/eval`, as (camera, image) pairs.

@@ -123,7 +123,11 @@ fn lead_report(
     let mut s = String::new();
     writeln!(s, "# svrf demo: one view of {} to a car\n", car.name)?;
     writeln!(s, "The same held-out car four ways. Novel views: 45°, 90°, 225°, 270°, which no loss saw.\n")?;
-    writeln!(s, "| method | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width 90°/270° ÷ 0° (truth {:.2}) | seconds |", car.pixel.eval.true_width_ratio)?;
+    writeln!(
+        s,
+        "| method | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width ratio (truth {:.2}) | seconds |",
+        car.pixel.eval.true_width_ratio
+    )?;
     writeln!(s, "|---|---|---|---|---|---|---|")?;
     let per_scene =
         [("(a) pixel loss, per scene", &car.pixel), ("(b) pixel + adversarial, per scene", &car.adversarial)];

@@ -5,6 +5,7 @@
 
 pub mod compare;
 pub mod demo;
+pub mod heldout;
 pub mod paper;
 pub mod paper_report;
 pub mod sweep;

@@ -22,7 +22,7 @@ use nerf::model::Model;
 use nerf::run::{run_with, PixelRun, Progress, RunOptions};
 use nerf::train::Trainer;
 use nerf::views::supervised_views;
-use scene::dataset::cars::{canonical_view, eval_views, generate, DatasetConfig, Split};
+use scene::dataset::cars::{canonical_view, eval_views, generate, width_views, DatasetConfig, Split};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -99,6 +99,7 @@ pub fn run_paper(a: &PaperConfig, title: &str, progress: &mut dyn Progress) -> R
             rig: split.rig.clone(),
             canonical: canonical_view(&data, name)?,
             truth: eval_views(&data, name)?,
+            width: width_views(&data, name)?,
         };
         let dir = a.out.join(name);
         let label = format!("car {}/{} ({name})", k + 1, a.skip_cars + a.cars);

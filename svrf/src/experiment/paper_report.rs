@@ -34,6 +34,8 @@ pub struct Target {
     pub rig: Rig,
     pub canonical: Image,
     pub truth: Vec<(Camera, Image)>,
+    /// The truth's width views (`scene::dataset::cars::width_views`), when the dataset has them.
+    pub width: Option<Vec<Image>>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -71,7 +73,9 @@ pub fn evaluate_run(
     if let Some(kept) = kept_evaluation(dir, kind, steps, supervised) {
         return Ok(kept);
     }
-    let eval = nerf::eval::evaluate_with(&|cam| model.render(cam).image, &t.truth, Some(&t.canonical), supervised);
+    let render = |cam: &Camera| model.render(cam).image;
+    let eval = nerf::eval::evaluate_with(&render, &t.truth, Some(&t.canonical), supervised)
+        .with_widths(&render, t.width.as_deref());
     write(&dir.join("metrics.md"), eval.markdown().as_bytes())?;
     let result = RunResult { kind: kind.into(), steps, seconds, eval };
     write(&dir.join("metrics.json"), serde_json::to_string_pretty(&result).expect("serialisable").as_bytes())?;
@@ -168,7 +172,7 @@ const METRICS: [(&str, Get); 8] = [
     ("novel-view PSNR dB", |r| r.eval.novel_psnr),
     ("novel-view SSIM", |r| r.eval.novel_ssim),
     ("novel-view IoU", |r| r.eval.novel_iou),
-    ("width 90°/270° ÷ 0°", |r| r.eval.width_ratio),
+    ("width ratio (narrowest ÷ widest)", |r| r.eval.width_ratio),
     ("truth's width ratio", |r| r.eval.true_width_ratio),
     ("novel colour error", |r| r.eval.novel_colour_error),
     ("wall time s", |r| r.seconds),
@@ -222,11 +226,9 @@ fn verdict_and_signals(cars: &[CarResult]) -> (String, String, String) {
     let (pc, ac) = (avg(&|c| c.pixel.eval.novel_colour_error), avg(&|c| c.adversarial.eval.novel_colour_error));
     let (pp, ap) = (avg(&|c| c.pixel.eval.novel_psnr), avg(&|c| c.adversarial.eval.novel_psnr));
     let narrower = if !(aw.is_finite() && pw.is_finite()) {
-        format!(
-            "**not measurable**: a run renders no silhouette at 0°, 90° or 270° (width ratio (b) {aw:.2}, (a) {pw:.2})"
-        )
+        format!("**not measurable**: a run renders an empty view on the ring (width ratio (b) {aw:.2}, (a) {pw:.2})")
     } else if aw < pw - 0.05 {
-        format!("**seen**: (b)'s views at 90°/270° are narrower relative to 0° ({aw:.2}) than (a)'s ({pw:.2}); the truth's ratio is {tw:.2}")
+        format!("**seen**: (b)'s narrowest view is narrower against its widest ({aw:.2}) than (a)'s ({pw:.2}); the truth's ratio is {tw:.2}")
     } else {
         format!("**not seen**: width ratio (b) {aw:.2} vs (a) {pw:.2} (truth {tw:.2})")
     };

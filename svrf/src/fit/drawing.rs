@@ -6,7 +6,7 @@
 
 use crate::error::{ExperimentError, Result};
 use crate::output::{write, write_views};
-use geometry::metrics::{silhouette_iou, silhouette_width};
+use geometry::metrics::silhouette_iou;
 use geometry::rig::Rig;
 use nerf::prior::drawing::{Colours, Drawing};
 use nerf::prior::finetune::{fine_tune, FineTuneConfig};
@@ -26,19 +26,14 @@ pub struct DrawingFitReport {
     pub colours: &'static str,
     /// The input view's render against the drawing's silhouette.
     pub silhouette_iou: f64,
-    /// Rendered silhouette width at 90° and 270° over 0° (a car is narrower from the front).
+    /// `geometry::metrics::width_ratio` of the fit (a car is narrower from the front).
     pub width_ratio: f64,
 }
 
-/// Width at 90°/270° over width at 0° of `model`'s renders on `rig` (NaN when one is empty).
-pub fn width_ratio(model: &dyn Render, rig: &Rig) -> f64 {
-    let w = |deg: f32| silhouette_width(&model.render(&rig.camera(deg)).image) as f64;
-    let (side, front) = (w(0.0), (w(90.0) + w(270.0)) / 2.0);
-    if side > 0.0 && front > 0.0 {
-        front / side
-    } else {
-        f64::NAN
-    }
+/// `geometry::metrics::width_ratio` of `model`'s renders (narrowest over
+/// widest silhouette over 24 ring angles; NaN when one is empty).
+pub fn width_ratio(model: &dyn Render) -> f64 {
+    nerf::eval::width_ratio_of(&|cam| model.render(cam).image)
 }
 
 /// The sketch prior in `prior` applied to `drawing` seen at `pose_deg`,
@@ -96,7 +91,7 @@ pub fn fit_drawing(
             Colours::Neutral => "neutral",
         },
         silhouette_iou: silhouette_iou(&back, &input.silhouette),
-        width_ratio: width_ratio(&fit, &rig),
+        width_ratio: width_ratio(&fit),
     };
     input.image.save_png(&out.join("drawing_input.png"))?;
     let mut silhouette = input.silhouette.clone();

@@ -267,7 +267,7 @@ impl Outcome {
                 written()
             ),
             Outcome::Drawing(r) => format!(
-                "{} in {:.2} s ({} colours): silhouette IoU {:.3}, width 90°/270° ÷ 0° {:.2}; {}",
+                "{} in {:.2} s ({} colours): silhouette IoU {:.3}, width ratio {:.2}; {}",
                 r.mode,
                 r.seconds,
                 r.colours,

@@ -19,7 +19,7 @@ use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{PriorMeta, PriorRun, PriorTrainer, CHECKPOINT};
 use nerf::prior::{PriorConfig, PriorTrainConfig};
 use nerf::run::{run_with, Progress, RunOptions, CSV};
-use scene::dataset::cars::{canonical_sketch, canonical_view, eval_views, Split};
+use scene::dataset::cars::{canonical_sketch, canonical_view, eval_views, width_views, Split};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -172,7 +172,8 @@ pub fn evaluate_feed_forward(model: &PriorModel, dataset: &Path, car: &str) -> R
     let canonical = canonical_view(dataset, car)?;
     // 180° is left out of the novel means as well, as for every method the comparison
     // reports (the symmetric fits supervise it): novel = 45°, 90°, 225°, 270°.
-    Ok(evaluate_with(&render, &truth, Some(&canonical), &[0.0, 180.0]))
+    let width = width_views(dataset, car)?;
+    Ok(evaluate_with(&render, &truth, Some(&canonical), &[0.0, 180.0]).with_widths(&render, width.as_deref()))
 }
 
 /// A held-out car's input at 0° for `model`: its canonical render, or for a
@@ -248,7 +249,7 @@ fn card(opts: &PriorTrainOptions, meta: &PriorMeta, r: &PriorTrainReport) -> Res
     };
     writeln!(s, "\n## Feed-forward on held-out cars (input: {input})\n")?;
     writeln!(s, "Novel angles: 45°, 90°, 225°, 270° (no loss saw any view of these cars; 180° is left out as in every comparison, where the symmetric fits supervise it).\n")?;
-    writeln!(s, "| car | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width 90°/270° ÷ 0° (truth) |")?;
+    writeln!(s, "| car | canonical PSNR | novel PSNR | novel SSIM | novel IoU | width ratio (truth) |")?;
     writeln!(s, "|---|---|---|---|---|---|")?;
     for m in &r.held_out {
         writeln!(

@@ -14,6 +14,7 @@ use super::PaperConfig;
 use crate::error::{ExperimentError, Result};
 use crate::experiment::paper_report::{evaluate_run, RunResult, Target};
 use crate::output::{create_dir, upscale, write};
+use baselines::Baselines;
 use gan::config::AdvConfig;
 use gan::prior::finetune::AdversarialFineTune;
 use gan::reals::real_views;
@@ -25,17 +26,20 @@ use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{load_prior, PriorMeta};
 use nerf::render::Render as _;
 use nerf::run::Progress;
-use scene::dataset::cars::{canonical_sketch, canonical_view, eval_views, input_view, DatasetConfig, Split};
+use scene::dataset::cars::{
+    canonical_sketch, canonical_view, eval_views, input_view, width_views, DatasetConfig, Split,
+};
 use scene::import::Front;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use summary::report;
 pub use summary::{CompareSummary, MethodSummary, Scores};
 
+mod baselines;
 mod summary;
 
 /// A row of the comparison.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Method {
     Pixel,
@@ -47,6 +51,12 @@ pub enum Method {
     PriorFinetune,
     /// `prior-finetune` with the conditional adversarial loss (`gan::prior::finetune`).
     PriorFinetuneAdversarial,
+    /// Baseline: the default prior given another test car's input at the same pose.
+    ShuffledInput,
+    /// Baseline: the training car whose view at the input pose is nearest the input.
+    NearestTrainCar,
+    /// Baseline: the per-pixel mean of the training cars' views.
+    MeanCar,
 }
 
 impl Method {
@@ -60,10 +70,22 @@ impl Method {
             Method::PriorCs236 => "prior-cs236",
             Method::PriorFinetune => "prior-finetune",
             Method::PriorFinetuneAdversarial => "prior-finetune-adversarial",
+            Method::ShuffledInput => "shuffled-input",
+            Method::NearestTrainCar => "nearest-train-car",
+            Method::MeanCar => "mean-car",
         }
     }
+
+    /// A baseline that a prior must beat to show it reads its input.
+    pub fn is_baseline(self) -> bool {
+        matches!(self, Method::ShuffledInput | Method::NearestTrainCar | Method::MeanCar)
+    }
+
+    /// The three baselines.
+    pub const BASELINES: [Method; 3] = [Method::ShuffledInput, Method::NearestTrainCar, Method::MeanCar];
+
     /// Every method, in report order.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 10] = [
         Method::Pixel,
         Method::Adversarial,
         Method::PriorGlobalFeedforward,
@@ -71,6 +93,9 @@ impl Method {
         Method::PriorCs236,
         Method::PriorFinetune,
         Method::PriorFinetuneAdversarial,
+        Method::ShuffledInput,
+        Method::NearestTrainCar,
+        Method::MeanCar,
     ];
 }
 
@@ -249,12 +274,14 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Com
         Vec::new()
     };
     let mut rows: Vec<(Method, Vec<Scores>)> = c.methods.iter().map(|m| (*m, Vec::new())).collect();
+    let baselines = Baselines::new(c, &split, &cars, &data)?;
     for (k, name) in cars.iter().enumerate() {
         let t = Target {
             name: name.clone(),
             rig: split.rig.clone(),
             canonical: canonical_view(&data, name)?,
             truth: eval_views(&data, name)?,
+            width: width_views(&data, name)?,
         };
         let drawing = if sketch { Some(sketch_input(&data, name, &split.rig)?) } else { None };
         let input = match &drawing {
@@ -269,7 +296,10 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Com
                 let label = format!("car {}/{} ({name}) {}", k + 1, a.cars, method.name());
                 let run =
                     MethodRun { target: &t, input: &input, drawing: drawing.as_ref(), dir: &dir, seed, label: &label };
-                let r = run_method(c, *method, &run, &adv_cfg, &reals, progress)?;
+                let r = match &baselines {
+                    Some(b) if method.is_baseline() => b.run(*method, k, &run)?,
+                    _ => run_method(c, *method, &run, &adv_cfg, &reals, progress)?,
+                };
                 if s == 0 {
                     let row = image_row(&dir)?;
                     tiles.extend(row);
@@ -326,6 +356,9 @@ fn run_method(
     let a = &c.paper;
     let MethodRun { target: t, input, drawing, dir, seed, label } = *run;
     match m {
+        Method::ShuffledInput | Method::NearestTrainCar | Method::MeanCar => {
+            unreachable!("baselines run in Baselines::run")
+        }
         Method::Pixel => Ok(pixel_run(a, a.pixel_steps, t, dir, seed, label, progress)?.1),
         Method::Adversarial => {
             let inputs = AdvRunInputs { cfg: adv_cfg, target: t, reals, init: None, seed };

@@ -30,7 +30,11 @@ pub struct Scores {
 impl Scores {
     /// The scores of one run.
     pub fn of(r: &RunResult) -> Scores {
-        let e = &r.eval;
+        Scores::of_evaluation(&r.eval, r.seconds)
+    }
+
+    /// The scores of one evaluation that took `seconds`.
+    pub fn of_evaluation(e: &nerf::eval::Evaluation, seconds: f64) -> Scores {
         let seen = |a: f32| e.supervised_angles.iter().any(|&s| (s - a).abs() < 0.5);
         let truth_colour =
             nerf::eval::finite_mean(e.angles.iter().filter(|m| !seen(m.angle_deg)).map(|m| m.true_colour_error));
@@ -43,12 +47,12 @@ impl Scores {
             truth_width_ratio: e.true_width_ratio,
             colour_error: e.novel_colour_error,
             truth_colour_error: truth_colour,
-            seconds_per_car: r.seconds,
+            seconds_per_car: seconds,
         }
     }
 
     /// Each score's mean and std over `runs`, skipping non-finite values.
-    fn mean_std(runs: &[Scores]) -> (Scores, Scores) {
+    pub fn mean_std(runs: &[Scores]) -> (Scores, Scores) {
         let (mut mean, mut std) = ([f64::NAN; 9], [f64::NAN; 9]);
         for k in 0..9 {
             (mean[k], std[k]) = mean_std(&runs.iter().map(|r| r.to_array()[k]).collect::<Vec<_>>());
