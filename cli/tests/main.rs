@@ -10,6 +10,7 @@ mod docs_commands;
 mod export_cli;
 mod fit_cli;
 mod gradcheck;
+mod heldout_cli;
 mod photo_cli;
 mod posed_views_cli;
 mod prior_cli;

@@ -11,8 +11,10 @@ use svrf::experiment::heldout::sets::{SetConfig, SetKind, SetSplit};
 use svrf::experiment::heldout::{run_heldout, HeldOutConfig, HeldOutSummary, Pose, PriorPaths};
 
 /// The least novel-IoU margin over `shuffled-input` that counts as reading
-/// the input on these cars (ours; measured below, printed by the test).
-const MARGIN: f64 = 0.02;
+/// the input: the target every later prior is held to (ours). On these 4
+/// cars the shipped prior's margin is 0.22; a prior that ignores its input
+/// has none.
+const MARGIN: f64 = 0.10;
 const CARS: usize = 4;
 
 fn models() -> PathBuf {

@@ -83,3 +83,52 @@ pub fn table(ctx: &Ctx, rel: &str) -> Result<String> {
     );
     Ok(out + "\n" + &ctx.source(rel)?)
 }
+
+/// The README's held-out rows: per test set, the best prior's novel IoU
+/// beside each baseline's, averaged over the set's input poses.
+const HEADLINE: [(&str, &str); 4] = [
+    ("procedural cars, side view", "procedural-test.json"),
+    ("procedural cars, inputs from 18 poses", "procedural-test-poses.json"),
+    ("real meshes, side view", "meshes-test.json"),
+    ("real meshes, inputs from 18 poses", "meshes-test-poses.json"),
+];
+
+/// The mean over poses of `method`'s novel IoU, `—` where it did not run.
+fn pose_mean(s: &Value, method: &str) -> String {
+    let v: Vec<f64> = s["poses"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|p| p["methods"][method]["novel_iou"].as_f64())
+        .collect();
+    if v.is_empty() {
+        "—".into()
+    } else {
+        format!("{:.3}", v.iter().sum::<f64>() / v.len() as f64)
+    }
+}
+
+/// `heldout-headline DIR`: the test splits of the held-out evaluation.
+pub fn headline(ctx: &Ctx, dir: &str) -> Result<String> {
+    let mut out = format!(
+        "Novel silhouette IoU on the held-out test splits, beside baselines that never read the input \
+         ([the held-out evaluation]({})):\n\n\
+         | test set | best prior | shuffled-input | nearest-train-car | mean-car | result |\n|---|---|---|---|---|---|\n",
+        ctx.link("docs/experiments/heldout.md")
+    );
+    for (what, file) in HEADLINE {
+        let rel = format!("{dir}/{file}");
+        let s = json(&ctx.root, &rel)?;
+        let best = s["targets"]["best_prior"].as_str().unwrap_or("none");
+        out += &format!(
+            "| {what} ({} cars) | {} (`{best}`) | {} | {} | {} | [file]({}) |\n",
+            s["cars"].as_array().map_or(0, Vec::len),
+            pose_mean(&s, best),
+            pose_mean(&s, "shuffled-input"),
+            pose_mean(&s, "nearest-train-car"),
+            pose_mean(&s, "mean-car"),
+            ctx.link(&rel)
+        );
+    }
+    Ok(out)
+}

@@ -5,6 +5,7 @@
 //! |---|---|---|
 //! | `compare-table` | a `svrf experiment compare` summary | its methods, one row each |
 //! | `heldout-table` | a held-out evaluation's summary | the priors beside the baselines, per pose |
+//! | `heldout-headline` | a folder of held-out summaries | the README's rows: the test splits against the baselines |
 //! | `compare-deltas` | a comparison summary | each method against its `pixel` row |
 //! | `prior-targets` | a comparison summary | each prior method against our targets |
 //! | `photo-standins` | the stand-ins' summary | the prior on plain renders of real meshes |
@@ -119,6 +120,7 @@ pub fn render(ctx: &Ctx, name: &str, args: &[&str]) -> Result<String> {
     match name {
         "compare-table" => experiments::compare_table(ctx, one()?),
         "heldout-table" => heldout::table(ctx, one()?),
+        "heldout-headline" => heldout::headline(ctx, one()?),
         "headline" => experiments::headline(ctx),
         "views-fit" => experiments::views_fit(ctx, one()?),
         "render-styles" => experiments::render_styles(ctx, one()?),

@@ -39,6 +39,14 @@ impl Baselines {
             ));
         }
         let (default, meta) = load_prior(&c.prior_finetune)?;
+        if meta.image_size as u32 != split.rig.out_size {
+            return Err(ExperimentError::Config(format!(
+                "the baselines run the default prior {}, which takes {} px inputs, on a {} px dataset",
+                c.prior_finetune.display(),
+                meta.image_size,
+                split.rig.out_size
+            )));
+        }
         let fleet = Fleet::procedural(meta.dataset_seed, &meta.cars, &split.rig)
             .map_err(|e| ExperimentError::Config(format!("{}: {e}", c.prior_finetune.display())))?;
         let inputs = cars.iter().map(|n| input_view(data, n, c.input_pose)).collect::<std::result::Result<_, _>>()?;

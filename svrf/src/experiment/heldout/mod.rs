@@ -32,7 +32,7 @@ use nerf::run::Progress;
 use scene::dataset::cars::dataset_scene;
 use scene::render::PreparedMesh;
 use serde::Serialize;
-use sets::{set_cars, SetConfig, SetKind};
+use sets::{set_cars, SetCar, SetConfig, SetKind};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -160,7 +160,7 @@ fn prior(path: &std::path::Path) -> Result<(PriorModel, PriorMeta)> {
 
 /// Refuses a set car that a prior in use trained on, and a `kinds` set
 /// whose kind a prior in use saw.
-fn check_held_out(c: &SetConfig, cars: &[EvalCar], priors: &[(PathBuf, PriorMeta)]) -> Result<()> {
+fn check_held_out(c: &SetConfig, cars: &[SetCar], priors: &[(&std::path::Path, &PriorMeta)]) -> Result<()> {
     for (path, meta) in priors {
         if c.kind == SetKind::Kinds {
             let suffix = format!("-{}", c.held_out_kind.name());
@@ -186,8 +186,8 @@ fn check_held_out(c: &SetConfig, cars: &[EvalCar], priors: &[(PathBuf, PriorMeta
     Ok(())
 }
 
-/// Runs the held-out evaluation into `cfg.out`.
-pub fn run_heldout(cfg: &HeldOutConfig, progress: &mut dyn Progress) -> Result<HeldOutSummary> {
+/// Refuses what the evaluation cannot run.
+fn validate(cfg: &HeldOutConfig) -> Result<()> {
     if cfg.methods.is_empty() || cfg.poses.is_empty() {
         return Err(ExperimentError::Config("--methods and --poses must not be empty".into()));
     }
@@ -207,10 +207,17 @@ pub fn run_heldout(cfg: &HeldOutConfig, progress: &mut dyn Progress) -> Result<H
     if cfg.methods.contains(&Method::PriorFinetune) && cfg.poses.iter().any(|p| p.elevation_deg != 0.0) {
         return Err(ExperimentError::Config("prior-finetune fits ring inputs only: use elevation 0 with it".into()));
     }
+    Ok(())
+}
+
+/// Runs the held-out evaluation into `cfg.out`.
+pub fn run_heldout(cfg: &HeldOutConfig, progress: &mut dyn Progress) -> Result<HeldOutSummary> {
+    validate(cfg)?;
     create_dir(&cfg.out)?;
     let (default_model, default_meta) = prior(&cfg.priors.default)?;
     let rig = Rig::with_out_size(default_meta.image_size as u32);
     let mut models: BTreeMap<Method, (PriorModel, PriorMeta)> = BTreeMap::new();
+    let mut paths = vec![(cfg.priors.default.as_path(), Method::PriorFinetune)];
     for &m in &cfg.methods {
         let path = match m {
             Method::PriorGlobalFeedforward => &cfg.priors.global,
@@ -219,14 +226,19 @@ pub fn run_heldout(cfg: &HeldOutConfig, progress: &mut dyn Progress) -> Result<H
             _ => continue,
         };
         models.insert(m, prior(path)?);
+        paths.push((path.as_path(), m));
     }
+    let set = set_cars(&cfg.set)?;
+    progress.note(&format!("{} {} set: {} cars", cfg.set.kind.name(), cfg.set.split.name(), set.len()));
+    let in_use: Vec<_> = paths
+        .iter()
+        .map(|&(p, m)| (p, if m == Method::PriorFinetune { &default_meta } else { &models[&m].1 }))
+        .collect();
+    check_held_out(&cfg.set, &set, &in_use)?;
     progress.note(&format!("the training fleet: {} cars of {}", default_meta.cars.len(), cfg.priors.default.display()));
     let fleet = Fleet::procedural(default_meta.dataset_seed, &default_meta.cars, &rig)
         .map_err(|e| ExperimentError::Config(format!("{}: {e}", cfg.priors.default.display())))?;
-    let cars = prepare_cars(cfg, &rig, &fleet, progress)?;
-    let mut in_use: Vec<(PathBuf, PriorMeta)> = vec![(cfg.priors.default.clone(), default_meta.clone())];
-    in_use.extend(models.values().map(|(_, meta)| (PathBuf::new(), meta.clone())));
-    check_held_out(&cfg.set, &cars, &in_use)?;
+    let cars = prepare_cars(set, &rig, &fleet)?;
     let mut poses = Vec::new();
     for &pose in &cfg.poses {
         let run = PoseRun {
@@ -255,11 +267,9 @@ pub fn run_heldout(cfg: &HeldOutConfig, progress: &mut dyn Progress) -> Result<H
 }
 
 /// Renders each set car's truth and width views and finds its nearest training car.
-fn prepare_cars(cfg: &HeldOutConfig, rig: &Rig, fleet: &Fleet, progress: &mut dyn Progress) -> Result<Vec<EvalCar>> {
+fn prepare_cars(set: Vec<SetCar>, rig: &Rig, fleet: &Fleet) -> Result<Vec<EvalCar>> {
     let look = dataset_scene();
     let (eval, width) = (eval_specs(), width_specs());
-    let set = set_cars(&cfg.set)?;
-    progress.note(&format!("{} {} set: {} cars", cfg.set.kind.name(), cfg.set.split.name(), set.len()));
     let mut cars = Vec::with_capacity(set.len());
     for car in set {
         let scene = PreparedMesh::new(car.mesh)?;
