@@ -23,6 +23,11 @@ run procedural-test --set procedural --split test
 run meshes-validation --set meshes --split validation
 run meshes-test --set meshes --split test
 run meshes-ood --set meshes --split ood
+# Held-out kinds: vans, against the prior trained without one (scripts/train-priors.sh).
+NOVAN="--prior-finetune models/eval/prior-novan.safetensors --prior-global models/eval/prior-novan.safetensors"
+KINDS="--methods prior-global-feedforward,shuffled-input,nearest-train-car,mean-car"
+run kinds-validation --set kinds --kind van --split validation $NOVAN $KINDS
+run kinds-test --set kinds --kind van --split test $NOVAN $KINDS
 run procedural-validation-poses --set procedural --split validation --poses sweep
 run procedural-test-poses --set procedural --split test --poses sweep
 run meshes-test-poses --set meshes --split test --poses sweep

@@ -16,7 +16,10 @@ fn the_held_out_sets_refuse_what_they_cannot_measure() {
         svrf(&args)
     };
     // Every shipped prior saw every kind, so none of them is held out on vans.
-    fails(&compare(&["--set", "kinds", "--kind", "van"]), "a van; use a prior trained with `svrf dataset --hold-out-kind van`");
+    fails(
+        &compare(&["--set", "kinds", "--kind", "van"]),
+        "a van; use a prior trained with `svrf dataset --hold-out-kind van`",
+    );
     fails(&compare(&["--set", "procedural", "--methods", "pixel"]), "pixel runs only without --set");
     let missing = d.join("nowhere.toml");
     fails(&compare(&["--set", "meshes", "--mesh-list", s(&missing)]), "nowhere.toml");

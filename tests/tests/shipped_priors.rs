@@ -1,7 +1,11 @@
 //! The priors that ship in `models/`: each loads, is at most 20 MB, has a
 //! card naming its data, turns one view of a car it never saw into a car
 //! from every angle (far above what a prior that learned nothing scores),
-//! and replaying its settings reproduces its logged losses.
+//! and replaying its settings reproduces its logged losses. The priors in
+//! `models/eval/`, which only the held-out evaluation uses (a prior that
+//! never saw a van), get the same checks but the replay: they train as
+//! `scripts/train-priors.sh` says, with the global prior's settings on other
+//! data, and regenerating that data would double the replay's time.
 
 use gan::prior::across_cars::{AcrossCars, AcrossCarsRun};
 use geometry::image::Image;
@@ -26,8 +30,13 @@ fn models() -> PathBuf {
 
 /// Every `models/*.safetensors`.
 fn shipped() -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(models())
-        .expect("models/ ships with the repo")
+    priors_in(&models())
+}
+
+/// Every `*.safetensors` in `dir`, sorted.
+fn priors_in(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e} (it ships with the repo)", dir.display()))
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "safetensors"))
         .collect();
@@ -71,7 +80,7 @@ fn distinct_shipped() -> Vec<PathBuf> {
 fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
     autodiff::set_threads_to_cores();
     assert!(shipped().iter().any(|p| p.ends_with("prior.safetensors")), "the default prior ships");
-    for path in distinct_shipped() {
+    for path in distinct_shipped().into_iter().chain(priors_in(&models().join("eval"))) {
         let bytes = std::fs::metadata(&path).unwrap().len();
         assert!(bytes <= 20 << 20, "{}: {bytes} bytes", path.display());
         let (model, meta) = load_prior(&path).unwrap_or_else(|e| panic!("{e}"));
@@ -82,8 +91,8 @@ fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
             path.display()
         );
         assert!(card.contains("Commit:") && card.contains("Command:"), "{}", path.display());
-        // The first car after the train cars: the same seed, an index no train car has.
-        let index = meta.cars.len();
+        // The first car after the last train car: the same seed, an index no train car has.
+        let index = 1 + meta.cars.iter().map(|n| car_index(n)).max().expect("a prior has train cars");
         let mesh = procedural::car(meta.dataset_seed, index).1;
         assert!(!meta.cars.contains(&mesh.name), "{} trained on {}", path.display(), mesh.name);
         let scene = PreparedMesh::new(mesh).unwrap();
@@ -130,6 +139,14 @@ fn every_shipped_prior_loads_has_a_card_and_sees_a_car_it_never_trained_on() {
             blank.canonical_psnr
         );
     }
+}
+
+/// The index `k` of the procedural car named `carKKKK-kind`.
+fn car_index(name: &str) -> usize {
+    name.strip_prefix("car")
+        .and_then(|s| s.split('-').next())
+        .and_then(|k| k.parse().ok())
+        .unwrap_or_else(|| panic!("{name}: not a procedural car's name"))
 }
 
 /// Steps each replay compares. On a 2-core AVX2 EPYC the 327-car dataset

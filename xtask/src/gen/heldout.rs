@@ -86,9 +86,10 @@ pub fn table(ctx: &Ctx, rel: &str) -> Result<String> {
 
 /// The README's held-out rows: per test set, the best prior's novel IoU
 /// beside each baseline's, averaged over the set's input poses.
-const HEADLINE: [(&str, &str); 4] = [
+const HEADLINE: [(&str, &str); 5] = [
     ("procedural cars, side view", "procedural-test.json"),
     ("procedural cars, inputs from 18 poses", "procedural-test-poses.json"),
+    ("vans, a kind the prior never saw, side view", "kinds-test.json"),
     ("real meshes, side view", "meshes-test.json"),
     ("real meshes, inputs from 18 poses", "meshes-test-poses.json"),
 ];
