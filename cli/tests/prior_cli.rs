@@ -140,13 +140,16 @@ fn fit_with_a_prior_renders_evaluates_and_refuses_bad_input() {
         "novel_psnr",
         "novel_ssim",
         "novel_iou",
-        "width_ratio",
         "truth_width_ratio",
         "colour_error",
         "seconds_per_car",
     ] {
         assert!(row[k].is_number() && row["std"][k].is_number(), "{k} missing: {row}");
     }
+    // A prior this short may render nothing from some of the 24 width angles: its width
+    // ratio is then not measurable, null (NaN), never a made-up number.
+    let width = &row["width_ratio"];
+    assert!(width.is_null() || width.as_f64().is_some_and(|w| w > 0.0 && w <= 1.0), "width_ratio: {row}");
     assert_eq!((summary["cars"].as_u64(), summary["seeds"].as_u64()), (Some(1), Some(1)));
     assert!(cmp.join("report.md").is_file() && cmp.join(&held).join("grid.png").is_file());
     assert_eq!(common::check_report_html(&cmp), 1, "one run's turntable strip");
