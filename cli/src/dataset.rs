@@ -126,6 +126,7 @@ pub fn run(a: &Args) -> Result<()> {
     }
     let bar = crate::progress::bar(scene::dataset::cars::plan(&cfg).len() as u64, "cars");
     let t0 = Instant::now();
+    let _lock = svrf::lock::OutLock::acquire(&a.out)?;
     let summary = generate(&a.out, &cfg, |done, _| bar.set_position(done as u64))
         .with_context(|| format!("writing the dataset to {}", a.out.display()))?;
     bar.finish_and_clear();

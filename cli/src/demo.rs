@@ -75,6 +75,7 @@ pub fn run(a: &Args) -> Result<()> {
         sketch_prior: Some(crate::models::resolve(&a.sketch_prior)),
         drawing_seed: 0,
     };
+    let _lock = svrf::lock::OutLock::acquire(&a.out)?;
     let demo = run_demo(&cfg, &mut Bars::default())?;
     let s = &demo.paper;
     let car = &s.cars[0];

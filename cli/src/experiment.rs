@@ -179,6 +179,7 @@ pub fn run(a: &Args) -> Result<()> {
         Which::Compare(c) => return compare(c),
     };
     let cfg = p.config()?;
+    let _lock = svrf::lock::OutLock::acquire(&cfg.out)?;
     let summary = run_paper(&cfg, "svrf experiment paper", &mut Bars::default())?;
     println!("{}", summary.verdict);
     println!("report: {}", cfg.out.join("report.md").display());
@@ -214,6 +215,7 @@ fn compare(c: &CompareArgs) -> Result<()> {
         input: c.input,
         prior_sketch: crate::models::resolve(&c.prior_sketch),
     };
+    let _lock = svrf::lock::OutLock::acquire(&cfg.paper.out)?;
     let summary = run_compare(&cfg, &mut Bars::default())?;
     for &m in &cfg.methods {
         let r = summary.mean(m);
@@ -258,6 +260,7 @@ fn heldout(c: &CompareArgs, set: SetKind) -> Result<()> {
         out,
         command: std::env::args().collect::<Vec<_>>().join(" "),
     };
+    let _lock = svrf::lock::OutLock::acquire(&cfg.out)?;
     let s = run_heldout(&cfg, &mut Bars::default())?;
     for (k, p) in s.poses.iter().enumerate() {
         for &m in &cfg.methods {

@@ -220,6 +220,7 @@ pub fn run(a: &Args) -> Result<()> {
         checkpoint_every: a.checkpoint_every,
         profile_ops: a.profile_ops,
     };
+    let _lock = svrf::lock::OutLock::acquire(&common.out)?;
     let outcome = svrf::fit::run(&request, &common, &mut Bars::default())?;
     println!("{}", outcome.summary(&a.out));
     Ok(())

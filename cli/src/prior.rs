@@ -124,6 +124,8 @@ fn train(a: &TrainArgs) -> Result<()> {
     if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
     }
+    // The run folder beside the prior holds its checkpoints: one trainer at a time.
+    let _lock = svrf::lock::OutLock::acquire(&a.out.with_extension("run"))?;
     let opts = PriorTrainOptions {
         dataset: a.dataset.clone(),
         out: a.out.clone(),

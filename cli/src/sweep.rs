@@ -25,6 +25,7 @@ pub struct Args {
 
 pub fn run(a: &Args) -> Result<()> {
     let cfg = SweepConfig { quick: a.quick, out: a.out.clone(), seed: a.seed, only: a.only.clone() };
+    let _lock = svrf::lock::OutLock::acquire(&cfg.out)?;
     run_sweep(&cfg, &mut Bars::default())?;
     println!("sweep → {}", cfg.out.join("sweep.md").display());
     for key in ["canonical_psnr", "novel_psnr", "novel_ssim", "novel_iou"] {

@@ -11,6 +11,7 @@ mod export_cli;
 mod fit_cli;
 mod gradcheck;
 mod heldout_cli;
+mod lock_cli;
 mod photo_cli;
 mod posed_views_cli;
 mod prior_cli;

@@ -13,7 +13,8 @@
 //! * [`export`] — a field out as a mesh or point cloud (GLB, PLY, OBJ);
 //! * [`eval`] — a fitted field against ground-truth views;
 //! * [`preview`] — a mesh or procedural car seen at ring angles;
-//! * [`output`] and [`error`] — what every job writes and what stops it.
+//! * [`output`] and [`error`] — what every job writes and what stops it;
+//! * [`lock`] — one writer per output folder.
 
 pub mod error;
 pub mod eval;
@@ -21,6 +22,7 @@ pub mod experiment;
 pub mod export;
 pub mod fit;
 pub mod input;
+pub mod lock;
 pub mod output;
 pub mod preview;
 pub mod report;
