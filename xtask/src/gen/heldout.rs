@@ -28,9 +28,13 @@ pub fn table(ctx: &Ctx, rel: &str) -> Result<String> {
     let s = json(&ctx.root, rel)?;
     let poses = s["poses"].as_array().with_context(|| format!("{rel}: no poses"))?;
     let cars = s["cars"].as_array().map_or(0, Vec::len);
-    let mut groups: Vec<&str> =
-        s["cars"].as_array().into_iter().flatten().filter_map(|c| c["group"].as_str()).collect();
-    groups.dedup();
+    // Each group once, in the order the cars first show it.
+    let mut groups: Vec<&str> = Vec::new();
+    for g in s["cars"].as_array().into_iter().flatten().filter_map(|c| c["group"].as_str()) {
+        if !groups.contains(&g) {
+            groups.push(g);
+        }
+    }
     let mut out = format!(
         "The {} set, {} split: {cars} cars ({}); mean silhouette IoU to the nearest training car {}.\n\n",
         s["set"].as_str().unwrap_or("?"),
