@@ -22,7 +22,7 @@ use nerf::model::Model;
 use nerf::run::{run_with, PixelRun, Progress, RunOptions};
 use nerf::train::Trainer;
 use nerf::views::supervised_views;
-use scene::dataset::cars::{canonical_view, eval_views, generate, width_views, DatasetConfig, Split};
+use scene::dataset::cars::{generate, DatasetConfig, Split};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -94,13 +94,7 @@ pub fn run_paper(a: &PaperConfig, title: &str, progress: &mut dyn Progress) -> R
     progress.note(&format!("discriminator reals: {} views of {} train cars", reals.len(), split.train.len()));
     let mut results = Vec::new();
     for (k, name) in split.held_out.iter().enumerate().skip(a.skip_cars).take(a.cars) {
-        let t = Target {
-            name: name.clone(),
-            rig: split.rig.clone(),
-            canonical: canonical_view(&data, name)?,
-            truth: eval_views(&data, name)?,
-            width: width_views(&data, name)?,
-        };
+        let t = Target::load(&data, name, &split.rig)?;
         let dir = a.out.join(name);
         let label = format!("car {}/{} ({name})", k + 1, a.skip_cars + a.cars);
         let seed = a.seed + k as u64;

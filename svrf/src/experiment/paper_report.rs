@@ -38,6 +38,20 @@ pub struct Target {
     pub width: Option<Vec<Image>>,
 }
 
+impl Target {
+    /// The held-out car `name` of the dataset at `data`, seen through `rig`.
+    pub fn load(data: &Path, name: &str, rig: &Rig) -> Result<Target> {
+        use scene::dataset::cars::{canonical_view, eval_views, width_views};
+        Ok(Target {
+            name: name.to_string(),
+            rig: rig.clone(),
+            canonical: canonical_view(data, name)?,
+            truth: eval_views(data, name)?,
+            width: width_views(data, name)?,
+        })
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct CarResult {
     pub name: String,

@@ -26,9 +26,7 @@ use nerf::prior::sketch::{DrawingInput, InputStyle};
 use nerf::prior::train::{load_prior, PriorMeta};
 use nerf::render::Render as _;
 use nerf::run::Progress;
-use scene::dataset::cars::{
-    canonical_sketch, canonical_view, eval_views, input_view, width_views, DatasetConfig, Split,
-};
+use scene::dataset::cars::{canonical_sketch, input_view, DatasetConfig, Split};
 use scene::import::Front;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -276,13 +274,7 @@ pub fn run_compare(c: &CompareConfig, progress: &mut dyn Progress) -> Result<Com
     let mut rows: Vec<(Method, Vec<Scores>)> = c.methods.iter().map(|m| (*m, Vec::new())).collect();
     let baselines = Baselines::new(c, &split, &cars, &data)?;
     for (k, name) in cars.iter().enumerate() {
-        let t = Target {
-            name: name.clone(),
-            rig: split.rig.clone(),
-            canonical: canonical_view(&data, name)?,
-            truth: eval_views(&data, name)?,
-            width: width_views(&data, name)?,
-        };
+        let t = Target::load(&data, name, &split.rig)?;
         let drawing = if sketch { Some(sketch_input(&data, name, &split.rig)?) } else { None };
         let input = match &drawing {
             Some(d) => d.image.clone(),
