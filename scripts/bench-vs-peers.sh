@@ -21,7 +21,7 @@ py="$PEERS_HOME/.venv/bin/python"
 [ -x "$py" ] || { echo "no peers virtualenv at $PEERS_HOME/.venv (see the comment at the top)" >&2; exit 1; }
 frameworks="jax:jit"
 "$py" -c 'import torch' 2>/dev/null && frameworks="$frameworks torch:eager torch:compile"
-cargo build --release -q -p bench --example workload
+cargo build --release -q -p bench --features examples --example workload
 mkdir -p "$root/target/bench"
 out="$root/target/bench/$(date +%Y%m%d-%H%M%S).jsonl"
 for pass in $(seq 1 "$passes"); do

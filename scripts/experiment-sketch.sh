@@ -4,7 +4,7 @@
 # from photo-style inputs (the pixel prior, feed-forward and fine-tuned).
 # Results land in docs/results/compare-{sketch,photo}-TAG/ (summary, report,
 # run.json with command, commit and date, and each car's grid). The 12 quick
-# drawings our renderer did not make: `cargo run --release -p svrf --example drawings`.
+# drawings our renderer did not make: `cargo run --release -p svrf --features examples --example drawings`.
 set -euo pipefail
 SVRF=${SVRF:-target/release/svrf}
 DATA=${DATA:-out/prior/cars327s}

@@ -5,7 +5,7 @@
 //! The `paper` generator takes minutes a step (18 images × 1024 rays × 256
 //! samples through two 8×256 MLPs, backpropagated image by image), so
 //! criterion's minimum of 10 samples is half an hour: it runs only with
-//! `SVRF_BENCH_PAPER=1`; `cargo run --release -p bench --example adv_step_time
+//! `SVRF_BENCH_PAPER=1`; `cargo run --release -p bench --features examples --example adv_step_time
 //! -- paper 2` times two steps instead.
 
 use criterion::{criterion_group, criterion_main, Criterion};

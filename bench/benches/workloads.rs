@@ -7,8 +7,8 @@
 //! W1/W2 run nerf's shipping field and compositing (`bench::fields`), W3
 //! gan's shipping discriminator (`bench::disc`), W4 autodiff's gemm. They
 //! start from the shipping code's own seeded weights of the peers' shapes
-//! (the timing does not depend on the values); `bench/tests/fields_fixtures.rs`
-//! and `bench/tests/disc_fixtures.rs` check the same code against the peers'
+//! (the timing does not depend on the values); `tests/tests/peer_fields_fixtures.rs`
+//! and `tests/tests/peer_disc_fixtures.rs` check the same code against the peers'
 //! exact weights and losses.
 
 use bench::disc::DiscWorkload;

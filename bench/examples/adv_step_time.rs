@@ -1,5 +1,5 @@
 //! Times a few adversarial iterations at batch 16 (a quick look before the
-//! criterion bench): `cargo run --release -p bench --example adv_step_time -- fast 5`.
+//! criterion bench): `cargo run --release -p bench --features examples --example adv_step_time -- fast 5`.
 //! A third argument names a fast kernel (`packed`, `finish`, …:
 //! `autodiff::kernels::Fast`) to leave out every other step, in pairs whose
 //! order alternates (both arms give the same bits); each line says its arm.

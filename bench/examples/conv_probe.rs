@@ -2,7 +2,7 @@
 //! stride 2 on 16 samples), on one thread (or `SVRF_THREADS`), best of 15: im2col, the three
 //! products as `conv2d` runs them (forward, ∂W, ∂cols), col2im, and the same
 //! products turned around (`patches · Wᵀ`, which the thin kernels can take):
-//! `cargo run --release -p bench --example conv_probe`.
+//! `cargo run --release -p bench --features examples --example conv_probe`.
 use autodiff::ops::conv::{col2im, im2col, ConvGeom};
 use autodiff::ops::matmul::matmul2;
 use ndarray::{Array2, ArrayD, IxDyn};

@@ -3,7 +3,7 @@
 //! the forward `Wm·cols`, `∂W = ∂Y·colsᵀ` and `∂cols = Wmᵀ·∂Y`, each with the
 //! fast kernels and with matrixmultiply alone (`kernels::set_reference`),
 //! interleaved call by call, 60 calls each; one JSON line a product (ms):
-//! `cargo run --release -p bench --example conv_products_ab`.
+//! `cargo run --release -p bench --features examples --example conv_products_ab`.
 use autodiff::ops::conv::{im2col, ConvGeom};
 use autodiff::ops::matmul::matmul2;
 use ndarray::{Array2, ArrayD, ArrayView2, IxDyn};

@@ -2,7 +2,7 @@
 //! multiply-adds with no loads, 24 independent accumulators (enough to
 //! cover the latency of two FMA units), AVX-512 and AVX2, 5 runs each;
 //! one JSON line (GFLOP/s). The ceiling the products are measured against:
-//! `taskset -c 1 cargo run --release -p bench --example fma_peak`.
+//! `taskset -c 1 cargo run --release -p bench --features examples --example fma_peak`.
 #[cfg(target_arch = "x86_64")]
 mod chains {
     use std::arch::x86_64::*;

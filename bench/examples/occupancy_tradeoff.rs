@@ -6,7 +6,7 @@
 //! 90°, 180°, 225° and 270° against 2×2-supersampled truth. Also renders each
 //! fit with its grid switched off, to show what skipping costs at render.
 //!
-//! `cargo run --release -p bench --example occupancy_tradeoff -- docs/results/occupancy-five-views.json`
+//! `cargo run --release -p bench --features examples --example occupancy_tradeoff -- docs/results/occupancy-five-views.json`
 
 use geometry::rig::{Rig, EVAL_ANGLES};
 use nerf::config::{FitConfig, Preset};
@@ -76,7 +76,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rows.push(row);
     }
     let doc = serde_json::json!({
-        "command": format!("cargo run --release -p bench --example occupancy_tradeoff -- {out} {steps}"),
+        "command": format!("cargo run --release -p bench --features examples --example occupancy_tradeoff -- {out} {steps}"),
         "seed": 0,
         "date": std::env::var("SVRF_DATE").unwrap_or_default(),
         "commit": std::env::var("SVRF_COMMIT").unwrap_or_default(),

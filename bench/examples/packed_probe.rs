@@ -3,7 +3,7 @@
 //! W3's convolution products (each whole, as in `conv2d`) and a W1 ∂W,
 //! with the thin path's time too where it would take the product; one JSON
 //! line a product (ms, best and median of the calls):
-//! `cargo run --release -p bench --example packed_probe [calls] [name filter]`.
+//! `cargo run --release -p bench --features examples --example packed_probe [calls] [name filter]`.
 use ndarray::{Array2, ShapeBuilder};
 use std::time::Instant;
 

@@ -1,7 +1,7 @@
 //! Times one thread's products with the fast kernels (`gemm_thin` where it is
 //! eligible) against the reference ones (matrixmultiply) on the `fast`
 //! field's shapes, interleaved (the best of 30 each):
-//! `cargo run --release -p bench --example thin_gemm_probe`.
+//! `cargo run --release -p bench --features examples --example thin_gemm_probe`.
 use autodiff::ops::matmul::matmul2;
 use ndarray::{s, Array2, ArrayView2};
 use std::time::Instant;

@@ -5,7 +5,7 @@
 //! interleaved, best of 10, on 32,768 rows. Each argument is a layer `KxN`
 //! (inputs × outputs); the rows are its forward `x·W`, its `∂z·Wᵀ` and its
 //! `∂W = xᵀ·∂z`:
-//! `cargo run --release -p bench --example wide_probe [-- 283x128 ...]`.
+//! `cargo run --release -p bench --features examples --example wide_probe [-- 283x128 ...]`.
 use ndarray::{Array2, ArrayView2};
 use std::time::Instant;
 

@@ -5,7 +5,7 @@
 //! step on fixed points, positional encoding inside the step as the peers do.
 //!
 //! `autodiff/benches`, `bench/examples/workload.rs` and the peer-fixture
-//! tests (`bench/tests/fields_fixtures.rs`) run this code.
+//! tests (`tests/tests/peer_fields_fixtures.rs`) run this code.
 
 use crate::peers::{fixture_file, LR};
 use autodiff::io::read_npy_f32;

@@ -4,7 +4,7 @@
 //! row over (car, seed) pairs, and the paired difference against (a′) with
 //! its 95 % t interval. Writes OUT.json and prints the markdown table.
 //!
-//! `cargo run --release -p gan --example adversarial_science_table -- docs/results/adversarial-science docs/results/adversarial-science.json`
+//! `cargo run --release -p gan --features examples --example adversarial_science_table -- docs/results/adversarial-science docs/results/adversarial-science.json`
 
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -124,7 +124,7 @@ fn main() {
     }
     let doc = json!({
         "what": "the adversarial-science experiment: fast preset, (a) 2000 pixel steps, (a′) and (b) 200 steps at batch 8, symmetry on; novel views are 45/90/225/270° (no loss saw them)",
-        "command": format!("scripts/experiment-adversarial-science.sh, then cargo run --release -p gan --example adversarial_science_table -- {} {out}", dir.display()),
+        "command": format!("scripts/experiment-adversarial-science.sh, then cargo run --release -p gan --features examples --example adversarial_science_table -- {} {out}", dir.display()),
         "seeds": "car k of seed s uses s + k (s = 0, 100)",
         "commit": std::env::var("SVRF_COMMIT").unwrap_or_default(),
         "date": std::env::var("SVRF_DATE").unwrap_or_default(),

@@ -5,7 +5,7 @@
 //! each σ; its mean shows the bias, its spread the noise of the one draw a
 //! step uses. Also the D step's cost with each.
 //!
-//! `cargo run --release -p gan --example r1_bias -- DATASET OUT.json`
+//! `cargo run --release -p gan --features examples --example r1_bias -- DATASET OUT.json`
 
 use autodiff::Tape;
 use gan::config::{AdvConfig, R1};
@@ -83,7 +83,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let doc = serde_json::json!({
         "what": "finite-difference R1 estimate vs exact R1 (gamma 1) on the paper-layout D after 30 default adversarial iterations (fast preset, batch 16, batch norm in training mode); 64 draws per sigma; iteration times while another run shared the 2 cores",
-        "command": format!("cargo run --release -p gan --example r1_bias -- {} {out}", data.display()),
+        "command": format!("cargo run --release -p gan --features examples --example r1_bias -- {} {out}", data.display()),
         "dataset": data, "seed": "FitConfig fast default (0); draws seed 5", "exact": exact, "estimates": rows, "timings": timings,
         "commit": std::env::var("SVRF_COMMIT").unwrap_or_default(), "date": std::env::var("SVRF_DATE").unwrap_or_default(),
     });

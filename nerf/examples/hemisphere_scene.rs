@@ -1,7 +1,7 @@
 //! Writes a NeRF-synthetic-layout scene made by our renderer (cameras on the
 //! upper hemisphere at radius 4, a car spanning ±1.5, RGBA frames):
 //!
-//! `cargo run --release -p nerf --example hemisphere_scene -- DIR [SIZE] [VIEWS]`
+//! `cargo run --release -p nerf --features examples --example hemisphere_scene -- DIR [SIZE] [VIEWS]`
 //!
 //! then `svrf fit --views DIR --hold-out <VIEWS-1> --downscale <SIZE/100>`.
 use scene::dataset::hemisphere::{write, HemisphereConfig};

@@ -4,7 +4,7 @@
 //! truth on 20 procedural cars, under Fig. 3's lights and under the
 //! mirror-symmetric rig.
 //!
-//! `cargo run --release -p nerf --example mirror_lights -- docs/results/mirror-lights.json`
+//! `cargo run --release -p nerf --features examples --example mirror_lights -- docs/results/mirror-lights.json`
 
 use geometry::metrics::psnr;
 use geometry::rig::Rig;
@@ -40,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let doc = serde_json::json!({
         "what": "PSNR of the mirrored canonical view against the true 180° render (32 px, the dataset's rig, 1×1 samples)",
-        "command": "cargo run --release -p nerf --example mirror_lights -- docs/results/mirror-lights-20261214.json",
+        "command": "cargo run --release -p nerf --features examples --example mirror_lights -- docs/results/mirror-lights-20261214.json",
         "cars": cars, "seed": seed, "rows": rows,
         "commit": std::env::var("SVRF_COMMIT").unwrap_or_default(),
         "date": std::env::var("SVRF_DATE").unwrap_or_default(),

@@ -1,6 +1,6 @@
 //! Prints a fitted field's density and colour at a few points: the numbers
 //! `scripts/load_field.py` (numpy + safetensors) must reproduce.
-//!   cargo run --release -p nerf --example query_field -- DIR
+//!   cargo run --release -p nerf --features examples --example query_field -- DIR
 
 use nerf::prior::fitted::load_renderer;
 

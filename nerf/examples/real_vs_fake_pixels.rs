@@ -6,7 +6,7 @@
 //! ray tracer's 32-px render of the same car with 1×1, 2×2 and 4×4 rays per
 //! pixel: what a perfect generator would still differ by.
 //!
-//! `cargo run --release -p nerf --example real_vs_fake_pixels -- docs/results/real-vs-fake-pixels-20261215.json`
+//! `cargo run --release -p nerf --features examples --example real_vs_fake_pixels -- docs/results/real-vs-fake-pixels-20261215.json`
 
 use geometry::metrics::psnr;
 use geometry::rig::Rig;
@@ -36,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let doc = serde_json::json!({
         "what": "PSNR of the ray tracer's 32-px render (n×n rays a pixel) against the dataset's view (256-px render, cropped, area-averaged), 20 procedural cars (seed 0) at 45/90/225/270°",
-        "command": format!("cargo run --release -p nerf --example real_vs_fake_pixels -- {out}"),
+        "command": format!("cargo run --release -p nerf --features examples --example real_vs_fake_pixels -- {out}"),
         "seed": 0, "rows": rows,
         "commit": std::env::var("SVRF_COMMIT").unwrap_or_default(), "date": std::env::var("SVRF_DATE").unwrap_or_default(),
     });

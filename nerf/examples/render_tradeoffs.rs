@@ -1,7 +1,7 @@
 //! What each renderer effect costs in time and what it changes in the
 //! image (see `scene::tradeoffs`); `svrf sweep` gathers the same table.
 //!
-//!     cargo run --release -p nerf --example render_tradeoffs [-- --styles]
+//!     cargo run --release -p nerf --features examples --example render_tradeoffs [-- --styles]
 //!
 //! `--styles` measures the drawing styles against the plain render instead.
 

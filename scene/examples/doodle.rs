@@ -1,6 +1,6 @@
 //! Writes the quick car drawing of a seed (`drawing::doodle`), the kind of
 //! drawing our renderer does not make:
-//! `cargo run --release -p scene --example doodle -- SEED OUT.png`.
+//! `cargo run --release -p scene --features examples --example doodle -- SEED OUT.png`.
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let (Some(seed), Some(out)) = (args.get(1), args.get(2)) else {

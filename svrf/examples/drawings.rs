@@ -5,7 +5,7 @@
 //! drawing beside its fine-tuned car's turntable.
 //!
 //! ```text
-//! cargo run --release -p svrf --example drawings -- models/prior-sketch.safetensors 12 out/drawings
+//! cargo run --release -p svrf --features examples --example drawings -- models/prior-sketch.safetensors 12 out/drawings
 //! ```
 //! Writes `OUT/summary.json` (per drawing: its look, the width ratio
 //! (narrowest ÷ widest over the ring), the side view's silhouette IoU and the seconds, both
@@ -85,7 +85,7 @@ fn main() -> Result<(), Error> {
     let strip = Image::load(&out.join("doodle-0").join("turntable.png"))?;
     figure(&Image::load(&out.join("doodle-0.png"))?, &strip, 128).save_png(&out.join("drawing-to-car.png"))?;
     let summary = json!({
-        "command": format!("cargo run --release -p svrf --example drawings -- {} {n} {}", prior.display(), out.display()),
+        "command": format!("cargo run --release -p svrf --features examples --example drawings -- {} {n} {}", prior.display(), out.display()),
         "seed": "doodle N: Doodle::random(N), drawn with seed N",
         "commit": std::env::var("SVRF_COMMIT").unwrap_or_default(),
         "date": std::env::var("SVRF_DATE").unwrap_or_default(),

@@ -9,7 +9,7 @@
 //! mirror.
 //!
 //! ```text
-//! cargo run --release -p svrf --example photo_standins -- \
+//! cargo run --release -p svrf --features examples --example photo_standins -- \
 //!     ../shared/data/real/kenney_racing_vehicles models/prior.safetensors out/photo-standins
 //! ```
 //! Writes `OUT/summary.json`, `OUT/grid.png` (per photo: the photo, then

@@ -7,8 +7,9 @@
 use autodiff::io::TensorFile;
 use std::path::{Path, PathBuf};
 use svrf::experiment::compare::Method;
+use svrf::experiment::heldout::fleet::Fleet;
 use svrf::experiment::heldout::sets::{SetConfig, SetKind, SetSplit};
-use svrf::experiment::heldout::{run_heldout, HeldOutConfig, HeldOutSummary, Pose, PriorPaths};
+use svrf::experiment::heldout::{run_heldout_on, training_fleet, HeldOutConfig, HeldOutSummary, Pose, PriorPaths};
 
 /// The least novel-IoU margin over `shuffled-input` that counts as reading
 /// the input: the target every later prior is held to (ours). On these 4
@@ -21,10 +22,10 @@ fn models() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
 }
 
-/// `prior`'s novel IoU over `shuffled-input`'s on the first validation cars.
-fn margin(prior: &Path, out: &Path) -> (f64, HeldOutSummary) {
+/// The held-out run of `prior` on the first validation cars into `out`.
+fn config(prior: &Path, out: &Path) -> HeldOutConfig {
     let paths = PriorPaths { global: prior.into(), pixel: prior.into(), cs236: prior.into(), default: prior.into() };
-    let cfg = HeldOutConfig {
+    HeldOutConfig {
         set: SetConfig {
             kind: SetKind::Procedural,
             split: SetSplit::Validation,
@@ -40,8 +41,13 @@ fn margin(prior: &Path, out: &Path) -> (f64, HeldOutSummary) {
         finetune: Default::default(),
         out: out.into(),
         command: "test".into(),
-    };
-    let s = run_heldout(&cfg, &mut nerf::run::Silent).unwrap();
+    }
+}
+
+/// `prior`'s novel IoU over `shuffled-input`'s on the first validation
+/// cars; `fleet` is the cars it trained on (both priors here share them).
+fn margin(prior: &Path, out: &Path, fleet: &Fleet) -> (f64, HeldOutSummary) {
+    let s = run_heldout_on(&config(prior, out), Some(fleet), &mut nerf::run::Silent).unwrap();
     let iou = |m: Method| s.at(0, m).unwrap().mean.novel_iou;
     (iou(Method::PriorGlobalFeedforward) - iou(Method::ShuffledInput), s)
 }
@@ -53,7 +59,8 @@ fn a_prior_that_ignores_its_input_loses_the_margin_over_shuffled_inputs() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let shipped = models().join("prior.safetensors");
-    let (reads, s) = margin(&shipped, &dir.join("shipped"));
+    let fleet = training_fleet(&config(&shipped, &dir)).unwrap();
+    let (reads, s) = margin(&shipped, &dir.join("shipped"), &fleet);
     // The same prior, its encoder zeroed: one latent for every input, one template car.
     let mut file = TensorFile::<f32>::load(&shipped).unwrap();
     for (name, t) in file.tensors.iter_mut() {
@@ -63,7 +70,10 @@ fn a_prior_that_ignores_its_input_loses_the_margin_over_shuffled_inputs() {
     }
     let lazy = dir.join("lazy.safetensors");
     file.save(&lazy).unwrap();
-    let (ignores, l) = margin(&lazy, &dir.join("lazy"));
+    let (ignores, l) = margin(&lazy, &dir.join("lazy"), &fleet);
+    // A fleet of other cars is refused, never silently used.
+    let few = Fleet::procedural(0, &fleet.names[..2], &geometry::rig::Rig::with_out_size(32)).unwrap();
+    assert!(run_heldout_on(&config(&shipped, &dir.join("few")), Some(&few), &mut nerf::run::Silent).is_err());
     let iou = |s: &HeldOutSummary| s.at(0, Method::PriorGlobalFeedforward).unwrap().mean.novel_iou;
     println!(
         "margin over shuffled-input: shipped {reads:.3} (IoU {:.3}), zeroed encoder {ignores:.3} (IoU {:.3}); nearest training car IoU {:.3}",

@@ -9,6 +9,8 @@ mod docs_hard_cases;
 mod drawings;
 mod export_round_trip;
 mod heldout_baselines;
+mod peer_disc_fixtures;
+mod peer_fields_fixtures;
 mod pinned_before_redesign;
 mod prior_learns;
 mod segment_composites;

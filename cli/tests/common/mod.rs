@@ -2,6 +2,7 @@
 //! or a named failure (never a panic), fresh temp folders, path strings.
 #![allow(dead_code)]
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -38,21 +39,39 @@ pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// Parses `dir/report.html` with an HTML parser and checks that it is
+/// The start tags of `html` as the HTML tokenizer reads them: each tag's
+/// name and its attributes.
+fn start_tags(html: &str) -> Vec<(String, BTreeMap<String, String>)> {
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    html5gum::Tokenizer::new(html)
+        .filter_map(|t| match t {
+            Ok(html5gum::Token::StartTag(tag)) => {
+                Some((text(&tag.name), tag.attributes.iter().map(|(k, v)| (text(k), text(&v.value))).collect()))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Parses `dir/report.html` with an HTML tokenizer and checks that it is
 /// self-contained (no script or stylesheet from elsewhere, nothing over the
 /// network) and that every image it references, `<img>` or a slider strip's
 /// background, exists beside it. Returns how many turntable strips it has.
 pub fn check_report_html(dir: &Path) -> usize {
     let html = std::fs::read_to_string(dir.join("report.html")).expect("report.html");
-    let doc = scraper::Html::parse_document(&html);
-    let sel = |s: &str| scraper::Selector::parse(s).unwrap();
-    assert!(doc.select(&sel("script[src], link[href]")).next().is_none(), "an external script or stylesheet");
+    let tags = start_tags(&html);
+    let has_class =
+        |a: &BTreeMap<String, String>, c: &str| a.get("class").is_some_and(|v| v.split_whitespace().any(|w| w == c));
+    assert!(
+        !tags.iter().any(|(n, a)| (n == "script" && a.contains_key("src")) || (n == "link" && a.contains_key("href"))),
+        "an external script or stylesheet"
+    );
     assert!(!html.contains("http://") && !html.contains("https://"), "a network reference");
     let mut refs: Vec<String> =
-        doc.select(&sel("img")).filter_map(|e| e.value().attr("src")).map(String::from).collect();
-    let strips: Vec<_> = doc.select(&sel("div.strip")).collect();
-    for s in &strips {
-        let style = s.value().attr("style").unwrap_or_default();
+        tags.iter().filter(|(n, _)| n == "img").filter_map(|(_, a)| a.get("src").cloned()).collect();
+    let strips: Vec<_> = tags.iter().filter(|(n, a)| n == "div" && has_class(a, "strip")).collect();
+    for (_, a) in &strips {
+        let style = a.get("style").map(String::as_str).unwrap_or_default();
         let url = style.split("url('").nth(1).and_then(|r| r.split("')").next()).expect("a strip names its image");
         refs.push(url.to_string());
     }
@@ -60,7 +79,8 @@ pub fn check_report_html(dir: &Path) -> usize {
     for r in &refs {
         assert!(dir.join(r).is_file(), "report.html references {r}, which is missing");
     }
-    assert_eq!(doc.select(&sel("input.angle")).count() > 0, !strips.is_empty(), "a slider per car with strips");
+    let sliders = tags.iter().filter(|(n, a)| n == "input" && has_class(a, "angle")).count();
+    assert_eq!(sliders > 0, !strips.is_empty(), "a slider per car with strips");
     strips.len()
 }
 

@@ -58,6 +58,7 @@ pub fn view_of(scene: &PreparedMesh, rig: &Rig, look: &SceneConfig, spec: ViewSp
 /// The cars a prior trained on, with their renders as they are asked for.
 pub struct Fleet {
     pub names: Vec<String>,
+    seed: u64,
     scenes: Vec<PreparedMesh>,
     rig: Rig,
     look: SceneConfig,
@@ -84,11 +85,17 @@ impl Fleet {
             .collect::<Result<Vec<_>, String>>()?;
         Ok(Fleet {
             names: names.to_vec(),
+            seed,
             scenes,
             rig: rig.clone(),
             look: dataset_scene(),
             cache: Mutex::new(HashMap::new()),
         })
+    }
+
+    /// Whether this is the fleet of cars `names` of seed `seed`, seen through `rig`.
+    pub fn is_of(&self, seed: u64, names: &[String], rig: &Rig) -> bool {
+        self.seed == seed && self.names == names && &self.rig == rig
     }
 
     /// Every car's image at `spec`, rendered once (cars in parallel).

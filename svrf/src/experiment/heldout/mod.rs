@@ -212,6 +212,29 @@ fn validate(cfg: &HeldOutConfig) -> Result<()> {
 
 /// Runs the held-out evaluation into `cfg.out`.
 pub fn run_heldout(cfg: &HeldOutConfig, progress: &mut dyn Progress) -> Result<HeldOutSummary> {
+    run_heldout_on(cfg, None, progress)
+}
+
+/// The training fleet of `cfg`'s default prior, built once for several
+/// [`run_heldout_on`] runs whose priors trained on the same cars: its
+/// renders are most of a short run's time.
+pub fn training_fleet(cfg: &HeldOutConfig) -> Result<Fleet> {
+    let (_, meta) = prior(&cfg.priors.default)?;
+    fleet_of(cfg, &meta)
+}
+
+fn fleet_of(cfg: &HeldOutConfig, meta: &PriorMeta) -> Result<Fleet> {
+    Fleet::procedural(meta.dataset_seed, &meta.cars, &Rig::with_out_size(meta.image_size as u32))
+        .map_err(|e| ExperimentError::Config(format!("{}: {e}", cfg.priors.default.display())))
+}
+
+/// [`run_heldout`] on a fleet already built ([`training_fleet`]), or on a
+/// new one when `fleet` is `None`. A fleet of other cars is an error.
+pub fn run_heldout_on(
+    cfg: &HeldOutConfig,
+    fleet: Option<&Fleet>,
+    progress: &mut dyn Progress,
+) -> Result<HeldOutSummary> {
     validate(cfg)?;
     create_dir(&cfg.out)?;
     let (default_model, default_meta) = prior(&cfg.priors.default)?;
@@ -236,15 +259,27 @@ pub fn run_heldout(cfg: &HeldOutConfig, progress: &mut dyn Progress) -> Result<H
         .collect();
     check_held_out(&cfg.set, &set, &in_use)?;
     progress.note(&format!("the training fleet: {} cars of {}", default_meta.cars.len(), cfg.priors.default.display()));
-    let fleet = Fleet::procedural(default_meta.dataset_seed, &default_meta.cars, &rig)
-        .map_err(|e| ExperimentError::Config(format!("{}: {e}", cfg.priors.default.display())))?;
-    let cars = prepare_cars(set, &rig, &fleet)?;
+    let built;
+    let fleet = match fleet {
+        Some(f) if f.is_of(default_meta.dataset_seed, &default_meta.cars, &rig) => f,
+        Some(_) => {
+            return Err(ExperimentError::Config(format!(
+                "{}: the fleet given is not the cars this prior trained on",
+                cfg.priors.default.display()
+            )))
+        }
+        None => {
+            built = fleet_of(cfg, &default_meta)?;
+            &built
+        }
+    };
+    let cars = prepare_cars(set, &rig, fleet)?;
     let mut poses = Vec::new();
     for &pose in &cfg.poses {
         let run = PoseRun {
             cfg,
             rig: &rig,
-            fleet: &fleet,
+            fleet,
             cars: &cars,
             default: (&default_model, &default_meta),
             models: &models,
