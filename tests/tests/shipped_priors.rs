@@ -149,10 +149,9 @@ fn car_index(name: &str) -> usize {
         .unwrap_or_else(|| panic!("{name}: not a procedural car's name"))
 }
 
-/// Steps each replay compares. On a 2-core AVX2 EPYC the 327-car dataset
-/// renders in 55 s and 50 steps of the four distinct priors took 64 s more,
-/// every loss matching its log exactly; 25 steps showed the same, and so
-/// do these 10.
+/// Steps each replay compares. 50 steps of the four distinct priors matched
+/// every loss of their logs exactly, and so did 25; these 10 do too. Most
+/// of the test's time is rendering the 327-car dataset again.
 const REPLAY_STEPS: usize = 10;
 
 /// The first `steps` pixel losses of training the prior `meta` describes on `data`.

@@ -177,6 +177,20 @@ pub fn demo_time(ctx: &Ctx, rel: &str) -> Result<String> {
     ))
 }
 
+/// How long a clean clone's `.ci/run` took, for the README's test command.
+pub fn ci_time(ctx: &Ctx, rel: &str) -> Result<String> {
+    let d = json(&ctx.root, rel)?;
+    Ok(format!(
+        "From a clean clone it takes **{}** ({} compiling, {} testing; {} tests) on a {} ([file]({})).",
+        minutes(num(&d, "total_wall_s")?),
+        minutes(num(&d, "compile_wall_s")?),
+        minutes(num(&d, "tests_wall_s")?),
+        num(&d, "tests")?,
+        d["machine"].as_str().unwrap_or("2-core machine"),
+        ctx.link(rel)
+    ))
+}
+
 /// The 12 doodles, feed-forward and fine-tuned.
 pub fn drawings_table(ctx: &Ctx, rel: &str) -> Result<String> {
     let d = json(&ctx.root, rel)?;

@@ -15,6 +15,7 @@
 //! | `prior-cards` | | the shipped priors, from their model cards |
 //! | `demo-table` | a demo result file | (a), (a′), (b) on the demo's car |
 //! | `demo-time` | a demo result file | how long the demo took |
+//! | `ci-time` | a CI result file | how long a clean clone's `.ci/run` took |
 //! | `drawings-table` | the drawings result file | the 12 doodles, feed-forward and fine-tuned |
 //! | `prior-data-table` | the prior-data folder | the data experiment's priors |
 //! | `gradcheck-summary` | a `svrf gradcheck` output | its case counts |
@@ -133,6 +134,7 @@ pub fn render(ctx: &Ctx, name: &str, args: &[&str]) -> Result<String> {
         "prior-data-table" => experiments::prior_data_table(ctx, one()?),
         "gradcheck-summary" => experiments::gradcheck_summary(ctx, one()?),
         "demo-time" => experiments::demo_time(ctx, one()?),
+        "ci-time" => experiments::ci_time(ctx, one()?),
         "perf-standing" => perf::standing(ctx),
         "shortcut" => discriminator::shortcut(ctx, one()?),
         "shortcut-many" => discriminator::shortcut_many(ctx, one()?),

@@ -276,14 +276,8 @@ pub fn run_heldout_on(
     let cars = prepare_cars(set, &rig, fleet)?;
     let mut poses = Vec::new();
     for &pose in &cfg.poses {
-        let run = PoseRun {
-            cfg,
-            rig: &rig,
-            fleet,
-            cars: &cars,
-            default: (&default_model, &default_meta),
-            models: &models,
-        };
+        let run =
+            PoseRun { cfg, rig: &rig, fleet, cars: &cars, default: (&default_model, &default_meta), models: &models };
         poses.push(run.rows(pose, progress)?);
     }
     let records = cars
