@@ -3,9 +3,16 @@
 //! A safetensors file is what Python reads with
 //! `safetensors.numpy.load_file`; we write f32 or f64 tensors by name plus
 //! string metadata (the step, the preset, …).
+//!
+//! Our files know they are whole (ours; safetensors has no checksum): the
+//! metadata carries the format version ([`FORMAT_KEY`]) and a SHA-256 of the
+//! content ([`HASH_KEY`]), and a file whose content no longer matches its
+//! hash is refused on load, by name. Files written before the hash (the
+//! shipped priors, older checkpoints) carry neither and still load.
 
 use crate::{Error, Float};
 use ndarray::{ArrayD, IxDyn};
+use sha2::{Digest, Sha256};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -29,6 +36,43 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), Error> {
         let _ = std::fs::remove_file(&tmp);
     }
     result.map_err(io)
+}
+
+/// The metadata key of the file format's version.
+pub const FORMAT_KEY: &str = "svrf_format";
+/// The format this build writes, and the newest it reads: safetensors with
+/// a content hash.
+pub const FORMAT_VERSION: u32 = 1;
+/// The metadata key of the content hash: hex SHA-256 over every tensor (name,
+/// dtype, shape, little-endian bytes; in name order) and every other metadata
+/// entry (key and value, in key order), each field length-prefixed.
+pub const HASH_KEY: &str = "svrf_sha256";
+
+/// One tensor as the hash reads it: name, dtype, shape, stored bytes.
+type HashedTensor<'a> = (&'a str, &'a str, &'a [usize], &'a [u8]);
+
+/// The content hash ([`HASH_KEY`]) of `tensors` and `metadata` (which must
+/// not hold the hash itself).
+fn content_hash(mut tensors: Vec<HashedTensor>, metadata: &HashMap<String, String>) -> String {
+    let mut h = Sha256::new();
+    let mut field = |bytes: &[u8]| {
+        h.update((bytes.len() as u64).to_le_bytes());
+        h.update(bytes);
+    };
+    tensors.sort_by(|a, b| a.0.cmp(b.0));
+    for (name, dtype, shape, bytes) in tensors {
+        field(name.as_bytes());
+        field(dtype.as_bytes());
+        field(&shape.iter().flat_map(|&d| (d as u64).to_le_bytes()).collect::<Vec<u8>>());
+        field(bytes);
+    }
+    let mut entries: Vec<_> = metadata.iter().collect();
+    entries.sort();
+    for (k, v) in entries {
+        field(k.as_bytes());
+        field(v.as_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Named tensors and metadata, as stored in one safetensors file.
@@ -65,8 +109,13 @@ impl<F: Float> TensorFile<F> {
                     .map_err(|e| Error::Shape(format!("safetensors: tensor {n}: {e}")))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let meta = (!self.metadata.is_empty()).then(|| self.metadata.clone());
-        safetensors::serialize(views, meta).map_err(|e| Error::Shape(format!("safetensors: {e}")))
+        let mut meta = self.metadata.clone();
+        meta.remove(HASH_KEY);
+        meta.insert(FORMAT_KEY.into(), FORMAT_VERSION.to_string());
+        let hashed = buffers.iter().map(|(n, s, b)| (n.as_str(), F::NAME, s.as_slice(), b.as_slice())).collect();
+        let hash = content_hash(hashed, &meta);
+        meta.insert(HASH_KEY.into(), hash);
+        safetensors::serialize(views, Some(meta)).map_err(|e| Error::Shape(format!("safetensors: {e}")))
     }
 
     /// Writes the file atomically.
@@ -76,7 +125,9 @@ impl<F: Float> TensorFile<F> {
     }
 
     /// Reads a file written by [`TensorFile::save`] (or by Python), checking
-    /// that every tensor has this float type.
+    /// that every tensor has this float type and, when the file carries a
+    /// content hash, that the content still matches it. The format and hash
+    /// entries are not part of the returned metadata.
     pub fn load(path: &Path) -> Result<Self, Error> {
         let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
         Self::from_bytes(&bytes).map_err(|msg| Error::Format { path: path.to_path_buf(), msg })
@@ -99,9 +150,45 @@ impl<F: Float> TensorFile<F> {
             let arr = ArrayD::from_shape_vec(IxDyn(view.shape()), data).map_err(|e| format!("tensor {name}: {e}"))?;
             tensors.push((name, arr));
         }
-        let metadata = meta.metadata().clone().unwrap_or_default();
+        let mut metadata = meta.metadata().clone().unwrap_or_default();
+        check_whole(&st, &mut metadata, F::NAME)?;
+        metadata.remove(FORMAT_KEY);
         Ok(TensorFile { tensors, metadata })
     }
+}
+
+/// Checks a file's format version and content hash, and takes the hash out
+/// of `metadata`. A file with neither is one written before them.
+fn check_whole(st: &safetensors::SafeTensors, metadata: &mut HashMap<String, String>, dtype: &str) -> Result<(), String> {
+    let stored = metadata.remove(HASH_KEY);
+    let version = match metadata.get(FORMAT_KEY) {
+        None => None,
+        Some(v) => Some(v.parse::<u32>().map_err(|_| format!("format version {v:?} is not a number"))?),
+    };
+    if let Some(v) = version.filter(|&v| v > FORMAT_VERSION) {
+        return Err(format!("written in format {v}; this build of svrf reads formats up to {FORMAT_VERSION}"));
+    }
+    let Some(stored) = stored else {
+        return match version {
+            Some(v) => Err(format!("format {v} files carry a content hash; this one has none")),
+            None => Ok(()),
+        };
+    };
+    let names = st.names();
+    let mut views = Vec::with_capacity(names.len());
+    for name in &names {
+        views.push((*name, st.tensor(name).map_err(|e| format!("tensor {name}: {e}"))?));
+    }
+    let hashed = views.iter().map(|(n, v)| (*n, dtype, v.shape(), v.data())).collect();
+    let computed = content_hash(hashed, metadata);
+    if computed != stored {
+        return Err(format!(
+            "damaged: its content no longer matches its hash (stored {}…, computed {}…)",
+            &stored[..stored.len().min(12)],
+            &computed[..12]
+        ));
+    }
+    Ok(())
 }
 
 /// Reads a float32 `.npy` file (numpy's own format, as the peers' fixtures).
@@ -135,6 +222,66 @@ mod tests {
         std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
         assert!(TensorFile::<f32>::load(&p).unwrap_err().to_string().contains("not a safetensors file"));
         assert!(TensorFile::<f32>::load(&dir.join("missing")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A file that is still a valid safetensors file but no longer what was
+    /// written (one flipped bit in a weight, an edited metadata value) is
+    /// refused by name; a file from before the hash loads; a newer format is
+    /// refused, naming its version.
+    #[test]
+    fn a_damaged_file_is_refused_and_an_old_one_still_loads() {
+        let dir = std::env::temp_dir().join(format!("svrf-io-hash-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("w.safetensors");
+        let mut tf = TensorFile::<f32>::default();
+        tf.tensors.push(("w".into(), ndarray::Array::from_iter((0..64).map(|k| k as f32 * 0.25)).into_dyn()));
+        tf.metadata.insert("step".into(), "12".into());
+        tf.save(&p).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+        let raw = meta.metadata().clone().unwrap();
+        assert_eq!(raw[FORMAT_KEY], FORMAT_VERSION.to_string());
+        assert_eq!(raw[HASH_KEY].len(), 64, "a hex SHA-256");
+        let back = TensorFile::<f32>::load(&p).unwrap();
+        assert_eq!(back.metadata.len(), 1, "the format and hash are not the caller's metadata");
+        // Saving what was loaded gives the same content, so the same hash.
+        back.save(&p).unwrap();
+        let again = std::fs::read(&p).unwrap();
+        let (_, meta2) = safetensors::SafeTensors::read_metadata(&again).unwrap();
+        assert_eq!(meta2.metadata().as_ref().unwrap()[HASH_KEY], raw[HASH_KEY]);
+
+        // One bit of the last weight (the data sits at the end of the file).
+        let mut flipped = bytes.clone();
+        *flipped.last_mut().unwrap() ^= 0x01;
+        std::fs::write(&p, &flipped).unwrap();
+        let err = TensorFile::<f32>::load(&p).unwrap_err().to_string();
+        assert!(err.contains("w.safetensors") && err.contains("damaged"), "{err}");
+
+        // The metadata is part of the content: an edited step is damage too.
+        let with = |m: &[(&str, &str)]| m.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+        let data: Vec<u8> = tf.tensors[0].1.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let write_raw = |meta: HashMap<String, String>| {
+            let v = safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![64], &data).unwrap();
+            std::fs::write(&p, safetensors::serialize([("w", v)], Some(meta)).unwrap()).unwrap();
+        };
+        write_raw(with(&[("step", "13"), (FORMAT_KEY, "1"), (HASH_KEY, &raw[HASH_KEY])]));
+        let err = TensorFile::<f32>::load(&p).unwrap_err().to_string();
+        assert!(err.contains("damaged"), "{err}");
+
+        // Before the hash: no format, no hash, and it loads as it is.
+        write_raw(with(&[("step", "12")]));
+        let old = TensorFile::<f32>::load(&p).unwrap();
+        assert_eq!(old.get("w"), tf.get("w"));
+        assert_eq!(old.metadata["step"], "12");
+
+        // A newer format, or a format that needs a hash without one.
+        write_raw(with(&[("step", "12"), (FORMAT_KEY, "2"), (HASH_KEY, &raw[HASH_KEY])]));
+        let err = TensorFile::<f32>::load(&p).unwrap_err().to_string();
+        assert!(err.contains("format 2"), "{err}");
+        write_raw(with(&[("step", "12"), (FORMAT_KEY, "1")]));
+        let err = TensorFile::<f32>::load(&p).unwrap_err().to_string();
+        assert!(err.contains("has none"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -39,6 +39,17 @@ fn dataset_fit_resume_render_eval() {
         serde_json::from_str(&std::fs::read_to_string(fit.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(metrics["views"].as_array().unwrap().len(), 6);
     assert!(metrics["mean"]["psnr"].as_f64().unwrap().is_finite());
+    // One flipped bit in a weight: still a valid safetensors file, but no longer the fit, and
+    // refused by name rather than rendered wrong.
+    let ck = fit.join("checkpoint.safetensors");
+    let mut bytes = std::fs::read(&ck).unwrap();
+    *bytes.last_mut().unwrap() ^= 0x10;
+    let damaged = d.join("damaged");
+    std::fs::create_dir_all(&damaged).unwrap();
+    std::fs::write(damaged.join("checkpoint.safetensors"), &bytes).unwrap();
+    let out = svrf(&["render", "--checkpoint", s(&damaged), "--out", s(&d.join("damaged.png"))]);
+    fails(&out, "checkpoint.safetensors");
+    fails(&out, "damaged");
     // The adversarial fit: real views from the train car only.
     let adv = d.join("adv");
     let text = ok(&svrf(&[

@@ -92,6 +92,16 @@ fn a_prior_killed_with_sigkill_resumes_to_the_same_weights() {
     assert!(!killed.is_file(), "the run was killed before it finished");
     ok(&svrf(&train_args(&data, &killed)));
     assert_eq!(tensors(&killed), tensors(&straight), "the resumed prior differs from the uninterrupted one");
+    // The optimiser's state too: Adam's moments and step count, and where the random stream stands.
+    let run_checkpoint = |p: &Path| p.with_extension("run").join("checkpoint.safetensors");
+    let (a, b) = (run_checkpoint(&straight), run_checkpoint(&killed));
+    assert!(tensors(&a).iter().any(|(n, _)| n.starts_with("adam/")), "the run's checkpoint holds Adam's moments");
+    assert_eq!(tensors(&b), tensors(&a), "the resumed run's weights or Adam moments differ");
+    let (ma, mb) = (autodiff::io::TensorFile::<f32>::load(&a).unwrap(), autodiff::io::TensorFile::<f32>::load(&b).unwrap());
+    for key in ["adam_t", "rng_word_pos"] {
+        assert!(ma.metadata.contains_key(key), "{key} missing");
+        assert_eq!(ma.metadata.get(key), mb.metadata.get(key), "{key} differs after the resume");
+    }
     let rows = |p: &Path| std::fs::read_to_string(p).unwrap().lines().count();
     assert_eq!(rows(&csv), 1 + 30, "one CSV row per step, none repeated");
     std::fs::remove_dir_all(&d).unwrap();
