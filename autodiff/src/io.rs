@@ -159,7 +159,11 @@ impl<F: Float> TensorFile<F> {
 
 /// Checks a file's format version and content hash, and takes the hash out
 /// of `metadata`. A file with neither is one written before them.
-fn check_whole(st: &safetensors::SafeTensors, metadata: &mut HashMap<String, String>, dtype: &str) -> Result<(), String> {
+fn check_whole(
+    st: &safetensors::SafeTensors,
+    metadata: &mut HashMap<String, String>,
+    dtype: &str,
+) -> Result<(), String> {
     let stored = metadata.remove(HASH_KEY);
     let version = match metadata.get(FORMAT_KEY) {
         None => None,

@@ -145,6 +145,12 @@ pub fn run(a: &Args) -> Result<()> {
         summary.stats.primary_rays,
         summary.stats.shadow_rays
     );
+    if summary.kept > 0 {
+        println!(
+            "kept {} cars an earlier run had finished with these settings (remove the folder to render them afresh)",
+            summary.kept
+        );
+    }
     println!("split: {}", a.out.join("split.json").display());
     Ok(())
 }

@@ -6,6 +6,7 @@
 
 mod adversarial_cli;
 mod common;
+mod dataset_cli;
 mod docs_commands;
 mod export_cli;
 mod fit_cli;

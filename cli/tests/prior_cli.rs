@@ -97,7 +97,8 @@ fn a_prior_killed_with_sigkill_resumes_to_the_same_weights() {
     let (a, b) = (run_checkpoint(&straight), run_checkpoint(&killed));
     assert!(tensors(&a).iter().any(|(n, _)| n.starts_with("adam/")), "the run's checkpoint holds Adam's moments");
     assert_eq!(tensors(&b), tensors(&a), "the resumed run's weights or Adam moments differ");
-    let (ma, mb) = (autodiff::io::TensorFile::<f32>::load(&a).unwrap(), autodiff::io::TensorFile::<f32>::load(&b).unwrap());
+    let (ma, mb) =
+        (autodiff::io::TensorFile::<f32>::load(&a).unwrap(), autodiff::io::TensorFile::<f32>::load(&b).unwrap());
     for key in ["adam_t", "rng_word_pos"] {
         assert!(ma.metadata.contains_key(key), "{key} missing");
         assert_eq!(ma.metadata.get(key), mb.metadata.get(key), "{key} differs after the resume");

@@ -13,7 +13,7 @@
 //! DIR/<car>/width/transforms.json    held-out cars: the framing views the width ratio is measured on
 //! ```
 
-use super::{nerf_synthetic, DatasetError, View};
+use super::{nerf_synthetic, resume, DatasetError, View};
 use crate::config::SceneConfig;
 use crate::import::{load_mesh, Front};
 use crate::procedural::{self, CarKind};
@@ -176,6 +176,9 @@ impl Split {
 #[derive(Clone, Debug, Default)]
 pub struct Summary {
     pub images: usize,
+    /// Cars kept as an earlier run into the same folder left them
+    /// ([`super::resume`]): not rendered again.
+    pub kept: usize,
     pub stats: RenderStats,
     pub warnings: Vec<String>,
     pub split: Option<Split>,
@@ -347,8 +350,15 @@ pub fn generate(
             Some(m) => imported[m].take().expect("each mesh is planned once"),
         };
         let name = mesh.name.clone();
-        let scene = PreparedMesh::new(mesh)?;
-        render_car(&out.join(&name), cfg, k, &scene, role, &mut summary)?;
+        let fingerprint = resume::fingerprint(cfg, k, role, &mesh);
+        let dir = out.join(&name);
+        if resume::is_done(&dir, &fingerprint) {
+            summary.kept += 1;
+        } else {
+            let scene = PreparedMesh::new(mesh)?;
+            render_car(&dir, cfg, k, &scene, role, &mut summary)?;
+            resume::mark_done(&dir, &fingerprint)?;
+        }
         match role {
             Role::Train => split.train.push(name),
             Role::HeldOut => split.held_out.push(name),

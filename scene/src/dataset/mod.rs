@@ -5,6 +5,7 @@ pub mod cars;
 pub mod hemisphere;
 pub mod nerf_synthetic;
 pub mod pose;
+pub mod resume;
 pub mod srn;
 
 use geometry::error::FileError;
