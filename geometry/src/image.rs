@@ -21,6 +21,20 @@ pub enum ImageError {
     Encode { path: PathBuf, msg: String },
 }
 
+/// The most pixels an image may have to be read (ours): a 40-megapixel
+/// photo, whose f32 copy is 640 MB.
+pub const MAX_PIXELS: u64 = 40_000_000;
+
+/// The most memory the decoder may take for one image: 40 megapixels of
+/// 16-bit RGBA.
+pub const MAX_DECODE_BYTES: u64 = MAX_PIXELS * 8;
+
+/// The most 8-bit RGBA bytes a file may decode to per byte of its own
+/// (ours): zlib, under PNG, compresses at most about 1032:1, and a JPEG
+/// of flat colour stays well under that. A few bytes that declare a huge
+/// image are damage, refused before the decoder allocates for it.
+pub const MAX_RATIO: u64 = 1100;
+
 /// Row-major RGBA, values in [0, 1] (colour display-encoded, alpha linear).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
@@ -161,10 +175,38 @@ impl Image {
     }
 
     /// Reads any PNG/JPEG the `image` crate decodes; missing alpha is 1.
+    /// Images over [`MAX_PIXELS`], or larger than their file could hold
+    /// ([`MAX_RATIO`]), are refused from their header, and the decoder is
+    /// held to [`MAX_DECODE_BYTES`]: a file that declares huge dimensions
+    /// costs an error, not the memory it asks for.
     pub fn load(path: &Path) -> Result<Image, ImageError> {
         let bytes = std::fs::read(path).map_err(|source| FileError::io(path, source))?;
-        let img = image::load_from_memory(&bytes)
-            .map_err(|e| ImageError::Decode { path: path.into(), msg: e.to_string() })?;
+        let decode = |msg: String| ImageError::Decode { path: path.into(), msg };
+        let reader = || {
+            image::ImageReader::new(std::io::Cursor::new(&bytes))
+                .with_guessed_format()
+                .map_err(|e| decode(e.to_string()))
+        };
+        let (w, h) = reader()?.into_dimensions().map_err(|e| decode(e.to_string()))?;
+        let pixels = w as u64 * h as u64;
+        if pixels > MAX_PIXELS {
+            return Err(decode(format!(
+                "{w}×{h} is {:.0} megapixels; svrf reads up to {} (shrink it first)",
+                pixels as f64 / 1e6,
+                MAX_PIXELS / 1_000_000
+            )));
+        }
+        if 4 * pixels > MAX_RATIO * bytes.len() as u64 + (1 << 16) {
+            return Err(decode(format!(
+                "it declares {w}×{h} pixels, more than {} bytes can hold: it is damaged",
+                bytes.len()
+            )));
+        }
+        let mut reader = reader()?;
+        let mut limits = image::Limits::default();
+        limits.max_alloc = Some(MAX_DECODE_BYTES);
+        reader.limits(limits);
+        let img = reader.decode().map_err(|e| decode(e.to_string()))?;
         let rgba = img.to_rgba8();
         let data = rgba.pixels().map(|p| p.0.map(|v| v as f32 / 255.0)).collect();
         Ok(Image { width: rgba.width(), height: rgba.height(), data })

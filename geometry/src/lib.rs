@@ -10,6 +10,7 @@
 pub mod camera;
 pub mod colour;
 pub mod error;
+pub mod guard;
 pub mod image;
 pub mod metrics;
 pub mod rig;

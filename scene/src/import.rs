@@ -15,6 +15,7 @@
 use super::{Material, Mesh, SceneError, Texture};
 use geometry::colour::srgb_to_linear;
 use geometry::error::FileError;
+use geometry::guard::guarded;
 use glam::{Mat4, Vec2, Vec3};
 use std::path::Path;
 
@@ -81,9 +82,14 @@ pub fn load_mesh_as_is(path: &Path) -> Result<Imported, SceneError> {
         return Err(fail("file is empty".into()));
     }
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    // The readers (tobj, gltf) panic on some malformed files: that is an error here.
+    let read = |load: fn(&Path) -> Result<Imported, SceneError>, what: &str| {
+        guarded(|| load(path))
+            .map_err(|panic| fail(format!("not a readable {what} file (its reader failed: {panic})")))?
+    };
     let mut imported = match ext.as_deref() {
-        Some("obj") => load_obj(path)?,
-        Some("gltf") | Some("glb") => load_gltf(path)?,
+        Some("obj") => read(load_obj, "OBJ")?,
+        Some("gltf") | Some("glb") => read(load_gltf, "glTF")?,
         other => return Err(fail(format!("unsupported mesh format {other:?}: use .obj, .gltf or .glb"))),
     };
     imported.mesh.name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();

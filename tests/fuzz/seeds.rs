@@ -1,0 +1,121 @@
+//! The valid files each target's mutations start from, all made here: a
+//! cube OBJ with its MTL, a tetrahedron GLB, the dataset's scene as JSON and
+//! TOML, a two-car dataset's `split.json`, `transforms.json` and views, and
+//! a `fast` fit's checkpoint.
+
+use nerf::config::{FitConfig, Preset};
+use scene::dataset::cars::{dataset_scene, generate, DatasetConfig, Split};
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+pub const OBJ: &str = "mtllib car.mtl
+v -1 -1 -1
+v 1 -1 -1
+v 1 1 -1
+v -1 1 -1
+v -1 -1 1
+v 1 -1 1
+v 1 1 1
+v -1 1 1
+vt 0 0
+vt 1 0
+vt 1 1
+vn 0 0 1
+usemtl paint
+f 1/1/1 3/2/1 2/3/1
+f 1/1/1 4/2/1 3/3/1
+f 5/1/1 6/2/1 7/3/1
+f 5/1/1 7/2/1 8/3/1
+usemtl glass
+f 1/1/1 2/2/1 6/3/1
+f 1/1/1 6/2/1 5/3/1
+f 4/1/1 8/2/1 7/3/1
+f 4/1/1 7/2/1 3/3/1
+f 1 5 8
+f 1 8 4
+f 2 3 7
+f 2 7 6
+";
+
+pub const MTL: &str = "newmtl paint
+Kd 0.8 0.1 0.1
+Ks 0.5 0.5 0.5
+Ns 64
+newmtl glass
+Kd 0.1 0.1 0.2
+d 0.5
+";
+
+/// A tetrahedron as a binary glTF: positions (f32) and u16 indices in one buffer.
+pub fn glb() -> Vec<u8> {
+    let positions: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let indices: [u16; 12] = [0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3];
+    let mut bin: Vec<u8> = positions.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    let json = serde_json::json!({
+        "asset": { "version": "2.0" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "mesh": 0 }],
+        "meshes": [{ "primitives": [{ "attributes": { "POSITION": 0 }, "indices": 1 }] }],
+        "buffers": [{ "byteLength": bin.len() }],
+        "bufferViews": [
+            { "buffer": 0, "byteOffset": 0, "byteLength": 48 },
+            { "buffer": 0, "byteOffset": 48, "byteLength": 24 }
+        ],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 1] },
+            { "bufferView": 1, "componentType": 5123, "count": 12, "type": "SCALAR" }
+        ]
+    });
+    let mut json = json.to_string().into_bytes();
+    while !json.len().is_multiple_of(4) {
+        json.push(b' ');
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend((total as u32).to_le_bytes());
+    out.extend((json.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(json);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(bin);
+    out
+}
+
+pub fn scene_json() -> Vec<u8> {
+    serde_json::to_string_pretty(&dataset_scene()).unwrap().into_bytes()
+}
+
+pub fn scene_toml() -> Vec<u8> {
+    toml::to_string(&dataset_scene()).unwrap().into_bytes()
+}
+
+/// A two-car dataset (one held out, two views), rendered once per process.
+pub fn dataset() -> PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = crate::scratch().join("cars");
+        let cfg = DatasetConfig { cars: 2, held_out: 1, views: 2, seed: 0, ..DatasetConfig::default() };
+        generate(&dir, &cfg, |_, _| {}).unwrap();
+        dir
+    })
+    .clone()
+}
+
+/// The dataset's train car's folder.
+pub fn dataset_car() -> PathBuf {
+    let data = dataset();
+    let car = Split::load(&data).unwrap().train[0].clone();
+    data.join(car)
+}
+
+/// A new `fast` fit's checkpoint file.
+pub fn checkpoint() -> Vec<u8> {
+    let dir = crate::scratch().join("fit");
+    let path = nerf::train::Trainer::new(FitConfig::preset(Preset::Fast)).save(&dir).unwrap();
+    std::fs::read(path).unwrap()
+}
