@@ -8,6 +8,7 @@
 //! longer runs of `scripts/fuzz.sh` take more). Every input that ever broke
 //! a rule lives in `tests/fuzz/regressions/<target>/` and runs first.
 
+mod corpus;
 mod harness;
 mod mutate;
 mod seeds;

@@ -167,8 +167,18 @@ impl Split {
     /// Reads `DIR/split.json`.
     pub fn load(dir: &Path) -> Result<Split, DatasetError> {
         let p = dir.join("split.json");
-        serde_json::from_str(&super::read_text(&p)?)
-            .map_err(|e| DatasetError::from(FileError::format(p, format!("malformed split file: {e}"))))
+        let split: Split = serde_json::from_str(&super::read_text(&p)?)
+            .map_err(|e| DatasetError::from(FileError::format(&p, format!("malformed split file: {e}"))))?;
+        // A car is a folder beside split.json: one plain name.
+        if let Some(car) =
+            split.train.iter().chain(&split.held_out).find(|c| !super::stays_inside(c) || c.contains(['/', '\\']))
+        {
+            return Err(DatasetError::from(FileError::format(
+                p,
+                format!("car {car:?} is not a folder beside this file"),
+            )));
+        }
+        Ok(split)
     }
 }
 

@@ -9,6 +9,14 @@ pub mod resume;
 pub mod srn;
 
 use geometry::error::FileError;
+use std::path::{Component, Path};
+
+/// Whether a path a dataset file names stays inside the dataset's folder:
+/// relative, and made of plain names (no `..`, no root, no drive).
+pub fn stays_inside(rel: &str) -> bool {
+    let p = Path::new(rel);
+    !rel.is_empty() && p.components().all(|c| matches!(c, Component::Normal(_) | Component::CurDir))
+}
 
 /// A dataset problem, naming the file.
 #[derive(Debug, thiserror::Error)]

@@ -66,6 +66,9 @@ pub fn read(path: &Path, load_images: bool) -> Result<Vec<View>, DatasetError> {
         let c2w = from_rows(&flat);
         validate_c2w(&c2w).map_err(|e| fail(format!("frame {k} ({}): {e}", f.file_path)))?;
         let rel = f.file_path.trim_start_matches("./");
+        if !super::stays_inside(rel) {
+            return Err(fail(format!("frame {k}: file_path {:?} leaves the dataset's folder", f.file_path)));
+        }
         let name = Path::new(rel).file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let (mut width, mut height, mut image) = (0, 0, None);
         if load_images {
