@@ -18,13 +18,15 @@ use std::path::{Path, PathBuf};
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder,
 /// flushed to disk, then renamed over the target. A crash mid-write leaves
-/// the old file intact.
+/// the old file intact, and the temporary file it leaves is removed by the
+/// next write of the same file.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), Error> {
     use std::io::Write;
     let io = |source| Error::Io { path: path.to_path_buf(), source };
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(io)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    remove_stale_temps(dir, &name);
     let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -73,6 +75,22 @@ fn content_hash(mut tensors: Vec<HashedTensor>, metadata: &HashMap<String, Strin
         field(v.as_bytes());
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Removes `.{name}.{pid}.tmp` files in `dir` whose writer is gone: what a
+/// `kill -9` mid-write leaves. (Linux tells a live pid by `/proc/{pid}`;
+/// elsewhere every writer counts as alive and nothing is removed.)
+fn remove_stale_temps(dir: &Path, name: &str) {
+    let prefix = format!(".{name}.");
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let pid = file.to_str().and_then(|f| f.strip_prefix(&prefix)?.strip_suffix(".tmp")?.parse::<u32>().ok());
+        let gone = |pid: u32| cfg!(target_os = "linux") && !Path::new(&format!("/proc/{pid}")).exists();
+        if pid.is_some_and(|pid| pid != std::process::id() && gone(pid)) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Named tensors and metadata, as stored in one safetensors file.
@@ -226,6 +244,25 @@ mod tests {
         std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
         assert!(TensorFile::<f32>::load(&p).unwrap_err().to_string().contains("not a safetensors file"));
         assert!(TensorFile::<f32>::load(&dir.join("missing")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// What a writer killed mid-write leaves, `.name.<pid>.tmp`, is removed
+    /// by the next write of the file once its process is gone; a live
+    /// writer's is left alone.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_killed_writers_temporary_file_is_removed_by_the_next_write() {
+        let dir = std::env::temp_dir().join(format!("svrf-io-stale-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // 99999999 is above Linux's largest pid (2^22); pid 1 is always alive.
+        let (dead, live) = (dir.join(".out.glb.99999999.tmp"), dir.join(".out.glb.1.tmp"));
+        std::fs::write(&dead, b"half a mesh").unwrap();
+        std::fs::write(&live, b"another writer's").unwrap();
+        atomic_write(&dir.join("out.glb"), b"a whole mesh").unwrap();
+        assert!(!dead.exists(), "the dead writer's temporary file is still there");
+        assert!(live.exists(), "a live writer's temporary file was removed");
+        assert_eq!(std::fs::read(dir.join("out.glb")).unwrap(), b"a whole mesh");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

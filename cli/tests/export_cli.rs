@@ -33,6 +33,33 @@ fn fits_export_to_every_format_and_the_file_previews_as_it_is() {
     assert_eq!((img.width, img.height), (6 * 32, 32));
     assert!(img.data.iter().filter(|p| p[0] + p[1] + p[2] > 0.1).count() > 6 * 50, "the preview is empty");
 
+    // kill -9 at several moments of an export over an existing file: the file is always the old
+    // whole mesh or a new whole one, and the next export leaves no temporary file behind.
+    let before = std::fs::read(&glb).unwrap();
+    for delay_ms in [5, 20, 60, 150, 400] {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_svrf"))
+            .args(["export", "--checkpoint", s(&prior_fit), "--resolution", "64", "--out", s(&glb)])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill(); // SIGKILL; the export may have finished already
+        child.wait().unwrap();
+        let now = std::fs::read(&glb).unwrap();
+        assert!(
+            now == before || scene::import::load_mesh_as_is(&glb).is_ok(),
+            "killed at {delay_ms} ms: a partial GLB"
+        );
+    }
+    ok(&svrf(&["export", "--checkpoint", s(&prior_fit), "--resolution", "48", "--out", s(&glb)]));
+    let temps: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(temps.is_empty(), "temporary files left: {:?}", temps.iter().map(|e| e.file_name()).collect::<Vec<_>>());
+
     // A plain per-scene fit exports too (the density its renders integrate), as OBJ.
     let fit = d.join("fit");
     ok(&svrf(&["fit", "--image", s(&canon), "--steps", "60", "--symmetry", "--out", s(&fit)]));
