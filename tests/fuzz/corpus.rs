@@ -2,7 +2,7 @@
 //! refused with an error that names the file and says what is wrong, within
 //! the harness's rules (no panic, no hang, bounded memory).
 
-use crate::harness;
+use crate::{harness, text};
 use std::path::{Path, PathBuf};
 
 /// Which reader a corpus file goes through.
@@ -18,14 +18,13 @@ enum Reader {
 
 fn read(reader: Reader, path: &Path) -> Result<(), String> {
     let dir = path.parent().unwrap();
-    let text = |e: &dyn std::fmt::Display| e.to_string();
     match reader {
-        Reader::Transforms => scene::dataset::nerf_synthetic::read(dir, true).map(|_| ()).map_err(|e| text(&e)),
-        Reader::Image => geometry::image::Image::load(path).map(|_| ()).map_err(|e| text(&e)),
-        Reader::Mesh => scene::import::load_mesh(path, Default::default()).map(|_| ()).map_err(|e| text(&e)),
-        Reader::Checkpoint => nerf::train::Trainer::load(dir).map(|_| ()).map_err(|e| text(&e)),
-        Reader::Scene => scene::config::SceneConfig::load(path).map(|_| ()).map_err(|e| text(&e)),
-        Reader::Split => scene::dataset::cars::Split::load(dir).map(|_| ()).map_err(|e| text(&e)),
+        Reader::Transforms => text(scene::dataset::nerf_synthetic::read(dir, true)),
+        Reader::Image => text(geometry::image::Image::load(path)),
+        Reader::Mesh => text(scene::import::load_mesh(path, Default::default())),
+        Reader::Checkpoint => text(nerf::train::Trainer::load(dir)),
+        Reader::Scene => text(scene::config::SceneConfig::load(path)),
+        Reader::Split => text(scene::dataset::cars::Split::load(dir)),
     }
 }
 

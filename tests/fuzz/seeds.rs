@@ -1,8 +1,9 @@
 //! The valid files each target's mutations start from, all made here: a
-//! cube OBJ with its MTL, a tetrahedron GLB, the dataset's scene as JSON and
+//! cube OBJ with its MTL, a tetrahedron GLB from our exporter, the dataset's scene as JSON and
 //! TOML, a two-car dataset's `split.json`, `transforms.json` and views, and
 //! a `fast` fit's checkpoint.
 
+use glam::Vec3;
 use nerf::config::{FitConfig, Preset};
 use scene::dataset::cars::{dataset_scene, generate, DatasetConfig, Split};
 use std::path::PathBuf;
@@ -46,44 +47,19 @@ Kd 0.1 0.1 0.2
 d 0.5
 ";
 
-/// A tetrahedron as a binary glTF: positions (f32) and u16 indices in one buffer.
+/// A tetrahedron as `svrf export` writes it: a GLB with positions, normals,
+/// colours and u32 indices in one buffer.
 pub fn glb() -> Vec<u8> {
-    let positions: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    let indices: [u16; 12] = [0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3];
-    let mut bin: Vec<u8> = positions.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
-    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
-    let json = serde_json::json!({
-        "asset": { "version": "2.0" },
-        "scene": 0,
-        "scenes": [{ "nodes": [0] }],
-        "nodes": [{ "mesh": 0 }],
-        "meshes": [{ "primitives": [{ "attributes": { "POSITION": 0 }, "indices": 1 }] }],
-        "buffers": [{ "byteLength": bin.len() }],
-        "bufferViews": [
-            { "buffer": 0, "byteOffset": 0, "byteLength": 48 },
-            { "buffer": 0, "byteOffset": 48, "byteLength": 24 }
-        ],
-        "accessors": [
-            { "bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 1] },
-            { "bufferView": 1, "componentType": 5123, "count": 12, "type": "SCALAR" }
-        ]
-    });
-    let mut json = json.to_string().into_bytes();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend((total as u32).to_le_bytes());
-    out.extend((json.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(json);
-    out.extend((bin.len() as u32).to_le_bytes());
-    out.extend(b"BIN\0");
-    out.extend(bin);
-    out
+    let positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+    let mesh = svrf::export::FieldMesh {
+        name: "tetrahedron".into(),
+        normals: positions.iter().map(|p| (*p - Vec3::splat(0.25)).normalize()).collect(),
+        colours: vec![[0.8, 0.1, 0.1]; 4],
+        triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+        positions,
+        ..Default::default()
+    };
+    svrf::export::write::glb(&mesh)
 }
 
 pub fn scene_json() -> Vec<u8> {
